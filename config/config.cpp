@@ -1,0 +1,303 @@
+#include "config/config.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace drift::config {
+
+int64_t RatesConfig::tickPeriodNs() const {
+  return static_cast<int64_t>(std::llround(1e9 / motorHz()));
+}
+
+std::string Config::resolvePath(const std::string& p) const {
+  namespace fs = std::filesystem;
+  if (p.empty() || fs::path(p).is_absolute()) return p;
+  return (fs::path(file).parent_path() / p).lexically_normal().string();
+}
+
+namespace {
+
+RawSection rawSection(YamlNode& parent, const std::string& key, const std::string& file) {
+  YamlNode c = parent.childOr(key);
+  return RawSection{c.raw(), c.path(), file};
+}
+
+JointConfig parseJoint(YamlNode n) {
+  JointConfig j;
+  j.name = n.get<std::string>("name");
+  require(!j.name.empty(), n, "joint name must not be empty");
+  const auto limits = n.get<std::vector<double>>("position_limits");
+  if (limits.size() != 2) n.child("position_limits").fail("expected [min, max]");
+  j.position_min = limits[0];
+  j.position_max = limits[1];
+  require(j.position_min < j.position_max, n.child("position_limits"),
+          "min must be below max");
+  j.velocity_max = n.get<double>("velocity_limit");
+  require(j.velocity_max > 0.0, n.child("velocity_limit"), "must be > 0");
+  j.acceleration_max = n.getOr<double>("acceleration_limit", 0.0);
+  require(j.acceleration_max >= 0.0, n.child("acceleration_limit"), "must be >= 0 (0 = off)");
+  j.effort_max = n.get<double>("effort_limit");
+  require(j.effort_max > 0.0, n.child("effort_limit"), "must be > 0");
+  j.kp = n.get<double>("kp");
+  require(j.kp >= 0.0, n.child("kp"), "must be >= 0");
+  j.kd = n.get<double>("kd");
+  require(j.kd >= 0.0, n.child("kd"), "must be >= 0");
+  n.finish();
+  return j;
+}
+
+RobotConfig parseRobot(YamlNode n) {
+  RobotConfig r;
+  r.name = n.getOr<std::string>("name", "robot");
+  YamlNode joints = n.child("joints");
+  const auto elems = joints.elements();
+  require(!elems.empty(), joints, "at least one joint is required");
+  require(elems.size() <= kMaxJoints, joints,
+          "at most " + std::to_string(kMaxJoints) + " joints are supported");
+  std::set<std::string> names;
+  for (const auto& e : elems) {
+    r.joints.push_back(parseJoint(e));
+    require(names.insert(r.joints.back().name).second, e,
+            "duplicate joint name '" + r.joints.back().name + "'");
+  }
+  n.finish();
+  return r;
+}
+
+RatesConfig parseRates(YamlNode n) {
+  RatesConfig r;
+  r.action_hz = n.get<double>("action_hz");
+  require(r.action_hz > 0.0 && r.action_hz <= 1000.0, n.child("action_hz"),
+          "must be in (0, 1000]");
+  r.ticks_per_step = n.get<uint32_t>("ticks_per_step");
+  require(r.ticks_per_step >= 1 && r.ticks_per_step <= 1000, n.child("ticks_per_step"),
+          "must be in [1, 1000]");
+  require(r.motorHz() <= 10000.0, n, "motor rate action_hz * ticks_per_step must be <= 10 kHz");
+  n.finish();
+  return r;
+}
+
+std::vector<int> parseCpus(YamlNode& n, const std::string& key) {
+  auto cpus = n.getOr<std::vector<int>>(key, {});
+  for (int c : cpus) require(c >= 0 && c < 1024, n.child(key), "CPU ids must be in [0, 1023]");
+  return cpus;
+}
+
+RtConfig parseRt(YamlNode n) {
+  RtConfig r;
+  if (n.isNull()) return r;
+  r.priority = n.getOr<int>("priority", r.priority);
+  if (n.has("priority")) {
+    require(r.priority >= 1 && r.priority <= 99, n.child("priority"), "must be in [1, 99]");
+  }
+  r.cpus = parseCpus(n, "cpus");
+  r.nonrt_cpus = parseCpus(n, "nonrt_cpus");
+  r.enforce = n.getOr<bool>("enforce", r.enforce);
+  r.lock_memory = n.getOr<bool>("lock_memory", r.lock_memory);
+  r.stack_prefault_kib = n.getOr<uint32_t>("stack_prefault_kib", r.stack_prefault_kib);
+  require(r.stack_prefault_kib <= 8192, n, "stack_prefault_kib must be <= 8192");
+  n.finish();
+  return r;
+}
+
+QueueConfig parseQueue(YamlNode n, size_t joints) {
+  QueueConfig q;
+  q.shm_name = n.getOr<std::string>("shm_name", q.shm_name);
+  if (n.has("shm_name")) {
+    YamlNode c = n.child("shm_name");
+    require(q.shm_name.size() >= 2 && q.shm_name.size() <= 200 && q.shm_name[0] == '/' &&
+                q.shm_name.find('/', 1) == std::string::npos,
+            c, "must look like '/name' (one leading slash, no other, at most 200 chars)");
+  }
+  q.horizon = n.getOr<uint32_t>("horizon", q.horizon);
+  require(q.horizon >= 2 && q.horizon <= 1024, n.childOr("horizon"), "horizon must be in [2, 1024]");
+  q.dims = n.getOr<uint32_t>("dims", static_cast<uint32_t>(joints));
+  require(q.dims == joints, n.childOr("dims"),
+          "dims must equal the number of robot joints (" + std::to_string(joints) + ")");
+  q.capacity = n.getOr<uint32_t>("capacity", q.capacity);
+  require(q.capacity >= 4 && q.capacity <= 64, n.childOr("capacity"),
+          "capacity must be in [4, 64] (the reader may hold 2 slots, the newest is a third)");
+  q.mode = n.getOr<uint32_t>("mode", q.mode);
+  require((q.mode & 0007U) == 0, n.childOr("mode"),
+          "mode must not give world access (use 0600 or 0660 with a group)");
+  require((q.mode & 0600U) == 0600U && (q.mode & ~0777U) == 0, n.childOr("mode"),
+          "mode must give the owner read and write and contain only permission bits");
+  q.group = n.getOr<std::string>("group", "");
+  q.writer_lease_timeout_s = n.getOr<double>("writer_lease_timeout_s", q.writer_lease_timeout_s);
+  require(q.writer_lease_timeout_s > 0.0, n.childOr("writer_lease_timeout_s"), "must be > 0");
+  n.finish();
+  return q;
+}
+
+ExecutorConfig parseExecutor(YamlNode n) {
+  ExecutorConfig e;
+  if (n.isNull()) return e;
+  const auto interp = n.getEnumOr("interpolation", {"hold", "linear", "cubic"}, "linear");
+  e.interpolation = interp == "hold"     ? Interpolation::kHold
+                    : interp == "linear" ? Interpolation::kLinear
+                                         : Interpolation::kCubic;
+  const auto under = n.getEnumOr("underrun", {"hold", "decelerate", "damp"}, "decelerate");
+  e.underrun = under == "hold"         ? UnderrunPolicy::kHold
+               : under == "decelerate" ? UnderrunPolicy::kDecelerate
+                                       : UnderrunPolicy::kDamp;
+  e.decelerate_time_s = n.getOr<double>("decelerate_time_s", e.decelerate_time_s);
+  require(e.decelerate_time_s > 0.0 && e.decelerate_time_s <= 10.0, n.childOr("decelerate_time_s"),
+          "must be in (0, 10]");
+  e.damp_kd = n.getOr<double>("damp_kd", e.damp_kd);
+  require(e.damp_kd >= 0.0, n.childOr("damp_kd"), "must be >= 0");
+  e.overrun_limit = n.getOr<uint32_t>("overrun_limit", e.overrun_limit);
+  require(e.overrun_limit >= 1, n.childOr("overrun_limit"), "must be >= 1");
+  const auto late = n.getEnumOr("late_chunk", {"accept", "reject"}, "accept");
+  e.late_chunk = late == "accept" ? LateChunkPolicy::kAccept : LateChunkPolicy::kReject;
+  const auto safe = n.getEnumOr("fault_state", {"hold", "damp"}, "hold");
+  e.fault_state = safe == "hold" ? SafeState::kHold : SafeState::kDamp;
+  e.max_tracking_error = n.getOr<double>("max_tracking_error", 0.0);
+  require(e.max_tracking_error >= 0.0, n.childOr("max_tracking_error"), "must be >= 0 (0 = off)");
+  n.finish();
+  return e;
+}
+
+SimConfig parseSim(YamlNode n, const RobotConfig& robot) {
+  SimConfig s;
+  if (n.isNull()) return s;
+  s.seed = n.getOr<uint64_t>("seed", s.seed);
+  s.initial_position = n.getOr<std::vector<double>>("initial_position", {});
+  if (!s.initial_position.empty()) {
+    YamlNode c = n.child("initial_position");
+    require(s.initial_position.size() == robot.joints.size(), c,
+            "needs one value per joint (" + std::to_string(robot.joints.size()) + ")");
+    for (size_t i = 0; i < s.initial_position.size(); ++i) {
+      const auto& j = robot.joints[i];
+      require(s.initial_position[i] >= j.position_min && s.initial_position[i] <= j.position_max,
+              c, "value for joint '" + j.name + "' is outside its position limits");
+    }
+  }
+  s.inertia = n.getOr<double>("inertia", s.inertia);
+  require(s.inertia > 0.0, n.childOr("inertia"), "must be > 0");
+  s.damping = n.getOr<double>("damping", s.damping);
+  require(s.damping >= 0.0, n.childOr("damping"), "must be >= 0");
+  s.coulomb_friction = n.getOr<double>("coulomb_friction", s.coulomb_friction);
+  require(s.coulomb_friction >= 0.0, n.childOr("coulomb_friction"), "must be >= 0");
+  s.position_noise = n.getOr<double>("position_noise", s.position_noise);
+  s.velocity_noise = n.getOr<double>("velocity_noise", s.velocity_noise);
+  require(s.position_noise >= 0.0 && s.velocity_noise >= 0.0, n, "noise must be >= 0");
+  s.command_latency_ticks = n.getOr<uint32_t>("command_latency_ticks", 0);
+  require(s.command_latency_ticks <= 1000, n.childOr("command_latency_ticks"), "must be <= 1000");
+  s.substeps = n.getOr<uint32_t>("substeps", s.substeps);
+  require(s.substeps >= 1 && s.substeps <= 100, n.childOr("substeps"), "must be in [1, 100]");
+  n.finish();
+  return s;
+}
+
+HalConfig parseHal(YamlNode n, const RobotConfig& robot, const std::string& file) {
+  HalConfig h;
+  h.type = n.getEnum("type", {"sim", "can", "dds"});
+  h.sim = parseSim(n.childOr("sim"), robot);
+  h.can = rawSection(n, "can", file);
+  h.dds = rawSection(n, "dds", file);
+  if (h.type == "can" && !h.can.present()) n.fail("hal.type is 'can' but there is no hal.can section");
+  if (h.type == "dds" && !h.dds.present()) n.fail("hal.type is 'dds' but there is no hal.dds section");
+  n.finish();
+  return h;
+}
+
+PolicyConfig parsePolicy(YamlNode n, const std::string& file) {
+  PolicyConfig p;
+  p.source = n.getEnum("source", {"trajectory", "builtin", "external"});
+  YamlNode t = n.childOr("trajectory");
+  if (!t.isNull()) {
+    p.trajectory.file = t.get<std::string>("file");
+    p.trajectory.loop = t.getOr<bool>("loop", true);
+    p.trajectory.approach_time_s = t.getOr<double>("approach_time_s", 1.0);
+    require(p.trajectory.approach_time_s >= 0.0, t.childOr("approach_time_s"), "must be >= 0");
+    p.trajectory.republish_rows = t.getOr<uint32_t>("republish_rows", 0);
+    t.finish();
+  } else if (p.source == "trajectory") {
+    n.fail("policy.source is 'trajectory' but there is no policy.trajectory section");
+  }
+  p.builtin = rawSection(n, "builtin", file);
+  p.external = rawSection(n, "external", file);
+  n.finish();
+  return p;
+}
+
+TelemetryConfig parseTelemetry(YamlNode n) {
+  TelemetryConfig t;
+  if (n.isNull()) return t;
+  t.status_period_s = n.getOr<double>("status_period_s", t.status_period_s);
+  require(t.status_period_s > 0.0, n.childOr("status_period_s"), "must be > 0");
+  t.delay_log = n.getOr<uint32_t>("delay_log", t.delay_log);
+  n.finish();
+  return t;
+}
+
+Config parseRoot(const YAML::Node& root, const std::string& file) {
+  YamlNode n(root, "", file);
+  if (!root.IsMap()) n.fail("the config must be a YAML map");
+  Config c;
+  c.file = file;
+  c.robot = parseRobot(n.child("robot"));
+  c.rates = parseRates(n.child("rates"));
+  c.rt = parseRt(n.childOr("rt"));
+  c.queue = parseQueue(n.child("queue"), c.robot.joints.size());
+  require(c.queue.horizon * 1.0 / c.rates.action_hz >= 0.04, n.child("queue"),
+          "the chunk horizon must cover at least 40 ms");
+  c.executor = parseExecutor(n.childOr("executor"));
+  c.hal = parseHal(n.child("hal"), c.robot, file);
+  c.policy = parsePolicy(n.child("policy"), file);
+  c.telemetry = parseTelemetry(n.childOr("telemetry"));
+  n.finish();
+  return c;
+}
+
+}  // namespace
+
+Result<Config> parseConfig(const std::string& yaml_text, const std::string& name) {
+  try {
+    const YAML::Node root = YAML::Load(yaml_text);
+    return parseRoot(root, name);
+  } catch (const ConfigError& e) {
+    return makeError(e.what());
+  } catch (const YAML::Exception& e) {
+    // yaml-cpp's own syntax errors carry the mark (0-based); print it 1-based.
+    std::ostringstream os;
+    os << name << ":" << (e.mark.line + 1) << ":" << (e.mark.column + 1)
+       << ": YAML syntax error: " << e.msg;
+    return makeError(os.str());
+  }
+}
+
+Result<Config> loadConfig(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return errnoError("cannot open config file '" + path + "'");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string abs = std::filesystem::absolute(path).lexically_normal().string();
+  return parseConfig(ss.str(), abs);
+}
+
+const char* toString(Interpolation v) {
+  switch (v) {
+    case Interpolation::kHold: return "hold";
+    case Interpolation::kLinear: return "linear";
+    case Interpolation::kCubic: return "cubic";
+  }
+  return "?";
+}
+const char* toString(UnderrunPolicy v) {
+  switch (v) {
+    case UnderrunPolicy::kHold: return "hold";
+    case UnderrunPolicy::kDecelerate: return "decelerate";
+    case UnderrunPolicy::kDamp: return "damp";
+  }
+  return "?";
+}
+const char* toString(LateChunkPolicy v) {
+  return v == LateChunkPolicy::kAccept ? "accept" : "reject";
+}
+const char* toString(SafeState v) { return v == SafeState::kHold ? "hold" : "damp"; }
+
+}  // namespace drift::config

@@ -1,0 +1,146 @@
+#pragma once
+// Typed configuration of one driftd instance, loaded from one YAML file.
+// See config/sim.yaml for a complete, commented example and docs/config.md for every key.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config/result.hpp"
+#include "config/yaml_node.hpp"
+
+namespace drift::config {
+
+inline constexpr uint32_t kMaxJoints = 64;  // fixed capacity of state/command arrays
+
+struct JointConfig {
+  std::string name;
+  double position_min = 0.0;      // rad (or m for prismatic joints)
+  double position_max = 0.0;
+  double velocity_max = 0.0;      // rad/s, > 0
+  double acceleration_max = 0.0;  // rad/s^2, 0 = no acceleration limit
+  double effort_max = 0.0;        // Nm, > 0
+  double kp = 0.0;                // position gain sent with every command
+  double kd = 0.0;                // velocity gain sent with every command
+};
+
+struct RobotConfig {
+  std::string name;
+  std::vector<JointConfig> joints;
+};
+
+struct RatesConfig {
+  double action_hz = 50.0;        // action steps per second (one chunk row per step)
+  uint32_t ticks_per_step = 20;   // executor ticks per action step (r)
+  double motorHz() const { return action_hz * ticks_per_step; }
+  int64_t tickPeriodNs() const;
+};
+
+struct RtConfig {
+  int priority = 80;              // SCHED_FIFO priority of the executor, 1..99
+  std::vector<int> cpus;          // executor CPU affinity; empty = no pinning
+  std::vector<int> nonrt_cpus;    // CPUs for every other thread of driftd; empty = all
+  bool enforce = false;           // fail at start if RT scheduling / mlock cannot be had
+  bool lock_memory = true;        // mlockall(MCL_CURRENT | MCL_FUTURE)
+  uint32_t stack_prefault_kib = 256;
+};
+
+struct QueueConfig {
+  std::string shm_name = "/driftd";  // POSIX shm name, starts with '/'
+  uint32_t horizon = 40;             // H: max rows per chunk
+  uint32_t dims = 0;                 // D: coordinates per row (= joint count)
+  uint32_t capacity = 4;             // chunk slots; >= 4 (see docs/queue.md)
+  uint32_t mode = 0600;              // shm permission bits (no world access allowed)
+  std::string group;                 // optional group owning the segment
+  double writer_lease_timeout_s = 1.0;
+};
+
+enum class Interpolation : uint8_t { kHold, kLinear, kCubic };
+enum class UnderrunPolicy : uint8_t { kHold, kDecelerate, kDamp };
+enum class LateChunkPolicy : uint8_t { kAccept, kReject };
+enum class SafeState : uint8_t { kHold, kDamp };
+
+struct ExecutorConfig {
+  Interpolation interpolation = Interpolation::kLinear;
+  UnderrunPolicy underrun = UnderrunPolicy::kDecelerate;
+  double decelerate_time_s = 0.2;    // ramp velocity to zero within this time
+  double damp_kd = 1.0;              // damping gain for damp policies
+  uint32_t overrun_limit = 10;       // consecutive missed deadlines that latch a fault
+  LateChunkPolicy late_chunk = LateChunkPolicy::kAccept;
+  SafeState fault_state = SafeState::kHold;
+  double max_tracking_error = 0.0;   // rad; |q - q_cmd| beyond this latches a fault; 0 = off
+};
+
+struct SimConfig {
+  uint64_t seed = 1;
+  std::vector<double> initial_position;  // per joint; empty = mid of limits
+  double inertia = 0.05;                 // kg m^2 per joint (reflected)
+  double damping = 0.05;                 // viscous friction, Nm s/rad
+  double coulomb_friction = 0.0;         // Nm
+  double position_noise = 0.0;           // std dev of measured position, rad
+  double velocity_noise = 0.0;           // std dev of measured velocity, rad/s
+  uint32_t command_latency_ticks = 0;    // commands take effect this many ticks later
+  uint32_t substeps = 4;                 // integration substeps per tick
+};
+
+// A section parsed by the component that owns it (HAL or policy source), kept raw here so that
+// config/ does not depend on every transport. Parsing it still fails on unknown keys.
+struct RawSection {
+  YAML::Node node;
+  std::string path;
+  std::string file;
+  bool present() const { return node && !node.IsNull(); }
+  YamlNode reader() const { return YamlNode(node, path, file); }
+};
+
+struct HalConfig {
+  std::string type = "sim";  // sim | can | dds
+  SimConfig sim;
+  RawSection can;
+  RawSection dds;
+};
+
+struct TrajectorySourceConfig {
+  std::string file;               // CSV or YAML waypoints, relative to the config file
+  bool loop = true;
+  double approach_time_s = 1.0;   // minimum-jerk move from the measured state to waypoint 0
+  uint32_t republish_rows = 0;    // publish the next chunk when this many rows remain; 0 = H/2
+};
+
+struct PolicyConfig {
+  std::string source = "trajectory";  // trajectory | builtin | external
+  TrajectorySourceConfig trajectory;
+  RawSection builtin;
+  RawSection external;
+};
+
+struct TelemetryConfig {
+  double status_period_s = 1.0;   // terminal status line period
+  uint32_t delay_log = 256;       // adoption events kept in shm
+};
+
+struct Config {
+  std::string file;               // absolute path of the loaded file
+  RobotConfig robot;
+  RatesConfig rates;
+  RtConfig rt;
+  QueueConfig queue;
+  ExecutorConfig executor;
+  HalConfig hal;
+  PolicyConfig policy;
+  TelemetryConfig telemetry;
+
+  // Paths in the file are relative to the file's folder.
+  std::string resolvePath(const std::string& p) const;
+};
+
+Result<Config> loadConfig(const std::string& path);
+Result<Config> parseConfig(const std::string& yaml_text, const std::string& name);
+
+const char* toString(Interpolation v);
+const char* toString(UnderrunPolicy v);
+const char* toString(LateChunkPolicy v);
+const char* toString(SafeState v);
+
+}  // namespace drift::config

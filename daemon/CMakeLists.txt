@@ -1,0 +1,1 @@
+# driftd, driftctl (being written)

@@ -1,0 +1,18 @@
+# drift::hal_api — the RobotHal contract (the executor in rt/ drives it).
+add_library(drift_hal_api robot_hal.cpp)
+add_library(drift::hal_api ALIAS drift_hal_api)
+target_include_directories(drift_hal_api PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(drift_hal_api PUBLIC drift::config)
+drift_target_defaults(drift_hal_api)
+
+# The simulated robot (mock HAL used by CI and by the other HALs' simulated peers).
+add_library(drift_hal_sim sim/sim_robot.cpp)
+add_library(drift::hal_sim ALIAS drift_hal_sim)
+target_link_libraries(drift_hal_sim PUBLIC drift::hal_api)
+drift_target_defaults(drift_hal_sim)
+
+# drift::hal — every HAL plus the factory that picks one from the config.
+add_library(drift_hal hal_factory.cpp)
+add_library(drift::hal ALIAS drift_hal)
+target_link_libraries(drift_hal PUBLIC drift::hal_api drift::hal_sim drift::rt)
+drift_target_defaults(drift_hal)

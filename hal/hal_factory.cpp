@@ -1,0 +1,15 @@
+#include "hal/hal_factory.hpp"
+
+#include "hal/sim/sim_robot.hpp"
+
+namespace drift::hal {
+
+Result<std::unique_ptr<RobotHal>> makeHal(const config::Config& cfg) {
+  if (cfg.hal.type == "sim") {
+    return std::unique_ptr<RobotHal>(
+        std::make_unique<SimRobot>(cfg.robot, cfg.hal.sim, cfg.rates.motorHz()));
+  }
+  return makeError(cfg.file + ": hal.type '" + cfg.hal.type + "' is not available in this build");
+}
+
+}  // namespace drift::hal

@@ -1,0 +1,127 @@
+#include "hal/sim/sim_robot.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+
+namespace drift::hal {
+
+namespace {
+int64_t monoNowNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+}
+}  // namespace
+
+SimRobot::SimRobot(const config::RobotConfig& robot, const config::SimConfig& sim, double motor_hz)
+    : robot_(robot),
+      sim_(sim),
+      dt_(1.0 / motor_hz),
+      n_(static_cast<uint32_t>(robot.joints.size())),
+      rng_(sim.seed) {}
+
+Result<void> SimRobot::configure() {
+  if (n_ == 0 || n_ > kMaxJoints) return makeError("sim: joint count out of range");
+  if (!sim_.initial_position.empty() && sim_.initial_position.size() != n_) {
+    return makeError("sim: initial_position needs one value per joint");
+  }
+  std::vector<double> q0(n_);
+  for (uint32_t i = 0; i < n_; ++i) {
+    const auto& j = robot_.joints[i];
+    q0[i] = sim_.initial_position.empty() ? 0.5 * (j.position_min + j.position_max)
+                                          : sim_.initial_position[i];
+  }
+  resetPose(q0);
+  latency_ring_.assign(sim_.command_latency_ticks + 1, applied_);
+  return {};
+}
+
+void SimRobot::resetPose(const std::vector<double>& q) {
+  truth_ = RobotState{};
+  truth_.joints = n_;
+  applied_ = Command{};
+  applied_.joints = n_;
+  applied_.mode = CommandMode::kDisabled;
+  for (uint32_t i = 0; i < n_ && i < q.size(); ++i) {
+    truth_.position[i] = q[i];
+    applied_.position[i] = q[i];
+  }
+  std::fill(latency_ring_.begin(), latency_ring_.end(), applied_);
+}
+
+Result<void> SimRobot::activate() {
+  if (latency_ring_.empty()) return makeError("sim: activate() before configure()");
+  active_ = true;
+  return {};
+}
+
+Result<void> SimRobot::deactivate() {
+  active_ = false;
+  return {};
+}
+
+HalStatus SimRobot::read(RobotState& state) noexcept {
+  state = truth_;
+  state.stamp_ns = monoNowNs();
+  if (sim_.position_noise > 0.0 || sim_.velocity_noise > 0.0) {
+    for (uint32_t i = 0; i < n_; ++i) {
+      state.position[i] += sim_.position_noise * gauss_(rng_);
+      state.velocity[i] += sim_.velocity_noise * gauss_(rng_);
+    }
+  }
+  if (fault_) return HalStatus::kFault;
+  return HalStatus::kOk;
+}
+
+HalStatus SimRobot::write(const Command& cmd) noexcept {
+  if (!active_) return HalStatus::kError;
+  if (cmd.joints != n_) return HalStatus::kError;
+  // Latency ring: slot ticks_ % size holds the command that takes effect now.
+  const size_t sz = latency_ring_.size();
+  latency_ring_[(ticks_ + sz - 1) % sz] = cmd;
+  applied_ = latency_ring_[ticks_ % sz];
+  ++ticks_;
+  const double h = dt_ / sim_.substeps;
+  for (uint32_t s = 0; s < sim_.substeps; ++s) integrate(h);
+  return HalStatus::kOk;
+}
+
+void SimRobot::integrate(double h) noexcept {
+  for (uint32_t i = 0; i < n_; ++i) {
+    const auto& j = robot_.joints[i];
+    const double q = truth_.position[i];
+    const double qd = truth_.velocity[i];
+    double tau = 0.0;
+    switch (applied_.mode) {
+      case CommandMode::kPosition:
+        tau = applied_.kp[i] * (applied_.position[i] - q) + applied_.kd[i] * (applied_.velocity[i] - qd) +
+              applied_.effort[i];
+        break;
+      case CommandMode::kDamp:
+        tau = -applied_.kd[i] * qd;
+        break;
+      case CommandMode::kDisabled:
+        tau = 0.0;
+        break;
+    }
+    tau = std::clamp(tau, -j.effort_max, j.effort_max);
+    double friction = sim_.damping * qd;
+    if (sim_.coulomb_friction > 0.0 && qd != 0.0) friction += std::copysign(sim_.coulomb_friction, qd);
+    const double qdd = (tau - friction) / sim_.inertia;
+    double nqd = qd + h * qdd;
+    double nq = q + h * nqd;
+    if (nq < j.position_min) {
+      nq = j.position_min;
+      nqd = std::max(0.0, nqd);
+    } else if (nq > j.position_max) {
+      nq = j.position_max;
+      nqd = std::min(0.0, nqd);
+    }
+    truth_.position[i] = nq;
+    truth_.velocity[i] = nqd;
+    truth_.effort[i] = tau;
+  }
+}
+
+}  // namespace drift::hal

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs every build, test and tooling dependency of drift-rt from Debian 12 packages.
+# Idempotent; safe to run again. Needs root (or sudo).
+set -euo pipefail
+
+pkgs=(
+  build-essential cmake ninja-build pkg-config git
+  clang clang-format clang-tidy libclang-rt-14-dev
+  libeigen3-dev libyaml-cpp-dev
+  cyclonedds-dev cyclonedds-tools
+  libopencv-dev
+  libsystemd-dev systemd
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+  rt-tests iproute2 can-utils
+  python3-torch python3-numpy python3-yaml
+  dpkg-dev file
+)
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install-deps: all ${#pkgs[@]} packages already installed"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"

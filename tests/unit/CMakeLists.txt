@@ -1,0 +1,3 @@
+add_subdirectory(config)
+add_subdirectory(rt)
+add_subdirectory(hal)
