@@ -33,8 +33,7 @@ JointConfig parseJoint(YamlNode n) {
   if (limits.size() != 2) n.child("position_limits").fail("expected [min, max]");
   j.position_min = limits[0];
   j.position_max = limits[1];
-  require(j.position_min < j.position_max, n.child("position_limits"),
-          "min must be below max");
+  require(j.position_min < j.position_max, n.child("position_limits"), "min must be below max");
   j.velocity_max = n.get<double>("velocity_limit");
   require(j.velocity_max > 0.0, n.child("velocity_limit"), "must be > 0");
   j.acceleration_max = n.getOr<double>("acceleration_limit", 0.0);
@@ -70,8 +69,7 @@ RobotConfig parseRobot(YamlNode n) {
 RatesConfig parseRates(YamlNode n) {
   RatesConfig r;
   r.action_hz = n.get<double>("action_hz");
-  require(r.action_hz > 0.0 && r.action_hz <= 1000.0, n.child("action_hz"),
-          "must be in (0, 1000]");
+  require(r.action_hz > 0.0 && r.action_hz <= 1000.0, n.child("action_hz"), "must be in (0, 1000]");
   r.ticks_per_step = n.get<uint32_t>("ticks_per_step");
   require(r.ticks_per_step >= 1 && r.ticks_per_step <= 1000, n.child("ticks_per_step"),
           "must be in [1, 1000]");
@@ -82,7 +80,8 @@ RatesConfig parseRates(YamlNode n) {
 
 std::vector<int> parseCpus(YamlNode& n, const std::string& key) {
   auto cpus = n.getOr<std::vector<int>>(key, {});
-  for (int c : cpus) require(c >= 0 && c < 1024, n.child(key), "CPU ids must be in [0, 1023]");
+  for (int c : cpus)
+    require(c >= 0 && c < 1024, n.child(key), "CPU ids must be in [0, 1023]");
   return cpus;
 }
 
@@ -113,7 +112,8 @@ QueueConfig parseQueue(YamlNode n, size_t joints) {
             c, "must look like '/name' (one leading slash, no other, at most 200 chars)");
   }
   q.horizon = n.getOr<uint32_t>("horizon", q.horizon);
-  require(q.horizon >= 2 && q.horizon <= 1024, n.childOr("horizon"), "horizon must be in [2, 1024]");
+  require(q.horizon >= 2 && q.horizon <= 1024, n.childOr("horizon"),
+          "horizon must be in [2, 1024]");
   q.dims = n.getOr<uint32_t>("dims", static_cast<uint32_t>(joints));
   require(q.dims == joints, n.childOr("dims"),
           "dims must equal the number of robot joints (" + std::to_string(joints) + ")");
@@ -171,8 +171,8 @@ SimConfig parseSim(YamlNode n, const RobotConfig& robot) {
             "needs one value per joint (" + std::to_string(robot.joints.size()) + ")");
     for (size_t i = 0; i < s.initial_position.size(); ++i) {
       const auto& j = robot.joints[i];
-      require(s.initial_position[i] >= j.position_min && s.initial_position[i] <= j.position_max,
-              c, "value for joint '" + j.name + "' is outside its position limits");
+      require(s.initial_position[i] >= j.position_min && s.initial_position[i] <= j.position_max, c,
+              "value for joint '" + j.name + "' is outside its position limits");
     }
   }
   s.inertia = n.getOr<double>("inertia", s.inertia);
@@ -198,8 +198,10 @@ HalConfig parseHal(YamlNode n, const RobotConfig& robot, const std::string& file
   h.sim = parseSim(n.childOr("sim"), robot);
   h.can = rawSection(n, "can", file);
   h.dds = rawSection(n, "dds", file);
-  if (h.type == "can" && !h.can.present()) n.fail("hal.type is 'can' but there is no hal.can section");
-  if (h.type == "dds" && !h.dds.present()) n.fail("hal.type is 'dds' but there is no hal.dds section");
+  if (h.type == "can" && !h.can.present())
+    n.fail("hal.type is 'can' but there is no hal.can section");
+  if (h.type == "dds" && !h.dds.present())
+    n.fail("hal.type is 'dds' but there is no hal.dds section");
   n.finish();
   return h;
 }
@@ -281,23 +283,31 @@ Result<Config> loadConfig(const std::string& path) {
 
 const char* toString(Interpolation v) {
   switch (v) {
-    case Interpolation::kHold: return "hold";
-    case Interpolation::kLinear: return "linear";
-    case Interpolation::kCubic: return "cubic";
+    case Interpolation::kHold:
+      return "hold";
+    case Interpolation::kLinear:
+      return "linear";
+    case Interpolation::kCubic:
+      return "cubic";
   }
   return "?";
 }
 const char* toString(UnderrunPolicy v) {
   switch (v) {
-    case UnderrunPolicy::kHold: return "hold";
-    case UnderrunPolicy::kDecelerate: return "decelerate";
-    case UnderrunPolicy::kDamp: return "damp";
+    case UnderrunPolicy::kHold:
+      return "hold";
+    case UnderrunPolicy::kDecelerate:
+      return "decelerate";
+    case UnderrunPolicy::kDamp:
+      return "damp";
   }
   return "?";
 }
 const char* toString(LateChunkPolicy v) {
   return v == LateChunkPolicy::kAccept ? "accept" : "reject";
 }
-const char* toString(SafeState v) { return v == SafeState::kHold ? "hold" : "damp"; }
+const char* toString(SafeState v) {
+  return v == SafeState::kHold ? "hold" : "damp";
+}
 
 }  // namespace drift::config

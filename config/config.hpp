@@ -16,7 +16,7 @@ inline constexpr uint32_t kMaxJoints = 64;  // fixed capacity of state/command a
 
 struct JointConfig {
   std::string name;
-  double position_min = 0.0;      // rad (or m for prismatic joints)
+  double position_min = 0.0;  // rad (or m for prismatic joints)
   double position_max = 0.0;
   double velocity_max = 0.0;      // rad/s, > 0
   double acceleration_max = 0.0;  // rad/s^2, 0 = no acceleration limit
@@ -31,18 +31,18 @@ struct RobotConfig {
 };
 
 struct RatesConfig {
-  double action_hz = 50.0;        // action steps per second (one chunk row per step)
-  uint32_t ticks_per_step = 20;   // executor ticks per action step (r)
+  double action_hz = 50.0;       // action steps per second (one chunk row per step)
+  uint32_t ticks_per_step = 20;  // executor ticks per action step (r)
   double motorHz() const { return action_hz * ticks_per_step; }
   int64_t tickPeriodNs() const;
 };
 
 struct RtConfig {
-  int priority = 80;              // SCHED_FIFO priority of the executor, 1..99
-  std::vector<int> cpus;          // executor CPU affinity; empty = no pinning
-  std::vector<int> nonrt_cpus;    // CPUs for every other thread of driftd; empty = all
-  bool enforce = false;           // fail at start if RT scheduling / mlock cannot be had
-  bool lock_memory = true;        // mlockall(MCL_CURRENT | MCL_FUTURE)
+  int priority = 80;            // SCHED_FIFO priority of the executor, 1..99
+  std::vector<int> cpus;        // executor CPU affinity; empty = no pinning
+  std::vector<int> nonrt_cpus;  // CPUs for every other thread of driftd; empty = all
+  bool enforce = false;         // fail at start if RT scheduling / mlock cannot be had
+  bool lock_memory = true;      // mlockall(MCL_CURRENT | MCL_FUTURE)
   uint32_t stack_prefault_kib = 256;
 };
 
@@ -64,12 +64,12 @@ enum class SafeState : uint8_t { kHold, kDamp };
 struct ExecutorConfig {
   Interpolation interpolation = Interpolation::kLinear;
   UnderrunPolicy underrun = UnderrunPolicy::kDecelerate;
-  double decelerate_time_s = 0.2;    // ramp velocity to zero within this time
-  double damp_kd = 1.0;              // damping gain for damp policies
-  uint32_t overrun_limit = 10;       // consecutive missed deadlines that latch a fault
+  double decelerate_time_s = 0.2;  // ramp velocity to zero within this time
+  double damp_kd = 1.0;            // damping gain for damp policies
+  uint32_t overrun_limit = 10;     // consecutive missed deadlines that latch a fault
   LateChunkPolicy late_chunk = LateChunkPolicy::kAccept;
   SafeState fault_state = SafeState::kHold;
-  double max_tracking_error = 0.0;   // rad; |q - q_cmd| beyond this latches a fault; 0 = off
+  double max_tracking_error = 0.0;  // rad; |q - q_cmd| beyond this latches a fault; 0 = off
 };
 
 struct SimConfig {
@@ -102,10 +102,10 @@ struct HalConfig {
 };
 
 struct TrajectorySourceConfig {
-  std::string file;               // CSV or YAML waypoints, relative to the config file
+  std::string file;  // CSV or YAML waypoints, relative to the config file
   bool loop = true;
-  double approach_time_s = 1.0;   // minimum-jerk move from the measured state to waypoint 0
-  uint32_t republish_rows = 0;    // publish the next chunk when this many rows remain; 0 = H/2
+  double approach_time_s = 1.0;  // minimum-jerk move from the measured state to waypoint 0
+  uint32_t republish_rows = 0;   // publish the next chunk when this many rows remain; 0 = H/2
 };
 
 struct PolicyConfig {
@@ -116,12 +116,12 @@ struct PolicyConfig {
 };
 
 struct TelemetryConfig {
-  double status_period_s = 1.0;   // terminal status line period
-  uint32_t delay_log = 256;       // adoption events kept in shm
+  double status_period_s = 1.0;  // terminal status line period
+  uint32_t delay_log = 256;      // adoption events kept in shm
 };
 
 struct Config {
-  std::string file;               // absolute path of the loaded file
+  std::string file;  // absolute path of the loaded file
   RobotConfig robot;
   RatesConfig rates;
   RtConfig rt;

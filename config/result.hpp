@@ -48,7 +48,9 @@ class [[nodiscard]] Result<void> {
   bool failed_ = false;
 };
 
-inline Error makeError(std::string msg) { return Error{std::move(msg)}; }
+inline Error makeError(std::string msg) {
+  return Error{std::move(msg)};
+}
 
 // "what: strerror(errno)" for a failed system call; reads errno at the call.
 inline Error errnoError(const std::string& what) {

@@ -136,7 +136,8 @@ template <typename T>
 static std::vector<T> asVector(const YamlNode& n) {
   if (!n.raw().IsSequence()) n.fail("expected a list");
   std::vector<T> out;
-  for (const YamlNode& e : n.elements()) out.push_back(e.as<T>());
+  for (const YamlNode& e : n.elements())
+    out.push_back(e.as<T>());
   return out;
 }
 template <>
@@ -163,7 +164,7 @@ T YamlNode::getOr(const std::string& key, const T& fallback) {
   return c.as<T>();
 }
 
-#define DRIFT_YAML_INSTANTIATE(T)                    \
+#define DRIFT_YAML_INSTANTIATE(T)                  \
   template T YamlNode::get<T>(const std::string&); \
   template T YamlNode::getOr<T>(const std::string&, const T&);
 DRIFT_YAML_INSTANTIATE(std::string)
@@ -191,7 +192,8 @@ std::vector<YamlNode> YamlNode::elements() const {
 std::vector<std::string> YamlNode::keys() const {
   if (!node_.IsMap()) fail("expected a map");
   std::vector<std::string> out;
-  for (const auto& kv : node_) out.push_back(kv.first.as<std::string>());
+  for (const auto& kv : node_)
+    out.push_back(kv.first.as<std::string>());
   return out;
 }
 
@@ -202,7 +204,8 @@ std::string YamlNode::getEnum(const std::string& key, const std::vector<std::str
     if (v == ch) return v;
   }
   std::string list;
-  for (const auto& ch : choices) list += (list.empty() ? "" : ", ") + ch;
+  for (const auto& ch : choices)
+    list += (list.empty() ? "" : ", ") + ch;
   c.fail("'" + v + "' is not one of: " + list);
 }
 

@@ -1,4 +1,12 @@
-# drift::rt (being written: shm segment, chunk queue, state board, executor)
-add_library(drift_rt INTERFACE)
+# drift::rt — shm segment, chunk queue, state board, executor, RT loop. Knows no transport and
+# no model: it drives the abstract RobotHal (hal/robot_hal.hpp).
+add_library(drift_rt
+  shm_segment.cpp
+  chunk_queue.cpp
+  safety_filter.cpp
+  executor.cpp
+  rt_loop.cpp
+  telemetry.cpp)
 add_library(drift::rt ALIAS drift_rt)
-target_link_libraries(drift_rt INTERFACE drift::hal_api)
+target_link_libraries(drift_rt PUBLIC drift::hal_api drift::config Threads::Threads rt)
+drift_target_defaults(drift_rt)

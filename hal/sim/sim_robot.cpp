@@ -1,5 +1,7 @@
 #include "hal/sim/sim_robot.hpp"
 
+#include "hal/sim/joint_dynamics.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <ctime>
@@ -83,7 +85,8 @@ HalStatus SimRobot::write(const Command& cmd) noexcept {
   applied_ = latency_ring_[ticks_ % sz];
   ++ticks_;
   const double h = dt_ / sim_.substeps;
-  for (uint32_t s = 0; s < sim_.substeps; ++s) integrate(h);
+  for (uint32_t s = 0; s < sim_.substeps; ++s)
+    integrate(h);
   return HalStatus::kOk;
 }
 
@@ -95,8 +98,8 @@ void SimRobot::integrate(double h) noexcept {
     double tau = 0.0;
     switch (applied_.mode) {
       case CommandMode::kPosition:
-        tau = applied_.kp[i] * (applied_.position[i] - q) + applied_.kd[i] * (applied_.velocity[i] - qd) +
-              applied_.effort[i];
+        tau = applied_.kp[i] * (applied_.position[i] - q) +
+              applied_.kd[i] * (applied_.velocity[i] - qd) + applied_.effort[i];
         break;
       case CommandMode::kDamp:
         tau = -applied_.kd[i] * qd;
@@ -105,22 +108,11 @@ void SimRobot::integrate(double h) noexcept {
         tau = 0.0;
         break;
     }
-    tau = std::clamp(tau, -j.effort_max, j.effort_max);
-    double friction = sim_.damping * qd;
-    if (sim_.coulomb_friction > 0.0 && qd != 0.0) friction += std::copysign(sim_.coulomb_friction, qd);
-    const double qdd = (tau - friction) / sim_.inertia;
-    double nqd = qd + h * qdd;
-    double nq = q + h * nqd;
-    if (nq < j.position_min) {
-      nq = j.position_min;
-      nqd = std::max(0.0, nqd);
-    } else if (nq > j.position_max) {
-      nq = j.position_max;
-      nqd = std::min(0.0, nqd);
-    }
-    truth_.position[i] = nq;
-    truth_.velocity[i] = nqd;
-    truth_.effort[i] = tau;
+    JointTruth st{q, qd, 0.0};
+    stepJoint(j, sim_, tau, h, st);
+    truth_.position[i] = st.position;
+    truth_.velocity[i] = st.velocity;
+    truth_.effort[i] = st.effort;
   }
 }
 

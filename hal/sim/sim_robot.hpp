@@ -27,7 +27,7 @@ class SimRobot final : public RobotHal {
   Result<void> activate() override;
   Result<void> deactivate() override;
 
-  HalStatus read(RobotState& state) noexcept override;   // RT-safe
+  HalStatus read(RobotState& state) noexcept override;    // RT-safe
   HalStatus write(const Command& cmd) noexcept override;  // RT-safe
 
   // Inspection for tests and the evaluation tool (executor stopped, or same thread).

@@ -1,0 +1,138 @@
+#pragma once
+// The lock-free chunk queue: one writer (inference worker, trajectory source or an external
+// process) publishes action chunks into the shm segment; the executor (hard RT) adopts them.
+//
+// Mechanism (proof sketch in docs/queue.md):
+//  * capacity >= 4 slots. The writer fills a slot that is neither the newest published one
+//    (`latest`) nor one of the two slots the reader has announced in `hazard[0..1]`, then
+//    releases the slot's even generation and seq_cst-stores `latest = seq<<8 | slot`.
+//  * The reader seq_cst-loads `latest`, announces the slot in hazard[1], and re-loads `latest`;
+//    only if it is unchanged does it look at the slot (hazard-pointer rule: any later free-slot
+//    choice of the writer sees the hazard; any earlier one had already been published).
+//    Adopting moves the slot into hazard[0]. The reader never copies a whole chunk.
+//  * A writer killed mid-write leaves an odd generation in a slot that `latest` never names, so
+//    a partial chunk is never executed. The reader also re-checks the generation after each row
+//    copy, so even a writer that breaks the protocol cannot make it execute a torn row.
+
+#include <cstdint>
+#include <span>
+
+#include "config/result.hpp"
+#include "rt/shm_segment.hpp"
+
+namespace drift::rt {
+
+struct ChunkMeta {
+  int64_t start_step = 0;    // absolute step of row 0
+  int64_t obs_step = 0;      // step of the observation it was computed from
+  uint32_t prefix_len = 0;   // L committed rows (copied bit-identically from the queue)
+  uint32_t exec_offset = 0;  // d_est it was conditioned on
+  uint64_t epoch = 0;        // epoch of the snapshot; 0 = the current epoch at publish
+  uint32_t source = 0;       // informational tag
+};
+
+struct PublishResult {
+  RejectReason reason = RejectReason::kNone;  // kNone = published
+  uint64_t seq = 0;
+  uint32_t slot = kNoSlot;
+  bool ok() const { return reason == RejectReason::kNone; }
+};
+
+// Thread contract: one thread of one process at a time (enforced by the writer lease).
+// Non-RT: may take microseconds (validation is O(rows * dims)).
+class ChunkWriter {
+ public:
+  // Takes the writer lease. Fails if a live process holds it. A lease left by a dead process
+  // is taken over.
+  static Result<ChunkWriter> attach(ShmSegment& seg);
+  ChunkWriter(ChunkWriter&& o) noexcept;
+  ChunkWriter& operator=(ChunkWriter&&) = delete;
+  ChunkWriter(const ChunkWriter&) = delete;
+  ChunkWriter& operator=(const ChunkWriter&) = delete;
+  ~ChunkWriter();
+
+  // rows: rows * dims float32 values, row-major, physical units. mask: dims bytes (1 = the
+  // coordinate is valid/executed), or empty for all valid. Validates, then publishes.
+  PublishResult publish(const ChunkMeta& meta, std::span<const float> rows, uint32_t n_rows,
+                        std::span<const uint8_t> mask);
+
+  uint64_t currentEpoch() const;
+  int64_t currentStep() const;
+  void heartbeat();
+  const ShmSegment& segment() const { return *seg_; }
+
+ private:
+  explicit ChunkWriter(ShmSegment& seg) : seg_(&seg) {}
+  uint32_t pickFreeSlot() const;
+  RejectReason validate(const ChunkMeta& m, std::span<const float> rows, uint32_t n_rows,
+                        std::span<const uint8_t> mask, uint64_t epoch) const;
+
+  ShmSegment* seg_;
+  uint32_t pid_ = 0;
+  mutable uint32_t next_slot_ = 0;
+};
+
+// A chunk as the executor holds it: points into its shm slot (protected by hazard[0]).
+struct ChunkView {
+  uint32_t slot = kNoSlot;
+  uint64_t seq = 0;
+  uint64_t generation = 0;
+  uint64_t epoch = 0;
+  int64_t start_step = 0;
+  int64_t obs_step = 0;
+  uint32_t rows = 0;
+  uint32_t prefix_len = 0;
+  uint32_t exec_offset = 0;
+  const float* data = nullptr;
+  const uint8_t* mask = nullptr;
+  bool valid() const { return slot != kNoSlot; }
+  bool covers(int64_t k) const { return valid() && k >= start_step && k < start_step + rows; }
+};
+
+struct PollResult {
+  enum class Event : uint8_t { kNone, kAdopted, kRejected, kPending };
+  Event event = Event::kNone;
+  RejectReason reason = RejectReason::kNone;
+  bool late = false;
+  int64_t delay = 0;  // k - obs_step of an adopted chunk
+  uint64_t seq = 0;
+  uint64_t superseded_seq = 0;  // a validated candidate replaced before it could start
+};
+
+enum class RowStatus : uint8_t { kOk, kOutOfRange, kTorn, kNonFinite };
+
+// Thread contract: the executor thread only. Every member function is RT-safe: bounded steps,
+// no locks, no syscalls, no allocation.
+class ChunkReader {
+ public:
+  ChunkReader(ShmSegment& seg, config::LateChunkPolicy late_policy);
+
+  // RT-safe. Looks for a newer chunk and adopts it if it covers step k (see the adoption
+  // rule in docs/queue.md). Drops the held chunk if the epoch moved on.
+  PollResult pollFromRT(int64_t k, uint64_t epoch) noexcept;
+  // RT-safe. Copies the D coordinates of the row for absolute step `step` into out[0..D).
+  RowStatus readRowFromRT(int64_t step, float* out) const noexcept;
+  // RT-safe. Forgets the held chunk (after a bad row, a reset or a fault).
+  void dropFromRT() noexcept;
+
+  const ChunkView& current() const { return current_; }
+  uint32_t dims() const { return dims_; }
+
+ private:
+  PollResult reject(uint64_t latest, RejectReason why) noexcept;
+  void setCandidateHazard(uint32_t slot) noexcept;
+
+  SegmentHeader* hdr_;
+  ShmSegment* seg_;
+  uint32_t dims_;
+  uint32_t horizon_;
+  uint32_t capacity_;
+  config::LateChunkPolicy late_policy_;
+  ChunkView current_{};
+  ChunkView candidate_{};     // validated, waiting for its start step (or rejected as late)
+  uint64_t seen_latest_ = 0;  // last `latest` value fully handled
+  bool pending_ = false;
+  uint64_t late_reported_seq_ = 0;
+};
+
+}  // namespace drift::rt

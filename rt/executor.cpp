@@ -1,0 +1,353 @@
+#include "rt/executor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+
+#include "rt/interpolation.hpp"
+
+namespace drift::rt {
+
+namespace {
+
+// Single-writer counter: a plain load + store is enough (observers only read) and avoids a
+// locked read-modify-write on the RT path.
+inline void bump(std::atomic<uint64_t>& c, uint64_t by = 1) noexcept {
+  c.store(c.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
+}
+
+void countReason(TelemetryBlock* t, RejectReason r) noexcept {
+  const auto i = static_cast<uint32_t>(r);
+  if (i < kRejectReasons) bump(t->rejected[i]);
+}
+
+}  // namespace
+
+Executor::Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& seg)
+    : cfg_(cfg),
+      hal_(hal),
+      seg_(seg),
+      tel_(seg.telemetry()),
+      reader_(seg, cfg.executor.late_chunk),
+      board_(seg.state()),
+      filter_(cfg.robot, 1.0 / cfg.rates.motorHz()),
+      n_(static_cast<uint32_t>(cfg.robot.joints.size())),
+      r_(cfg.rates.ticks_per_step),
+      dt_(1.0 / cfg.rates.motorHz()),
+      step_hz_(cfg.rates.action_hz),
+      hal_damp_(hal.capabilities().damp) {
+  cmd_.joints = n_;
+  for (uint32_t i = 0; i < n_; ++i) {
+    cmd_.kp[i] = cfg.robot.joints[i].kp;
+    cmd_.kd[i] = cfg.robot.joints[i].kd;
+  }
+  tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kInactive), std::memory_order_relaxed);
+}
+
+Result<void> Executor::activate() {
+  if (seg_.dims() != n_ || n_ > kMaxJoints) {
+    return makeError("executor: queue dims (" + std::to_string(seg_.dims()) +
+                     ") must equal the joint count (" + std::to_string(n_) + ")");
+  }
+  const hal::HalStatus st = hal_.read(state_);
+  if (st != hal::HalStatus::kOk) {
+    return makeError(std::string("executor: HAL '") + hal_.name() +
+                     "' gave no initial state (status " + hal::toString(st) + ")");
+  }
+  if (state_.joints != n_) {
+    return makeError("executor: HAL reports " + std::to_string(state_.joints) +
+                     " joints, config has " + std::to_string(n_));
+  }
+  for (uint32_t i = 0; i < n_; ++i) {
+    if (!std::isfinite(state_.position[i])) {
+      return makeError("executor: initial position of joint '" + cfg_.robot.joints[i].name +
+                       "' is not finite");
+    }
+  }
+  filter_.reset(state_.position.data());
+  hold();
+  mode_ = Mode::kWaiting;
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  tel_->start_ns.store(ts.tv_sec * 1'000'000'000LL + ts.tv_nsec, std::memory_order_relaxed);
+  tel_->motor_hz.store(cfg_.rates.motorHz(), std::memory_order_relaxed);
+  tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kActive), std::memory_order_relaxed);
+  board_.writeFromRT(state_, cmd_.position.data(), 0, 0);
+  return {};
+}
+
+void Executor::requestEstop() noexcept {
+  // acq_rel: writers that acquire the new epoch see every request made before it.
+  seg_.header()->epoch.fetch_add(1, std::memory_order_acq_rel);
+  estop_req_.store(true, std::memory_order_release);
+}
+
+void Executor::requestReset() noexcept {
+  seg_.header()->epoch.fetch_add(1, std::memory_order_acq_rel);
+  reset_req_.store(true, std::memory_order_release);
+}
+
+Lifecycle Executor::lifecycle() const noexcept {
+  return static_cast<Lifecycle>(tel_->lifecycle.load(std::memory_order_relaxed));
+}
+
+FaultCode Executor::fault() const noexcept {
+  return static_cast<FaultCode>(tel_->fault_code.load(std::memory_order_relaxed));
+}
+
+void Executor::enterStop(Mode m) noexcept {
+  mode_ = m;
+  decel_t_ = 0.0;
+  const auto& v = filter_.lastVelocity();
+  std::copy(v.begin(), v.end(), decel_v0_.begin());
+  reader_.dropFromRT();
+  tel_->current_seq.store(0, std::memory_order_relaxed);
+}
+
+void Executor::latchFault(FaultCode code) noexcept {
+  if (mode_ == Mode::kFault) return;  // the first cause stays the reported one
+  enterStop(Mode::kFault);
+  bump(tel_->faults);
+  tel_->fault_code.store(static_cast<uint32_t>(code), std::memory_order_relaxed);
+  tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kFault), std::memory_order_relaxed);
+}
+
+void Executor::handleRequests() noexcept {
+  if (estop_req_.exchange(false, std::memory_order_acq_rel)) latchFault(FaultCode::kEstop);
+  if (reset_req_.exchange(false, std::memory_order_acq_rel) && mode_ == Mode::kFault &&
+      !safe_stop_req_.load(std::memory_order_acquire)) {
+    reader_.dropFromRT();
+    filter_.reset(state_.position.data());
+    hold();
+    mode_ = Mode::kWaiting;
+    consecutive_missed_ = 0;
+    consecutive_write_errors_ = 0;
+    bump(tel_->resets);
+    tel_->fault_code.store(static_cast<uint32_t>(FaultCode::kNone), std::memory_order_relaxed);
+    tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kActive), std::memory_order_relaxed);
+  }
+  if (safe_stop_req_.load(std::memory_order_acquire) && mode_ != Mode::kStopping &&
+      mode_ != Mode::kFault) {
+    enterStop(Mode::kStopping);
+  }
+}
+
+void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
+  const PollResult p = reader_.pollFromRT(k, epoch);
+  if (p.superseded_seq != 0) countReason(tel_, RejectReason::kSuperseded);
+  if (p.event == PollResult::Event::kRejected) {
+    countReason(tel_, p.reason);
+    if (p.reason == RejectReason::kLate) bump(tel_->late_rejected);
+    return;
+  }
+  if (p.event != PollResult::Event::kAdopted) return;
+  const ChunkView& c = reader_.current();
+  bump(tel_->adopted);
+  if (p.late) bump(tel_->late_accepted);
+  tel_->last_delay.store(p.delay, std::memory_order_relaxed);
+  const uint64_t idx = tel_->adoption_count.load(std::memory_order_relaxed) + 1;
+  AdoptionRecord& rec = tel_->adoptions[(idx - 1) % kAdoptionLog];
+  // index 0 marks the record as being rewritten; readers re-check it after copying.
+  rec.index.store(0, std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_release);
+  rec.seq.store(c.seq, std::memory_order_relaxed);
+  rec.step.store(k, std::memory_order_relaxed);
+  rec.obs_step.store(c.obs_step, std::memory_order_relaxed);
+  rec.start_step.store(c.start_step, std::memory_order_relaxed);
+  rec.delay.store(p.delay, std::memory_order_relaxed);
+  rec.late.store(p.late ? 1U : 0U, std::memory_order_relaxed);
+  rec.prefix_len.store(c.prefix_len, std::memory_order_relaxed);
+  // release: the record's fields happen-before a reader that acquires its index / the count.
+  rec.index.store(idx, std::memory_order_release);
+  tel_->adoption_count.store(idx, std::memory_order_release);
+}
+
+bool Executor::trackRow(int64_t k, double u) noexcept {
+  const ChunkView& c = reader_.current();
+  if (!c.covers(k)) return false;
+  const uint32_t d = reader_.dims();
+  float* rm1 = rows_.data();
+  float* r0 = rows_.data() + d;
+  float* r1 = rows_.data() + 2 * d;
+  float* r2 = rows_.data() + 3 * d;
+  const auto mode = cfg_.executor.interpolation;
+  bool bad = false;
+  auto fetch = [&](int64_t step, float* out) -> const float* {
+    const RowStatus s = reader_.readRowFromRT(step, out);
+    if (s == RowStatus::kOk) return out;
+    if (s == RowStatus::kTorn) {
+      countReason(tel_, RejectReason::kTorn);
+      bad = true;
+    } else if (s == RowStatus::kNonFinite) {
+      countReason(tel_, RejectReason::kNonFinite);
+      bad = true;
+    }
+    return nullptr;
+  };
+  const float* p0 = fetch(k, r0);
+  const float* p1 = (!bad && mode != config::Interpolation::kHold) ? fetch(k + 1, r1) : nullptr;
+  const float* pm1 = (!bad && mode == config::Interpolation::kCubic) ? fetch(k - 1, rm1) : nullptr;
+  const float* p2 = (!bad && mode == config::Interpolation::kCubic) ? fetch(k + 2, r2) : nullptr;
+  if (bad || p0 == nullptr) {
+    // A chunk with a torn or non-finite row is dropped whole: nothing of it reaches a motor.
+    reader_.dropFromRT();
+    tel_->current_seq.store(0, std::memory_order_relaxed);
+    return false;
+  }
+  interpolateRow(mode, pm1, p0, p1, p2, u, step_hz_, n_, pos_.data(), vel_.data());
+  const auto& last = filter_.lastPosition();
+  cmd_.mode = hal::CommandMode::kPosition;
+  for (uint32_t j = 0; j < n_; ++j) {
+    const bool valid = c.mask[j] != 0;
+    cmd_.position[j] = valid ? pos_[j] : last[j];
+    cmd_.velocity[j] = valid ? vel_[j] : 0.0;
+    cmd_.effort[j] = 0.0;
+    cmd_.kp[j] = cfg_.robot.joints[j].kp;
+    cmd_.kd[j] = cfg_.robot.joints[j].kd;
+  }
+  tel_->current_seq.store(c.seq, std::memory_order_relaxed);
+  return true;
+}
+
+void Executor::hold() noexcept {
+  const auto& last = filter_.lastPosition();
+  cmd_.mode = hal::CommandMode::kPosition;
+  for (uint32_t j = 0; j < n_; ++j) {
+    cmd_.position[j] = last[j];
+    cmd_.velocity[j] = 0.0;
+    cmd_.effort[j] = 0.0;
+    cmd_.kp[j] = cfg_.robot.joints[j].kp;
+    cmd_.kd[j] = cfg_.robot.joints[j].kd;
+  }
+}
+
+void Executor::decelerate(bool damp) noexcept {
+  decel_t_ += dt_;
+  const double scale = std::max(0.0, 1.0 - decel_t_ / cfg_.executor.decelerate_time_s);
+  if (damp) {
+    cmd_.mode = hal::CommandMode::kDamp;
+    for (uint32_t j = 0; j < n_; ++j) {
+      cmd_.position[j] = state_.position[j];
+      cmd_.velocity[j] = 0.0;
+      cmd_.effort[j] = 0.0;
+      cmd_.kp[j] = 0.0;
+      cmd_.kd[j] = cfg_.executor.damp_kd;
+    }
+  } else {
+    const auto& last = filter_.lastPosition();
+    cmd_.mode = hal::CommandMode::kPosition;
+    for (uint32_t j = 0; j < n_; ++j) {
+      const double v = decel_v0_[j] * scale;
+      cmd_.position[j] = last[j] + v * dt_;
+      cmd_.velocity[j] = v;
+      cmd_.effort[j] = 0.0;
+      cmd_.kp[j] = cfg_.robot.joints[j].kp;
+      cmd_.kd[j] = cfg_.robot.joints[j].kd;
+    }
+  }
+  if (scale == 0.0 && safe_stop_req_.load(std::memory_order_relaxed)) {
+    safe_stopped_.store(true, std::memory_order_release);
+  }
+}
+
+void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) noexcept {
+  const auto k = static_cast<int64_t>(tick / r_);
+  const double u = static_cast<double>(tick % r_) / r_;
+
+  const int64_t late_ns = std::max<int64_t>(0, wake_ns - deadline_ns);
+  const auto bin = std::min<int64_t>(late_ns / 1000, kLatencyBins - 1);
+  bump(tel_->lateness_hist[bin]);
+  if (late_ns > tel_->max_lateness_ns.load(std::memory_order_relaxed)) {
+    tel_->max_lateness_ns.store(late_ns, std::memory_order_relaxed);
+  }
+
+  const hal::HalStatus rs = hal_.read(state_);
+  if (rs == hal::HalStatus::kFault) latchFault(FaultCode::kHalFault);
+  if (rs == hal::HalStatus::kStale) latchFault(FaultCode::kHalStale);
+  if (rs == hal::HalStatus::kError) bump(tel_->hal_read_errors);
+
+  handleRequests();
+  const uint64_t epoch = seg_.header()->epoch.load(std::memory_order_acquire);
+  tel_->current_epoch.store(epoch, std::memory_order_relaxed);
+
+  if (mode_ == Mode::kWaiting || mode_ == Mode::kTracking || mode_ == Mode::kUnderrun) {
+    pollQueue(k, epoch);
+    if (trackRow(k, u)) {
+      mode_ = Mode::kTracking;
+    } else {
+      if (mode_ == Mode::kTracking) {
+        enterStop(Mode::kUnderrun);
+        bump(tel_->underruns);
+      }
+      if (mode_ == Mode::kUnderrun) {
+        bump(tel_->underrun_ticks);
+        switch (cfg_.executor.underrun) {
+          case config::UnderrunPolicy::kHold:
+            hold();
+            break;
+          case config::UnderrunPolicy::kDecelerate:
+            decelerate(false);
+            break;
+          case config::UnderrunPolicy::kDamp:
+            decelerate(hal_damp_);
+            break;
+        }
+      } else {
+        hold();
+      }
+    }
+  } else {
+    decelerate(mode_ == Mode::kFault && cfg_.executor.fault_state == config::SafeState::kDamp &&
+               hal_damp_);
+  }
+
+  double err = 0.0;
+  const auto& last = filter_.lastPosition();
+  for (uint32_t j = 0; j < n_; ++j)
+    err = std::max(err, std::abs(state_.position[j] - last[j]));
+  if (err > tel_->max_tracking_error.load(std::memory_order_relaxed)) {
+    tel_->max_tracking_error.store(err, std::memory_order_relaxed);
+  }
+  if (cfg_.executor.max_tracking_error > 0.0 && err > cfg_.executor.max_tracking_error &&
+      mode_ == Mode::kTracking) {
+    latchFault(FaultCode::kTrackingError);
+    decelerate(false);
+  }
+
+  const FilterReport rep = filter_.applyFromRT(cmd_);
+  if (rep.clamps != 0) bump(tel_->safety_clamps, rep.clamps);
+  if (rep.nonfinite) {
+    bump(tel_->nonfinite_blocked);
+    latchFault(FaultCode::kNonFinite);
+  }
+
+  if (hal_.write(cmd_) != hal::HalStatus::kOk) {
+    bump(tel_->hal_write_errors);
+    if (++consecutive_write_errors_ >= 10) latchFault(FaultCode::kHalWrite);
+  } else {
+    consecutive_write_errors_ = 0;
+  }
+  publish(tick, k);
+}
+
+void Executor::noteTimingFromRT(uint64_t missed) noexcept {
+  if (missed == 0) {
+    consecutive_missed_ = 0;
+    return;
+  }
+  bump(tel_->overruns, missed);
+  ++consecutive_missed_;
+  if (consecutive_missed_ > tel_->max_consecutive_overruns.load(std::memory_order_relaxed)) {
+    tel_->max_consecutive_overruns.store(consecutive_missed_, std::memory_order_relaxed);
+  }
+  if (consecutive_missed_ >= cfg_.executor.overrun_limit) latchFault(FaultCode::kOverruns);
+}
+
+void Executor::publish(uint64_t tick, int64_t k) noexcept {
+  board_.writeFromRT(state_, cmd_.position.data(), tick, k);
+  bump(tel_->ticks);
+  tel_->current_step.store(k, std::memory_order_relaxed);
+  tel_->last_tick_ns.store(state_.stamp_ns, std::memory_order_relaxed);
+}
+
+}  // namespace drift::rt

@@ -1,0 +1,96 @@
+#pragma once
+// Executor: the hard-RT control period. Every tick: HAL read -> pick the row for step k (adopt a
+// newer chunk when it covers k) -> interpolate -> safety filter -> HAL write -> publish state and
+// telemetry. Faults latch a safe state until reset.
+//
+// This class is the tick logic only (deterministic, testable tick by tick with the simulated
+// robot); RtLoop (rt_loop.hpp) owns the thread, the clock and overrun handling.
+//
+// Thread contract: configure()/activate() from the owner thread before the loop runs;
+// tickFromRT()/noteTimingFromRT() from the RT thread only; request*() and the getters from any
+// thread.
+
+#include <atomic>
+#include <cstdint>
+
+#include "config/config.hpp"
+#include "hal/robot_hal.hpp"
+#include "rt/chunk_queue.hpp"
+#include "rt/safety_filter.hpp"
+#include "rt/shm_segment.hpp"
+#include "rt/state_board.hpp"
+
+namespace drift::rt {
+
+class Executor {
+ public:
+  Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& seg);
+  Executor(const Executor&) = delete;
+  Executor& operator=(const Executor&) = delete;
+
+  // Non-RT. Reads the first state from the (already active) HAL and starts holding it.
+  Result<void> activate();
+
+  // RT-safe. One control period. deadline_ns = the scheduled wake-up, wake_ns = actual.
+  void tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) noexcept;
+  // RT-safe. Called after each tick by the loop: `missed` periods were skipped (0 = on time).
+  void noteTimingFromRT(uint64_t missed) noexcept;
+
+  // Any thread. Latch the safe state (e-stop) / clear a latched fault. Both bump the epoch so
+  // that chunks planned before them are never executed.
+  void requestEstop() noexcept;
+  void requestReset() noexcept;
+  // Any thread. Decelerate to a standstill and hold (shutdown); safeStopped() once reached.
+  void requestSafeStop() noexcept { safe_stop_req_.store(true, std::memory_order_release); }
+  bool safeStopped() const noexcept { return safe_stopped_.load(std::memory_order_acquire); }
+
+  Lifecycle lifecycle() const noexcept;
+  FaultCode fault() const noexcept;
+  const hal::Command& lastCommand() const { return cmd_; }  // RT thread / loop stopped only
+
+ private:
+  enum class Mode : uint8_t { kWaiting, kTracking, kUnderrun, kFault, kStopping };
+  void latchFault(FaultCode code) noexcept;
+  void handleRequests() noexcept;
+  void pollQueue(int64_t k, uint64_t epoch) noexcept;
+  bool trackRow(int64_t k, double u) noexcept;
+  void decelerate(bool damp) noexcept;
+  void hold() noexcept;
+  void enterStop(Mode m) noexcept;
+  void publish(uint64_t tick, int64_t k) noexcept;
+
+  const config::Config& cfg_;
+  hal::RobotHal& hal_;
+  ShmSegment& seg_;
+  TelemetryBlock* tel_;
+  ChunkReader reader_;
+  StateBoard board_;
+  SafetyFilter filter_;
+  uint32_t n_;
+  uint32_t r_;
+  double dt_;
+  double step_hz_;
+  bool hal_damp_;
+
+  // RT-thread state.
+  hal::RobotState state_{};
+  hal::Command cmd_{};
+  std::array<float, kMaxJoints * 4> rows_{};  // rows k-1, k, k+1, k+2 (D <= kMaxJoints)
+  std::array<double, kMaxJoints> pos_{};
+  std::array<double, kMaxJoints> vel_{};
+  std::array<double, kMaxJoints> decel_v0_{};
+  Mode mode_ = Mode::kWaiting;
+  double decel_t_ = 0.0;
+  bool damp_now_ = false;
+  uint64_t consecutive_missed_ = 0;
+  uint32_t consecutive_write_errors_ = 0;
+
+  // Requests from other threads: exchange()d (acq_rel) by the RT thread once per tick.
+  std::atomic<bool> estop_req_{false};
+  std::atomic<bool> reset_req_{false};
+  std::atomic<bool> safe_stop_req_{false};
+  // Set (release) by the RT thread once a safe stop reached a standstill.
+  std::atomic<bool> safe_stopped_{false};
+};
+
+}  // namespace drift::rt

@@ -1,0 +1,83 @@
+#pragma once
+// RtLoop: the executor's thread. SCHED_FIFO at the configured priority, CPU affinity, a
+// prefaulted stack, and clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) on absolute deadlines.
+// A missed deadline is counted and the loop skips to the next future period (no burst of
+// catch-up ticks); the executor latches a fault after rt.overrun_limit consecutive misses.
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "config/config.hpp"
+#include "config/result.hpp"
+#include "rt/executor.hpp"
+
+namespace drift::rt {
+
+// What this machine offers for RT (reported in one block at start, see describe()).
+struct RtEnvironment {
+  bool preempt_rt = false;
+  std::string kernel;
+  int64_t rtprio_soft = 0;   // RLIMIT_RTPRIO
+  int64_t memlock_soft = 0;  // RLIMIT_MEMLOCK bytes, -1 = unlimited
+  bool root = false;
+  std::string isolated_cpus;  // /sys/devices/system/cpu/isolated
+  std::string governor;       // cpu0 scaling governor, if readable
+  int online_cpus = 0;
+  std::string describe() const;
+};
+RtEnvironment probeRtEnvironment();
+
+// Locks current and future pages (process-wide). Returns an error naming what is missing.
+Result<void> lockMemory();
+
+struct RtLoopReport {
+  bool fifo = false;      // SCHED_FIFO was granted
+  bool affinity = false;  // pinned as configured (or no pinning asked)
+  bool memory_locked = false;
+  std::vector<std::string> warnings;
+};
+
+class RtLoop {
+ public:
+  RtLoop(Executor& exec, const config::RtConfig& rt, const config::RatesConfig& rates);
+  ~RtLoop();
+  RtLoop(const RtLoop&) = delete;
+  RtLoop& operator=(const RtLoop&) = delete;
+
+  // Starts the thread and waits until it has applied its RT settings. With rt.enforce, a
+  // missing capability is an error (the thread is not left running).
+  Result<RtLoopReport> start(bool memory_locked);
+  // Asks the executor for a safe stop, waits until it holds still (or `timeout_s`), then ends
+  // the thread. Returns true if the safe state was reached before the timeout.
+  bool stop(double timeout_s);
+  // Ends the thread at once (tests; the executor keeps its last command).
+  void abort();
+  bool running() const { return running_.load(std::memory_order_acquire); }
+  // Tests only: freezes the loop (no ticks) to simulate a hung executor.
+  void setHangForTest(bool h) { hang_.store(h, std::memory_order_relaxed); }
+
+ private:
+  void run();
+
+  Executor& exec_;
+  config::RtConfig rt_;
+  int64_t period_ns_;
+  std::thread thread_;
+  // stop_: release-stored by stop()/abort(), acquire-loaded by the loop once per tick.
+  std::atomic<bool> stop_{false};
+  // running_: release by the loop after setup, acquire by start()/running().
+  std::atomic<bool> running_{false};
+  // hang_: relaxed flag for the hung-executor test.
+  std::atomic<bool> hang_{false};
+  // setup_done_: release by the loop when setup_ is written; acquire by start().
+  std::atomic<bool> setup_done_{false};
+  RtLoopReport setup_;
+  std::string setup_error_;
+};
+
+int64_t monotonicNs() noexcept;
+
+}  // namespace drift::rt

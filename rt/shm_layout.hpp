@@ -1,0 +1,248 @@
+#pragma once
+// Byte layout of the driftd shared-memory segment (one segment per instance).
+//
+// Documented byte by byte in docs/queue.md so that a process in another language can be a
+// chunk writer or an observer. Every struct here is standard-layout, fixed-size and
+// static_asserted; every atomic is lock-free (so it works across processes).
+//
+//   offset 0                SegmentHeader     (immutable geometry + control atomics)
+//   header.state_offset     StateBlock        (seqlock'd latest robot state, RT writes)
+//   header.telemetry_offset TelemetryBlock    (counters + histograms, RT writes)
+//   header.slots_offset     capacity x slot   (SlotHeader, rows float32[H*D], mask u8[D])
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+
+#include "config/config.hpp"
+
+namespace drift::rt {
+
+inline constexpr uint64_t kSegmentMagic = 0x3154524654464944ULL;  // "DIFTRFT1" little-endian
+inline constexpr uint32_t kLayoutVersion = 1;
+inline constexpr size_t kCacheLine = 64;
+inline constexpr uint32_t kNoSlot = 0xFFFFFFFFU;
+inline constexpr uint32_t kMaxJoints = config::kMaxJoints;
+inline constexpr uint32_t kLatencyBins = 1024;  // 1 us bins; the last bin counts >= 1023 us
+inline constexpr uint32_t kAdoptionLog = 256;   // ring of the last adoption events
+inline constexpr uint32_t kRejectReasons = 16;
+
+// Why a chunk was refused, at publish (writer side) or at adoption (executor side).
+enum class RejectReason : uint32_t {
+  kNone = 0,
+  kNonFinite = 1,    // a NaN/Inf value in the rows
+  kBadDims = 2,      // dims != D of the segment
+  kTooManyRows = 3,  // rows > H
+  kEmpty = 4,        // rows == 0
+  kInPast = 5,       // start_step + rows <= current step: nothing of it can still execute
+  kStaleEpoch = 6,   // epoch != current epoch (a reset happened since its snapshot)
+  kBadPrefix = 7,    // prefix_len > rows, or exec_offset > prefix_len
+  kNoLease = 8,      // the publisher does not hold the writer lease
+  kTorn = 9,         // slot generation changed under the reader (protocol violation)
+  kBadSlot = 10,     // `latest` names a slot that does not exist
+  kLate = 11,        // adopted after its committed prefix (late_chunk: reject)
+  kSuperseded = 12,  // a newer chunk was published before this one could be adopted
+  kBadMask = 13,     // mask bytes other than 0/1
+};
+const char* toString(RejectReason r);
+
+enum class Lifecycle : uint32_t { kUnconfigured = 0, kInactive = 1, kActive = 2, kFault = 3 };
+const char* toString(Lifecycle s);
+
+enum class FaultCode : uint32_t {
+  kNone = 0,
+  kEstop = 1,          // driftctl estop / requestEstop()
+  kOverruns = 2,       // rt.overrun_limit consecutive deadline misses
+  kHalFault = 3,       // the HAL reported kFault
+  kHalStale = 4,       // the HAL's state went stale (peer/motors silent)
+  kNonFinite = 5,      // a non-finite value reached the safety filter
+  kTrackingError = 6,  // |q - q_cmd| > executor.max_tracking_error
+  kHalWrite = 7,       // the HAL refused commands repeatedly
+};
+const char* toString(FaultCode f);
+
+enum class MailboxCommand : uint32_t { kNone = 0, kEstop = 1, kReset = 2 };
+
+struct alignas(kCacheLine) SegmentHeader {
+  // --- geometry, written once by the creator before `ready` is released ---
+  uint64_t magic;
+  uint32_t layout_version;
+  uint32_t header_bytes;
+  uint32_t horizon;   // H
+  uint32_t dims;      // D
+  uint32_t capacity;  // chunk slots
+  uint32_t joints;
+  uint64_t layout_hash;
+  uint64_t total_bytes;
+  uint64_t state_offset;
+  uint64_t telemetry_offset;
+  uint64_t slots_offset;
+  uint64_t slot_stride;
+  uint64_t slot_rows_offset;  // from slot start
+  uint64_t slot_mask_offset;  // from slot start
+  double action_hz;
+  uint32_t ticks_per_step;
+  uint32_t owner_pid;  // driftd that created the segment
+  // release by the creator after every field above is written; acquire by openers.
+  std::atomic<uint32_t> ready;
+  uint32_t reserved0;
+
+  // --- control, written by driftd's non-RT supervisor ---
+  // epoch: bumped on reset/e-stop; release-stored by the supervisor, acquire-loaded by the
+  // executor (adoption) and by writers (stamped into chunks they publish).
+  alignas(kCacheLine) std::atomic<uint64_t> epoch;
+  // daemon_heartbeat: relaxed counter bumped by driftd once per status period (liveness only).
+  std::atomic<uint64_t> daemon_heartbeat;
+
+  // --- writer lease (single writer at a time) ---
+  // writer_pid: CAS'd (acq_rel) by a writer taking the lease; 0 = free.
+  alignas(kCacheLine) std::atomic<uint32_t> writer_pid;
+  uint32_t reserved1;
+  // writer_heartbeat: relaxed counter bumped by the writer on every publish/heartbeat.
+  std::atomic<uint64_t> writer_heartbeat;
+  // writer_seq: last chunk seq handed out; fetch_add (relaxed) by the lease holder only,
+  // kept in shm so that seq stays monotonic across writer restarts.
+  std::atomic<uint64_t> writer_seq;
+  // lease_count: relaxed count of lease acquisitions (observers see writer restarts).
+  std::atomic<uint64_t> lease_count;
+
+  // --- publication ---
+  // latest = (seq << 8) | slot, 0 = nothing published yet. seq_cst store by the writer after
+  // the slot's generation is released; seq_cst load by the reader (pairs with the hazards).
+  alignas(kCacheLine) std::atomic<uint64_t> latest;
+
+  // --- reader hazards (the executor's slots the writer must not overwrite) ---
+  // hazard[0] = slot being executed, hazard[1] = candidate being inspected. seq_cst stores by
+  // the executor; seq_cst loads by the writer when it picks a free slot (hazard-pointer rule).
+  alignas(kCacheLine) std::atomic<uint32_t> hazard[2];
+
+  // --- command mailbox (driftctl estop/reset), validated by the daemon ---
+  // mailbox_cmd holds a MailboxCommand; a requester writes cmd then bumps mailbox_seq
+  // (release); the daemon acquire-loads mailbox_seq, handles cmd, then stores mailbox_ack.
+  alignas(kCacheLine) std::atomic<uint32_t> mailbox_cmd;
+  uint32_t reserved2;
+  std::atomic<uint64_t> mailbox_seq;
+  std::atomic<uint64_t> mailbox_ack;
+};
+
+struct alignas(kCacheLine) SlotHeader {
+  // generation: odd while the writer fills the slot, even when complete. Writer stores odd
+  // (relaxed) + release fence before filling, then even with release; the reader acquire-loads
+  // it at adoption and re-checks it after every row copy (seqlock check).
+  std::atomic<uint64_t> generation;
+  uint64_t seq;          // monotonic chunk number
+  uint64_t epoch;        // epoch the chunk was planned in
+  int64_t start_step;    // absolute action step of row 0
+  int64_t obs_step;      // step at which its observation was taken
+  uint32_t rows;         // valid rows, 1..H
+  uint32_t dims;         // must equal the segment's D
+  uint32_t prefix_len;   // L: committed rows copied from the previous chunk
+  uint32_t exec_offset;  // d_est the chunk was conditioned on (steps)
+  int64_t created_ns;    // CLOCK_MONOTONIC at publish
+  uint32_t source;       // writer-defined tag (strategy / source id), informational
+  uint32_t reserved;
+};
+
+// One adoption as the executor measured it (the delay estimator's input).
+struct AdoptionRecord {
+  std::atomic<uint64_t> index;  // n-th adoption (1-based); written last with release
+  std::atomic<uint64_t> seq;
+  std::atomic<int64_t> step;  // k at adoption
+  std::atomic<int64_t> obs_step;
+  std::atomic<int64_t> start_step;
+  std::atomic<int64_t> delay;  // k - obs_step, in steps (the measured delay)
+  std::atomic<uint32_t> late;  // adopted after its committed prefix
+  std::atomic<uint32_t> prefix_len;
+};
+
+// Seqlock'd latest robot state. Written by the executor (RT) only.
+struct alignas(kCacheLine) StateBlock {
+  // seq: odd while the executor writes; see state_board.hpp for the protocol.
+  std::atomic<uint64_t> seq;
+  std::atomic<uint64_t> tick;
+  std::atomic<int64_t> step;
+  std::atomic<int64_t> stamp_ns;
+  std::atomic<uint32_t> joints;
+  std::atomic<uint32_t> reserved;
+  std::atomic<double> position[kMaxJoints];
+  std::atomic<double> velocity[kMaxJoints];
+  std::atomic<double> effort[kMaxJoints];
+  std::atomic<double> command[kMaxJoints];  // commanded position after the safety filter
+};
+
+// Counters and histograms. Single writer per field (the executor, or the chunk writer for the
+// publish_* fields); relaxed stores/increments, relaxed loads by observers (monotonic
+// counters need no ordering; a snapshot may mix adjacent ticks, which telemetry tolerates).
+struct alignas(kCacheLine) TelemetryBlock {
+  std::atomic<uint64_t> ticks;
+  std::atomic<uint64_t> overruns;  // missed deadlines (periods skipped)
+  std::atomic<uint64_t> max_consecutive_overruns;
+  std::atomic<uint64_t> underruns;  // underrun episodes (no row for step k)
+  std::atomic<uint64_t> underrun_ticks;
+  std::atomic<uint64_t> adopted;
+  std::atomic<uint64_t> late_accepted;
+  std::atomic<uint64_t> late_rejected;
+  std::atomic<uint64_t> hal_read_errors;
+  std::atomic<uint64_t> hal_write_errors;
+  std::atomic<uint64_t> safety_clamps;  // joint-ticks where the safety filter changed a value
+  std::atomic<uint64_t> nonfinite_blocked;
+  std::atomic<uint64_t> faults;  // fault latches
+  std::atomic<uint64_t> resets;
+  std::atomic<uint64_t> published;   // chunks accepted by ChunkWriter::publish
+  std::atomic<uint32_t> lifecycle;   // Lifecycle
+  std::atomic<uint32_t> fault_code;  // FaultCode of the latched fault
+  std::atomic<int64_t> current_step;
+  std::atomic<uint64_t> current_seq;  // seq of the chunk being executed (0 = none)
+  std::atomic<uint64_t> current_epoch;
+  std::atomic<int64_t> last_delay;    // steps, -1 = none yet
+  std::atomic<int64_t> last_tick_ns;  // CLOCK_MONOTONIC of the last tick
+  std::atomic<int64_t> max_lateness_ns;
+  std::atomic<int64_t> start_ns;  // executor start
+  std::atomic<double> motor_hz;
+  std::atomic<double> max_tracking_error;                  // rad, max over joints and time
+  std::atomic<uint64_t> rejected[kRejectReasons];          // at adoption
+  std::atomic<uint64_t> publish_rejected[kRejectReasons];  // at publish
+  std::atomic<uint64_t> lateness_hist[kLatencyBins];       // wake-up lateness, 1 us bins
+  std::atomic<uint64_t> adoption_count;                    // == adopted, release after record
+  AdoptionRecord adoptions[kAdoptionLog];
+};
+
+static_assert(std::atomic<uint64_t>::is_always_lock_free);
+static_assert(std::atomic<int64_t>::is_always_lock_free);
+static_assert(std::atomic<uint32_t>::is_always_lock_free);
+static_assert(std::atomic<double>::is_always_lock_free);
+static_assert(sizeof(std::atomic<uint64_t>) == 8 && sizeof(std::atomic<double>) == 8);
+static_assert(sizeof(SegmentHeader) == 448, "SegmentHeader layout changed: bump kLayoutVersion");
+static_assert(sizeof(SlotHeader) == 128, "SlotHeader layout changed: bump kLayoutVersion");
+static_assert(offsetof(SegmentHeader, epoch) == 128);
+static_assert(offsetof(SegmentHeader, writer_pid) == 192);
+static_assert(offsetof(SegmentHeader, latest) == 256);
+static_assert(offsetof(SegmentHeader, hazard) == 320);
+static_assert(offsetof(SegmentHeader, mailbox_cmd) == 384);
+static_assert(offsetof(SlotHeader, start_step) == 24);
+static_assert(sizeof(AdoptionRecord) == 56);
+
+// Geometry of a segment; everything else follows from it (see computeLayout()).
+struct SegmentSpec {
+  uint32_t horizon = 40;
+  uint32_t dims = 0;
+  uint32_t capacity = 4;
+  uint32_t joints = 0;
+  double action_hz = 50.0;
+  uint32_t ticks_per_step = 20;
+};
+
+struct SegmentLayout {
+  uint64_t state_offset;
+  uint64_t telemetry_offset;
+  uint64_t slots_offset;
+  uint64_t slot_stride;
+  uint64_t slot_rows_offset;
+  uint64_t slot_mask_offset;
+  uint64_t total_bytes;
+  uint64_t hash;  // over the version, geometry and every offset/size above
+};
+
+SegmentLayout computeLayout(const SegmentSpec& spec);
+
+}  // namespace drift::rt

@@ -1,0 +1,331 @@
+#include "rt/shm_segment.hpp"
+
+#include <fcntl.h>
+#include <grp.h>
+#include <signal.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <new>
+
+namespace drift::rt {
+
+namespace {
+
+uint64_t alignUp(uint64_t v, uint64_t a) {
+  return (v + a - 1) / a * a;
+}
+
+uint64_t fnv1a(uint64_t h, uint64_t v) {
+  for (int i = 0; i < 8; ++i) {
+    h ^= (v >> (8 * i)) & 0xFFU;
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+bool processAlive(uint32_t pid) {
+  if (pid == 0) return false;
+  return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
+}
+
+void initialise(void* base, const SegmentSpec& spec, const SegmentLayout& lay) {
+  auto* h = new (base) SegmentHeader{};
+  h->magic = kSegmentMagic;
+  h->layout_version = kLayoutVersion;
+  h->header_bytes = sizeof(SegmentHeader);
+  h->horizon = spec.horizon;
+  h->dims = spec.dims;
+  h->capacity = spec.capacity;
+  h->joints = spec.joints;
+  h->layout_hash = lay.hash;
+  h->total_bytes = lay.total_bytes;
+  h->state_offset = lay.state_offset;
+  h->telemetry_offset = lay.telemetry_offset;
+  h->slots_offset = lay.slots_offset;
+  h->slot_stride = lay.slot_stride;
+  h->slot_rows_offset = lay.slot_rows_offset;
+  h->slot_mask_offset = lay.slot_mask_offset;
+  h->action_hz = spec.action_hz;
+  h->ticks_per_step = spec.ticks_per_step;
+  h->owner_pid = static_cast<uint32_t>(::getpid());
+  h->epoch.store(1, std::memory_order_relaxed);
+  h->hazard[0].store(kNoSlot, std::memory_order_relaxed);
+  h->hazard[1].store(kNoSlot, std::memory_order_relaxed);
+  char* b = static_cast<char*>(base);
+  new (b + lay.state_offset) StateBlock{};
+  auto* t = new (b + lay.telemetry_offset) TelemetryBlock{};
+  t->last_delay.store(-1, std::memory_order_relaxed);
+  for (uint32_t i = 0; i < spec.capacity; ++i) {
+    new (b + lay.slots_offset + i * lay.slot_stride) SlotHeader{};
+  }
+  // Publishes the geometry above to openers (they acquire-load `ready`).
+  h->ready.store(1, std::memory_order_release);
+}
+
+Result<void> checkSpec(const SegmentSpec& s) {
+  if (s.horizon < 1 || s.horizon > 4096) return makeError("segment horizon out of range");
+  if (s.dims < 1 || s.dims > 4096) return makeError("segment dims out of range");
+  if (s.capacity < 4 || s.capacity > 64) return makeError("segment capacity must be in [4, 64]");
+  if (s.joints > kMaxJoints) return makeError("segment joints out of range");
+  return {};
+}
+
+}  // namespace
+
+SegmentLayout computeLayout(const SegmentSpec& spec) {
+  SegmentLayout l{};
+  l.state_offset = alignUp(sizeof(SegmentHeader), kCacheLine);
+  l.telemetry_offset = alignUp(l.state_offset + sizeof(StateBlock), kCacheLine);
+  l.slots_offset = alignUp(l.telemetry_offset + sizeof(TelemetryBlock), 4096);
+  l.slot_rows_offset = sizeof(SlotHeader);
+  const uint64_t rows_bytes = uint64_t{spec.horizon} * spec.dims * sizeof(float);
+  l.slot_mask_offset = l.slot_rows_offset + rows_bytes;
+  l.slot_stride = alignUp(l.slot_mask_offset + spec.dims, kCacheLine);
+  l.total_bytes = alignUp(l.slots_offset + l.slot_stride * spec.capacity, 4096);
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (uint64_t v :
+       {uint64_t{kLayoutVersion}, uint64_t{spec.horizon}, uint64_t{spec.dims},
+        uint64_t{spec.capacity}, uint64_t{spec.joints}, uint64_t{kMaxJoints},
+        uint64_t{kLatencyBins}, uint64_t{kAdoptionLog}, uint64_t{sizeof(SegmentHeader)},
+        uint64_t{sizeof(SlotHeader)}, uint64_t{sizeof(StateBlock)},
+        uint64_t{sizeof(TelemetryBlock)}, l.state_offset, l.telemetry_offset, l.slots_offset,
+        l.slot_stride, l.slot_rows_offset, l.slot_mask_offset, l.total_bytes}) {
+    h = fnv1a(h, v);
+  }
+  l.hash = h;
+  return l;
+}
+
+Result<void> validateHeader(const SegmentHeader& h, size_t mapped, const std::string& name) {
+  const std::string where = "shm segment '" + name + "': ";
+  if (h.magic != kSegmentMagic) return makeError(where + "bad magic (not a driftd segment)");
+  if (h.layout_version != kLayoutVersion) {
+    return makeError(where + "layout version " + std::to_string(h.layout_version) +
+                     ", this build speaks version " + std::to_string(kLayoutVersion));
+  }
+  if (h.header_bytes != sizeof(SegmentHeader)) return makeError(where + "header size differs");
+  SegmentSpec spec{h.horizon, h.dims, h.capacity, h.joints, h.action_hz, h.ticks_per_step};
+  if (auto r = checkSpec(spec); !r) return makeError(where + r.error());
+  const SegmentLayout l = computeLayout(spec);
+  if (h.layout_hash != l.hash || h.total_bytes != l.total_bytes ||
+      h.state_offset != l.state_offset || h.telemetry_offset != l.telemetry_offset ||
+      h.slots_offset != l.slots_offset || h.slot_stride != l.slot_stride ||
+      h.slot_rows_offset != l.slot_rows_offset || h.slot_mask_offset != l.slot_mask_offset) {
+    return makeError(where + "layout hash/offsets differ from this build's layout");
+  }
+  if (mapped < l.total_bytes) {
+    return makeError(where + "segment is " + std::to_string(mapped) + " bytes, layout needs " +
+                     std::to_string(l.total_bytes));
+  }
+  return {};
+}
+
+Result<ShmSegment> ShmSegment::create(const std::string& name, const SegmentSpec& spec,
+                                      const CreateOptions& opts) {
+  if (auto r = checkSpec(spec); !r) return makeError(r.error());
+  if ((opts.mode & 0007U) != 0) return makeError("shm mode must not give world access");
+  const SegmentLayout lay = computeLayout(spec);
+  int fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, opts.mode);
+  if (fd < 0 && errno == EEXIST) {
+    // A segment of that name exists: refuse if its driftd is alive, replace it otherwise.
+    auto old = open(name, false);
+    if (old && processAlive(old->header()->owner_pid) &&
+        old->header()->owner_pid != static_cast<uint32_t>(::getpid())) {
+      return makeError("shm segment '" + name + "' belongs to a running driftd (pid " +
+                       std::to_string(old->header()->owner_pid) + ")");
+    }
+    ::shm_unlink(name.c_str());
+    fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, opts.mode);
+  }
+  if (fd < 0) return errnoError("shm_open('" + name + "')");
+  // The umask must not widen or narrow what the config asked for.
+  if (::fchmod(fd, opts.mode) != 0) {
+    auto e = errnoError("fchmod('" + name + "')");
+    ::close(fd);
+    ::shm_unlink(name.c_str());
+    return e;
+  }
+  if (!opts.group.empty()) {
+    const group* g = ::getgrnam(opts.group.c_str());
+    if (g == nullptr || ::fchown(fd, static_cast<uid_t>(-1), g->gr_gid) != 0) {
+      auto e = g == nullptr ? makeError("shm group '" + opts.group + "' does not exist")
+                            : errnoError("fchown('" + name + "', group " + opts.group + ")");
+      ::close(fd);
+      ::shm_unlink(name.c_str());
+      return e;
+    }
+  }
+  if (::ftruncate(fd, static_cast<off_t>(lay.total_bytes)) != 0) {
+    auto e = errnoError("ftruncate('" + name + "')");
+    ::close(fd);
+    ::shm_unlink(name.c_str());
+    return e;
+  }
+  void* p = ::mmap(nullptr, lay.total_bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  ::close(fd);
+  if (p == MAP_FAILED) {
+    auto e = errnoError("mmap('" + name + "')");
+    ::shm_unlink(name.c_str());
+    return e;
+  }
+  initialise(p, spec, lay);
+  return ShmSegment(p, lay.total_bytes, name, true);
+}
+
+Result<ShmSegment> ShmSegment::open(const std::string& name, bool writable,
+                                    const SegmentSpec* expected) {
+  const int fd = ::shm_open(name.c_str(), writable ? O_RDWR : O_RDONLY, 0);
+  if (fd < 0) return errnoError("shm_open('" + name + "')");
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    auto e = errnoError("fstat('" + name + "')");
+    ::close(fd);
+    return e;
+  }
+  const auto bytes = static_cast<size_t>(st.st_size);
+  if (bytes < sizeof(SegmentHeader)) {
+    ::close(fd);
+    return makeError("shm segment '" + name + "' is too small (" + std::to_string(bytes) +
+                     " bytes) to be a driftd segment");
+  }
+  // Read-only observers map read-only: they cannot corrupt the executor's state.
+  void* p =
+      ::mmap(nullptr, bytes, writable ? PROT_READ | PROT_WRITE : PROT_READ, MAP_SHARED, fd, 0);
+  ::close(fd);
+  if (p == MAP_FAILED) return errnoError("mmap('" + name + "')");
+  ShmSegment seg(p, bytes, name, false);
+  const auto* h = seg.header();
+  if (h->ready.load(std::memory_order_acquire) != 1) {
+    return makeError("shm segment '" + name + "' is not initialised yet");
+  }
+  if (auto r = validateHeader(*h, bytes, name); !r) return makeError(r.error());
+  if (expected != nullptr && (expected->horizon != h->horizon || expected->dims != h->dims ||
+                              expected->capacity != h->capacity || expected->joints != h->joints)) {
+    return makeError("shm segment '" + name + "' has H=" + std::to_string(h->horizon) +
+                     " D=" + std::to_string(h->dims) + " capacity=" + std::to_string(h->capacity) +
+                     " joints=" + std::to_string(h->joints) + ", expected H=" +
+                     std::to_string(expected->horizon) + " D=" + std::to_string(expected->dims) +
+                     " capacity=" + std::to_string(expected->capacity) +
+                     " joints=" + std::to_string(expected->joints));
+  }
+  return seg;
+}
+
+Result<ShmSegment> ShmSegment::createAnonymous(const SegmentSpec& spec) {
+  if (auto r = checkSpec(spec); !r) return makeError(r.error());
+  const SegmentLayout lay = computeLayout(spec);
+  void* p =
+      ::mmap(nullptr, lay.total_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) return errnoError("mmap(anonymous segment)");
+  initialise(p, spec, lay);
+  return ShmSegment(p, lay.total_bytes, "<anonymous>", false);
+}
+
+ShmSegment::ShmSegment(ShmSegment&& o) noexcept
+    : base_(o.base_), size_(o.size_), name_(std::move(o.name_)), owner_(o.owner_) {
+  o.base_ = nullptr;
+  o.owner_ = false;
+}
+
+ShmSegment& ShmSegment::operator=(ShmSegment&& o) noexcept {
+  if (this != &o) {
+    release();
+    base_ = o.base_;
+    size_ = o.size_;
+    name_ = std::move(o.name_);
+    owner_ = o.owner_;
+    o.base_ = nullptr;
+    o.owner_ = false;
+  }
+  return *this;
+}
+
+ShmSegment::~ShmSegment() {
+  release();
+}
+
+void ShmSegment::release() noexcept {
+  if (base_ != nullptr) {
+    ::munmap(base_, size_);
+    base_ = nullptr;
+  }
+  if (owner_) {
+    ::shm_unlink(name_.c_str());
+    owner_ = false;
+  }
+}
+
+const char* toString(RejectReason r) {
+  switch (r) {
+    case RejectReason::kNone:
+      return "none";
+    case RejectReason::kNonFinite:
+      return "non_finite";
+    case RejectReason::kBadDims:
+      return "bad_dims";
+    case RejectReason::kTooManyRows:
+      return "too_many_rows";
+    case RejectReason::kEmpty:
+      return "empty";
+    case RejectReason::kInPast:
+      return "in_past";
+    case RejectReason::kStaleEpoch:
+      return "stale_epoch";
+    case RejectReason::kBadPrefix:
+      return "bad_prefix";
+    case RejectReason::kNoLease:
+      return "no_lease";
+    case RejectReason::kTorn:
+      return "torn";
+    case RejectReason::kBadSlot:
+      return "bad_slot";
+    case RejectReason::kLate:
+      return "late";
+    case RejectReason::kSuperseded:
+      return "superseded";
+    case RejectReason::kBadMask:
+      return "bad_mask";
+  }
+  return "unknown";
+}
+
+const char* toString(Lifecycle s) {
+  switch (s) {
+    case Lifecycle::kUnconfigured:
+      return "unconfigured";
+    case Lifecycle::kInactive:
+      return "inactive";
+    case Lifecycle::kActive:
+      return "active";
+    case Lifecycle::kFault:
+      return "fault";
+  }
+  return "unknown";
+}
+
+const char* toString(FaultCode f) {
+  switch (f) {
+    case FaultCode::kNone:
+      return "none";
+    case FaultCode::kEstop:
+      return "estop";
+    case FaultCode::kOverruns:
+      return "overruns";
+    case FaultCode::kHalFault:
+      return "hal_fault";
+    case FaultCode::kHalStale:
+      return "hal_stale";
+    case FaultCode::kNonFinite:
+      return "non_finite";
+    case FaultCode::kTrackingError:
+      return "tracking_error";
+    case FaultCode::kHalWrite:
+      return "hal_write";
+  }
+  return "unknown";
+}
+
+}  // namespace drift::rt

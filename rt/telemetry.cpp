@@ -1,0 +1,160 @@
+#include "rt/telemetry.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace drift::rt {
+
+LatencySummary summarizeHistogram(const uint64_t* bins, uint32_t n_bins, double max_us) {
+  LatencySummary s;
+  for (uint32_t i = 0; i < n_bins; ++i)
+    s.samples += bins[i];
+  s.max_us = max_us;
+  if (s.samples == 0) return s;
+  auto quantile = [&](double q) {
+    const auto target = static_cast<uint64_t>(std::ceil(q * static_cast<double>(s.samples)));
+    uint64_t cum = 0;
+    for (uint32_t i = 0; i < n_bins; ++i) {
+      cum += bins[i];
+      if (cum >= std::max<uint64_t>(target, 1))
+        return std::min<double>(i + 1.0, std::max(max_us, 1.0));
+    }
+    return static_cast<double>(n_bins);
+  };
+  s.p50_us = quantile(0.50);
+  s.p99_us = quantile(0.99);
+  s.p999_us = quantile(0.999);
+  return s;
+}
+
+std::vector<AdoptionEvent> readAdoptions(const TelemetryBlock& t, uint64_t since) {
+  std::vector<AdoptionEvent> out;
+  const uint64_t count = t.adoption_count.load(std::memory_order_acquire);
+  uint64_t first = since + 1;
+  if (count >= kAdoptionLog && first + kAdoptionLog <= count) first = count - kAdoptionLog + 1;
+  for (uint64_t idx = first; idx <= count; ++idx) {
+    const AdoptionRecord& r = t.adoptions[(idx - 1) % kAdoptionLog];
+    if (r.index.load(std::memory_order_acquire) != idx) continue;  // being rewritten
+    AdoptionEvent e;
+    e.index = idx;
+    e.seq = r.seq.load(std::memory_order_relaxed);
+    e.step = r.step.load(std::memory_order_relaxed);
+    e.obs_step = r.obs_step.load(std::memory_order_relaxed);
+    e.start_step = r.start_step.load(std::memory_order_relaxed);
+    e.delay = r.delay.load(std::memory_order_relaxed);
+    e.late = r.late.load(std::memory_order_relaxed) != 0;
+    e.prefix_len = r.prefix_len.load(std::memory_order_relaxed);
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if (r.index.load(std::memory_order_relaxed) != idx) continue;
+    out.push_back(e);
+  }
+  return out;
+}
+
+TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg) {
+  const TelemetryBlock& t = *seg.telemetry();
+  const SegmentHeader& h = *seg.header();
+  constexpr auto r = std::memory_order_relaxed;
+  TelemetrySnapshot s;
+  s.ticks = t.ticks.load(r);
+  s.overruns = t.overruns.load(r);
+  s.max_consecutive_overruns = t.max_consecutive_overruns.load(r);
+  s.underruns = t.underruns.load(r);
+  s.underrun_ticks = t.underrun_ticks.load(r);
+  s.adopted = t.adopted.load(r);
+  s.late_accepted = t.late_accepted.load(r);
+  s.late_rejected = t.late_rejected.load(r);
+  s.hal_read_errors = t.hal_read_errors.load(r);
+  s.hal_write_errors = t.hal_write_errors.load(r);
+  s.safety_clamps = t.safety_clamps.load(r);
+  s.nonfinite_blocked = t.nonfinite_blocked.load(r);
+  s.faults = t.faults.load(r);
+  s.resets = t.resets.load(r);
+  s.published = t.published.load(r);
+  s.lifecycle = static_cast<Lifecycle>(t.lifecycle.load(r));
+  s.fault = static_cast<FaultCode>(t.fault_code.load(r));
+  s.current_step = t.current_step.load(r);
+  s.current_seq = t.current_seq.load(r);
+  s.current_epoch = t.current_epoch.load(r);
+  s.last_delay = t.last_delay.load(r);
+  s.last_tick_ns = t.last_tick_ns.load(r);
+  s.start_ns = t.start_ns.load(r);
+  s.motor_hz = t.motor_hz.load(r);
+  s.max_tracking_error = t.max_tracking_error.load(r);
+  for (uint32_t i = 0; i < kRejectReasons; ++i) {
+    s.rejected[i] = t.rejected[i].load(r);
+    s.publish_rejected[i] = t.publish_rejected[i].load(r);
+  }
+  for (uint32_t i = 0; i < kLatencyBins; ++i)
+    s.lateness_hist[i] = t.lateness_hist[i].load(r);
+  s.lateness = summarizeHistogram(s.lateness_hist.data(), kLatencyBins,
+                                  static_cast<double>(t.max_lateness_ns.load(r)) / 1000.0);
+  s.writer_pid = h.writer_pid.load(r);
+  s.lease_count = h.lease_count.load(r);
+  s.writer_heartbeat = h.writer_heartbeat.load(r);
+  return s;
+}
+
+namespace {
+void reasons(std::ostringstream& os, const char* key,
+             const std::array<uint64_t, kRejectReasons>& a) {
+  os << "\"" << key << "\":{";
+  bool first = true;
+  for (uint32_t i = 1; i < kRejectReasons; ++i) {
+    const char* name = toString(static_cast<RejectReason>(i));
+    if (std::string(name) == "unknown") continue;
+    os << (first ? "" : ",") << "\"" << name << "\":" << a[i];
+    first = false;
+  }
+  os << "}";
+}
+}  // namespace
+
+std::string toJson(const TelemetrySnapshot& s, const std::vector<AdoptionEvent>& adoptions) {
+  std::ostringstream os;
+  os.precision(9);
+  os << "{";
+  os << "\"lifecycle\":\"" << toString(s.lifecycle) << "\",\"fault\":\"" << toString(s.fault)
+     << "\",";
+  os << "\"ticks\":" << s.ticks << ",\"motor_hz\":" << s.motor_hz << ",\"overruns\":" << s.overruns
+     << ",\"max_consecutive_overruns\":" << s.max_consecutive_overruns
+     << ",\"underruns\":" << s.underruns << ",\"underrun_ticks\":" << s.underrun_ticks
+     << ",\"chunks_published\":" << s.published << ",\"chunks_adopted\":" << s.adopted
+     << ",\"late_accepted\":" << s.late_accepted << ",\"late_rejected\":" << s.late_rejected
+     << ",\"hal_read_errors\":" << s.hal_read_errors
+     << ",\"hal_write_errors\":" << s.hal_write_errors << ",\"safety_clamps\":" << s.safety_clamps
+     << ",\"nonfinite_blocked\":" << s.nonfinite_blocked << ",\"faults\":" << s.faults
+     << ",\"resets\":" << s.resets << ",\"current_step\":" << s.current_step
+     << ",\"current_seq\":" << s.current_seq << ",\"epoch\":" << s.current_epoch
+     << ",\"last_delay_steps\":" << s.last_delay
+     << ",\"max_tracking_error_rad\":" << s.max_tracking_error << ",\"writer_pid\":" << s.writer_pid
+     << ",\"writer_leases\":" << s.lease_count << ",";
+  reasons(os, "rejected_at_adoption", s.rejected);
+  os << ",";
+  reasons(os, "rejected_at_publish", s.publish_rejected);
+  os << ",\"lateness_us\":{\"samples\":" << s.lateness.samples << ",\"p50\":" << s.lateness.p50_us
+     << ",\"p99\":" << s.lateness.p99_us << ",\"p999\":" << s.lateness.p999_us
+     << ",\"max\":" << s.lateness.max_us << ",\"histogram\":{";
+  bool first = true;
+  for (uint32_t i = 0; i < kLatencyBins; ++i) {
+    if (s.lateness_hist[i] == 0) continue;
+    os << (first ? "" : ",") << "\"" << i << "\":" << s.lateness_hist[i];
+    first = false;
+  }
+  os << "}},\"delays\":{";
+  // Distribution of measured adoption delays (steps) over the recent adoption log.
+  std::array<uint64_t, 64> dh{};
+  for (const auto& a : adoptions)
+    dh[static_cast<size_t>(std::clamp<int64_t>(a.delay, 0, 63))]++;
+  first = true;
+  for (size_t i = 0; i < dh.size(); ++i) {
+    if (dh[i] == 0) continue;
+    os << (first ? "" : ",") << "\"" << i << "\":" << dh[i];
+    first = false;
+  }
+  os << "}}";
+  return os.str();
+}
+
+}  // namespace drift::rt
