@@ -1,3 +1,4 @@
+add_subdirectory(head)
 # drift::policy — chunk sources that write the queue through rt's writer API.
 add_library(drift_policy
   source/trajectory_file.cpp

@@ -1,0 +1,236 @@
+// The DrifOv forward pass on preallocated buffers (see head_impl.hpp for the layout).
+#include <algorithm>
+#include <cmath>
+
+#include "policy/head/head_impl.hpp"
+
+namespace drift::policy {
+
+namespace {
+using Index = Eigen::Index;
+}  // namespace
+
+void DrifOvHead::Impl::prepare(int max_vl_tokens) {
+  const Index d = cfg.d_model, H = cfg.horizon, T = cfg.tokens();
+  const Index S = max_vl_tokens, A = cfg.max_action_dim;
+
+  // Zero action seed and t = 0 (seed eq. one_step_inference) make the action encoder's
+  // output one constant vector, identical for every position: compute it once here.
+  Vec a0 = Vec::Zero(A);
+  Vec h1 = w.action1.w * a0 + w.action1.b;
+  Vec cat(2 * d);
+  cat.head(d) = h1;
+  sinusoidalTime(0.0f, cat.tail(d));
+  Vec h2 = w.action2.w * cat + w.action2.b;
+  h2.array() = h2.array() / (1.0f + (-h2.array()).exp());  // swish
+  Vec a_enc = w.action3.w * h2 + w.action3.b;
+  base_query = w.pos_emb;
+  base_query.colwise() += a_enc;
+
+  vl_packed.setZero(cfg.vl_dim, S);
+  vl_normed.setZero(cfg.vl_dim, S);
+  mem.setZero(d, S);
+  kv.assign(static_cast<std::size_t>(cfg.n_blocks), Mat::Zero(2 * d, S));
+  state_n.setZero(cfg.max_state_dim);
+  state_h.setZero(cfg.state_hidden);
+  prefix_in.setZero(A, H);
+  mask_in.setZero(A, H);
+  prefix_h.setZero(d, H);
+  x.setZero(d, T);
+  xn.setZero(d, T);
+  qkv.setZero(3 * d, T);
+  q.setZero(d, T);
+  ctx.setZero(d, T);
+  hid.setZero(cfg.ffn_dim, T);
+  dec_h.setZero(cfg.decoder_hidden, H);
+  out_n.setZero(A, H);
+  scores.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(std::max(S, T), T));
+  cache_valid = false;
+}
+
+void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
+  // allocation-free: runs once per feature frame, not per request.
+  const auto vl_dim = static_cast<std::size_t>(cfg.vl_dim);
+  const std::size_t s = r.vl_tokens.size() / vl_dim;
+  // Pack valid tokens, image first then text, so that each block attends a contiguous
+  // column range and padding never enters the softmax.
+  Index col = 0;
+  for (int pass = 0; pass < 2; ++pass) {
+    const bool want_image = pass == 0;
+    for (std::size_t i = 0; i < s; ++i) {
+      if (r.token_valid[i] == 0 || (r.is_image[i] != 0) != want_image) continue;
+      std::copy_n(r.vl_tokens.data() + i * vl_dim, vl_dim, vl_packed.col(col).data());
+      ++col;
+    }
+    (want_image ? n_img : n_txt) = col - (want_image ? 0 : n_img);
+  }
+  const Index n = n_img + n_txt;
+  if (n > 0) {
+    auto norm = [&](int i, int c) noexcept {
+      layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_normed.leftCols(n), i, c);
+    };
+    pool->forEach(norm);
+    auto proj = [&](int i, int c) noexcept {
+      linearRows(w.vl_proj, vl_normed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c);
+    };
+    pool->forEach(proj);
+    auto kvs = [&](int i, int c) noexcept {
+      for (int b = 0; b < cfg.n_blocks; ++b) {
+        const bool image = b % 2 == 0;  // block 0 attends image tokens, block 1 text, ...
+        const Index c0 = image ? 0 : n_img;
+        const Index nb = image ? n_img : n_txt;
+        if (nb == 0) continue;
+        linearRows(w.blocks[static_cast<std::size_t>(b)].cross_kv, mem.middleCols(c0, nb),
+                   kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c);
+      }
+    };
+    pool->forEach(kvs);
+  }
+  cache_seq = r.feature_seq;
+  cache_valid = true;
+}
+
+void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
+  // allocation-free
+  const Index H = cfg.horizon;
+  const auto ad = static_cast<std::size_t>(dims.action_dim);
+  const auto L = static_cast<std::size_t>(r.prefix_len);
+  stats.state.normalizePadded(r.state, {state_n.data(), static_cast<std::size_t>(state_n.size())});
+
+  // m_{h,j} = I[h < L] nu_{h,j} (seed eq. mask); the encoder sees m * normalized prefix.
+  prefix_in.setZero();
+  mask_in.setZero();
+  for (std::size_t h = 0; h < L; ++h) {
+    for (std::size_t j = 0; j < ad; ++j) {
+      const std::size_t k = h * ad + j;
+      if (!r.prefix_mask.empty() && r.prefix_mask[k] == 0) continue;
+      const auto hi = static_cast<Index>(h), ji = static_cast<Index>(j);
+      mask_in(ji, hi) = 1.0f;
+      prefix_in(ji, hi) = stats.action.normalizeOne(j, r.prefix[k]);
+    }
+  }
+
+  auto queries = x.rightCols(H);
+  const bool cond = cfg.prefix_conditioning;
+  // Stage 1: hidden layers of the state encoder and the prefix encoder.
+  auto stage1 = [&](int i, int c) noexcept {
+    linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c);
+    if (cond) linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c);
+  };
+  pool->forEach(stage1);
+  // Stage 2: the state token and the action queries, each worker on its rows of d.
+  auto stage2 = [&](int i, int c) noexcept {
+    linearRows(w.state2, state_h, x.col(0), Activation::kNone, false, i, c);
+    const Range rr = splitRange(cfg.d_model, i, c, 16);
+    auto rows = queries.middleRows(rr.begin, rr.size());
+    if (cond) {
+      linearRows(w.prefix2, prefix_h, queries, Activation::kNone, false, i, c);
+      linearRows(w.prefix_mask, mask_in, queries, Activation::kNone, true, i, c);
+      // Two broadcasts, not one of a sum: Replicate of an expression evaluates it into a
+      // heap temporary.
+      rows.colwise() += w.overlap_emb.col(r.prefix_len).segment(rr.begin, rr.size());
+      rows.colwise() += w.offset_emb.col(r.offset).segment(rr.begin, rr.size());
+      rows += base_query.middleRows(rr.begin, rr.size());
+    } else {
+      rows = base_query.middleRows(rr.begin, rr.size());
+    }
+  };
+  pool->forEach(stage2);
+}
+
+void DrifOvHead::Impl::runBlock(int b) noexcept {
+  // allocation-free
+  const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
+  const Index d = cfg.d_model;
+  const float eps = cfg.ln_eps;
+  auto ln1 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm1, eps, xn, i, c); };
+  pool->forEach(ln1);
+  auto qkv_op = [&](int i, int c) noexcept {
+    linearRows(bw.self_qkv, xn, qkv, Activation::kNone, false, i, c);
+  };
+  pool->forEach(qkv_op);
+  auto self_attn = [&](int i, int c) noexcept {
+    attentionHeads(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
+                   scores[static_cast<std::size_t>(i)], i, c);
+  };
+  pool->forEach(self_attn);
+  auto self_out = [&](int i, int c) noexcept {
+    linearRows(bw.self_out, ctx, x, Activation::kNone, true, i, c);
+  };
+  pool->forEach(self_out);
+
+  const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
+  if (nb > 0) {
+    auto ln2 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm2, eps, xn, i, c); };
+    pool->forEach(ln2);
+    auto q_op = [&](int i, int c) noexcept {
+      linearRows(bw.cross_q, xn, q, Activation::kNone, false, i, c);
+    };
+    pool->forEach(q_op);
+    const Mat& kvb = kv[static_cast<std::size_t>(b)];
+    auto cross = [&](int i, int c) noexcept {
+      attentionHeads(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads, ctx,
+                     scores[static_cast<std::size_t>(i)], i, c);
+    };
+    pool->forEach(cross);
+    auto cross_out = [&](int i, int c) noexcept {
+      linearRows(bw.cross_out, ctx, x, Activation::kNone, true, i, c);
+    };
+    pool->forEach(cross_out);
+  } else {
+    // No memory token of this kind: attention contributes zeros, so only the output
+    // projection's bias remains (the reference does the same).
+    x.colwise() += bw.cross_out.b;
+  }
+
+  auto ln3 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm3, eps, xn, i, c); };
+  pool->forEach(ln3);
+  auto ffn1 = [&](int i, int c) noexcept {
+    linearRows(bw.ffn1, xn, hid, Activation::kGeluTanh, false, i, c);
+  };
+  pool->forEach(ffn1);
+  auto ffn2 = [&](int i, int c) noexcept {
+    linearRows(bw.ffn2, hid, x, Activation::kNone, true, i, c);
+  };
+  pool->forEach(ffn2);
+}
+
+void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexcept {
+  // allocation-free
+  const Index H = cfg.horizon;
+  auto ln = [&](int i, int c) noexcept {
+    layerNormCols(x.rightCols(H), w.final_norm, cfg.ln_eps, xn.rightCols(H), i, c);
+  };
+  pool->forEach(ln);
+  auto d1 = [&](int i, int c) noexcept {
+    linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c);
+  };
+  pool->forEach(d1);
+  auto d2 = [&](int i, int c) noexcept {
+    linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c);
+  };
+  pool->forEach(d2);
+
+  const auto ad = static_cast<std::size_t>(dims.action_dim);
+  const auto L = static_cast<std::size_t>(r.prefix_len);
+  for (std::size_t h = 0; h < static_cast<std::size_t>(H); ++h) {
+    stats.action.unnormalize({out_n.col(static_cast<Index>(h)).data(), ad},
+                             out.subspan(h * ad, ad));
+  }
+  // Hard prefix copy (seed eq. hard_prefix_copy) in physical units: a select, not
+  // m*p + (1-m)*A, so committed values are the caller's bits exactly.
+  for (std::size_t k = 0; k < L * ad; ++k) {
+    if (r.prefix_mask.empty() || r.prefix_mask[k] != 0) out[k] = r.prefix[k];
+  }
+}
+
+void DrifOvHead::Impl::forward(const HeadRequest& r, std::span<float> out) noexcept {
+  // allocation-free
+  if (!cache_valid || r.feature_seq != cache_seq) updateFeatureCache(r);
+  buildTokens(r);
+  for (int b = 0; b < cfg.n_blocks; ++b)
+    runBlock(b);
+  decode(r, out);
+}
+
+}  // namespace drift::policy

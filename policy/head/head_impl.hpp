@@ -1,0 +1,67 @@
+#pragma once
+// Internal state of DrifOvHead: weights, statistics, workers and every buffer the forward
+// pass needs, all sized at load so that predict() never allocates.
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "policy/head/drifov_head.hpp"
+#include "policy/head/head_config.hpp"
+#include "policy/head/head_weights.hpp"
+#include "policy/head/layers.hpp"
+#include "policy/head/normalizer.hpp"
+#include "policy/head/thread_pool.hpp"
+
+namespace drift::policy {
+
+struct DrifOvHead::Impl {
+  HeadConfig cfg;
+  HeadDims dims;
+  HeadWeights w;
+  NormalizationStats stats;
+  std::unique_ptr<ThreadPool> pool;
+
+  // Action-encoder output for the zero seed at t = 0 plus the positional embedding: the
+  // request-independent part of every query, computed once at load. [d, H]
+  Mat base_query;
+
+  // Feature-frame cache. Valid tokens are packed image first, then text.
+  Mat vl_packed;        // [vl_dim, S_max]
+  Mat vl_normed;        // [vl_dim, S_max]
+  Mat mem;              // [d, S_max]
+  std::vector<Mat> kv;  // per block [2d, S_max]: K rows then V rows
+  Eigen::Index n_img = 0;
+  Eigen::Index n_txt = 0;
+  bool cache_valid = false;
+  std::uint64_t cache_seq = 0;
+
+  // Per-request scratch.
+  Vec state_n;              // [max_state_dim]
+  Vec state_h;              // [state_hidden]
+  Mat prefix_in;            // [A, H]: m * normalized prefix
+  Mat mask_in;              // [A, H]: m
+  Mat prefix_h;             // [d, H]
+  Mat x;                    // [d, 1 + H]: state token, then H action queries
+  Mat xn;                   // [d, 1 + H]
+  Mat qkv;                  // [3d, 1 + H]
+  Mat q;                    // [d, 1 + H]
+  Mat ctx;                  // [d, 1 + H]
+  Mat hid;                  // [ffn, 1 + H]
+  Mat dec_h;                // [decoder_hidden, H]
+  Mat out_n;                // [A, H]
+  std::vector<Mat> scores;  // per worker [max(S_max, 1 + H), 1 + H]
+
+  // Fills base_query and sizes every buffer. Setup only.
+  void prepare(int max_vl_tokens);
+  // The forward pass after validation. Allocation-free.
+  void forward(const HeadRequest& r, std::span<float> out) noexcept;
+
+ private:
+  void updateFeatureCache(const HeadRequest& r) noexcept;
+  void buildTokens(const HeadRequest& r) noexcept;
+  void runBlock(int b) noexcept;
+  void decode(const HeadRequest& r, std::span<float> out) noexcept;
+};
+
+}  // namespace drift::policy

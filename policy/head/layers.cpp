@@ -1,0 +1,98 @@
+#include "policy/head/layers.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace drift::policy {
+
+Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexcept {
+  const Eigen::Index blocks = (n + align - 1) / align;
+  const Eigen::Index per = blocks / count;
+  const Eigen::Index extra = blocks % count;
+  const Eigen::Index b0 = index * per + std::min<Eigen::Index>(index, extra);
+  const Eigen::Index b1 = b0 + per + (index < extra ? 1 : 0);
+  return Range{std::min(n, b0 * align), std::min(n, b1 * align)};
+}
+
+void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y, int index,
+                   int count) noexcept {
+  const Range r = splitRange(x.cols(), index, count, 1);
+  const auto inv_dim = 1.0f / static_cast<float>(x.rows());
+  for (Eigen::Index c = r.begin; c < r.end; ++c) {
+    const auto col = x.col(c);
+    const float mean = col.sum() * inv_dim;
+    // Two-pass variance, as torch does, so that large means do not cancel precision.
+    const float var = (col.array() - mean).square().sum() * inv_dim;
+    const float inv = 1.0f / std::sqrt(var + eps);
+    y.col(c).array() = ((col.array() - mean) * inv) * n.gamma.array() + n.beta.array();
+  }
+}
+
+void applyActivation(MatView y, Activation act) noexcept {
+  switch (act) {
+    case Activation::kNone:
+      break;
+    case Activation::kRelu:
+      y.array() = y.array().max(0.0f);
+      break;
+    case Activation::kSilu:
+      y.array() = y.array() / (1.0f + (-y.array()).exp());
+      break;
+    case Activation::kGeluTanh: {
+      // 0.5 x (1 + tanh(sqrt(2/pi) (x + 0.044715 x^3))), torch's approximate="tanh".
+      constexpr float kC = 0.7978845608028654f;
+      for (Eigen::Index c = 0; c < y.cols(); ++c) {
+        auto a = y.col(c).array();
+        a = 0.5f * a * (1.0f + (kC * (a + 0.044715f * a * a * a)).tanh());
+      }
+      break;
+    }
+  }
+}
+
+void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation act,
+                bool accumulate, int index, int count) noexcept {
+  const Range r = splitRange(l.out(), index, count, 16);
+  if (r.size() <= 0) return;
+  auto w = l.w.middleRows(r.begin, r.size());
+  auto out = y.middleRows(r.begin, r.size());
+  if (accumulate) {
+    out.noalias() += w * x;
+  } else {
+    out.noalias() = w * x;
+  }
+  out.colwise() += l.b.segment(r.begin, r.size());
+  applyActivation(out, act);
+}
+
+void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
+                    MatView ctx, MatView scores, int index, int count) noexcept {
+  const Eigen::Index hd = q.rows() / n_heads;
+  const Eigen::Index tq = q.cols();
+  const Eigen::Index tk = k.cols();
+  const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
+  const Range r = splitRange(n_heads, index, count, 1);
+  auto s = scores.topLeftCorner(tk, tq);
+  for (Eigen::Index h = r.begin; h < r.end; ++h) {
+    s.noalias() = k.middleRows(h * hd, hd).transpose() * q.middleRows(h * hd, hd);
+    for (Eigen::Index c = 0; c < tq; ++c) {
+      auto col = s.col(c).array();
+      const float m = col.maxCoeff();
+      col = ((col - m) * scale).exp();
+      col *= 1.0f / col.sum();
+    }
+    ctx.middleRows(h * hd, hd).noalias() = v.middleRows(h * hd, hd) * s;
+  }
+}
+
+void sinusoidalTime(float t, Eigen::Ref<Vec> out) noexcept {
+  const Eigen::Index half = out.size() / 2;
+  for (Eigen::Index i = 0; i < half; ++i) {
+    const float f =
+        std::exp(-std::log(10000.0f) * static_cast<float>(i) / static_cast<float>(half));
+    out[i] = std::sin(t * f);
+    out[half + i] = std::cos(t * f);
+  }
+}
+
+}  // namespace drift::policy

@@ -1,0 +1,63 @@
+#pragma once
+// Eigen building blocks of the head. Activations are column-major [features, tokens]: one
+// token per contiguous column, so LayerNorm and softmax run over contiguous memory and a
+// linear layer is one GEMM Y = W X with W stored [out, in].
+//
+// Every function here is noexcept and allocation-free given preallocated outputs (Eigen's
+// GEMM packs its blocks on the stack; see EIGEN_STACK_ALLOCATION_LIMIT in CMakeLists.txt).
+// Parallel variants take a worker (index, count) and touch only that worker's slice.
+
+#include <Eigen/Core>
+
+namespace drift::policy {
+
+using Mat = Eigen::MatrixXf;
+using Vec = Eigen::VectorXf;
+using MatView = Eigen::Ref<Mat, 0, Eigen::OuterStride<>>;
+using CMatView = Eigen::Ref<const Mat, 0, Eigen::OuterStride<>>;
+
+struct LinearWeights {
+  Mat w;  // [out, in]
+  Vec b;  // [out]
+  Eigen::Index in() const { return w.cols(); }
+  Eigen::Index out() const { return w.rows(); }
+};
+
+struct NormWeights {
+  Vec gamma;
+  Vec beta;
+};
+
+enum class Activation { kNone, kRelu, kSilu, kGeluTanh };
+
+// [begin, end) of `n` items for worker `index` of `count`; slices are multiples of `align`
+// (SIMD-friendly row blocks) except the last.
+struct Range {
+  Eigen::Index begin;
+  Eigen::Index end;
+  Eigen::Index size() const { return end - begin; }
+};
+Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexcept;
+
+// y[:, c] = LayerNorm(x[:, c]) for the columns of this worker's slice. RT-safe.
+void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y, int index,
+                   int count) noexcept;
+
+// Rows of this worker's slice of y = act(W x + b), or y += W x + b when accumulate is true
+// (a residual add, act must be kNone). RT-safe.
+void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation act,
+                bool accumulate, int index, int count) noexcept;
+
+// Multi-head attention for this worker's heads: ctx rows of head h = V_h softmax(K_h^T Q_h /
+// sqrt(hd)). q [d, Tq], k and v [d, Tk] with Tk >= 1; scores is per-worker scratch with at
+// least Tk rows and Tq columns. RT-safe.
+void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
+                    MatView ctx, MatView scores, int index, int count) noexcept;
+
+// In-place activation of a block. RT-safe.
+void applyActivation(MatView y, Activation act) noexcept;
+
+// Sinusoidal time encoding tau(t) = [sin(t f_i) || cos(t f_i)], f_i = 10000^(-i / (w/2)).
+void sinusoidalTime(float t, Eigen::Ref<Vec> out) noexcept;
+
+}  // namespace drift::policy

@@ -1,0 +1,116 @@
+#include "policy/head/thread_pool.hpp"
+
+#include <sched.h>
+
+#include <cstring>
+#include <string>
+
+namespace drift::policy {
+
+namespace {
+constexpr std::size_t kWorkerStack = 16u * 1024u * 1024u;
+// Ops come back-to-back during a forward pass; a short spin avoids a futex round trip per
+// op, then the thread sleeps so that an idle head costs no CPU.
+constexpr int kSpinIterations = 20000;
+
+inline void cpuRelax() noexcept {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+}  // namespace
+
+Result<std::unique_ptr<ThreadPool>> ThreadPool::create(int threads, const std::vector<int>& cpus) {
+  if (threads < 1 || threads > 256) {
+    return makeError("head threads must be in [1, 256], got " + std::to_string(threads));
+  }
+  for (int cpu : cpus) {
+    if (cpu < 0 || cpu >= CPU_SETSIZE) {
+      return makeError("head cpu " + std::to_string(cpu) + " is out of range");
+    }
+  }
+  std::unique_ptr<ThreadPool> pool(new ThreadPool());
+  pool->args_.resize(static_cast<std::size_t>(threads));
+  pool->threads_.reserve(static_cast<std::size_t>(threads));
+  for (int i = 0; i < threads; ++i) {
+    pool->args_[static_cast<std::size_t>(i)] = WorkerArg{pool.get(), i};
+    pthread_attr_t attr;
+    pthread_attr_init(&attr);
+    pthread_attr_setstacksize(&attr, kWorkerStack);
+    if (!cpus.empty()) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(cpus[static_cast<std::size_t>(i) % cpus.size()], &set);
+      pthread_attr_setaffinity_np(&attr, sizeof(set), &set);
+    }
+    pthread_t th{};
+    const int rc = pthread_create(&th, &attr, &ThreadPool::threadMain,
+                                  &pool->args_[static_cast<std::size_t>(i)]);
+    pthread_attr_destroy(&attr);
+    if (rc != 0) {
+      // The destructor joins the workers already started.
+      std::string cpu =
+          cpus.empty() ? std::string("unpinned")
+                       : "cpu " + std::to_string(cpus[static_cast<std::size_t>(i) % cpus.size()]);
+      return makeError("cannot start head worker " + std::to_string(i) + " (" + cpu +
+                       "): " + std::strerror(rc));
+    }
+    pool->threads_.push_back(th);
+  }
+  return pool;
+}
+
+ThreadPool::~ThreadPool() {
+  stop_.store(true, std::memory_order_release);
+  generation_.fetch_add(1, std::memory_order_release);
+  generation_.notify_all();
+  for (pthread_t t : threads_)
+    pthread_join(t, nullptr);
+}
+
+void* ThreadPool::threadMain(void* arg) {
+  auto* a = static_cast<WorkerArg*>(arg);
+  a->pool->workerLoop(a->index);
+  return nullptr;
+}
+
+void ThreadPool::workerLoop(int index) noexcept {
+  std::uint32_t seen = 0;
+  for (;;) {
+    std::uint32_t g = generation_.load(std::memory_order_acquire);
+    for (int spin = 0; g == seen && spin < kSpinIterations; ++spin) {
+      cpuRelax();
+      g = generation_.load(std::memory_order_acquire);
+    }
+    while (g == seen) {
+      generation_.wait(seen, std::memory_order_acquire);
+      g = generation_.load(std::memory_order_acquire);
+    }
+    seen = g;
+    if (stop_.load(std::memory_order_acquire)) return;
+    task_(ctx_, index, size());
+    if (remaining_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+      done_.store(g, std::memory_order_release);
+      done_.notify_one();
+    }
+  }
+}
+
+void ThreadPool::run(Task task, void* ctx) noexcept {  // allocation-free
+  task_ = task;
+  ctx_ = ctx;
+  remaining_.store(size(), std::memory_order_relaxed);
+  const std::uint32_t g = generation_.fetch_add(1, std::memory_order_release) + 1;
+  generation_.notify_all();
+  std::uint32_t d = done_.load(std::memory_order_acquire);
+  for (int spin = 0; d != g && spin < kSpinIterations; ++spin) {
+    cpuRelax();
+    d = done_.load(std::memory_order_acquire);
+  }
+  while (d != g) {
+    done_.wait(d, std::memory_order_acquire);
+    d = done_.load(std::memory_order_acquire);
+  }
+}
+
+}  // namespace drift::policy

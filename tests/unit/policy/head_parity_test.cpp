@@ -1,0 +1,211 @@
+// C++ head vs the PyTorch reference (goldens generated during the build), the exact prefix
+// copy, request rejection and the feature K/V cache.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+
+#include "golden_case.hpp"
+#include "policy/head/drifov_head.hpp"
+
+namespace drift::policy {
+namespace {
+
+using test::GoldenCase;
+using test::loadGoldenCase;
+
+constexpr float kTolerance = 1e-4f;
+
+GoldenCase mustLoadCase(const std::string& name) {
+  auto c = loadGoldenCase(name);
+  EXPECT_TRUE(c.ok()) << (c.ok() ? "" : c.error());
+  return c.ok() ? std::move(c.value()) : GoldenCase{};
+}
+
+DrifOvHead mustLoadHead(const GoldenCase& c, int threads) {
+  auto h = DrifOvHead::load(test::goldenLoadOptions(c.model_path, c.embodiment, threads));
+  if (!h.ok()) {
+    ADD_FAILURE() << h.error();
+    std::abort();
+  }
+  return std::move(h.value());
+}
+
+float maxAbsErr(const std::vector<float>& a, const std::vector<float>& b) {
+  float m = 0.0f;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    m = std::max(m, std::fabs(a[i] - b[i]));
+  return m;
+}
+
+class HeadParity : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
+
+TEST_P(HeadParity, MatchesReference) {
+  const auto& [name, threads] = GetParam();
+  const GoldenCase c = mustLoadCase(name);
+  DrifOvHead head = mustLoadHead(c, threads);
+  ASSERT_EQ(c.expected.size(),
+            static_cast<std::size_t>(head.dims().horizon * head.dims().action_dim));
+  std::vector<float> out(c.expected.size(), std::nanf(""));
+  ASSERT_EQ(head.predict(c.request(1), out), HeadStatus::kOk);
+  const float err = maxAbsErr(out, c.expected);
+  EXPECT_LE(err, kTolerance) << name << " with " << threads << " threads";
+  // A second call reuses the cached memory K/V and must give the same chunk bit for bit.
+  std::vector<float> again(out.size());
+  ASSERT_EQ(head.predict(c.request(1), again), HeadStatus::kOk);
+  EXPECT_EQ(std::memcmp(out.data(), again.data(), out.size() * sizeof(float)), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Goldens, HeadParity,
+    ::testing::Combine(::testing::Values("no_prefix", "partial_prefix", "full_prefix",
+                                         "offset_zero", "uncond", "uncond_prefix", "bf16_no_prefix",
+                                         "bf16_partial_prefix"),
+                       ::testing::Values(1, 2)),
+    [](const ::testing::TestParamInfo<HeadParity::ParamType>& p) {
+      return std::get<0>(p.param) + "_t" + std::to_string(std::get<1>(p.param));
+    });
+
+TEST(HeadParity, EveryGeneratedCaseIsCovered) {
+  // The generator's case list and the instantiation above must not drift apart.
+  const auto names = test::goldenCaseNames();
+  EXPECT_EQ(names.size(), 8u);
+}
+
+TEST(HeadPrefix, CommittedCoordinatesAreBitIdentical) {
+  for (const char* name :
+       {"partial_prefix", "full_prefix", "offset_zero", "uncond_prefix", "bf16_partial_prefix"}) {
+    GoldenCase c = mustLoadCase(name);
+    DrifOvHead head = mustLoadHead(c, 1);
+    const auto ad = static_cast<std::size_t>(head.dims().action_dim);
+    // Values that a normalize/unnormalize round trip would not reproduce exactly.
+    for (std::size_t k = 0; k < c.prefix.size(); ++k)
+      c.prefix[k] = c.prefix[k] * 1.0000001f + 1e-7f;
+    std::vector<float> out(c.expected.size());
+    ASSERT_EQ(head.predict(c.request(7), out), HeadStatus::kOk);
+    std::size_t committed = 0, free_coords = 0;
+    for (std::size_t h = 0; h < static_cast<std::size_t>(c.prefix_len); ++h) {
+      for (std::size_t j = 0; j < ad; ++j) {
+        const std::size_t k = h * ad + j;
+        if (c.prefix_mask[k]) {
+          ++committed;
+          EXPECT_EQ(std::bit_cast<std::uint32_t>(out[k]), std::bit_cast<std::uint32_t>(c.prefix[k]))
+              << name << " row " << h << " coord " << j;
+        } else {
+          ++free_coords;
+        }
+      }
+    }
+    EXPECT_GT(committed, 0u) << name;
+    if (std::string(name) != "full_prefix") {
+      EXPECT_GT(free_coords, 0u) << name;
+    }
+  }
+}
+
+TEST(HeadPrefix, PrefixConditionsTheSuffix) {
+  // With conditioning, changing a committed row must change the generated suffix (the
+  // prefix acts through self-attention); without it, the suffix must not change.
+  for (const char* name : {"partial_prefix", "uncond_prefix"}) {
+    GoldenCase c = mustLoadCase(name);
+    DrifOvHead head = mustLoadHead(c, 1);
+    std::vector<float> a(c.expected.size()), b(c.expected.size());
+    ASSERT_EQ(head.predict(c.request(1), a), HeadStatus::kOk);
+    for (float& p : c.prefix)
+      p += 0.3f;
+    ASSERT_EQ(head.predict(c.request(1), b), HeadStatus::kOk);
+    const std::size_t suffix = static_cast<std::size_t>(c.prefix_len * head.dims().action_dim);
+    const std::vector<float> sa(a.begin() + static_cast<long>(suffix), a.end());
+    const std::vector<float> sb(b.begin() + static_cast<long>(suffix), b.end());
+    if (head.dims().prefix_conditioning) {
+      EXPECT_GT(maxAbsErr(sa, sb), 1e-3f) << name;
+    } else {
+      EXPECT_EQ(maxAbsErr(sa, sb), 0.0f) << name;
+    }
+  }
+}
+
+TEST(HeadRequestChecks, RejectsOffsetBeyondPrefixAndBadShapes) {
+  GoldenCase c = mustLoadCase("partial_prefix");
+  DrifOvHead head = mustLoadHead(c, 1);
+  std::vector<float> out(c.expected.size(), 42.0f);
+  HeadRequest r = c.request(1);
+  r.offset = r.prefix_len + 1;
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kOffsetExceedsPrefix);
+  EXPECT_NE(std::string(headStatusMessage(HeadStatus::kOffsetExceedsPrefix)).find("offset"),
+            std::string::npos);
+  EXPECT_TRUE(std::all_of(out.begin(), out.end(), [](float v) { return v == 42.0f; }))
+      << "a rejected request must not write the output";
+  r = c.request(1);
+  r.offset = -1;
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kNegativeOffset);
+  r = c.request(1);
+  r.prefix_len = head.dims().horizon;  // no suffix left to generate
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kBadPrefixLength);
+  r = c.request(1);
+  r.prefix = r.prefix.first(r.prefix.size() - 1);
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kBadPrefixShape);
+  r = c.request(1);
+  r.state = r.state.first(r.state.size() - 1);
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kBadStateShape);
+  r = c.request(1);
+  r.is_image = r.is_image.first(1);
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kBadTokenShape);
+  r = c.request(1);
+  EXPECT_EQ(head.predict(r, std::span<float>(out).first(out.size() - 1)),
+            HeadStatus::kBadOutputShape);
+  std::vector<float> state = c.state;
+  state[0] = std::nanf("");
+  r = c.request(1);
+  r.state = state;
+  EXPECT_EQ(head.predict(r, out), HeadStatus::kNonFiniteInput);
+}
+
+TEST(HeadFeatureCache, ReusedWhileSeqUnchangedAndRecomputedWhenItChanges) {
+  const GoldenCase a = mustLoadCase("no_prefix");
+  const GoldenCase b = mustLoadCase("offset_zero");  // same weights, other features
+  DrifOvHead head = mustLoadHead(a, 2);
+  std::vector<float> out_a(a.expected.size()), out(a.expected.size());
+  ASSERT_EQ(head.predict(a.request(10), out_a), HeadStatus::kOk);
+  EXPECT_LE(maxAbsErr(out_a, a.expected), kTolerance);
+
+  // Same seq, other features: the cache is (by contract) reused, so features are not read.
+  HeadRequest stale = a.request(10);
+  stale.vl_tokens = b.vl;
+  ASSERT_EQ(head.predict(stale, out), HeadStatus::kOk);
+  EXPECT_EQ(std::memcmp(out.data(), out_a.data(), out.size() * sizeof(float)), 0);
+
+  // New seq: recomputed from b's features.
+  ASSERT_EQ(head.predict(b.request(11), out), HeadStatus::kOk);
+  EXPECT_LE(maxAbsErr(out, b.expected), kTolerance);
+  // Back to a's features under a new seq, and after an explicit invalidation.
+  ASSERT_EQ(head.predict(a.request(12), out), HeadStatus::kOk);
+  EXPECT_LE(maxAbsErr(out, a.expected), kTolerance);
+  head.invalidateFeatureCache();
+  HeadRequest again = b.request(12);  // seq unchanged, but the cache was invalidated
+  ASSERT_EQ(head.predict(again, out), HeadStatus::kOk);
+  EXPECT_LE(maxAbsErr(out, b.expected), kTolerance);
+}
+
+TEST(HeadLoad, ReportsDimensionsFromMetadataAndRejectsBadEmbodiment) {
+  const GoldenCase c = mustLoadCase("no_prefix");
+  DrifOvHead head = mustLoadHead(c, 1);
+  EXPECT_EQ(head.dims().n_blocks, 2);
+  EXPECT_EQ(head.dims().d_model, 64);
+  EXPECT_EQ(head.dims().horizon, 10);
+  EXPECT_EQ(head.dims().state_dim, 9);
+  EXPECT_EQ(head.dims().action_dim, 12);
+  auto bad = DrifOvHead::load(test::goldenLoadOptions(c.model_path, 3, 1));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("embodiment"), std::string::npos) << bad.error();
+  auto opts = test::goldenLoadOptions(c.model_path, 1, 1);
+  opts.stats_path = "/nonexistent/stats.json";
+  auto no_stats = DrifOvHead::load(opts);
+  ASSERT_FALSE(no_stats.ok());
+  EXPECT_NE(no_stats.error().find("/nonexistent/stats.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace drift::policy
