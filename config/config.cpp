@@ -37,7 +37,7 @@ JointConfig parseJoint(YamlNode n) {
   j.velocity_max = n.get<double>("velocity_limit");
   require(j.velocity_max > 0.0, n.child("velocity_limit"), "must be > 0");
   j.acceleration_max = n.getOr<double>("acceleration_limit", 0.0);
-  require(j.acceleration_max >= 0.0, n.child("acceleration_limit"), "must be >= 0 (0 = off)");
+  require(j.acceleration_max >= 0.0, n.childOr("acceleration_limit"), "must be >= 0 (0 = off)");
   j.effort_max = n.get<double>("effort_limit");
   require(j.effort_max > 0.0, n.child("effort_limit"), "must be > 0");
   j.kp = n.get<double>("kp");

@@ -1,1 +1,1 @@
-# config unit tests
+drift_add_gtest(config_test SOURCES config_test.cpp LIBS drift::config)

@@ -1,0 +1,174 @@
+// Interpolation, safety filter, simulated robot and telemetry summaries.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "hal/sim/sim_robot.hpp"
+#include "rt/interpolation.hpp"
+#include "rt/safety_filter.hpp"
+#include "rt/telemetry.hpp"
+#include "tests/support/test_config.hpp"
+
+namespace drift::rt {
+namespace {
+
+TEST(Interpolation, HoldLinearCubic) {
+  const float rm1[1] = {0.0f};
+  const float r0[1] = {1.0f};
+  const float r1[1] = {2.0f};
+  const float r2[1] = {3.0f};
+  double p = 0;
+  double v = 0;
+  interpolateRow(config::Interpolation::kHold, rm1, r0, r1, r2, 0.5, 50.0, 1, &p, &v);
+  EXPECT_EQ(p, 1.0);
+  EXPECT_EQ(v, 0.0);
+  interpolateRow(config::Interpolation::kLinear, nullptr, r0, r1, nullptr, 0.25, 50.0, 1, &p, &v);
+  EXPECT_DOUBLE_EQ(p, 1.25);
+  EXPECT_DOUBLE_EQ(v, 50.0);
+  // On a straight line Catmull-Rom reproduces the line exactly.
+  interpolateRow(config::Interpolation::kCubic, rm1, r0, r1, r2, 0.3, 50.0, 1, &p, &v);
+  EXPECT_NEAR(p, 1.3, 1e-12);
+  EXPECT_NEAR(v, 50.0, 1e-9);
+  // End of chunk: holds the last row.
+  interpolateRow(config::Interpolation::kCubic, rm1, r0, nullptr, nullptr, 0.7, 50.0, 1, &p, &v);
+  EXPECT_EQ(p, 1.0);
+  EXPECT_EQ(v, 0.0);
+}
+
+TEST(Interpolation, CubicIsContinuousAcrossRows) {
+  const float r[5] = {0.0f, 1.0f, 0.5f, 2.0f, 2.5f};
+  double p_end = 0, v_end = 0, p_start = 0, v_start = 0;
+  interpolateRow(config::Interpolation::kCubic, &r[0], &r[1], &r[2], &r[3], 1.0 - 1e-9, 1.0, 1,
+                 &p_end, &v_end);
+  interpolateRow(config::Interpolation::kCubic, &r[1], &r[2], &r[3], &r[4], 0.0, 1.0, 1, &p_start,
+                 &v_start);
+  EXPECT_NEAR(p_end, p_start, 1e-6);
+  EXPECT_NEAR(v_end, v_start, 1e-6);  // C1
+}
+
+TEST(SafetyFilter, ClampsPositionRateAccelerationEffortAndBlocksNonFinite) {
+  config::RobotConfig robot;
+  robot.joints.push_back({"j", -1.0, 1.0, 2.0, 100.0, 5.0, 10.0, 1.0});
+  SafetyFilter f(robot, 0.01);
+  const double q0 = 0.0;
+  f.reset(&q0);
+  hal::Command c;
+  c.joints = 1;
+  c.position[0] = 0.5;
+  c.velocity[0] = 10.0;
+  c.effort[0] = -9.0;
+  c.kp[0] = 10.0;
+  c.kd[0] = 1.0;
+  FilterReport r = f.applyFromRT(c);
+  // Acceleration limit: from rest, at most 100 * 0.01 = 1 rad/s after one tick -> 0.01 rad.
+  EXPECT_NEAR(c.position[0], 0.01, 1e-12);
+  EXPECT_EQ(c.velocity[0], 2.0);
+  EXPECT_EQ(c.effort[0], -5.0);
+  EXPECT_FALSE(r.nonfinite);
+  EXPECT_GE(r.clamps, 3U);
+  for (int i = 0; i < 200; ++i) {
+    c.position[0] = 0.5;
+    f.applyFromRT(c);
+  }
+  EXPECT_NEAR(c.position[0], 0.5, 1e-9);
+  c.position[0] = std::nan("");
+  c.velocity[0] = INFINITY;
+  r = f.applyFromRT(c);
+  EXPECT_TRUE(r.nonfinite);
+  EXPECT_TRUE(std::isfinite(c.position[0]));
+  EXPECT_NEAR(c.position[0], 0.5, 0.02);
+  EXPECT_EQ(c.velocity[0], 0.0);
+  for (int i = 0; i < 300; ++i) {
+    c.position[0] = 3.0;
+    f.applyFromRT(c);
+  }
+  EXPECT_EQ(c.position[0], 1.0);
+}
+
+TEST(SimRobot, StepResponseConvergesAndIsDeterministic) {
+  const config::Config cfg = test::smallConfig();
+  auto run = [&](uint64_t seed) {
+    config::SimConfig sc = cfg.hal.sim;
+    sc.seed = seed;
+    sc.position_noise = 0.001;
+    hal::SimRobot sim(cfg.robot, sc, 500.0);
+    EXPECT_TRUE(sim.configure().ok());
+    EXPECT_TRUE(sim.activate().ok());
+    hal::Command c;
+    c.joints = 3;
+    for (uint32_t j = 0; j < 3; ++j) {
+      c.position[j] = 0.3;
+      c.kp[j] = cfg.robot.joints[j].kp;
+      c.kd[j] = cfg.robot.joints[j].kd;
+    }
+    hal::RobotState s;
+    double sum = 0;
+    for (int i = 0; i < 1000; ++i) {
+      EXPECT_EQ(sim.read(s), hal::HalStatus::kOk);
+      sum += s.position[0];
+      EXPECT_EQ(sim.write(c), hal::HalStatus::kOk);
+    }
+    EXPECT_NEAR(sim.trueState().position[0], 0.3, 1e-3);
+    EXPECT_NEAR(sim.trueState().velocity[0], 0.0, 1e-2);
+    return sum;
+  };
+  EXPECT_EQ(run(5), run(5));
+  EXPECT_NE(run(5), run(6));
+}
+
+TEST(SimRobot, CommandLatencyDelaysTheEffect) {
+  const config::Config cfg = test::smallConfig();
+  config::SimConfig sc = cfg.hal.sim;
+  sc.command_latency_ticks = 3;
+  hal::SimRobot sim(cfg.robot, sc, 500.0);
+  ASSERT_TRUE(sim.configure().ok());
+  ASSERT_TRUE(sim.activate().ok());
+  hal::Command c;
+  c.joints = 3;
+  c.position[0] = 1.0;
+  c.kp[0] = 100.0;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(sim.write(c), hal::HalStatus::kOk);
+    EXPECT_EQ(sim.trueState().position[0], 0.0) << i;
+  }
+  ASSERT_EQ(sim.write(c), hal::HalStatus::kOk);
+  EXPECT_GT(sim.trueState().position[0], 0.0);
+}
+
+TEST(SimRobot, DampModeAndLimitsAndWrongJointCount) {
+  const config::Config cfg = test::smallConfig();
+  hal::SimRobot sim(cfg.robot, cfg.hal.sim, 500.0);
+  hal::Command c;
+  c.joints = 3;
+  EXPECT_EQ(sim.write(c), hal::HalStatus::kError);  // not active
+  ASSERT_TRUE(sim.configure().ok());
+  ASSERT_TRUE(sim.activate().ok());
+  c.joints = 2;
+  EXPECT_EQ(sim.write(c), hal::HalStatus::kError);
+  c.joints = 3;
+  c.effort[2] = 20.0;  // push joint c into its hard stop at +1
+  for (int i = 0; i < 500; ++i)
+    sim.write(c);
+  EXPECT_EQ(sim.trueState().position[2], 1.0);
+  sim.setFault(true);
+  hal::RobotState s;
+  EXPECT_EQ(sim.read(s), hal::HalStatus::kFault);
+}
+
+TEST(Telemetry, HistogramPercentiles) {
+  std::array<uint64_t, 100> bins{};
+  bins[10] = 98;  // [10, 11) us
+  bins[50] = 1;
+  bins[90] = 1;
+  const LatencySummary s = summarizeHistogram(bins.data(), 100, 90.4);
+  EXPECT_EQ(s.samples, 100U);
+  EXPECT_EQ(s.p50_us, 11.0);
+  EXPECT_EQ(s.p99_us, 51.0);
+  EXPECT_NEAR(s.p999_us, 90.4, 1e-9);  // capped by the exact max
+  EXPECT_EQ(s.max_us, 90.4);
+  const LatencySummary e = summarizeHistogram(bins.data(), 0, 0);
+  EXPECT_EQ(e.samples, 0U);
+}
+
+}  // namespace
+}  // namespace drift::rt
