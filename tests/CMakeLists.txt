@@ -12,8 +12,15 @@ function(drift_add_gtest name)
   if(NOT T_LABELS)
     set(T_LABELS unit)
   endif()
+  # The paths are also compiled in (tests/support/test_config.hpp) so that a test binary run by
+  # hand finds them; the environment variables win when set.
+  target_compile_definitions(${name} PRIVATE DRIFT_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                             DRIFT_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  # gtest_discover_tests forwards PROPERTIES as one list: escape the list separators.
+  string(REPLACE ";" "\\;" T_LABELS_ESC "${T_LABELS}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${T_LABELS}" ENVIRONMENT "DRIFT_SOURCE_DIR=${PROJECT_SOURCE_DIR};DRIFT_BINARY_DIR=${PROJECT_BINARY_DIR}")
+    PROPERTIES LABELS "${T_LABELS_ESC}"
+               ENVIRONMENT "DRIFT_SOURCE_DIR=${PROJECT_SOURCE_DIR}\\;DRIFT_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
 
 add_subdirectory(support)

@@ -1,1 +1,2 @@
 # integration tests
+add_subdirectory(daemon)

@@ -12,10 +12,16 @@ namespace drift::test {
 
 inline std::string sourceDir() {
   const char* s = std::getenv("DRIFT_SOURCE_DIR");
+#ifdef DRIFT_TEST_SOURCE_DIR
+  if (s == nullptr) return DRIFT_TEST_SOURCE_DIR;
+#endif
   return s != nullptr ? s : ".";
 }
 inline std::string binaryDir() {
   const char* s = std::getenv("DRIFT_BINARY_DIR");
+#ifdef DRIFT_TEST_BINARY_DIR
+  if (s == nullptr) return DRIFT_TEST_BINARY_DIR;
+#endif
   return s != nullptr ? s : ".";
 }
 inline std::string uniqueShmName(const std::string& tag) {

@@ -1,0 +1,130 @@
+// driftd as a real process: the default job on the simulated robot, an external writer
+// process, bad configs, and a second instance on the same segment.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+#include "rt/chunk_queue.hpp"
+#include "rt/telemetry.hpp"
+#include "tests/support/process.hpp"
+#include "tests/support/test_config.hpp"
+
+namespace drift {
+namespace {
+
+std::string driftd() {
+  return test::binaryDir() + "/daemon/driftd";
+}
+std::string tmp(const std::string& name) {
+  return "/tmp/drift-it-" + std::to_string(getpid()) + "-" + name;
+}
+
+TEST(Driftd, SimConfigRunsTrajectoryWithZeroUnderruns) {
+  const std::string report = tmp("sim.json");
+  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim.yaml", "--duration", "3",
+                 "--report-json", report, "--shm-name", test::uniqueShmName("sim")},
+                tmp("sim.log"));
+  ASSERT_GT(d.pid(), 0);
+  ASSERT_EQ(d.wait(60), 0) << d.output();
+  const std::string r = test::readFile(report);
+  ASSERT_FALSE(r.empty()) << d.output();
+  EXPECT_GT(test::jsonNumber(r, "ticks"), 1500);  // 3 s at 1 kHz, minus a loaded machine
+  EXPECT_GE(test::jsonNumber(r, "chunks_adopted"), 5);
+  EXPECT_EQ(test::jsonNumber(r, "chunks_adopted"), test::jsonNumber(r, "chunks_published"));
+  EXPECT_EQ(test::jsonNumber(r, "underruns"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "faults"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "nonfinite_blocked"), 0);
+  EXPECT_GT(test::jsonNumber(r, "samples"), 1500);  // lateness histogram filled
+  EXPECT_NE(r.find("\"safe_stop\":true"), std::string::npos);
+  EXPECT_NE(r.find("\"histogram\":{"), std::string::npos);
+  EXPECT_LT(test::jsonNumber(r, "max_tracking_error_rad"), 0.1);
+  EXPECT_NE(d.output().find("RT environment"), std::string::npos);
+}
+
+TEST(Driftd, ExternalWriterProcessDrivesTheQueueAndSigtermStopsSafely) {
+  const std::string cfg_path = tmp("ext.yaml");
+  std::ofstream(cfg_path) << test::smallConfigYaml();
+  const std::string shm = test::uniqueShmName("ext");
+  const std::string report = tmp("ext.json");
+  test::Child d({driftd(), "--config", cfg_path, "--report-json", report, "--shm-name", shm},
+                tmp("ext.log"));
+  ASSERT_GT(d.pid(), 0);
+  // Wait for the daemon's segment, then become its writer (as a Python/GPU policy would).
+  std::optional<rt::ShmSegment> seg;
+  for (int i = 0; i < 500 && !seg; ++i) {
+    auto s = rt::ShmSegment::open(shm, true);
+    if (s.ok() && s->telemetry()->ticks.load() > 0) seg.emplace(std::move(s.value()));
+    usleep(20000);
+  }
+  ASSERT_TRUE(seg.has_value()) << d.output();
+  auto w = rt::ChunkWriter::attach(*seg);
+  ASSERT_TRUE(w.ok()) << w.error();
+  uint64_t published = 0;
+  std::vector<float> rows(16 * 3);
+  for (int n = 0; n < 40; ++n) {
+    const int64_t k = w->currentStep();
+    for (uint32_t i = 0; i < 16; ++i) {
+      for (uint32_t j = 0; j < 3; ++j) {
+        rows[i * 3 + j] = static_cast<float>(0.2 * std::sin(0.05 * static_cast<double>(k + i)));
+      }
+    }
+    rt::ChunkMeta m;
+    m.start_step = k + 1;
+    m.obs_step = k;
+    if (w->publish(m, rows, 16, {}).ok()) ++published;
+    usleep(60000);  // 3 steps at 50 Hz
+  }
+  EXPECT_EQ(published, 40U);
+  const rt::TelemetrySnapshot s = rt::snapshotTelemetry(*seg);
+  EXPECT_GE(s.adopted, 30U);
+  EXPECT_EQ(s.lifecycle, rt::Lifecycle::kActive);
+  EXPECT_GE(s.last_delay, 1);  // obs at k, adopted at k + 1 or later
+  d.signal(SIGTERM);
+  ASSERT_EQ(d.wait(30), 0) << d.output();
+  EXPECT_NE(d.output().find("SIGTERM"), std::string::npos);
+  EXPECT_NE(test::readFile(report).find("\"safe_stop\":true"), std::string::npos);
+}
+
+TEST(Driftd, BadConfigFailsWithKeyAndLine) {
+  const std::string cfg_path = tmp("bad.yaml");
+  std::string yaml = test::smallConfigYaml();
+  yaml.replace(yaml.find("ticks_per_step: 10"), 18, "tick_per_step: 10");
+  std::ofstream(cfg_path) << yaml;
+  test::Child d({driftd(), "--config", cfg_path}, tmp("bad.log"));
+  EXPECT_EQ(d.wait(30), 1);
+  const std::string out = d.output();
+  EXPECT_NE(out.find("bad.yaml:7:"), std::string::npos) << out;
+  EXPECT_NE(out.find("rates"), std::string::npos) << out;
+}
+
+TEST(Driftd, CheckConfigAndUsageErrors) {
+  test::Child ok({driftd(), "--config", test::sourceDir() + "/config/sim.yaml", "--check-config"},
+                 tmp("check.log"));
+  EXPECT_EQ(ok.wait(30), 0) << ok.output();
+  EXPECT_NE(ok.output().find("is valid"), std::string::npos);
+  test::Child bad({driftd(), "--config", "x.yaml", "--duration", "-1"}, tmp("usage.log"));
+  EXPECT_EQ(bad.wait(30), 2);
+  EXPECT_NE(bad.output().find("--duration"), std::string::npos);
+}
+
+TEST(Driftd, SecondInstanceOnTheSameSegmentIsRefused) {
+  const std::string cfg_path = tmp("dup.yaml");
+  std::ofstream(cfg_path) << test::smallConfigYaml();
+  const std::string shm = test::uniqueShmName("dup");
+  test::Child first({driftd(), "--config", cfg_path, "--shm-name", shm}, tmp("dup1.log"));
+  for (int i = 0; i < 500; ++i) {
+    auto s = rt::ShmSegment::open(shm, false);
+    if (s.ok() && s->telemetry()->ticks.load() > 0) break;
+    usleep(20000);
+  }
+  test::Child second({driftd(), "--config", cfg_path, "--shm-name", shm}, tmp("dup2.log"));
+  EXPECT_EQ(second.wait(30), 1);
+  EXPECT_NE(second.output().find("belongs to a running driftd"), std::string::npos)
+      << second.output();
+  first.signal(SIGINT);
+  EXPECT_EQ(first.wait(30), 0) << first.output();
+}
+
+}  // namespace
+}  // namespace drift
