@@ -23,6 +23,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 add_subdirectory(config)
+add_subdirectory(comms)
 add_subdirectory(hal)
 add_subdirectory(rt)
 add_subdirectory(policy)

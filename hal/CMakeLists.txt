@@ -11,8 +11,18 @@ add_library(drift::hal_sim ALIAS drift_hal_sim)
 target_link_libraries(drift_hal_sim PUBLIC drift::hal_api)
 drift_target_defaults(drift_hal_sim)
 
+# Motors on CAN buses (comms/can) and their simulated counterparts for the mock bus.
+add_library(drift_hal_can can/can_hal.cpp can/can_hal_rt.cpp can/can_hal_config.cpp can/sim_motors.cpp)
+add_library(drift::hal_can ALIAS drift_hal_can)
+target_link_libraries(drift_hal_can PUBLIC drift::hal_api drift::comms_can)
+drift_target_defaults(drift_hal_can)
+add_executable(drift-canmotors can/drift_canmotors.cpp)
+target_link_libraries(drift-canmotors PRIVATE drift::hal_can)
+drift_target_defaults(drift-canmotors)
+install(TARGETS drift-canmotors RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
 # drift::hal — every HAL plus the factory that picks one from the config.
 add_library(drift_hal hal_factory.cpp)
 add_library(drift::hal ALIAS drift_hal)
-target_link_libraries(drift_hal PUBLIC drift::hal_api drift::hal_sim drift::rt)
+target_link_libraries(drift_hal PUBLIC drift::hal_api drift::hal_sim drift::hal_can drift::rt)
 drift_target_defaults(drift_hal)

@@ -1,5 +1,6 @@
 #include "hal/hal_factory.hpp"
 
+#include "hal/can/can_hal.hpp"
 #include "hal/sim/sim_robot.hpp"
 
 namespace drift::hal {
@@ -9,6 +10,7 @@ Result<std::unique_ptr<RobotHal>> makeHal(const config::Config& cfg) {
     return std::unique_ptr<RobotHal>(
         std::make_unique<SimRobot>(cfg.robot, cfg.hal.sim, cfg.rates.motorHz()));
   }
+  if (cfg.hal.type == "can") return makeCanHal(cfg);
   return makeError(cfg.file + ": hal.type '" + cfg.hal.type + "' is not available in this build");
 }
 

@@ -1,1 +1,2 @@
 # hal unit tests
+add_subdirectory(can)

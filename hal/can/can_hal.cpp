@@ -1,0 +1,455 @@
+// The non-RT half of CanHal: configuration, bring-up, shutdown and the logger thread.
+#include "hal/can/can_hal.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <sstream>
+
+#include "comms/can/mit_codec.hpp"
+
+namespace drift::hal {
+
+namespace cc = comms::can;
+namespace mit = comms::can::mit;
+namespace cia = comms::can::cia402;
+
+const char* toString(CanFaultCause c) {
+  switch (c) {
+    case CanFaultCause::kNone:
+      return "none";
+    case CanFaultCause::kReplyTimeout:
+      return "reply timeout";
+    case CanFaultCause::kMalformedReply:
+      return "malformed reply";
+    case CanFaultCause::kMotorError:
+      return "motor error";
+    case CanFaultCause::kBusOff:
+      return "bus-off";
+    case CanFaultCause::kErrorPassive:
+      return "bus error-passive";
+    case CanFaultCause::kNonFiniteCommand:
+      return "non-finite command";
+    case CanFaultCause::kDriveFault:
+      return "drive fault";
+    case CanFaultCause::kEmcy:
+      return "emergency message";
+    case CanFaultCause::kHeartbeatTimeout:
+      return "heartbeat timeout";
+    case CanFaultCause::kNmtState:
+      return "node left operational";
+  }
+  return "?";
+}
+
+CanHal::CanHal(const config::Config& cfg, CanHalConfig can, const cc::Clock& clock)
+    : cfg_(cfg), can_(std::move(can)), clock_(clock) {}
+
+CanHal::~CanHal() {
+  if (active_) (void)deactivate();
+  if (logger_running_.exchange(false, std::memory_order_relaxed)) logger_.join();
+}
+
+HalCapabilities CanHal::capabilities() const {
+  // CiA 402 CSP has no damping mode: kDamp holds the measured position on those joints.
+  bool damp = true;
+  for (const auto& m : can_.motors)
+    damp = damp && m.protocol == CanProtocol::kMit;
+  return {.damp = damp};
+}
+
+Result<void> CanHal::configure() {
+  if (configured_) return makeError("hal.can: configure() called twice");
+  const size_t n = cfg_.robot.joints.size();
+  if (can_.motors.size() != n || n > config::kMaxJoints) {
+    return makeError("hal.can: " + std::to_string(can_.motors.size()) + " motors for " +
+                     std::to_string(n) + " joints");
+  }
+  motors_.resize(n);
+  for (const auto& mc : can_.motors) {
+    Motor& m = motors_[mc.joint_index];
+    m.cfg = &mc;
+    m.joint = &cfg_.robot.joints[mc.joint_index];
+    m.index = static_cast<uint16_t>(mc.joint_index);
+    m.q = 0.5 * (m.joint->position_min + m.joint->position_max);
+  }
+  if (!can_.frame_log.empty()) {
+    auto log = cc::FrameLog::open(can_.frame_log);
+    if (!log) return makeError("hal.can.frame_log: " + log.error());
+    frame_log_ = std::move(log.value());
+  }
+  buses_.resize(can_.buses.size());
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    Bus& bus = buses_[b];
+    bus.cfg = &can_.buses[b];
+    bus.routes.assign(CAN_SFF_MASK + 1, Route{});
+    for (uint16_t i = 0; i < motors_.size(); ++i) {
+      const CanMotorConfig& c = *motors_[i].cfg;
+      if (c.bus != b) continue;
+      bus.motors.push_back(i);
+      if (c.protocol == CanProtocol::kMit) {
+        bus.routes[c.reply_id] = Route{-1, RouteKind::kMitReply};
+      } else {
+        bus.has_cia = true;
+        const auto node = static_cast<uint8_t>(c.id);
+        const auto mi = static_cast<int16_t>(i);
+        bus.routes[cia::cobTpdo1(node)] = Route{mi, RouteKind::kTpdo1};
+        bus.routes[cia::cobTpdo2(node)] = Route{mi, RouteKind::kTpdo2};
+        bus.routes[cia::cobEmcy(node)] = Route{mi, RouteKind::kEmcy};
+        bus.routes[cia::cobHeartbeat(node)] = Route{mi, RouteKind::kHeartbeat};
+        bus.routes[cia::cobSdoTx(node)] = Route{mi, RouteKind::kSdo};
+      }
+    }
+    // Enough for every reply of a few late ticks plus error frames; bounded so that a babbling
+    // node cannot keep the RT thread in read().
+    bus.rx_budget = static_cast<uint32_t>(8 * bus.motors.size() + 32);
+    cc::CanSocketOptions opts;
+    opts.fd_frames = bus.cfg->fd;
+    opts.err_mask = cc::kDefaultErrMask;
+    opts.rcvbuf_bytes = 1 << 20;
+    // Only the ids this bus routes reach the HAL (kernel filters on real interfaces).
+    for (uint32_t id = 0; id <= CAN_SFF_MASK; ++id) {
+      if (bus.routes[id].kind != RouteKind::kNone)
+        opts.filters.push_back({id, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
+    }
+    auto sock = cc::CanSocket::open(bus.cfg->interface, opts);
+    if (!sock) return makeError("hal.can.buses '" + bus.cfg->name + "': " + sock.error());
+    bus.sock = std::move(sock.value());
+    if (frame_log_) bus.log_iface = frame_log_->addInterface(bus.cfg->name);
+  }
+  counters_.bus_count = static_cast<uint32_t>(buses_.size());
+  counters_.motor_count = static_cast<uint32_t>(motors_.size());
+  tick_ns_ = cfg_.rates.tickPeriodNs();
+  configured_ = true;
+  return {};
+}
+
+std::string CanHal::describeMotor(const Motor& m) const {
+  const CanMotorConfig& c = *m.cfg;
+  std::ostringstream os;
+  os << "motor '" << c.joint << "' (" << can_.buses[c.bus].name << " "
+     << (c.protocol == CanProtocol::kMit ? "id " : "node ") << c.id << ", " << toString(c.protocol);
+  if (!c.model.empty()) os << " " << c.model;
+  os << ")";
+  return os.str();
+}
+
+std::string CanHal::formatEvent(const CanEvent& e) const {
+  std::ostringstream os;
+  os.setf(std::ios::fixed);
+  os.precision(1);
+  const std::string bus = e.bus < can_.buses.size() ? can_.buses[e.bus].name : "?";
+  const Motor* m = e.motor < motors_.size() ? &motors_[e.motor] : nullptr;
+  os << "can: ";
+  switch (e.kind) {
+    case CanEventKind::kMotorFault: {
+      const auto cause = static_cast<CanFaultCause>(e.a);
+      os << "FAULT " << (m ? describeMotor(*m) : "motor ?") << ": " << toString(cause);
+      switch (cause) {
+        case CanFaultCause::kReplyTimeout:
+          os << ": no reply for " << e.b / 1000.0 << " ms (limit "
+             << (m ? m->cfg->reply_timeout_s * 1e3 : 0.0) << " ms)";
+          break;
+        case CanFaultCause::kMalformedReply:
+          os << ": payload of " << e.b << " bytes";
+          break;
+        case CanFaultCause::kMotorError: {
+          const char* t = m ? mit::errorText(m->cfg->range.reply, static_cast<uint8_t>(e.b)) : "";
+          os << ": code 0x" << std::hex << e.b << std::dec << " (" << t << ")";
+          break;
+        }
+        case CanFaultCause::kBusOff:
+        case CanFaultCause::kErrorPassive:
+          os << " on bus " << bus << " (" << can_.buses[e.bus].interface << ")";
+          break;
+        case CanFaultCause::kDriveFault:
+          os << ": statusword 0x" << std::hex << e.b << std::dec << " ("
+             << cia::toString(cia::decodeStatusword(static_cast<uint16_t>(e.b))) << ")";
+          break;
+        case CanFaultCause::kEmcy:
+          os << ": code 0x" << std::hex << e.b << std::dec << " ("
+             << cia::emcyText(static_cast<uint16_t>(e.b)) << ")";
+          break;
+        case CanFaultCause::kHeartbeatTimeout:
+          os << ": none for " << e.b / 1000.0 << " ms (limit "
+             << (m ? m->cfg->heartbeat_timeout_s * 1e3 : 0.0) << " ms)";
+          break;
+        case CanFaultCause::kNmtState:
+          os << ": NMT state " << cia::toString(static_cast<cia::NmtState>(e.b));
+          break;
+        default:
+          break;
+      }
+      os << "; safe state: " << toString(can_.fault_state);
+      break;
+    }
+    case CanEventKind::kUnknownId:
+      os << "bus " << bus << ": frame with unknown id 0x" << std::hex << e.a << std::dec
+         << " (wrong motor id?), " << (e.b & 0xFFFF) << " so far";
+      break;
+    case CanEventKind::kMalformed:
+      os << "bus " << bus << ": malformed frame id 0x" << std::hex << e.a << std::dec << " length "
+         << e.b << (m ? " from " + describeMotor(*m) : std::string());
+      break;
+    case CanEventKind::kBusState:
+      os << "bus " << bus << " (" << can_.buses[e.bus].interface << ") is now "
+         << cc::toString(static_cast<cc::BusState>(e.a)) << " (tx errors " << (e.b >> 8)
+         << ", rx errors " << (e.b & 0xFF) << ")";
+      break;
+    case CanEventKind::kBusRestarted:
+      os << "bus " << bus << ": controller restarted; "
+         << (e.b == 1
+                 ? std::string("faults stay latched (bus_off_recovery: latch)")
+                 : "re-enabling " + std::to_string(e.a) + " motors (bus_off_recovery: restart)");
+      break;
+    case CanEventKind::kMissedReplies:
+      os << (m ? describeMotor(*m) : "motor ?") << ": " << e.a << " ticks without reply";
+      break;
+    case CanEventKind::kTxDropped:
+      os << "bus " << bus << ": TX queue full (ENOBUFS), " << e.a << " frames dropped so far";
+      break;
+    case CanEventKind::kMotorRecovered:
+      os << (m ? describeMotor(*m) : "motor ?") << ": bus-off fault cleared after restart";
+      break;
+  }
+  return os.str();
+}
+
+void CanHal::emit(const std::string& line) const {
+  if (sink_) {
+    sink_(line);
+  } else {
+    std::fprintf(stderr, "%s\n", line.c_str());
+  }
+}
+
+void CanHal::flushLog() {
+  std::lock_guard<std::mutex> lk(log_mu_);
+  CanEvent e;
+  while (events_.pop(e))
+    emit(formatEvent(e));
+}
+
+void CanHal::loggerLoop() {
+  while (logger_running_.load(std::memory_order_relaxed)) {
+    flushLog();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  flushLog();
+}
+
+void CanHal::idle() const {
+  if (idle_) {
+    idle_();
+  } else {
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+}
+
+Result<void> CanHal::bringUp() {
+  const int64_t t0 = clock_.nowNs();
+  const int64_t deadline = t0 + static_cast<int64_t>(can_.bringup_timeout_s * 1e9);
+  constexpr int64_t kMitPeriod = 10'000'000;   // enter / keep-alive resend period
+  constexpr int64_t kSdoPeriod = 100'000'000;  // SDO / NMT resend period
+  const int64_t cia_period = std::max<int64_t>(tick_ns_, 1'000'000);
+  int64_t next_mit = t0, next_cia = t0, next_sdo = t0;
+  for (Motor& m : motors_) {
+    m.stage = BringUp::kStart;
+    m.replied = false;
+    m.faulted = false;
+    m.cause = CanFaultCause::kNone;
+    m.have_position = false;
+    m.last_cw = 0;
+  }
+  for (;;) {
+    const int64_t now = clock_.nowNs();
+    for (size_t b = 0; b < buses_.size(); ++b) {
+      drainBus(buses_[b], static_cast<uint8_t>(b), now, 4096);
+    }
+    bool all_done = true;
+    for (Motor& m : motors_) {
+      if (m.cfg->protocol == CanProtocol::kMit) {
+        if (m.stage == BringUp::kStart && m.replied) {
+          m.stage = m.cfg->zero_on_start ? BringUp::kEntered : BringUp::kDone;
+        } else if (m.stage == BringUp::kZeroed && m.replied) {
+          m.stage = BringUp::kDone;
+        }
+      } else if (m.stage == BringUp::kEnabling && m.have_position &&
+                 m.drive == cia::DriveState::kOperationEnabled) {
+        m.stage = BringUp::kDone;
+      }
+      all_done = all_done && m.stage == BringUp::kDone;
+    }
+    if (all_done) return {};
+    if (now > deadline) {
+      std::string msg = "hal.can: bring-up timed out after " +
+                        std::to_string(static_cast<int>(can_.bringup_timeout_s * 1e3)) + " ms:";
+      for (const Motor& m : motors_) {
+        if (m.stage == BringUp::kDone) continue;
+        msg += " " + describeMotor(m) + " ";
+        switch (m.stage) {
+          case BringUp::kStart:
+            msg += "did not answer 'enter motor mode';";
+            break;
+          case BringUp::kZeroed:
+            msg += "did not answer 'set zero';";
+            break;
+          case BringUp::kSdo:
+            msg += "did not acknowledge modes of operation = CSP (SDO 0x6060);";
+            break;
+          default:
+            msg += std::string("stuck in '") + cia::toString(m.drive) + "'" +
+                   (m.have_position ? ";" : " without TPDO1;");
+        }
+      }
+      return makeError(msg);
+    }
+    for (size_t b = 0; b < buses_.size(); ++b) {
+      Bus& bus = buses_[b];
+      const auto bi = static_cast<uint8_t>(b);
+      bool sync = false;
+      for (uint16_t mi : bus.motors) {
+        Motor& m = motors_[mi];
+        const CanMotorConfig& c = *m.cfg;
+        if (c.protocol == CanProtocol::kMit) {
+          if (now < next_mit) continue;
+          if (m.stage == BringUp::kStart) {
+            sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kEnter), now);
+          } else if (m.stage == BringUp::kEntered) {
+            m.replied = false;
+            sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kZero), now);
+            m.stage = BringUp::kZeroed;
+          } else if (m.stage == BringUp::kDone) {
+            // Zero gains: keeps the motor's command watchdog fed while the others come up.
+            cc::Frame f;
+            const mit::Command keep{m.q * c.direction * c.gear_ratio + c.zero_offset, 0, 0, 0, 0};
+            if (mit::packCommand(c.id, keep, c.range, f)) sendFrame(bus, bi, f, now);
+          }
+          continue;
+        }
+        const auto node = static_cast<uint8_t>(c.id);
+        if (m.stage == BringUp::kStart || (m.stage == BringUp::kSdo && now >= next_sdo)) {
+          sendFrame(bus, bi, cia::nmtFrame(cia::NmtCommand::kPreOperational, node), now);
+          sendFrame(bus, bi, cia::packSdoWrite(node, {cia::kModesOfOperation, 0, cia::kModeCsp, 1}),
+                    now);
+          m.stage = BringUp::kSdo;
+        } else if (m.stage == BringUp::kStarted) {
+          sendFrame(bus, bi, cia::nmtFrame(cia::NmtCommand::kStart, node), now);
+          m.stage = BringUp::kEnabling;
+        } else if ((m.stage == BringUp::kEnabling || m.stage == BringUp::kDone) &&
+                   now >= next_cia) {
+          // Enable only once the actual position is known, so the first target is "stay here".
+          const uint16_t cw = m.have_position ? cia::nextControlword(m.drive, true, m.last_cw)
+                                              : cia::kCwDisableVoltage;
+          m.last_cw = cw;
+          sendFrame(bus, bi, cia::packRpdo1(node, {cw, m.position_counts}), now);
+          sync = true;
+        }
+      }
+      if (sync) sendFrame(bus, bi, cia::syncFrame(), now);
+    }
+    if (now >= next_mit) next_mit = now + kMitPeriod;
+    if (now >= next_cia) next_cia = now + cia_period;
+    if (now >= next_sdo) next_sdo = now + kSdoPeriod;
+    idle();
+  }
+}
+
+Result<void> CanHal::activate() {
+  if (!configured_) return makeError("hal.can: activate() before configure()");
+  if (active_) return {};
+  if (!logger_running_.exchange(true, std::memory_order_relaxed)) {
+    logger_ = std::thread([this] { loggerLoop(); });
+  }
+  fault_latched_ = false;
+  counters_.fault_latched.store(false, std::memory_order_relaxed);  // relaxed: telemetry flag
+  auto r = bringUp();
+  if (!r) {
+    sendSafeState(clock_.nowNs(), true);
+    return r;
+  }
+  const int64_t now = clock_.nowNs();
+  for (Motor& m : motors_) {
+    m.last_reply_ns = now;
+    m.last_heartbeat_ns = now;
+    m.replied = true;  // the first write() must not count a miss for the bring-up gap
+  }
+  active_ = true;
+  emit("can: " + std::to_string(motors_.size()) + " motors up on " + std::to_string(buses_.size()) +
+       " buses");
+  return {};
+}
+
+void CanHal::sendSafeState(int64_t now, bool final_disable) {
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    Bus& bus = buses_[b];
+    const auto bi = static_cast<uint8_t>(b);
+    bool sync = false;
+    for (uint16_t mi : bus.motors) {
+      Motor& m = motors_[mi];
+      const CanMotorConfig& c = *m.cfg;
+      if (c.protocol == CanProtocol::kMit) {
+        if (final_disable) {
+          sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kExit), now);
+        } else {
+          cc::Frame f;
+          const double g2 = c.gear_ratio * c.gear_ratio;
+          const mit::Command damp{c.direction * c.gear_ratio * m.q + c.zero_offset, 0, 0,
+                                  can_.damp_kd / g2, 0};
+          if (mit::packCommand(c.id, damp, c.range, f)) sendFrame(bus, bi, f, now);
+        }
+        continue;
+      }
+      const auto node = static_cast<uint8_t>(c.id);
+      const uint16_t cw =
+          final_disable ? cia::kCwDisableVoltage : cia::nextControlword(m.drive, false, m.last_cw);
+      m.last_cw = cw;
+      sendFrame(bus, bi, cia::packRpdo1(node, {cw, m.position_counts}), now);
+      sync = true;
+    }
+    if (sync) sendFrame(bus, bi, cia::syncFrame(), now);
+    if (final_disable) {
+      for (uint16_t mi : bus.motors) {
+        if (motors_[mi].cfg->protocol == CanProtocol::kCia402) {
+          sendFrame(bus, bi,
+                    cia::nmtFrame(cia::NmtCommand::kPreOperational,
+                                  static_cast<uint8_t>(motors_[mi].cfg->id)),
+                    now);
+        }
+      }
+    }
+  }
+}
+
+Result<void> CanHal::deactivate() {
+  if (!active_) return {};
+  active_ = false;
+  // Shutdown: damp (MIT) / shutdown controlword (CiA 402) for a few ticks so that moving joints
+  // slow down, then exit motor mode / disable voltage.
+  const int64_t period = std::max<int64_t>(tick_ns_, 1'000'000);
+  const int64_t start = clock_.nowNs();
+  int64_t next = start;
+  while (clock_.nowNs() - start < 10 * period) {
+    const int64_t now = clock_.nowNs();
+    for (size_t b = 0; b < buses_.size(); ++b) {
+      drainBus(buses_[b], static_cast<uint8_t>(b), now, 4096);
+    }
+    if (now >= next) {
+      sendSafeState(now, false);
+      next = now + period;
+    }
+    idle();
+  }
+  sendSafeState(clock_.nowNs(), true);
+  if (logger_running_.exchange(false, std::memory_order_relaxed)) logger_.join();
+  flushLog();
+  if (frame_log_) frame_log_->flush();
+  return {};
+}
+
+Result<std::unique_ptr<RobotHal>> makeCanHal(const config::Config& cfg) {
+  auto can = parseCanHalConfig(cfg);
+  if (!can) return makeError(can.error());
+  return std::unique_ptr<RobotHal>(std::make_unique<CanHal>(cfg, std::move(can.value())));
+}
+
+}  // namespace drift::hal

@@ -1,0 +1,154 @@
+#pragma once
+// CanHal: robot joints driven by motors on one or more CAN buses (MIT-protocol motors and
+// CiA 402 drives in cyclic synchronous position), behind the RobotHal contract.
+//
+// Per tick the executor calls read() then write():
+//   read()   drains every bus without blocking (bounded), decodes replies / TPDOs / EMCY /
+//            heartbeats / error frames, checks each motor's reply timeout, fills the state;
+//   write()  sends exactly one command frame per motor (MIT command or CiA 402 RPDO1) plus one
+//            SYNC per bus that carries CiA 402 drives.
+// Any motor fault (timeout, malformed reply, vendor error code, EMCY, drive fault, bus-off,
+// error-passive, a non-finite command) latches the HAL fault: read() returns kFault from then on
+// and write() sends every motor the configured safe state (hal.can.fault_state: damp = zero
+// stiffness with damp_kd / CiA quick stop, disable = exit motor mode / CiA shutdown) whatever
+// the executor asks. Each fault is logged once, naming the motor and the cause, by a non-RT
+// logger thread fed from an SPSC event ring (the RT path never formats or writes text).
+// hal.can.bus_off_recovery: restart re-enables the motors of a bus after the controller reports
+// "restarted" (restart-ms) and clears their bus-off fault; latch keeps it until deactivate().
+//
+// Joint <-> motor mapping: motor = direction * gear_ratio * joint + zero_offset (rad, motor
+// side); velocity likewise without the offset; torque_motor = direction * torque_joint /
+// gear_ratio; kp_motor = kp_joint / gear_ratio^2 (same for kd).
+//
+// Thread contract: configure()/activate()/deactivate() and the setters from the owner (non-RT)
+// thread; read()/write() from the executor thread only, between activate() and deactivate();
+// counters() from any thread (relaxed atomics, see can_counters.hpp).
+
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "comms/can/can_socket.hpp"
+#include "comms/can/cia402.hpp"
+#include "comms/can/clock.hpp"
+#include "comms/can/frame_log.hpp"
+#include "hal/can/can_counters.hpp"
+#include "hal/can/can_events.hpp"
+#include "hal/can/can_hal_config.hpp"
+#include "hal/robot_hal.hpp"
+
+namespace drift::hal {
+
+class CanHal final : public RobotHal {
+ public:
+  CanHal(const config::Config& cfg, CanHalConfig can,
+         const comms::can::Clock& clock = comms::can::monotonicClock());
+  ~CanHal() override;
+
+  std::string name() const override { return "can"; }
+  HalCapabilities capabilities() const override;
+
+  Result<void> configure() override;   // opens the buses, builds the routing tables
+  Result<void> activate() override;    // bring-up: enable, zero if asked, wait for replies
+  Result<void> deactivate() override;  // shutdown: safe state, disable, stop the logger
+
+  HalStatus read(RobotState& state) noexcept override;    // RT-safe
+  HalStatus write(const Command& cmd) noexcept override;  // RT-safe
+
+  const CanHalCounters& counters() const { return counters_; }
+  const CanHalConfig& canConfig() const { return can_; }
+
+  // Called instead of sleeping while bring-up/shutdown wait for the bus (tests use it to pump
+  // an in-process mock bus, step the simulated motors and advance a manual clock).
+  void setIdleHook(std::function<void()> idle) { idle_ = std::move(idle); }
+  // Receives every log line (default: stderr). Set before activate().
+  void setLogSink(std::function<void(const std::string&)> sink) { sink_ = std::move(sink); }
+  // Formats and emits the queued events now (also done by the logger thread every 10 ms).
+  void flushLog();
+
+ private:
+  enum class RouteKind : uint8_t { kNone = 0, kMitReply, kTpdo1, kTpdo2, kEmcy, kHeartbeat, kSdo };
+  struct Route {
+    int16_t motor = -1;  // -1: MIT reply id shared by several motors (match the payload id)
+    RouteKind kind = RouteKind::kNone;
+  };
+  enum class BringUp : uint8_t { kStart = 0, kEntered, kZeroed, kSdo, kStarted, kEnabling, kDone };
+  struct Motor {
+    const CanMotorConfig* cfg = nullptr;
+    const config::JointConfig* joint = nullptr;
+    uint16_t index = 0;  // joint index
+    double q = 0.0, qd = 0.0, tau = 0.0;
+    int64_t last_reply_ns = 0;
+    int64_t last_heartbeat_ns = 0;
+    bool replied = false;  // reply since the last write()
+    bool faulted = false;
+    bool reenable = false;  // MIT: send "enter motor mode" on the next write (bus restart)
+    CanFaultCause cause = CanFaultCause::kNone;
+    BringUp stage = BringUp::kStart;
+    comms::can::cia402::DriveState drive = comms::can::cia402::DriveState::kNotReadyToSwitchOn;
+    comms::can::cia402::NmtState nmt = comms::can::cia402::NmtState::kBootUp;
+    uint16_t last_cw = 0;
+    bool have_position = false;
+    int32_t position_counts = 0;
+  };
+  struct Bus {
+    const CanBusConfig* cfg = nullptr;
+    std::unique_ptr<comms::can::CanSocket> sock;
+    std::vector<Route> routes;     // indexed by the 11-bit CAN id
+    std::vector<uint16_t> motors;  // indices into motors_
+    bool has_cia = false;
+    comms::can::BusState state = comms::can::BusState::kErrorActive;
+    uint16_t log_iface = 0;
+    uint32_t rx_budget = 0;  // max frames drained per read()
+  };
+
+  // RT-safe helpers (can_hal_rt.cpp).
+  void handleFrame(Bus& bus, uint8_t bus_index, const comms::can::Frame& f, int64_t now) noexcept;
+  void handleMitReply(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
+  void handleErrorFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
+  void latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept;
+  void sendFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
+  void sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
+  void sendCia(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
+  void drainBus(Bus& bus, uint8_t bi, int64_t now, uint32_t budget) noexcept;
+  void event(CanEventKind kind, uint8_t bus, uint16_t motor, uint32_t a, uint32_t b,
+             int64_t now) noexcept;
+
+  // Non-RT (can_hal.cpp).
+  std::string describeMotor(const Motor& m) const;
+  std::string formatEvent(const CanEvent& e) const;
+  void emit(const std::string& line) const;
+  void idle() const;
+  Result<void> bringUp();
+  void sendSafeState(int64_t now, bool final_disable);
+  void loggerLoop();
+
+  config::Config cfg_;
+  CanHalConfig can_;
+  const comms::can::Clock& clock_;
+  std::vector<Motor> motors_;
+  std::vector<Bus> buses_;
+  CanHalCounters counters_;
+  SpscEventRing<256> events_;
+  mutable std::mutex log_mu_;  // serialises the two consumers of events_ (logger, flushLog)
+  std::unique_ptr<comms::can::FrameLog> frame_log_;
+  std::function<void()> idle_;
+  std::function<void(const std::string&)> sink_;
+  bool configured_ = false;
+  bool active_ = false;         // owner thread; read()/write() only run while set
+  bool fault_latched_ = false;  // RT thread (mirrored into counters_.fault_latched)
+  int64_t tick_ns_ = 0;
+  // relaxed: stop flag of the logger thread; join() orders everything else.
+  std::atomic<bool> logger_running_{false};
+  std::thread logger_;
+};
+
+}  // namespace drift::hal
+
+namespace drift::hal {
+// Parses hal.can and builds the HAL (used by makeHal for hal.type: can).
+Result<std::unique_ptr<RobotHal>> makeCanHal(const config::Config& cfg);
+}  // namespace drift::hal

@@ -1,0 +1,406 @@
+// The RT half of CanHal: read(), write() and everything they call. All RT-safe: no allocation,
+// no locks, no blocking syscalls (the sockets are non-blocking), bounded loops.
+#include <algorithm>
+#include <cmath>
+
+#include "comms/can/mit_codec.hpp"
+#include "hal/can/can_hal.hpp"
+
+namespace drift::hal {
+
+namespace cc = comms::can;
+namespace mit = comms::can::mit;
+namespace cia = comms::can::cia402;
+
+namespace {
+constexpr uint32_t kCountsMax = 2'000'000'000U;
+
+inline void storeRelaxed(std::atomic<uint8_t>& a, uint8_t v) noexcept {
+  a.store(v, std::memory_order_relaxed);  // relaxed: state code for telemetry only
+}
+}  // namespace
+
+void CanHal::event(CanEventKind kind, uint8_t bus, uint16_t motor, uint32_t a, uint32_t b,
+                   int64_t now) noexcept {
+  if (!events_.push(CanEvent{now, kind, bus, motor, a, b})) bumpCounter(counters_.log_dropped);
+}
+
+void CanHal::latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept {
+  if (m.faulted) return;
+  m.faulted = true;
+  m.cause = cause;
+  fault_latched_ = true;
+  auto& mc = counters_.motors[m.index];
+  bumpCounter(mc.faults);
+  bumpCounter(counters_.faults);
+  storeRelaxed(mc.fault_cause, static_cast<uint8_t>(cause));
+  counters_.fault_latched.store(true, std::memory_order_relaxed);  // relaxed: telemetry flag
+  event(CanEventKind::kMotorFault, static_cast<uint8_t>(m.cfg->bus), m.index,
+        static_cast<uint32_t>(cause), detail, now);
+}
+
+void CanHal::sendFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
+  auto& bc = counters_.buses[bi];
+  const cc::IoStatus s = bus.sock->send(f);
+  if (s == cc::IoStatus::kOk) {
+    bumpCounter(bc.tx);
+    if (frame_log_) frame_log_->logFromRT(now, bus.log_iface, f);
+  } else if (s == cc::IoStatus::kNoBuffer || s == cc::IoStatus::kWouldBlock) {
+    // The TX queue is full: drop this frame (the next tick sends a fresher one) and count it.
+    bumpCounter(bc.tx_dropped);
+    const uint64_t n = bc.tx_dropped.load(std::memory_order_relaxed);
+    if (isPowerOfTwo(n))
+      event(CanEventKind::kTxDropped, bi, 0xFFFF, static_cast<uint32_t>(n), 0, now);
+  } else {
+    bumpCounter(bc.tx_errors);
+  }
+}
+
+void CanHal::handleErrorFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
+  auto& bc = counters_.buses[bi];
+  bumpCounter(bc.error_frames);
+  const cc::BusErrorInfo e = cc::decodeErrorFrame(f);
+  const cc::BusState prev = bus.state;
+  bus.state = cc::nextBusState(prev, e);
+  storeRelaxed(bc.state, static_cast<uint8_t>(bus.state));
+  if (e.warning && !e.error_passive) bumpCounter(bc.warnings);
+  if (e.error_passive) bumpCounter(bc.error_passive);
+  if (bus.state != prev) {
+    event(CanEventKind::kBusState, bi, 0xFFFF, static_cast<uint32_t>(bus.state),
+          (uint32_t{e.tx_errors} << 8) | e.rx_errors, now);
+  }
+  if (e.bus_off) {
+    bumpCounter(bc.bus_off);
+    for (uint16_t mi : bus.motors)
+      latchFault(motors_[mi], CanFaultCause::kBusOff, bi, now);
+  } else if (e.error_passive && can_.error_passive_is_fault) {
+    for (uint16_t mi : bus.motors)
+      latchFault(motors_[mi], CanFaultCause::kErrorPassive, bi, now);
+  }
+  if (e.restarted) {
+    bumpCounter(bc.restarts);
+    if (can_.bus_off_recovery == BusOffRecovery::kRestart) {
+      uint32_t n = 0;
+      for (uint16_t mi : bus.motors) {
+        Motor& m = motors_[mi];
+        if (m.faulted && m.cause == CanFaultCause::kBusOff) {
+          m.faulted = false;
+          m.cause = CanFaultCause::kNone;
+          m.reenable = m.cfg->protocol == CanProtocol::kMit;
+          m.last_reply_ns = now;  // a fresh timeout window for the re-enabled motor
+          m.last_heartbeat_ns = now;
+          storeRelaxed(counters_.motors[mi].fault_cause, 0);
+          event(CanEventKind::kMotorRecovered, bi, m.index, 0, 0, now);
+          ++n;
+        }
+      }
+      fault_latched_ =
+          std::any_of(motors_.begin(), motors_.end(), [](const Motor& m) { return m.faulted; });
+      counters_.fault_latched.store(fault_latched_, std::memory_order_relaxed);  // relaxed: flag
+      event(CanEventKind::kBusRestarted, bi, 0xFFFF, n, 0, now);
+    } else {
+      event(CanEventKind::kBusRestarted, bi, 0xFFFF, 0, 1, now);
+    }
+  }
+}
+
+void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
+  // Several motors usually share one reply id (the host's "master id"): the payload names the
+  // motor, and each model's layout says where.
+  Motor* match = nullptr;
+  for (uint16_t mi : bus.motors) {
+    Motor& m = motors_[mi];
+    if (m.cfg->protocol != CanProtocol::kMit || m.cfg->reply_id != f.rawId()) continue;
+    const auto id = mit::replyMotorId(f, m.cfg->range.reply);
+    const uint32_t mask = m.cfg->range.reply == mit::ReplyFormat::kDamiao8 ? 0x0FU : 0xFFU;
+    if (id && *id == (m.cfg->id & mask)) {
+      match = &m;
+      break;
+    }
+  }
+  auto& bc = counters_.buses[bi];
+  if (match == nullptr) {
+    bumpCounter(bc.rx_unknown);
+    const uint64_t n = bc.rx_unknown.load(std::memory_order_relaxed);
+    if (isPowerOfTwo(n)) {
+      event(CanEventKind::kUnknownId, bi, 0xFFFF, f.rawId(),
+            (f.len > 0 ? uint32_t{f.data[0]} << 16 : 0U) |
+                static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFF)),
+            now);
+    }
+    return;
+  }
+  Motor& m = *match;
+  auto& mc = counters_.motors[m.index];
+  const auto rep = mit::parseReply(f, m.cfg->range);
+  if (!rep) {
+    bumpCounter(bc.rx_malformed);
+    bumpCounter(mc.malformed);
+    event(CanEventKind::kMalformed, bi, m.index, f.rawId(), f.len, now);
+    latchFault(m, CanFaultCause::kMalformedReply, f.len, now);
+    return;
+  }
+  const CanMotorConfig& c = *m.cfg;
+  m.q = c.direction * (rep->p - c.zero_offset) / c.gear_ratio;
+  m.qd = c.direction * rep->v / c.gear_ratio;
+  m.tau = c.direction * rep->t * c.gear_ratio;
+  m.last_reply_ns = now;
+  m.replied = true;
+  bumpCounter(mc.replies);
+  storeRelaxed(mc.error_code, rep->error);
+  mc.temperature.store(rep->temperature, std::memory_order_relaxed);  // relaxed: telemetry
+  if (mit::isFaultCode(c.range.reply, rep->error)) {
+    latchFault(m, CanFaultCause::kMotorError, rep->error, now);
+  }
+}
+
+void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
+  if (frame_log_) frame_log_->logFromRT(now, bus.log_iface, f);
+  if (f.isError()) {
+    handleErrorFrame(bus, bi, f, now);
+    return;
+  }
+  auto& bc = counters_.buses[bi];
+  bumpCounter(bc.rx);
+  const Route r =
+      (!f.isExtended() && f.rawId() < bus.routes.size()) ? bus.routes[f.rawId()] : Route{};
+  if (r.kind == RouteKind::kNone) {
+    bumpCounter(bc.rx_unknown);
+    const uint64_t n = bc.rx_unknown.load(std::memory_order_relaxed);
+    if (isPowerOfTwo(n))
+      event(CanEventKind::kUnknownId, bi, 0xFFFF, f.rawId(),
+            static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFF)), now);
+    return;
+  }
+  if (r.kind == RouteKind::kMitReply) {
+    handleMitReply(bus, bi, f, now);
+    return;
+  }
+  Motor& m = motors_[static_cast<size_t>(r.motor)];
+  auto& mc = counters_.motors[m.index];
+  auto malformed = [&]() {
+    bumpCounter(bc.rx_malformed);
+    bumpCounter(mc.malformed);
+    event(CanEventKind::kMalformed, bi, m.index, f.rawId(), f.len, now);
+    latchFault(m, CanFaultCause::kMalformedReply, f.len, now);
+  };
+  const CanMotorConfig& c = *m.cfg;
+  switch (r.kind) {
+    case RouteKind::kTpdo1: {
+      const auto p = cia::parseTpdo1(f);
+      if (!p) return malformed();
+      m.drive = cia::decodeStatusword(p->statusword);
+      storeRelaxed(mc.drive_state, static_cast<uint8_t>(m.drive));
+      m.position_counts = p->position;
+      m.have_position = true;
+      m.q = c.direction * (p->position / c.counts_per_rad - c.zero_offset) / c.gear_ratio;
+      m.last_reply_ns = now;
+      m.replied = true;
+      bumpCounter(mc.replies);
+      if (active_ && (m.drive == cia::DriveState::kFault ||
+                      m.drive == cia::DriveState::kFaultReactionActive)) {
+        latchFault(m, CanFaultCause::kDriveFault, p->statusword, now);
+      }
+      break;
+    }
+    case RouteKind::kTpdo2: {
+      const auto p = cia::parseTpdo2(f);
+      if (!p) return malformed();
+      m.qd = c.direction * (p->velocity / c.counts_per_rad) / c.gear_ratio;
+      m.tau = c.direction * p->torque_permille * 1e-3 * m.joint->effort_max;
+      break;
+    }
+    case RouteKind::kEmcy: {
+      const auto e = cia::parseEmcy(f);
+      if (!e) return malformed();
+      bumpCounter(mc.emcy);
+      if (e->code != 0) latchFault(m, CanFaultCause::kEmcy, e->code, now);
+      break;
+    }
+    case RouteKind::kHeartbeat: {
+      const auto s = cia::parseHeartbeat(f, static_cast<uint8_t>(c.id));
+      if (!s) return malformed();
+      m.nmt = *s;
+      m.last_heartbeat_ns = now;
+      if (active_ && *s != cia::NmtState::kOperational) {
+        latchFault(m, CanFaultCause::kNmtState, static_cast<uint32_t>(*s), now);
+      }
+      break;
+    }
+    case RouteKind::kSdo:
+      if (m.stage == BringUp::kSdo &&
+          cia::parseSdoResponse(f, cia::kModesOfOperation, 0, nullptr).value_or(false)) {
+        m.stage = BringUp::kStarted;
+      }
+      break;
+    default:
+      break;
+  }
+}
+
+void CanHal::drainBus(Bus& bus, uint8_t bi, int64_t now, uint32_t budget) noexcept {
+  cc::Frame f;
+  for (uint32_t i = 0; i < budget; ++i) {
+    const cc::IoStatus s = bus.sock->receive(f);
+    if (s == cc::IoStatus::kWouldBlock) return;
+    if (s != cc::IoStatus::kOk) {
+      bumpCounter(counters_.buses[bi].rx_errors);
+      return;
+    }
+    handleFrame(bus, bi, f, now);
+  }
+}
+
+HalStatus CanHal::read(RobotState& state) noexcept {
+  if (!active_) return HalStatus::kError;
+  const int64_t now = clock_.nowNs();
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    drainBus(buses_[b], static_cast<uint8_t>(b), now, buses_[b].rx_budget);
+  }
+  bool any = false;
+  for (Motor& m : motors_) {
+    if (!m.faulted) {
+      const int64_t silent = now - m.last_reply_ns;
+      if (silent > static_cast<int64_t>(m.cfg->reply_timeout_s * 1e9)) {
+        bumpCounter(counters_.motors[m.index].timeouts);
+        latchFault(m, CanFaultCause::kReplyTimeout,
+                   static_cast<uint32_t>(std::min<int64_t>(silent / 1000, UINT32_MAX)), now);
+      } else if (m.cfg->protocol == CanProtocol::kCia402 && m.cfg->heartbeat_timeout_s > 0.0 &&
+                 now - m.last_heartbeat_ns >
+                     static_cast<int64_t>(m.cfg->heartbeat_timeout_s * 1e9)) {
+        latchFault(m, CanFaultCause::kHeartbeatTimeout,
+                   static_cast<uint32_t>(
+                       std::min<int64_t>((now - m.last_heartbeat_ns) / 1000, UINT32_MAX)),
+                   now);
+      }
+    }
+    any = any || m.replied;
+    state.position[m.index] = m.q;
+    state.velocity[m.index] = m.qd;
+    state.effort[m.index] = m.tau;
+  }
+  state.joints = static_cast<uint32_t>(motors_.size());
+  state.stamp_ns = now;
+  if (fault_latched_) return HalStatus::kFault;
+  return any ? HalStatus::kOk : HalStatus::kNoData;
+}
+
+void CanHal::sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept {
+  const CanMotorConfig& c = *m.cfg;
+  const config::JointConfig& j = *m.joint;
+  auto& mc = counters_.motors[m.index];
+  if (m.reenable) {
+    m.reenable = false;
+    sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kEnter), now);
+    return;
+  }
+  if (fault_latched_ && can_.fault_state == CanFaultState::kDisable) {
+    sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kExit), now);
+    return;
+  }
+  const uint32_t i = m.index;
+  double p = m.q, v = 0.0, t = 0.0, kp = 0.0, kd = 0.0;
+  if (fault_latched_) {
+    kd = can_.damp_kd;
+  } else {
+    switch (cmd.mode) {
+      case CommandMode::kPosition:
+        p = cmd.position[i];
+        v = cmd.velocity[i];
+        t = cmd.effort[i];
+        kp = cmd.kp[i];
+        kd = cmd.kd[i];
+        break;
+      case CommandMode::kDamp:
+        kd = cmd.kd[i];
+        break;
+      case CommandMode::kDisabled:
+        break;
+    }
+    if (!std::isfinite(p) || !std::isfinite(v) || !std::isfinite(t) || !std::isfinite(kp) ||
+        !std::isfinite(kd)) {
+      bumpCounter(mc.nonfinite);
+      latchFault(m, CanFaultCause::kNonFiniteCommand, 0, now);
+      p = m.q;
+      v = t = kp = 0.0;
+      kd = can_.damp_kd;
+    }
+  }
+  // Joint limits first (defence in depth behind the executor's safety filter), then the model
+  // ranges inside packCommand(); either clamp is counted.
+  const double pc = std::clamp(p, j.position_min, j.position_max);
+  const double vc = std::clamp(v, -j.velocity_max, j.velocity_max);
+  const double tc = std::clamp(t, -j.effort_max, j.effort_max);
+  const double kpc = std::max(kp, 0.0), kdc = std::max(kd, 0.0);
+  const double g = c.gear_ratio, g2 = g * g;
+  const mit::Command mcmd{c.direction * g * pc + c.zero_offset, c.direction * g * vc, kpc / g2,
+                          kdc / g2, c.direction * tc / g};
+  if (pc != p || vc != v || tc != t || kpc != kp || kdc != kd ||
+      mit::saturatedFields(mcmd, c.range) > 0) {
+    bumpCounter(mc.saturated);
+  }
+  cc::Frame f;
+  if (!mit::packCommand(c.id, mcmd, c.range, f)) return;  // unreachable: all finite above
+  bumpCounter(mc.commands);
+  sendFrame(bus, bi, f, now);
+}
+
+void CanHal::sendCia(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept {
+  const CanMotorConfig& c = *m.cfg;
+  const config::JointConfig& j = *m.joint;
+  auto& mc = counters_.motors[m.index];
+  bool want_enabled = !fault_latched_ && cmd.mode != CommandMode::kDisabled;
+  double target = m.q;  // hold the measured position unless commanded (kDamp: no CSP damping)
+  if (want_enabled && cmd.mode == CommandMode::kPosition) {
+    const double p = cmd.position[m.index];
+    if (!std::isfinite(p)) {
+      bumpCounter(mc.nonfinite);
+      latchFault(m, CanFaultCause::kNonFiniteCommand, 0, now);
+      want_enabled = false;
+    } else {
+      target = std::clamp(p, j.position_min, j.position_max);
+      if (target != p) bumpCounter(mc.saturated);
+    }
+  }
+  uint16_t cw;
+  if (fault_latched_ && can_.fault_state == CanFaultState::kDamp &&
+      m.drive == cia::DriveState::kOperationEnabled) {
+    cw = cia::kCwQuickStop;  // brake on the drive's quick-stop ramp, then disable below
+  } else {
+    cw = cia::nextControlword(m.drive, want_enabled, m.last_cw);
+  }
+  const double counts = (c.direction * c.gear_ratio * target + c.zero_offset) * c.counts_per_rad;
+  const double lim = static_cast<double>(kCountsMax);
+  const auto tgt = static_cast<int32_t>(std::llround(std::clamp(counts, -lim, lim)));
+  m.last_cw = cw;
+  bumpCounter(mc.commands);
+  sendFrame(bus, bi, cia::packRpdo1(static_cast<uint8_t>(c.id), cia::Rpdo1{cw, tgt}), now);
+}
+
+HalStatus CanHal::write(const Command& cmd) noexcept {
+  if (!active_) return HalStatus::kError;
+  if (cmd.joints != motors_.size()) return HalStatus::kError;
+  const int64_t now = clock_.nowNs();
+  bumpCounter(counters_.ticks);
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    Bus& bus = buses_[b];
+    const auto bi = static_cast<uint8_t>(b);
+    for (uint16_t mi : bus.motors) {
+      Motor& m = motors_[mi];
+      if (!m.replied) {
+        bumpCounter(counters_.motors[m.index].missed_replies);
+      }
+      m.replied = false;
+      if (m.cfg->protocol == CanProtocol::kMit) {
+        sendMit(bus, bi, m, cmd, now);
+      } else {
+        sendCia(bus, bi, m, cmd, now);
+      }
+    }
+    // CSP drives latch the RPDOs received since the last SYNC when the next SYNC arrives.
+    if (bus.has_cia) sendFrame(bus, bi, cia::syncFrame(), now);
+  }
+  return HalStatus::kOk;
+}
+
+}  // namespace drift::hal
