@@ -299,16 +299,24 @@ RowStatus ChunkReader::readRowFromRT(int64_t step, float* out) const noexcept {
   if (!current_.valid()) return RowStatus::kOutOfRange;
   const int64_t i = step - current_.start_step;
   if (i < 0 || i >= static_cast<int64_t>(current_.rows)) return RowStatus::kOutOfRange;
-  std::memcpy(out, current_.data + static_cast<size_t>(i) * dims_, dims_ * sizeof(float));
+  // Copy and finiteness check in one branch-free pass (vectorises): a float is non-finite iff
+  // its exponent bits are all ones.
+  const float* src = current_.data + static_cast<size_t>(i) * dims_;
+  uint32_t nonfinite = 0;
+  for (uint32_t j = 0; j < dims_; ++j) {
+    const float v = src[j];
+    out[j] = v;
+    uint32_t bits = 0;
+    std::memcpy(&bits, &v, sizeof bits);
+    nonfinite |= static_cast<uint32_t>((bits & 0x7F800000U) == 0x7F800000U);
+  }
   // Seqlock check: the row copy above happens-before this re-load of the generation.
   std::atomic_thread_fence(std::memory_order_acquire);
   if (seg_->slot(current_.slot)->generation.load(std::memory_order_relaxed) !=
       current_.generation) {
     return RowStatus::kTorn;
   }
-  for (uint32_t j = 0; j < dims_; ++j) {
-    if (!std::isfinite(out[j])) return RowStatus::kNonFinite;
-  }
+  if (nonfinite != 0) return RowStatus::kNonFinite;
   return RowStatus::kOk;
 }
 
