@@ -1,6 +1,7 @@
 #include "hal/hal_factory.hpp"
 
 #include "hal/can/can_hal.hpp"
+#include "hal/dds/dds_hal.hpp"
 #include "hal/sim/sim_robot.hpp"
 
 namespace drift::hal {
@@ -11,6 +12,11 @@ Result<std::unique_ptr<RobotHal>> makeHal(const config::Config& cfg) {
         std::make_unique<SimRobot>(cfg.robot, cfg.hal.sim, cfg.rates.motorHz()));
   }
   if (cfg.hal.type == "can") return makeCanHal(cfg);
+  if (cfg.hal.type == "dds") {
+    auto dds = parseDdsHalConfig(cfg);
+    if (!dds) return makeError(dds.error());
+    return std::unique_ptr<RobotHal>(std::make_unique<DdsHal>(std::move(dds.value()), cfg.robot));
+  }
   return makeError(cfg.file + ": hal.type '" + cfg.hal.type + "' is not available in this build");
 }
 

@@ -1,2 +1,3 @@
 # integration tests
 add_subdirectory(daemon)
+add_subdirectory(dds)

@@ -1,2 +1,3 @@
 # hal unit tests
 add_subdirectory(can)
+add_subdirectory(dds)

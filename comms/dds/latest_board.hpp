@@ -1,0 +1,81 @@
+#pragma once
+// LatestBoard<T>: a latest-value board (seqlock) that hands the newest value of a trivially
+// copyable T from one writer thread to one or more reader threads.
+//
+// Thread contract: writeFromNonRT() by one writer thread only (the DDS receive thread);
+// readFromRT() by any number of readers (the RT executor). The writer never waits for readers;
+// readers never block the writer and give up after a bounded number of attempts (a torn read
+// is never returned). The payload is stored as relaxed atomic words, so concurrent access is
+// race-free in the C++ memory model (and under TSan), and the sequence counter orders it.
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+
+namespace drift::comms::dds {
+
+template <typename T>
+class LatestBoard {
+  static_assert(std::is_trivially_copyable_v<T>, "LatestBoard copies T as raw words");
+
+ public:
+  static constexpr int kReadAttempts = 8;
+
+  LatestBoard() = default;
+  LatestBoard(const LatestBoard&) = delete;
+  LatestBoard& operator=(const LatestBoard&) = delete;
+
+  // Writer thread only. Bounded: one copy of T, no waiting.
+  void writeFromNonRT(const T& value) noexcept {
+    std::array<uint64_t, kWords> tmp{};
+    std::memcpy(tmp.data(), &value, sizeof(T));
+    const uint64_t s = seq_.load(std::memory_order_relaxed);  // own counter: no sync needed
+    // relaxed + release fence: an odd count becomes visible before any payload word changes
+    // (pairs with the reader's acquire fence before it re-checks seq_).
+    seq_.store(s + 1, std::memory_order_relaxed);
+    std::atomic_thread_fence(std::memory_order_release);
+    for (size_t i = 0; i < kWords; ++i) {
+      words_[i].store(tmp[i], std::memory_order_relaxed);  // relaxed: ordered by seq_ fences
+    }
+    // release: publishes the payload words to the reader's acquire load of seq_.
+    seq_.store(s + 2, std::memory_order_release);
+  }
+
+  // RT-safe. Copies the newest value into `out` and its version (number of writes so far) into
+  // `version`. Returns false when nothing was written yet or every attempt raced with a write.
+  bool readFromRT(T& out, uint64_t& version) const noexcept {
+    std::array<uint64_t, kWords> tmp;
+    for (int attempt = 0; attempt < kReadAttempts; ++attempt) {
+      // acquire: pairs with the writer's final release store; payload of that write visible.
+      const uint64_t s1 = seq_.load(std::memory_order_acquire);
+      if (s1 == 0) return false;
+      if (s1 & 1U) continue;  // write in progress
+      for (size_t i = 0; i < kWords; ++i) {
+        tmp[i] = words_[i].load(std::memory_order_relaxed);  // relaxed: validated by s2 below
+      }
+      // acquire fence: the payload loads above complete before the re-check of seq_.
+      std::atomic_thread_fence(std::memory_order_acquire);
+      const uint64_t s2 = seq_.load(std::memory_order_relaxed);  // relaxed: ordered by fence
+      if (s1 == s2) {
+        std::memcpy(static_cast<void*>(&out), tmp.data(), sizeof(T));
+        version = s1 / 2;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  // Number of completed writes (any thread; a statistic).
+  uint64_t version() const noexcept {
+    return seq_.load(std::memory_order_acquire) / 2;  // acquire: pairs with the writer's release
+  }
+
+ private:
+  static constexpr size_t kWords = (sizeof(T) + sizeof(uint64_t) - 1) / sizeof(uint64_t);
+  alignas(64) std::atomic<uint64_t> seq_{0};  // even = stable, odd = write in progress
+  alignas(64) std::array<std::atomic<uint64_t>, kWords> words_{};
+};
+
+}  // namespace drift::comms::dds

@@ -1,0 +1,106 @@
+#include "comms/dds/participant.hpp"
+
+#include <filesystem>
+#include <map>
+#include <mutex>
+
+namespace drift::comms::dds {
+
+Error ddsError(const std::string& what, dds_return_t rc) {
+  return makeError(what + ": " + dds_strretcode(rc));
+}
+
+namespace {
+
+// Domains created by this process: id -> (handle, config, users). Non-RT only.
+struct DomainEntry {
+  dds_entity_t handle = 0;  // 0 when the domain was implicitly created (CYCLONEDDS_URI)
+  std::string config;
+  int users = 0;
+};
+std::mutex g_domains_mutex;
+std::map<uint32_t, DomainEntry> g_domains;
+
+Result<void> acquireDomain(const ParticipantConfig& cfg) {
+  std::lock_guard lock(g_domains_mutex);
+  auto it = g_domains.find(cfg.domain_id);
+  if (it != g_domains.end()) {
+    if (it->second.config != cfg.config_file) {
+      return makeError("DDS domain " + std::to_string(cfg.domain_id) +
+                       " is already in use in this "
+                       "process with config '" +
+                       it->second.config + "', not '" + cfg.config_file + "'");
+    }
+    ++it->second.users;
+    return {};
+  }
+  DomainEntry e;
+  e.config = cfg.config_file;
+  e.users = 1;
+  if (!cfg.config_file.empty()) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(cfg.config_file, ec)) {
+      return makeError("Cyclone DDS config file '" + cfg.config_file + "' does not exist");
+    }
+    const std::string uri = "file://" + cfg.config_file;
+    const dds_entity_t d = dds_create_domain(cfg.domain_id, uri.c_str());
+    if (d < 0) {
+      return ddsError("dds_create_domain(" + std::to_string(cfg.domain_id) + ", " + uri + ")", d);
+    }
+    e.handle = d;
+  }
+  g_domains.emplace(cfg.domain_id, e);
+  return {};
+}
+
+void releaseDomain(uint32_t id) {
+  std::lock_guard lock(g_domains_mutex);
+  auto it = g_domains.find(id);
+  if (it == g_domains.end()) return;
+  if (--it->second.users == 0) {
+    if (it->second.handle > 0) dds_delete(it->second.handle);
+    g_domains.erase(it);
+  }
+}
+
+}  // namespace
+
+Result<std::unique_ptr<Participant>> Participant::create(const ParticipantConfig& cfg) {
+  if (cfg.domain_id > 230) return makeError("DDS domain id must be in [0, 230]");
+  if (auto r = acquireDomain(cfg); !r) return makeError(r.error());
+  std::unique_ptr<Participant> p(new Participant(cfg.domain_id));
+  const dds_entity_t h = dds_create_participant(cfg.domain_id, nullptr, nullptr);
+  if (h < 0) {
+    releaseDomain(cfg.domain_id);
+    return ddsError("dds_create_participant(domain " + std::to_string(cfg.domain_id) + ")", h);
+  }
+  p->participant_ = Entity(h);
+  return p;
+}
+
+Participant::~Participant() {
+  participant_.reset();
+  releaseDomain(domain_id_);
+}
+
+Result<Entity> Participant::topic(const dds_topic_descriptor_t* type, const std::string& name) {
+  const dds_entity_t t = dds_create_topic(participant_.get(), type, name.c_str(), nullptr, nullptr);
+  if (t < 0) return ddsError("dds_create_topic('" + name + "', " + type->m_typename + ")", t);
+  return Entity(t);
+}
+
+Result<Entity> Participant::writer(const Entity& topic, const QosSpec& qos) {
+  const QosPtr q = makeQos(qos);
+  const dds_entity_t w = dds_create_writer(participant_.get(), topic.get(), q.get(), nullptr);
+  if (w < 0) return ddsError("dds_create_writer", w);
+  return Entity(w);
+}
+
+Result<Entity> Participant::reader(const Entity& topic, const QosSpec& qos) {
+  const QosPtr q = makeQos(qos);
+  const dds_entity_t r = dds_create_reader(participant_.get(), topic.get(), q.get(), nullptr);
+  if (r < 0) return ddsError("dds_create_reader", r);
+  return Entity(r);
+}
+
+}  // namespace drift::comms::dds

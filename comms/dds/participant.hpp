@@ -1,0 +1,53 @@
+#pragma once
+// Participant: one DDS domain participant with drift's endpoint helpers.
+//
+// The domain is created explicitly from the Cyclone XML config named in the drift config (so
+// a test or a robot PC does not depend on the environment), and shared by every Participant of
+// the same domain id in the process (HAL, telemetry, an in-process test peer): the process-wide
+// registry keeps it alive while any participant uses it and refuses a second, different
+// config for the same domain id. An empty config path falls back to CYCLONEDDS_URI.
+//
+// Thread contract: create and destroy from non-RT threads; the handles it returns are used
+// by the DDS threads of their owner (Cyclone's API is thread-safe).
+
+#include <dds/dds.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "comms/dds/entity.hpp"
+#include "comms/dds/qos.hpp"
+#include "config/result.hpp"
+
+namespace drift::comms::dds {
+
+struct ParticipantConfig {
+  uint32_t domain_id = 0;
+  std::string config_file;  // absolute path of a Cyclone XML file; empty = CYCLONEDDS_URI
+};
+
+class Participant {
+ public:
+  static Result<std::unique_ptr<Participant>> create(const ParticipantConfig& cfg);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  dds_entity_t get() const { return participant_.get(); }
+  uint32_t domainId() const { return domain_id_; }
+
+  Result<Entity> topic(const dds_topic_descriptor_t* type, const std::string& name);
+  Result<Entity> writer(const Entity& topic, const QosSpec& qos);
+  Result<Entity> reader(const Entity& topic, const QosSpec& qos);
+
+ private:
+  explicit Participant(uint32_t domain_id) : domain_id_(domain_id) {}
+  uint32_t domain_id_;
+  Entity participant_;
+};
+
+// "what: <Cyclone return code text>".
+Error ddsError(const std::string& what, dds_return_t rc);
+
+}  // namespace drift::comms::dds

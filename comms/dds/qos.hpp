@@ -1,0 +1,54 @@
+#pragma once
+// QoS profiles of drift's DDS endpoints and their YAML form.
+//
+//   command   best-effort, keep-last 1, volatile: a late command is worth nothing, the next
+//             tick replaces it; nothing may queue up behind a slow reader.
+//   state     best-effort, keep-last 1, volatile: only the newest state matters. A best-effort
+//             reader matches both best-effort and reliable writers.
+//   telemetry reliable, keep-last 10, volatile: the ROS 2 default profile, so `ros2 topic echo`
+//             and dashboards (reliable readers) match.
+// A reliable reader does not match a best-effort writer (DDS request/offer rule), which is why
+// the ROS 2 profile publishes its commands reliable by default (ros2_control's forward command
+// controller subscribes with a reliable QoS).
+
+#include <dds/dds.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "config/result.hpp"
+#include "config/yaml_node.hpp"
+
+namespace drift::comms::dds {
+
+enum class QosProfile : uint8_t { kCommand, kState, kTelemetry };
+enum class Reliability : uint8_t { kBestEffort, kReliable };
+enum class Durability : uint8_t { kVolatile, kTransientLocal };
+
+struct QosSpec {
+  Reliability reliability = Reliability::kBestEffort;
+  uint32_t depth = 1;  // keep-last depth
+  Durability durability = Durability::kVolatile;
+  bool operator==(const QosSpec&) const = default;
+};
+
+QosSpec defaultQos(QosProfile p);
+
+// Parses {reliability: best_effort|reliable, depth: N, durability: volatile|transient_local}
+// over `base` (every key optional). Throws config::ConfigError (parse time only).
+QosSpec parseQos(config::YamlNode n, QosSpec base);
+
+struct QosDeleter {
+  void operator()(dds_qos_t* q) const { dds_delete_qos(q); }
+};
+using QosPtr = std::unique_ptr<dds_qos_t, QosDeleter>;
+
+QosPtr makeQos(const QosSpec& spec);
+// Reads the QoS an entity actually has (tests, diagnostics).
+Result<QosSpec> entityQos(dds_entity_t e);
+
+const char* toString(Reliability r);
+std::string describe(const QosSpec& q);
+
+}  // namespace drift::comms::dds

@@ -1,0 +1,253 @@
+#include "hal/dds/peer/dds_peer.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <ctime>
+#include <limits>
+
+namespace drift::hal {
+
+namespace {
+
+int64_t monoNowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+}
+
+int64_t realNowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+}
+
+bool finiteCommand(const Command& c) {
+  for (uint32_t i = 0; i < c.joints; ++i) {
+    if (!std::isfinite(c.position[i]) || !std::isfinite(c.velocity[i]) ||
+        !std::isfinite(c.effort[i]) || !std::isfinite(c.kp[i]) || !std::isfinite(c.kd[i])) {
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+Result<PeerFault> parsePeerFault(const std::string& s) {
+  if (s == "none") return PeerFault::kNone;
+  if (s == "bad-crc") return PeerFault::kBadCrc;
+  if (s == "bad-header") return PeerFault::kBadHeader;
+  if (s == "wrong-size") return PeerFault::kWrongSize;
+  if (s == "nan") return PeerFault::kNan;
+  if (s == "clock-jump") return PeerFault::kClockJump;
+  return makeError("unknown fault '" + s +
+                   "' (none, bad-crc, bad-header, wrong-size, nan, clock-jump)");
+}
+
+Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
+                                                 const PeerOptions& opt) {
+  auto dds = parseDdsHalConfig(cfg);
+  if (!dds) return makeError(dds.error());
+  std::unique_ptr<DdsPeer> p(new DdsPeer());
+  p->dds_ = dds.value();
+  p->robot_ = cfg.robot;
+  p->opt_ = opt;
+  p->motor_hz_ = cfg.rates.motorHz();
+  p->n_ = static_cast<uint32_t>(cfg.robot.joints.size());
+  p->sim_ = std::make_unique<SimRobot>(cfg.robot, cfg.hal.sim, p->motor_hz_);
+  if (auto r = p->sim_->configure(); !r) return makeError("peer: " + r.error());
+  if (auto r = p->sim_->activate(); !r) return makeError("peer: " + r.error());
+  std::vector<std::string> wire;
+  if (p->dds_.profile == WireProfileKind::kRos2Control && opt.reverse_names) {
+    for (auto it = cfg.robot.joints.rbegin(); it != cfg.robot.joints.rend(); ++it) {
+      wire.push_back(it->name);
+    }
+  }
+  p->profile_ = makeWireProfile(p->dds_, cfg.robot, wire);
+  p->setFault(opt.fault, opt.fault_every);
+  auto part = comms::dds::Participant::create(p->dds_.participant);
+  if (!part) return makeError("peer: " + part.error());
+  p->participant_ = std::move(part.value());
+  auto ct = p->participant_->topic(p->profile_->commandType(), p->dds_.command_topic);
+  if (!ct) return makeError("peer: " + ct.error());
+  p->command_topic_ = std::move(ct.value());
+  auto st = p->participant_->topic(p->profile_->stateType(), p->dds_.state_topic);
+  if (!st) return makeError("peer: " + st.error());
+  p->state_topic_ = std::move(st.value());
+  // The robot side subscribes best-effort (matches best-effort and reliable command writers).
+  auto r = p->participant_->reader(p->command_topic_,
+                                   comms::dds::defaultQos(comms::dds::QosProfile::kCommand));
+  if (!r) return makeError("peer: " + r.error());
+  p->cmd_reader_ = std::move(r.value());
+  auto w = p->participant_->writer(p->state_topic_, p->dds_.state_qos);
+  if (!w) return makeError("peer: " + w.error());
+  p->state_writer_ = std::move(w.value());
+  if (opt.second_publisher) {
+    auto w2 = p->participant_->writer(p->command_topic_, p->dds_.command_qos);
+    if (!w2) return makeError("peer: second publisher: " + w2.error());
+    p->second_writer_ = std::move(w2.value());
+    p->second_profile_ = makeWireProfile(p->dds_, cfg.robot);
+  }
+  const dds_entity_t ws = dds_create_waitset(p->participant_->get());
+  if (ws < 0) return comms::dds::ddsError("peer: dds_create_waitset", ws);
+  p->waitset_ = comms::dds::Entity(ws);
+  const dds_entity_t rc = dds_create_readcondition(p->cmd_reader_.get(), DDS_ANY_STATE);
+  if (rc < 0) return comms::dds::ddsError("peer: dds_create_readcondition", rc);
+  p->read_cond_ = comms::dds::Entity(rc);
+  dds_waitset_attach(ws, rc, 0);
+  const size_t words = (p->profile_->commandType()->m_size + 7) / 8;
+  p->rx_buf_.assign(words, 0);
+  p->cmd_ = Command{};
+  p->cmd_.joints = p->n_;
+  p->cmd_.mode = CommandMode::kDisabled;
+  p->truth_ = p->sim_->trueState();
+  return p;
+}
+
+DdsPeer::~DdsPeer() {
+  if (dds_.profile == WireProfileKind::kRos2Control && !rx_buf_.empty()) {
+    dds_sample_free(rx_buf_.data(), profile_->commandType(), DDS_FREE_CONTENTS);
+  }
+}
+
+void DdsPeer::setFault(PeerFault f, uint32_t every) {
+  fault_every_.store(every == 0 ? 1 : every, std::memory_order_relaxed);  // relaxed: switch
+  fault_.store(static_cast<uint8_t>(f), std::memory_order_relaxed);       // relaxed: switch
+}
+
+PeerCounters DdsPeer::counters() const {
+  std::lock_guard lock(mutex_);
+  return counters_;
+}
+
+RobotState DdsPeer::truth() const {
+  std::lock_guard lock(mutex_);
+  return truth_;
+}
+
+void DdsPeer::takeCommands() {
+  const bool flat = dds_.profile != WireProfileKind::kRos2Control;
+  for (;;) {
+    if (flat) std::memset(rx_buf_.data(), 0, rx_buf_.size() * sizeof(uint64_t));
+    void* samples[1] = {rx_buf_.data()};
+    dds_sample_info_t info{};
+    if (dds_take(cmd_reader_.get(), samples, &info, 1, 1) <= 0) return;
+    if (!info.valid_data) continue;
+    std::lock_guard lock(mutex_);
+    if (locked_writer_ == 0) locked_writer_ = info.publication_handle;
+    if (info.publication_handle != locked_writer_) {
+      ++counters_.foreign_commands;
+      continue;
+    }
+    Command c{};
+    CommandMeta meta;
+    if (profile_->decodeCommand(rx_buf_.data(), c, meta) != Verdict::kOk || !finiteCommand(c)) {
+      ++counters_.bad_commands;
+      continue;
+    }
+    cmd_ = c;
+    cmd_meta_ = meta;
+    ++counters_.commands;
+  }
+}
+
+void DdsPeer::step() {
+  sim_->write(cmd_);
+  RobotState s;
+  sim_->read(s);
+  std::lock_guard lock(mutex_);
+  truth_ = s;
+}
+
+void DdsPeer::publishState() {
+  if (second_writer_.valid() && locked_writer_ != 0) {
+    // A second commander: a disabled command, as another tool on the robot network might send.
+    Command other{};
+    other.joints = n_;
+    other.mode = CommandMode::kDisabled;
+    if (dds_write(second_writer_.get(), second_profile_->encodeCommand(other, {1, monoNowNs()})) ==
+        DDS_RETCODE_OK) {
+      std::lock_guard lock(mutex_);
+      ++counters_.second_publisher_writes;
+    }
+  }
+  if (!publishing_.load(std::memory_order_relaxed)) return;  // relaxed: switch
+  RobotState s = sim_->trueState();
+  StateMeta meta;
+  meta.seq = ++state_seq_;
+  meta.command_seq = cmd_meta_.seq;
+  meta.command_stamp_ns = cmd_meta_.stamp_ns;
+  meta.fault = opt_.native_fault_bits;
+  const auto fault = static_cast<PeerFault>(fault_.load(std::memory_order_relaxed));  // switch
+  const uint32_t every = fault_every_.load(std::memory_order_relaxed);                // switch
+  const bool inject = fault != PeerFault::kNone && (++publish_count_ % every) == 0;
+  Injection inj = Injection::kNone;
+  if (inject) {
+    switch (fault) {
+      case PeerFault::kBadCrc:
+        inj = Injection::kBadCrc;
+        break;
+      case PeerFault::kBadHeader:
+        inj = Injection::kBadHeader;
+        break;
+      case PeerFault::kWrongSize:
+        inj = Injection::kWrongSize;
+        break;
+      case PeerFault::kNan:
+        s.position[0] = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case PeerFault::kClockJump:
+        clock_offset_ns_ += static_cast<int64_t>(opt_.clock_jump_s * 1e9);
+        break;
+      case PeerFault::kNone:
+        break;
+    }
+  }
+  // ROS 2 stamps are wall-clock time; the others count the robot's monotonic time.
+  meta.source_stamp_ns =
+      (dds_.profile == WireProfileKind::kRos2Control ? realNowNs() : monoNowNs()) +
+      clock_offset_ns_;
+  const void* sample = profile_->encodeState(s, meta, inj);
+  if (dds_write(state_writer_.get(), sample) == DDS_RETCODE_OK) {
+    std::lock_guard lock(mutex_);
+    ++counters_.states_published;
+    if (inject) ++counters_.injected;
+  }
+}
+
+void DdsPeer::run(const std::atomic<bool>& stop) {
+  const auto period_ns = static_cast<int64_t>(std::llround(1e9 / motor_hz_));
+  timespec next{};
+  clock_gettime(CLOCK_MONOTONIC, &next);
+  // relaxed: a stop request; the loop only needs to see it eventually.
+  while (!stop.load(std::memory_order_relaxed)) {
+    if (opt_.echo) {
+      // One simulated tick per command, answered at once.
+      dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(20));
+      const uint64_t before = counters().commands;
+      takeCommands();
+      if (counters().commands == before) continue;
+      step();
+      publishState();
+      continue;
+    }
+    takeCommands();
+    step();
+    publishState();
+    next.tv_nsec += period_ns;
+    while (next.tv_nsec >= 1'000'000'000L) {
+      next.tv_nsec -= 1'000'000'000L;
+      ++next.tv_sec;
+    }
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
+    timespec now{};
+    clock_gettime(CLOCK_MONOTONIC, &now);
+    // Far behind (a paused process, a loaded machine): resynchronise instead of bursting.
+    if ((now.tv_sec - next.tv_sec) * 1'000'000'000LL + (now.tv_nsec - next.tv_nsec) >
+        100 * period_ns) {
+      next = now;
+    }
+  }
+}
+
+}  // namespace drift::hal

@@ -1,0 +1,129 @@
+// Command round trip through the DDS HAL on loopback: DdsHal::write() (RT side: ring push) ->
+// send thread dds_write -> drift-ddspeer --echo (take, one SimRobot tick, publish state) ->
+// receive thread take + validate -> latest-value board. The time is measured from the
+// command's source stamp (taken in write()) to the reception of the state that echoes it.
+// Ping-pong like `ddsperf ping`: the next command is written once the echo has arrived.
+//
+//   drift_dds_rtt_bench --config tests/bench/dds/bench-native.yaml [--samples N] [--warmup N]
+//                       [--json FILE]
+// Needs `drift-ddspeer --config <same file> --echo` running (run_dds_bench.sh starts both).
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "config/config.hpp"
+#include "hal/dds/dds_hal.hpp"
+
+namespace {
+
+double percentile(std::vector<int64_t> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const auto idx = static_cast<size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
+  return static_cast<double>(v[std::min(idx, v.size() - 1)]);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string config_path, json_path;
+  long samples = 20000, warmup = 500;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--config") {
+      config_path = argv[i + 1];
+    } else if (a == "--samples") {
+      samples = std::atol(argv[i + 1]);
+    } else if (a == "--warmup") {
+      warmup = std::atol(argv[i + 1]);
+    } else if (a == "--json") {
+      json_path = argv[i + 1];
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (config_path.empty()) {
+    std::fprintf(
+        stderr,
+        "usage: drift_dds_rtt_bench --config FILE [--samples N] [--warmup N] [--json FILE]\n");
+    return 2;
+  }
+  auto cfg = drift::config::loadConfig(config_path);
+  if (!cfg) {
+    std::fprintf(stderr, "%s\n", cfg.error().c_str());
+    return 1;
+  }
+  auto dds = drift::hal::parseDdsHalConfig(cfg.value());
+  if (!dds) {
+    std::fprintf(stderr, "%s\n", dds.error().c_str());
+    return 1;
+  }
+  if (dds->profile != drift::hal::WireProfileKind::kDriftNative) {
+    std::fprintf(stderr, "the round-trip bench needs the drift_native profile (command echo)\n");
+    return 1;
+  }
+  drift::hal::DdsHal hal(dds.value(), cfg->robot);
+  if (auto r = hal.configure(); !r) {
+    std::fprintf(stderr, "%s\n", r.error().c_str());
+    return 1;
+  }
+  if (auto r = hal.activate(); !r) {
+    std::fprintf(stderr, "%s\n", r.error().c_str());
+    return 1;
+  }
+  drift::hal::Command cmd{};
+  cmd.joints = static_cast<uint32_t>(cfg->robot.joints.size());
+  for (uint32_t i = 0; i < cmd.joints; ++i) {
+    cmd.kp[i] = cfg->robot.joints[i].kp;
+    cmd.kd[i] = cfg->robot.joints[i].kd;
+    cmd.position[i] = 0.5 * (cfg->robot.joints[i].position_min + cfg->robot.joints[i].position_max);
+  }
+  long lost = 0;
+  drift::hal::RobotState st{};
+  const long total = samples + warmup;
+  for (long k = 0; k < total; ++k) {
+    const uint64_t before = hal.counters().samples_accepted;
+    if (hal.write(cmd) != drift::hal::HalStatus::kOk) {
+      ++lost;
+      continue;
+    }
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    while (hal.counters().samples_accepted == before) {
+      if (std::chrono::steady_clock::now() > end) {
+        ++lost;
+        break;
+      }
+      std::this_thread::yield();
+    }
+    (void)hal.read(st);
+  }
+  const drift::hal::DdsHalCounters c = hal.counters();
+  (void)hal.deactivate();
+  std::vector<int64_t> rtt = hal.roundTripSamples();
+  if (rtt.size() > static_cast<size_t>(warmup)) rtt.erase(rtt.begin(), rtt.begin() + warmup);
+  const double p50 = percentile(rtt, 0.50) / 1000.0;
+  const double p99 = percentile(rtt, 0.99) / 1000.0;
+  const double mx =
+      rtt.empty() ? 0.0 : static_cast<double>(*std::max_element(rtt.begin(), rtt.end())) / 1000.0;
+  std::printf(
+      "drift dds round trip (%s, %u joints): samples %zu lost %ld  median %.1f us  p99 %.1f us  "
+      "max %.1f us\n",
+      drift::hal::toString(dds->profile), cmd.joints, rtt.size(), lost, p50, p99, mx);
+  std::printf("  commands written %llu, coalesced %llu, states accepted %llu\n",
+              static_cast<unsigned long long>(c.commands_written),
+              static_cast<unsigned long long>(c.commands_coalesced),
+              static_cast<unsigned long long>(c.samples_accepted));
+  if (!json_path.empty()) {
+    std::ofstream out(json_path);
+    out << "{\"samples\": " << rtt.size() << ", \"lost\": " << lost << ", \"median_us\": " << p50
+        << ", \"p99_us\": " << p99 << ", \"max_us\": " << mx << "}\n";
+  }
+  return rtt.empty() ? 1 : 0;
+}

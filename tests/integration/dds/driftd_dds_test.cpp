@@ -1,0 +1,222 @@
+// driftd with `hal: dds` against drift-ddspeer (separate processes, real Cyclone DDS over the
+// loopback-only config), for every wire profile:
+//   - it drives the peer through the trajectory source and tracks it;
+//   - the peer stops publishing state: the HAL reports stale no earlier than the configured
+//     timeout (and promptly after), the executor latches its safe state (hold) and keeps the
+//     robot still; the peer comes back: the HAL recovers, the robot stays held (no automatic
+//     resumption after a fault; a reset is an operator decision).
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kBin = DRIFT_BINARY_DIR_STR;
+const std::string kXml = DRIFT_DDS_LOOPBACK_XML;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Spawns argv with stdout and stderr redirected to `log`.
+pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    std::vector<char*> a;
+    for (const auto& s : argv)
+      a.push_back(const_cast<char*>(s.c_str()));
+    a.push_back(nullptr);
+    execv(a[0], a.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Waits for a child with a generous limit; kills it (and fails) past the limit.
+int waitChild(pid_t pid, double limit_s) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
+  int status = 0;
+  while (std::chrono::steady_clock::now() < end) {
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &status, 0);
+  ADD_FAILURE() << "child " << pid << " did not exit within " << limit_s << " s";
+  return -1;
+}
+
+double jsonNumber(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\":\\s*(-?[0-9.eE+-]+)");
+  std::smatch m;
+  if (!std::regex_search(json, m, re)) return std::nan("");
+  return std::stod(m[1]);
+}
+
+std::string jsonString(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\":\\s*\"([^\"]*)\"");
+  std::smatch m;
+  return std::regex_search(json, m, re) ? std::string(m[1]) : std::string();
+}
+
+std::vector<double> jsonArray(const std::string& json, const std::string& key) {
+  const std::regex re("\"" + key + "\":\\s*\\[([^\\]]*)\\]");
+  std::smatch m;
+  std::vector<double> out;
+  if (!std::regex_search(json, m, re)) return out;
+  std::stringstream ss(m[1]);
+  std::string item;
+  while (std::getline(ss, item, ','))
+    out.push_back(std::stod(item));
+  return out;
+}
+
+long counter(const std::string& log, const std::string& key) {
+  const std::regex re(" " + key + "=(-?[0-9]+)");
+  std::smatch m;
+  return std::regex_search(log, m, re) ? std::stol(m[1]) : -1;
+}
+
+struct Case {
+  const char* profile;
+  uint32_t domain;
+  const char* extra;
+};
+
+class DriftdDds : public ::testing::TestWithParam<Case> {
+ protected:
+  void SetUp() override {
+    setenv("CYCLONEDDS_URI", ("file://" + kXml).c_str(), 1);
+    dir_ = fs::temp_directory_path() /
+           ("drift-dds-it-" + std::string(GetParam().profile) + "-" + std::to_string(getpid()));
+    fs::create_directories(dir_);
+    std::ofstream(dir_ / "traj.csv") << "t,hip,knee,ankle\n"
+                                        "0.0, 0.10, 0.20, 0.30\n"
+                                        "1.0, 0.60, -0.30, 0.80\n"
+                                        "2.0, -0.40, 0.50, -0.20\n"
+                                        "3.0, 0.10, 0.20, 0.30\n";
+  }
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+  fs::path writeConfig(uint32_t domain_offset) {
+    const Case& c = GetParam();
+    std::ostringstream y;
+    y << "robot:\n  name: dds-it\n  joints:\n";
+    for (const char* n : {"hip", "knee", "ankle"}) {
+      y << "    - {name: " << n << ", position_limits: [-2.0, 2.0], velocity_limit: 4.0, "
+        << "acceleration_limit: 40.0, effort_limit: 50.0, kp: 80.0, kd: 2.5}\n";
+    }
+    y << "rates: {action_hz: 50, ticks_per_step: 10}\n"
+      << "rt: {priority: 10, lock_memory: false}\n"
+      << "queue: {shm_name: /drift-dds-it-" << c.domain + domain_offset << "-" << getpid()
+      << ", horizon: 25}\n"
+      << "executor: {fault_state: hold, underrun: decelerate}\n"
+      << "hal:\n  type: dds\n"
+      << "  sim: {inertia: 0.02, damping: 0.05, initial_position: [0.1, 0.2, 0.3]}\n"
+      << "  dds:\n    profile: " << c.profile << "\n    domain_id: " << c.domain + domain_offset
+      << "\n    cyclonedds_config: " << kXml << "\n    state_timeout_ms: 200\n"
+      << "    activate_timeout_s: 30\n"
+      << c.extra
+      << "policy:\n  source: trajectory\n  trajectory: {file: traj.csv, loop: true, "
+         "approach_time_s: 0.5}\n";
+    const fs::path p = dir_ / ("cfg" + std::to_string(domain_offset) + ".yaml");
+    std::ofstream(p) << y.str();
+    return p;
+  }
+  fs::path dir_;
+};
+
+TEST_P(DriftdDds, TracksTrajectoryOnThePeer) {
+  const fs::path cfg = writeConfig(0);
+  const pid_t peer = spawn({kBin + "/hal/dds/drift-ddspeer", "--config", cfg.string(), "--duration",
+                            "60", "--stats-json", (dir_ / "peer.json").string()},
+                           dir_ / "peer.log");
+  const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "4",
+                         "--report-json", (dir_ / "report.json").string(), "--no-status"},
+                        dir_ / "driftd.log");
+  const int drc = waitChild(d, 120);
+  kill(peer, SIGTERM);
+  waitChild(peer, 30);
+  const std::string log = slurp(dir_ / "driftd.log");
+  const std::string rep = slurp(dir_ / "report.json");
+  ASSERT_EQ(drc, 0) << log;
+  EXPECT_EQ(jsonString(rep, "fault"), "none") << rep;
+  EXPECT_GT(jsonNumber(rep, "chunks_adopted"), 2.0) << rep;
+  EXPECT_GT(jsonNumber(rep, "ticks"), 500.0) << rep;
+  // |q - q_cmd| over the whole run, measured by the executor from the DDS state.
+  EXPECT_LT(jsonNumber(rep, "max_tracking_error_rad"), 0.15) << rep;
+  EXPECT_EQ(counter(log, "stale_events"), 0) << log;
+  EXPECT_GT(counter(log, "samples_accepted"), 300) << log;
+  EXPECT_EQ(counter(log, "bad_crc") + counter(log, "nan") + counter(log, "wrong_size"), 0) << log;
+  const std::string ps = slurp(dir_ / "peer.json");
+  EXPECT_GT(jsonNumber(ps, "commands"), 300.0) << ps;
+  EXPECT_EQ(jsonNumber(ps, "foreign_commands"), 0.0) << ps;
+  // The peer really moved along the path (it starts at 0.1, 0.2, 0.3).
+  EXPECT_GT(jsonNumber(ps, "max_excursion"), 0.2) << ps;
+}
+
+TEST_P(DriftdDds, PeerDisappearsSafeStateThenComesBack) {
+  const fs::path cfg = writeConfig(1);
+  const pid_t peer = spawn(
+      {kBin + "/hal/dds/drift-ddspeer", "--config", cfg.string(), "--duration", "60",
+       "--pause-after", "3.0", "--pause-for", "1.5", "--stats-json", (dir_ / "peer.json").string()},
+      dir_ / "peer.log");
+  const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "7",
+                         "--report-json", (dir_ / "report.json").string(), "--no-status"},
+                        dir_ / "driftd.log");
+  waitChild(d, 120);
+  kill(peer, SIGTERM);
+  waitChild(peer, 30);
+  const std::string log = slurp(dir_ / "driftd.log");
+  const std::string rep = slurp(dir_ / "report.json");
+  ASSERT_FALSE(rep.empty()) << log;
+  EXPECT_EQ(jsonString(rep, "fault"), "hal_stale") << rep;
+  EXPECT_EQ(counter(log, "stale_events"), 1) << log;
+  EXPECT_EQ(counter(log, "recoveries"), 1) << "the peer came back: " << log;
+  const long age_us = counter(log, "first_stale_age_us");
+  EXPECT_GE(age_us, 200'000) << "stale before the configured timeout: " << log;
+  EXPECT_LT(age_us, 200'000 + 2'000'000) << "stale detected far too late: " << log;
+  // The robot is held still after the fault, also once its state comes back.
+  const std::string ps = slurp(dir_ / "peer.json");
+  const auto at_resume = jsonArray(ps, "position_at_resume");
+  const auto final_q = jsonArray(ps, "position");
+  ASSERT_EQ(at_resume.size(), 3U) << ps;
+  ASSERT_EQ(final_q.size(), 3U) << ps;
+  for (size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(final_q[i], at_resume[i], 0.02) << "joint " << i;
+  EXPECT_GT(jsonNumber(ps, "commands"), 300.0) << ps;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Profiles, DriftdDds,
+    ::testing::Values(Case{"unitree_hg", 100, "    unitree:\n      motor_index: [0, 6, 12]\n"},
+                      Case{"unitree_go", 104, ""},
+                      Case{"ros2_control", 108,
+                           "    ros2:\n      command_joints: [ankle, knee, hip]\n"},
+                      Case{"drift_native", 112, ""}),
+    [](const auto& tp) { return std::string(tp.param.profile); });
+
+}  // namespace

@@ -1,0 +1,6 @@
+# DDS HAL tests: real Cyclone DDS, loopback only (tests/dds/cyclonedds-loopback.xml).
+set(_dds_xml "DRIFT_DDS_LOOPBACK_XML=\"${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml\"")
+foreach(t dds_hal_config_test joint_mapping_test dds_hal_test dds_bad_input_test)
+  drift_add_gtest(hal_${t} SOURCES ${t}.cpp LIBS drift::hal_dds drift::dds_peer LABELS unit)
+  target_compile_definitions(hal_${t} PRIVATE ${_dds_xml} DRIFT_DDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endforeach()

@@ -1,0 +1,130 @@
+// hal.dds parsing: defaults per profile, strictness (unknown keys, ranges) with the key path
+// and file position in the message.
+
+#include "hal/dds/dds_hal_config.hpp"
+
+#include <gtest/gtest.h>
+
+#include "tests/unit/hal/dds/dds_test_support.hpp"
+
+namespace drift::hal {
+namespace {
+
+using comms::dds::Reliability;
+using test::Spec;
+
+Result<DdsHalConfig> parseWith(const char* profile, const std::string& extra) {
+  Spec s;
+  s.profile = profile;
+  s.extra = extra;
+  auto cfg = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
+  if (!cfg) return makeError(cfg.error());
+  return parseDdsHalConfig(cfg.value());
+}
+
+TEST(DdsHalConfig, DefaultsPerProfile) {
+  auto hg = parseWith("unitree_hg", "");
+  ASSERT_TRUE(hg.ok()) << hg.error();
+  EXPECT_EQ(hg->command_topic, "rt/lowcmd");
+  EXPECT_EQ(hg->state_topic, "rt/lowstate");
+  EXPECT_EQ(hg->command_qos.reliability, Reliability::kBestEffort);
+  EXPECT_EQ(hg->command_qos.depth, 1U);
+  EXPECT_EQ(hg->motor_index, (std::vector<uint32_t>{0, 1, 2}));
+  EXPECT_DOUBLE_EQ(hg->state_timeout_s, 0.15);
+  EXPECT_EQ(hg->participant.config_file, test::loopbackXml());
+
+  auto ros = parseWith("ros2_control", "");
+  ASSERT_TRUE(ros.ok()) << ros.error();
+  EXPECT_EQ(ros->command_topic, "rt/forward_position_controller/commands");
+  EXPECT_EQ(ros->command_qos.reliability, Reliability::kReliable)
+      << "a best-effort writer would not match ros2_control's reliable subscription";
+  EXPECT_EQ(ros->state_qos.reliability, Reliability::kBestEffort);
+
+  auto native =
+      parseWith("drift_native", "    qos:\n      command: {reliability: reliable, depth: 2}\n");
+  ASSERT_TRUE(native.ok()) << native.error();
+  EXPECT_EQ(native->command_topic, "rt/drift/command");
+  EXPECT_EQ(native->command_qos.reliability, Reliability::kReliable);
+  EXPECT_EQ(native->command_qos.depth, 2U);
+}
+
+TEST(DdsHalConfig, UnknownKeyNamesPathAndLine) {
+  auto r = parseWith("drift_native", "    state_timeout: 5\n");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("hal.dds.state_timeout"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("/tmp/dds-test.yaml:"), std::string::npos) << r.error();
+}
+
+TEST(DdsHalConfig, RejectsBadValues) {
+  EXPECT_FALSE(parseWith("unitree_go", "    unitree:\n      motor_index: [0, 1, 20]\n").ok());
+  EXPECT_FALSE(parseWith("unitree_go", "    unitree:\n      motor_index: [0, 0, 1]\n").ok());
+  EXPECT_FALSE(parseWith("unitree_go", "    unitree:\n      motor_index: [0, 1]\n").ok());
+  EXPECT_FALSE(parseWith("drift_native", "    ros2:\n      controller: x\n").ok());
+  EXPECT_FALSE(parseWith("ros2_control", "    ros2:\n      command_joints: [j0, j1]\n").ok());
+  EXPECT_FALSE(
+      parseWith("drift_native", "    qos:\n      command: {reliability: sometimes}\n").ok());
+  EXPECT_FALSE(parseWith("drift_native", "    topics: {command: a, state: a}\n").ok());
+  auto e = parseWith("drift_native", "    profile_typo: 1\n");
+  ASSERT_FALSE(e.ok());
+  Spec s;
+  s.state_timeout_ms = 0;
+  auto cfg = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error();
+  auto zero = parseDdsHalConfig(cfg.value());
+  ASSERT_FALSE(zero.ok());
+  EXPECT_NE(zero.error().find("hal.dds.state_timeout_ms"), std::string::npos) << zero.error();
+}
+
+TEST(DdsHalConfig, TooManyJointsForUnitreeGo) {
+  Spec s;
+  s.profile = "unitree_go";
+  s.names.clear();
+  for (int i = 0; i < 21; ++i)
+    s.names.push_back("j" + std::to_string(i));
+  auto cfg = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error();
+  auto r = parseDdsHalConfig(cfg.value());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("20 motor slots"), std::string::npos) << r.error();
+}
+
+TEST(DdsHalConfig, MissingCycloneConfigFileFailsAtConfigure) {
+  Spec s;
+  s.domain = 60;
+  auto y = test::makeYaml(s);
+  y.replace(y.find(test::loopbackXml()), test::loopbackXml().size(), "/nonexistent/cyclone.xml");
+  auto cfg = config::parseConfig(y, "/tmp/dds-test.yaml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error();
+  auto hal = test::makeHal(cfg.value());
+  auto r = hal->configure();
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("/nonexistent/cyclone.xml"), std::string::npos) << r.error();
+}
+
+}  // namespace
+}  // namespace drift::hal
+
+namespace drift::hal {
+namespace {
+
+// The shipped example configs load, select their profile and point at the loopback config.
+TEST(DdsExampleConfigs, LoadAndParse) {
+  const std::string src = DRIFT_DDS_SOURCE_DIR;
+  const std::pair<const char*, WireProfileKind> files[] = {
+      {"config/dds-unitree-g1.yaml", WireProfileKind::kUnitreeHg},
+      {"config/dds-ros2.yaml", WireProfileKind::kRos2Control},
+      {"config/dds-native.yaml", WireProfileKind::kDriftNative}};
+  for (const auto& [file, kind] : files) {
+    auto cfg = config::loadConfig(src + "/" + file);
+    ASSERT_TRUE(cfg.ok()) << cfg.error();
+    auto d = parseDdsHalConfig(cfg.value());
+    ASSERT_TRUE(d.ok()) << d.error();
+    EXPECT_EQ(d->profile, kind) << file;
+    EXPECT_NE(d->participant.config_file.find("tests/dds/cyclonedds-loopback.xml"),
+              std::string::npos)
+        << "examples must not talk to a real network by default: " << file;
+  }
+}
+
+}  // namespace
+}  // namespace drift::hal
