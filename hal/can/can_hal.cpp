@@ -420,6 +420,33 @@ void CanHal::sendSafeState(int64_t now, bool final_disable) {
   }
 }
 
+std::vector<std::string> CanHal::counterSummary() const {
+  std::vector<std::string> out;
+  auto ld = [](const std::atomic<uint64_t>& a) {
+    return std::to_string(a.load(std::memory_order_relaxed));
+  };
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    const auto& c = counters_.buses[b];
+    out.push_back("can: counters bus " + can_.buses[b].name + ": tx " + ld(c.tx) + " tx_dropped " +
+                  ld(c.tx_dropped) + " tx_errors " + ld(c.tx_errors) + " rx " + ld(c.rx) +
+                  " rx_unknown " + ld(c.rx_unknown) + " rx_malformed " + ld(c.rx_malformed) +
+                  " error_frames " + ld(c.error_frames) + " warnings " + ld(c.warnings) +
+                  " error_passive " + ld(c.error_passive) + " bus_off " + ld(c.bus_off) +
+                  " restarts " + ld(c.restarts) + " state " +
+                  cc::toString(static_cast<cc::BusState>(c.state.load(std::memory_order_relaxed))));
+  }
+  for (const Motor& m : motors_) {
+    const auto& c = counters_.motors[m.index];
+    out.push_back(
+        "can: counters " + describeMotor(m) + ": commands " + ld(c.commands) + " replies " +
+        ld(c.replies) + " missed_replies " + ld(c.missed_replies) + " timeouts " + ld(c.timeouts) +
+        " malformed " + ld(c.malformed) + " saturated " + ld(c.saturated) + " nonfinite " +
+        ld(c.nonfinite) + " emcy " + ld(c.emcy) + " faults " + ld(c.faults) + " cause " +
+        toString(static_cast<CanFaultCause>(c.fault_cause.load(std::memory_order_relaxed))));
+  }
+  return out;
+}
+
 Result<void> CanHal::deactivate() {
   if (!active_) return {};
   active_ = false;
@@ -442,6 +469,8 @@ Result<void> CanHal::deactivate() {
   sendSafeState(clock_.nowNs(), true);
   if (logger_running_.exchange(false, std::memory_order_relaxed)) logger_.join();
   flushLog();
+  for (const auto& line : counterSummary())
+    emit(line);
   if (frame_log_) frame_log_->flush();
   return {};
 }

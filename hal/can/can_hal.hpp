@@ -68,6 +68,9 @@ class CanHal final : public RobotHal {
   void setLogSink(std::function<void(const std::string&)> sink) { sink_ = std::move(sink); }
   // Formats and emits the queued events now (also done by the logger thread every 10 ms).
   void flushLog();
+  // One line per bus and one per motor with a non-zero fault/error counter (non-RT); also
+  // logged by deactivate() so that a driftd log shows what happened on the buses.
+  std::vector<std::string> counterSummary() const;
 
  private:
   enum class RouteKind : uint8_t { kNone = 0, kMitReply, kTpdo1, kTpdo2, kEmcy, kHeartbeat, kSdo };

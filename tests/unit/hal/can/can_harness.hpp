@@ -93,6 +93,11 @@ class CanRig {
     period_ns = cfg.rates.tickPeriodNs();
   }
 
+  // The HAL's destructor may still log (deactivate): it must go before the sink's members.
+  ~CanRig() { hal.reset(); }
+  CanRig(const CanRig&) = delete;
+  CanRig& operator=(const CanRig&) = delete;
+
   void pump() {
     for (auto& b : buses)
       b->pump(0);

@@ -1,0 +1,304 @@
+// driftd with hal: can as a real process against drift-canmotors (simulated MIT motors on two
+// mock buses reachable over UNIX-domain SOCK_SEQPACKET sockets), 7 motors at 500 Hz running the
+// trajectory source. One healthy run tracks the trajectory; every fault run injects one fault
+// and checks that it ends in the configured safe state (damp) with the right counter and a log
+// line naming the motor and the cause, and that the frame log never shows a non-finite or
+// out-of-limit command.
+//
+// Timing: these run in wall-clock time on a shared machine, so the HAL reply timeout is 150 ms
+// and the assertions are on counts and states, never on how fast something happened.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "comms/can/frame.hpp"
+#include "comms/can/mit_codec.hpp"
+#include "hal/can/can_hal_config.hpp"
+#include "tests/support/process.hpp"
+#include "tests/support/test_config.hpp"
+
+namespace drift {
+namespace {
+
+namespace cc = comms::can;
+namespace mit = comms::can::mit;
+
+std::string tmp(const std::string& name) {
+  return "/tmp/drift-canit-" + std::to_string(getpid()) + "-" + name;
+}
+
+void replaceAll(std::string& s, const std::string& from, const std::string& to) {
+  for (size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) {
+    s.replace(p, from.size(), to);
+  }
+}
+
+struct ScenarioRun {
+  int driftd_rc = -1;
+  std::string out;                      // driftd stdout + stderr
+  std::string report;                   // driftd --report-json
+  std::string motors;                   // drift-canmotors --report
+  std::vector<cc::LoggedFrame> frames;  // the HAL's frame log
+  config::Config cfg;
+  hal::CanHalConfig can;
+};
+
+ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& faults,
+                        bool damiao_j7 = false) {
+  ScenarioRun run;
+  std::string y = test::readFile(test::sourceDir() + "/config/can-mit.yaml");
+  replaceAll(y, "/tmp/drift-can-mit-bus0.sock", tmp(tag + "-bus0.sock"));
+  replaceAll(y, "/tmp/drift-can-mit-bus1.sock", tmp(tag + "-bus1.sock"));
+  replaceAll(y, "reply_timeout_ms: 20 ", "reply_timeout_ms: 150 ");
+  replaceAll(y, "    # frame_log: /tmp/driftd-can-frames.log",
+             "    frame_log: " + tmp(tag + "-frames.log"));
+  replaceAll(y, "trajectories/can_arm.csv", test::sourceDir() + "/config/trajectories/can_arm.csv");
+  if (damiao_j7) {
+    replaceAll(y, "    buses:\n",
+               "    models:\n      ak70-10-dm: {p_max: 12.5, v_max: 50.0, t_max: 25.0, "
+               "kp_max: 500.0, kd_max: 5.0, reply: damiao8}\n    buses:\n");
+    replaceAll(y, "{joint: j7, bus: bus1, id: 7, protocol: mit, model: ak70-10}",
+               "{joint: j7, bus: bus1, id: 7, protocol: mit, model: ak70-10-dm}");
+  }
+  const std::string cfg_path = tmp(tag + ".yaml");
+  std::ofstream(cfg_path) << y;
+  auto cfg = config::loadConfig(cfg_path);
+  EXPECT_TRUE(cfg) << cfg.error();
+  if (!cfg) return run;
+  run.cfg = cfg.value();
+  run.can = hal::parseCanHalConfig(run.cfg).value();
+
+  const std::string ready = tmp(tag + ".ready");
+  ::unlink(ready.c_str());
+  std::vector<std::string> margv = {test::binaryDir() + "/hal/drift-canmotors",
+                                    "--config",
+                                    cfg_path,
+                                    "--report",
+                                    tmp(tag + "-motors.json"),
+                                    "--ready-file",
+                                    ready};
+  for (const auto& f : faults) {
+    margv.push_back("--fault");
+    margv.push_back(f);
+  }
+  test::Child motors(margv, tmp(tag + "-motors.log"));
+  EXPECT_GT(motors.pid(), 0);
+  for (int i = 0; i < 1500 && ::access(ready.c_str(), F_OK) != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_EQ(::access(ready.c_str(), F_OK), 0) << motors.output();
+
+  test::Child d(
+      {test::binaryDir() + "/daemon/driftd", "--config", cfg_path, "--duration", "4",
+       "--report-json", tmp(tag + ".json"), "--shm-name", test::uniqueShmName(tag), "--no-status"},
+      tmp(tag + "-driftd.log"));
+  run.driftd_rc = d.wait(120);
+  run.out = d.output();
+  motors.signal(SIGTERM);
+  EXPECT_EQ(motors.wait(60), 0) << motors.output();
+  run.report = test::readFile(tmp(tag + ".json"));
+  run.motors = test::readFile(tmp(tag + "-motors.json"));
+  std::ifstream in(tmp(tag + "-frames.log"));
+  std::string line;
+  while (std::getline(in, line)) {
+    auto lf = cc::parseCandump(line);
+    EXPECT_TRUE(lf) << line;
+    if (lf) run.frames.push_back(*lf);
+  }
+  return run;
+}
+
+size_t countLines(const std::string& out, const std::vector<std::string>& parts) {
+  size_t n = 0, start = 0;
+  while (start < out.size()) {
+    size_t end = out.find('\n', start);
+    if (end == std::string::npos) end = out.size();
+    const std::string l = out.substr(start, end - start);
+    bool all = true;
+    for (const auto& p : parts)
+      all = all && l.find(p) != std::string::npos;
+    n += all ? 1 : 0;
+    start = end + 1;
+  }
+  return n;
+}
+
+struct FrameCheck {
+  size_t commands = 0;
+  size_t damp = 0;
+  size_t unsafe_after_fault = 0;
+  size_t out_of_limits = 0;
+  std::vector<size_t> per_motor = std::vector<size_t>(7, 0);
+};
+
+// Every MIT command in the HAL's frame log: finite (the codec cannot even carry NaN, so this is
+// about decoded values inside the joint limits), and after the first damp command only damp ones.
+FrameCheck checkFrames(const ScenarioRun& run) {
+  FrameCheck fc;
+  bool faulted = false;
+  for (const auto& lf : run.frames) {
+    const cc::Frame& f = lf.frame;
+    if (f.isError() || f.rawId() < 1 || f.rawId() > 7 || mit::asSpecial(f)) continue;
+    const auto& m = run.can.motors[f.rawId() - 1];
+    const auto d = mit::unpackCommand(f, m.range);
+    if (!d) continue;
+    const auto& j = run.cfg.robot.joints[m.joint_index];
+    ++fc.commands;
+    ++fc.per_motor[f.rawId() - 1];
+    const double q = m.direction * (d->p - m.zero_offset) / m.gear_ratio;
+    const double eps = 25.0 / 65535.0;
+    if (!std::isfinite(q) || q < j.position_min - eps || q > j.position_max + eps ||
+        std::abs(d->v) > j.velocity_max * m.gear_ratio + 100.0 / 4095 ||
+        std::abs(d->t) > j.effort_max / m.gear_ratio + 36.0 / 4095) {
+      ++fc.out_of_limits;
+    }
+    const bool damp = d->kp == 0.0 && std::abs(d->kd - run.can.damp_kd) <= 5.0 / 4095;
+    // Bring-up keep-alives (kp = kd = 0) come before any tracking command; they are not damp.
+    if (damp) {
+      faulted = true;
+      ++fc.damp;
+    } else if (faulted) {
+      ++fc.unsafe_after_fault;
+    }
+  }
+  return fc;
+}
+
+TEST(CanDriftd, SevenMitMotorsOnTwoBusesTrackTheTrajectory) {
+  const ScenarioRun run = runScenario("healthy", {});
+  ASSERT_EQ(run.driftd_rc, 0) << run.out;
+  EXPECT_EQ(countLines(run.out, {"can: 7 motors up on 2 buses"}), 1U) << run.out;
+  EXPECT_EQ(test::jsonNumber(run.report, "faults"), 0) << run.out;
+  EXPECT_NE(run.report.find("\"hal\":\"can\""), std::string::npos);
+  EXPECT_NE(run.report.find("\"safe_stop\":true"), std::string::npos);
+  const double ticks = test::jsonNumber(run.report, "ticks");
+  EXPECT_GT(ticks, 1000);  // 4 s at 500 Hz, minus a loaded machine
+  const double err = test::jsonNumber(run.report, "max_tracking_error_rad");
+  EXPECT_LT(err, 0.1);
+  std::printf("[ CAN      ] healthy run: %.0f ticks, max tracking error %.4f rad\n", ticks, err);
+  const FrameCheck fc = checkFrames(run);
+  EXPECT_EQ(fc.out_of_limits, 0U);
+  for (size_t i = 0; i < 7; ++i)
+    EXPECT_GT(fc.per_motor[i], 1000U) << "motor " << i + 1;
+  // The safe stop at the end sends damp commands; nothing but damp follows them.
+  EXPECT_EQ(fc.unsafe_after_fault, 0U);
+  for (const char* j : {"j1", "j2", "j3", "j4", "j5", "j6", "j7"}) {
+    EXPECT_EQ(countLines(run.out, {std::string("can: counters motor '") + j + "'", "timeouts 0",
+                                   "malformed 0", "nonfinite 0", "faults 0 cause none"}),
+              1U)
+        << j << "\n"
+        << run.out;
+  }
+  EXPECT_EQ(countLines(run.out, {"can: counters bus bus0", "rx_unknown 0", "bus_off 0"}), 1U);
+  EXPECT_EQ(countLines(run.out, {"FAULT"}), 0U) << run.out;
+}
+
+struct Scenario {
+  const char* name;
+  std::vector<std::string> faults;
+  bool damiao_j7;
+  std::vector<std::string> fault_motors;  // joints whose FAULT line must appear
+  std::string cause;                      // in the FAULT line and the counter summary
+  std::vector<std::string> counter;       // in the counter summary line of the bus/motor
+  std::string counter_not = "\x01";       // must not be in that line (a zero count)
+};
+
+class CanDriftdFaults : public ::testing::TestWithParam<Scenario> {};
+
+TEST_P(CanDriftdFaults, EndsInTheDampSafeStateWithCounterAndLogLine) {
+  const Scenario& sc = GetParam();
+  const ScenarioRun run = runScenario(sc.name, sc.faults, sc.damiao_j7);
+  ASSERT_NE(run.report.find("\"driftd\""), std::string::npos) << run.out;
+  EXPECT_GE(test::jsonNumber(run.report, "faults"), 1) << run.out;
+  EXPECT_NE(run.report.find("\"fault\":\"hal_fault\""), std::string::npos) << run.report;
+  for (const auto& j : sc.fault_motors) {
+    EXPECT_EQ(countLines(run.out, {"can: FAULT motor '" + j + "'", sc.cause, "safe state: damp"}),
+              1U)
+        << j << "\n"
+        << run.out;
+    EXPECT_EQ(
+        countLines(run.out, {"can: counters motor '" + j + "'", "faults 1 cause " + sc.cause}), 1U)
+        << j << "\n"
+        << run.out;
+  }
+  EXPECT_EQ(countLines(run.out, sc.counter), 1U) << run.out;
+  std::vector<std::string> zero = sc.counter;
+  zero.push_back(sc.counter_not);
+  EXPECT_EQ(countLines(run.out, zero), 0U) << run.out;
+  // Shown in the test output: the fault lines and the counters of the faulted motors.
+  std::istringstream lines(run.out);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.find("can: FAULT") != std::string::npos ||
+        (l.find("can: counters") != std::string::npos && l.find("faults 1") != std::string::npos)) {
+      std::printf("[ CAN      ] %s\n", l.substr(l.find("can: ")).c_str());
+    }
+  }
+  const FrameCheck fc = checkFrames(run);
+  EXPECT_GT(fc.commands, 7U * 300U);
+  EXPECT_GT(fc.damp, 0U);
+  EXPECT_EQ(fc.unsafe_after_fault, 0U) << "a non-damp command after the fault";
+  EXPECT_EQ(fc.out_of_limits, 0U);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Injected, CanDriftdFaults,
+    ::testing::Values(Scenario{"lost_replies",
+                               {"lost_replies:j3:1.5:1.0"},
+                               false,
+                               {"j3"},
+                               "reply timeout",
+                               {"can: counters motor 'j3'", "timeouts 1"}},
+                      Scenario{"late_replies",
+                               {"late_replies:j5:1.5:0:300"},
+                               false,
+                               {"j5"},
+                               "reply timeout",
+                               {"can: counters motor 'j5'", "timeouts 1"}},
+                      Scenario{"wrong_id",
+                               {"wrong_id:j2:1.5"},
+                               false,
+                               {"j2"},
+                               "reply timeout",
+                               {"can: counters bus bus0", "rx_unknown "},
+                               "rx_unknown 0 "},
+                      Scenario{"malformed",
+                               {"malformed:j6:1.5"},
+                               false,
+                               {"j6"},
+                               "malformed reply",
+                               {"can: counters motor 'j6'", "malformed "},
+                               "malformed 0 "},
+                      Scenario{"motor_error",
+                               {"motor_error:j7:1.5:0:10"},
+                               true,
+                               {"j7"},
+                               "motor error",
+                               {"can: FAULT motor 'j7'", "code 0xa (overcurrent)"}},
+                      Scenario{"silent",
+                               {"silent:j1:1.5"},
+                               false,
+                               {"j1"},
+                               "reply timeout",
+                               {"can: counters motor 'j1'", "timeouts 1"}},
+                      Scenario{"error_passive",
+                               {"error_passive:bus0:1.5"},
+                               false,
+                               {"j1", "j2", "j3", "j4"},
+                               "bus error-passive",
+                               {"can: counters bus bus0", "error_passive 1"}},
+                      Scenario{"bus_off",
+                               {"bus_off:bus1:1.5:0.3"},
+                               false,
+                               {"j5", "j6", "j7"},
+                               "bus-off",
+                               {"can: counters bus bus1", "bus_off 1 restarts 1"}}),
+    [](const auto& tp) { return std::string(tp.param.name); });
+
+}  // namespace
+}  // namespace drift
