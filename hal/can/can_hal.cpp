@@ -374,8 +374,10 @@ Result<void> CanHal::activate() {
     m.replied = true;  // the first write() must not count a miss for the bring-up gap
   }
   active_ = true;
-  emit("can: " + std::to_string(motors_.size()) + " motors up on " + std::to_string(buses_.size()) +
-       " buses");
+  const std::string up = "can: " + std::to_string(motors_.size()) + " motors up on " +
+                         std::to_string(buses_.size()) + (buses_.size() == 1 ? " bus" : " buses");
+  std::lock_guard<std::mutex> lk(log_mu_);  // the logger thread calls the sink too
+  emit(up);
   return {};
 }
 

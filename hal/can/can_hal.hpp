@@ -64,7 +64,8 @@ class CanHal final : public RobotHal {
   // Called instead of sleeping while bring-up/shutdown wait for the bus (tests use it to pump
   // an in-process mock bus, step the simulated motors and advance a manual clock).
   void setIdleHook(std::function<void()> idle) { idle_ = std::move(idle); }
-  // Receives every log line (default: stderr). Set before activate().
+  // Receives every log line (default: stderr). Set before activate(). Called from the logger
+  // thread and the owner thread, never concurrently (serialised by log_mu_).
   void setLogSink(std::function<void(const std::string&)> sink) { sink_ = std::move(sink); }
   // Formats and emits the queued events now (also done by the logger thread every 10 ms).
   void flushLog();

@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "comms/can/cia402.hpp"
 #include "comms/can/frame.hpp"
 #include "comms/can/mit_codec.hpp"
 #include "hal/can/can_hal_config.hpp"
@@ -50,15 +51,15 @@ struct ScenarioRun {
 };
 
 ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& faults,
-                        bool damiao_j7 = false) {
+                        bool damiao_j7 = false, const std::string& config = "can-mit.yaml") {
   ScenarioRun run;
-  std::string y = test::readFile(test::sourceDir() + "/config/can-mit.yaml");
+  std::string y = test::readFile(test::sourceDir() + "/config/" + config);
   replaceAll(y, "/tmp/drift-can-mit-bus0.sock", tmp(tag + "-bus0.sock"));
   replaceAll(y, "/tmp/drift-can-mit-bus1.sock", tmp(tag + "-bus1.sock"));
-  replaceAll(y, "reply_timeout_ms: 20 ", "reply_timeout_ms: 150 ");
-  replaceAll(y, "    # frame_log: /tmp/driftd-can-frames.log",
-             "    frame_log: " + tmp(tag + "-frames.log"));
-  replaceAll(y, "trajectories/can_arm.csv", test::sourceDir() + "/config/trajectories/can_arm.csv");
+  replaceAll(y, "/tmp/drift-can-cia402-bus0.sock", tmp(tag + "-bus0.sock"));
+  replaceAll(y, "reply_timeout_ms: 20",
+             "frame_log: " + tmp(tag + "-frames.log") + "\n    reply_timeout_ms: 150");
+  replaceAll(y, "file: trajectories/", "file: " + test::sourceDir() + "/config/trajectories/");
   if (damiao_j7) {
     replaceAll(y, "    buses:\n",
                "    models:\n      ak70-10-dm: {p_max: 12.5, v_max: 50.0, t_max: 25.0, "
@@ -144,7 +145,21 @@ FrameCheck checkFrames(const ScenarioRun& run) {
   bool faulted = false;
   for (const auto& lf : run.frames) {
     const cc::Frame& f = lf.frame;
-    if (f.isError() || f.rawId() < 1 || f.rawId() > 7 || mit::asSpecial(f)) continue;
+    if (f.isError()) continue;
+    if (f.rawId() > 0x200 && f.rawId() < 0x280) {  // CiA 402 RPDO1: the target position
+      const auto p = cc::cia402::parseRpdo1(f);
+      for (const auto& m : run.can.motors) {
+        if (!p || m.protocol != hal::CanProtocol::kCia402 || f.rawId() != 0x200 + m.id) continue;
+        const auto& j = run.cfg.robot.joints[m.joint_index];
+        const double q =
+            m.direction * (p->target_position / m.counts_per_rad - m.zero_offset) / m.gear_ratio;
+        ++fc.commands;
+        ++fc.per_motor[m.joint_index];
+        if (q < j.position_min - 1e-3 || q > j.position_max + 1e-3) ++fc.out_of_limits;
+      }
+      continue;
+    }
+    if (f.rawId() < 1 || f.rawId() > 7 || mit::asSpecial(f)) continue;
     const auto& m = run.can.motors[f.rawId() - 1];
     const auto d = mit::unpackCommand(f, m.range);
     if (!d) continue;
@@ -196,6 +211,30 @@ TEST(CanDriftd, SevenMitMotorsOnTwoBusesTrackTheTrajectory) {
         << run.out;
   }
   EXPECT_EQ(countLines(run.out, {"can: counters bus bus0", "rx_unknown 0", "bus_off 0"}), 1U);
+  EXPECT_EQ(countLines(run.out, {"FAULT"}), 0U) << run.out;
+}
+
+TEST(CanDriftd, Cia402GantryTracksTheTrajectory) {
+  const ScenarioRun run = runScenario("cia402", {}, false, "can-cia402.yaml");
+  ASSERT_EQ(run.driftd_rc, 0) << run.out;
+  EXPECT_EQ(countLines(run.out, {"can: 3 motors up on 1 bus"}), 1U) << run.out;
+  EXPECT_EQ(test::jsonNumber(run.report, "faults"), 0) << run.out;
+  const double ticks = test::jsonNumber(run.report, "ticks");
+  const double err = test::jsonNumber(run.report, "max_tracking_error_rad");
+  EXPECT_GT(ticks, 1000);
+  EXPECT_LT(err, 0.1);
+  std::printf("[ CAN      ] CiA 402 run: %.0f ticks, max tracking error %.4f rad\n", ticks, err);
+  const FrameCheck fc = checkFrames(run);
+  EXPECT_EQ(fc.out_of_limits, 0U);
+  for (size_t i = 0; i < 3; ++i)
+    EXPECT_GT(fc.per_motor[i], 1000U) << "drive " << i + 1;
+  for (const char* j : {"x", "y", "z"}) {
+    EXPECT_EQ(countLines(run.out, {std::string("can: counters motor '") + j + "'", "timeouts 0",
+                                   "emcy 0", "faults 0 cause none"}),
+              1U)
+        << j << "\n"
+        << run.out;
+  }
   EXPECT_EQ(countLines(run.out, {"FAULT"}), 0U) << run.out;
 }
 

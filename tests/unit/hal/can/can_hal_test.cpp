@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "can_harness.hpp"
+#include "tests/support/alloc_counter.hpp"
 
 namespace drift::hal {
 namespace {
@@ -374,6 +375,44 @@ TEST(CanHal, CommandsBeyondJointLimitsAreClampedAndCounted) {
   EXPECT_EQ(c.motors[4].saturated.load(), 3U);
   EXPECT_EQ(c.motors[1].saturated.load(), 0U);
   EXPECT_FALSE(c.fault_latched.load());
+}
+
+TEST(CanHal, RtPathAllocatesNothing) {
+  if (!test::allocCountingAvailable()) {
+    GTEST_SKIP() << "allocation counting is unavailable in this build (sanitizers)";
+  }
+  const std::string log_path = test::canTmp("alloc.log");
+  CanRig rig(mitYaml("    frame_log: " + log_path + "\n"));
+  // Faulted paths too: a malformed reply, bus-off and restart, event logging, the safe state.
+  for (auto& b : rig.banks) {
+    b->addFault(parseSimFault("late_replies:j1:0.05:0.05:5").value());
+    b->addFault(parseSimFault("wrong_id:j2:0.08:0.004").value());
+    b->addFault(parseSimFault("malformed:j6:0.1").value());
+    b->addFault(parseSimFault("bus_off:bus0:0.15:0.05").value());
+  }
+  ASSERT_TRUE(rig.start()) << rig.error;
+  uint64_t allocs = 0;
+  for (int k = 0; k < 200; ++k) {
+    setReference(rig, k * 0.002);
+    {
+      test::AllocGuard guard;
+      rig.last_read = rig.hal->read(rig.state);
+      rig.last_write = rig.hal->write(rig.cmd);
+      allocs += guard.count();
+    }
+    rig.pump();
+    rig.clock.advance(rig.period_ns);
+  }
+  EXPECT_EQ(allocs, 0U);
+  const auto& c = rig.hal->counters();
+  EXPECT_TRUE(c.fault_latched.load());
+  EXPECT_EQ(c.buses[0].bus_off.load(), 1U);
+  EXPECT_EQ(c.buses[0].restarts.load(), 1U);
+  EXPECT_GT(c.buses[0].rx_unknown.load(), 0U);
+  EXPECT_EQ(static_cast<CanFaultCause>(c.motors[5].fault_cause.load()),
+            CanFaultCause::kMalformedReply);
+  rig.hal.reset();
+  ::unlink(log_path.c_str());
 }
 
 TEST(CanHal, BringUpFailsNamingTheSilentMotor) {
