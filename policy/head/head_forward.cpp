@@ -26,6 +26,8 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   Vec a_enc = w.action3.w * h2 + w.action3.b;
   base_query = w.pos_emb;
   base_query.colwise() += a_enc;
+  // After the last direct use of the unpacked matrices above.
+  const Index max_in = packHeadWeights(w);
 
   vl_packed.setZero(cfg.vl_dim, S);
   vl_normed.setZero(cfg.vl_dim, S);
@@ -45,6 +47,8 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   dec_h.setZero(cfg.decoder_hidden, H);
   out_n.setZero(A, H);
   scores.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(std::max(S, T), T));
+  gemm_scratch.assign(static_cast<std::size_t>(pool->size()),
+                      Vec::Zero(std::max<Index>(1, packedScratchSize(max_in, T))));
   cache_valid = false;
 }
 
@@ -71,7 +75,8 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
     };
     pool->forEach(norm);
     auto proj = [&](int i, int c) noexcept {
-      linearRows(w.vl_proj, vl_normed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c);
+      linearRows(w.vl_proj, vl_normed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
+                 scratch(i));
     };
     pool->forEach(proj);
     auto kvs = [&](int i, int c) noexcept {
@@ -81,7 +86,8 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
         const Index nb = image ? n_img : n_txt;
         if (nb == 0) continue;
         linearRows(w.blocks[static_cast<std::size_t>(b)].cross_kv, mem.middleCols(c0, nb),
-                   kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c);
+                   kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c,
+                   scratch(i));
       }
     };
     pool->forEach(kvs);
@@ -114,18 +120,20 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
   const bool cond = cfg.prefix_conditioning;
   // Stage 1: hidden layers of the state encoder and the prefix encoder.
   auto stage1 = [&](int i, int c) noexcept {
-    linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c);
-    if (cond) linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c);
+    linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c, scratch(i));
+    if (cond)
+      linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c, scratch(i));
   };
   pool->forEach(stage1);
   // Stage 2: the state token and the action queries, each worker on its rows of d.
   auto stage2 = [&](int i, int c) noexcept {
-    linearRows(w.state2, state_h, x.col(0), Activation::kNone, false, i, c);
-    const Range rr = splitRange(cfg.d_model, i, c, 16);
+    linearRows(w.state2, state_h, x.col(0), Activation::kNone, false, i, c, scratch(i));
+    // The rows this worker's prefix2/prefix_mask products wrote (same split for both).
+    const Range rr = cond ? linearRowRange(w.prefix2, i, c) : splitRange(cfg.d_model, i, c, 16);
     auto rows = queries.middleRows(rr.begin, rr.size());
     if (cond) {
-      linearRows(w.prefix2, prefix_h, queries, Activation::kNone, false, i, c);
-      linearRows(w.prefix_mask, mask_in, queries, Activation::kNone, true, i, c);
+      linearRows(w.prefix2, prefix_h, queries, Activation::kNone, false, i, c, scratch(i));
+      linearRows(w.prefix_mask, mask_in, queries, Activation::kNone, true, i, c, scratch(i));
       // Two broadcasts, not one of a sum: Replicate of an expression evaluates it into a
       // heap temporary.
       rows.colwise() += w.overlap_emb.col(r.prefix_len).segment(rr.begin, rr.size());
@@ -146,7 +154,7 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
   auto ln1 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm1, eps, xn, i, c); };
   pool->forEach(ln1);
   auto qkv_op = [&](int i, int c) noexcept {
-    linearRows(bw.self_qkv, xn, qkv, Activation::kNone, false, i, c);
+    linearRows(bw.self_qkv, xn, qkv, Activation::kNone, false, i, c, scratch(i));
   };
   pool->forEach(qkv_op);
   auto self_attn = [&](int i, int c) noexcept {
@@ -155,7 +163,7 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
   };
   pool->forEach(self_attn);
   auto self_out = [&](int i, int c) noexcept {
-    linearRows(bw.self_out, ctx, x, Activation::kNone, true, i, c);
+    linearRows(bw.self_out, ctx, x, Activation::kNone, true, i, c, scratch(i));
   };
   pool->forEach(self_out);
 
@@ -164,7 +172,7 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
     auto ln2 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm2, eps, xn, i, c); };
     pool->forEach(ln2);
     auto q_op = [&](int i, int c) noexcept {
-      linearRows(bw.cross_q, xn, q, Activation::kNone, false, i, c);
+      linearRows(bw.cross_q, xn, q, Activation::kNone, false, i, c, scratch(i));
     };
     pool->forEach(q_op);
     const Mat& kvb = kv[static_cast<std::size_t>(b)];
@@ -174,7 +182,7 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
     };
     pool->forEach(cross);
     auto cross_out = [&](int i, int c) noexcept {
-      linearRows(bw.cross_out, ctx, x, Activation::kNone, true, i, c);
+      linearRows(bw.cross_out, ctx, x, Activation::kNone, true, i, c, scratch(i));
     };
     pool->forEach(cross_out);
   } else {
@@ -186,11 +194,11 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
   auto ln3 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm3, eps, xn, i, c); };
   pool->forEach(ln3);
   auto ffn1 = [&](int i, int c) noexcept {
-    linearRows(bw.ffn1, xn, hid, Activation::kGeluTanh, false, i, c);
+    linearRows(bw.ffn1, xn, hid, Activation::kGeluTanh, false, i, c, scratch(i));
   };
   pool->forEach(ffn1);
   auto ffn2 = [&](int i, int c) noexcept {
-    linearRows(bw.ffn2, hid, x, Activation::kNone, true, i, c);
+    linearRows(bw.ffn2, hid, x, Activation::kNone, true, i, c, scratch(i));
   };
   pool->forEach(ffn2);
 }
@@ -203,11 +211,11 @@ void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexce
   };
   pool->forEach(ln);
   auto d1 = [&](int i, int c) noexcept {
-    linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c);
+    linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c, scratch(i));
   };
   pool->forEach(d1);
   auto d2 = [&](int i, int c) noexcept {
-    linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c);
+    linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c, scratch(i));
   };
   pool->forEach(d2);
 

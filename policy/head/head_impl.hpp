@@ -37,20 +37,25 @@ struct DrifOvHead::Impl {
   std::uint64_t cache_seq = 0;
 
   // Per-request scratch.
-  Vec state_n;              // [max_state_dim]
-  Vec state_h;              // [state_hidden]
-  Mat prefix_in;            // [A, H]: m * normalized prefix
-  Mat mask_in;              // [A, H]: m
-  Mat prefix_h;             // [d, H]
-  Mat x;                    // [d, 1 + H]: state token, then H action queries
-  Mat xn;                   // [d, 1 + H]
-  Mat qkv;                  // [3d, 1 + H]
-  Mat q;                    // [d, 1 + H]
-  Mat ctx;                  // [d, 1 + H]
-  Mat hid;                  // [ffn, 1 + H]
-  Mat dec_h;                // [decoder_hidden, H]
-  Mat out_n;                // [A, H]
-  std::vector<Mat> scores;  // per worker [max(S_max, 1 + H), 1 + H]
+  Vec state_n;                    // [max_state_dim]
+  Vec state_h;                    // [state_hidden]
+  Mat prefix_in;                  // [A, H]: m * normalized prefix
+  Mat mask_in;                    // [A, H]: m
+  Mat prefix_h;                   // [d, H]
+  Mat x;                          // [d, 1 + H]: state token, then H action queries
+  Mat xn;                         // [d, 1 + H]
+  Mat qkv;                        // [3d, 1 + H]
+  Mat q;                          // [d, 1 + H]
+  Mat ctx;                        // [d, 1 + H]
+  Mat hid;                        // [ffn, 1 + H]
+  Mat dec_h;                      // [decoder_hidden, H]
+  Mat out_n;                      // [A, H]
+  std::vector<Mat> scores;        // per worker [max(S_max, 1 + H), 1 + H]
+  std::vector<Vec> gemm_scratch;  // per worker, packed token columns for packedGemm()
+
+  float* scratch(int worker) noexcept {
+    return gemm_scratch[static_cast<std::size_t>(worker)].data();
+  }
 
   // Fills base_query and sizes every buffer. Setup only.
   void prepare(int max_vl_tokens);

@@ -1,5 +1,7 @@
 #include "policy/head/head_weights.hpp"
 
+#include <algorithm>
+
 namespace drift::policy {
 
 namespace {
@@ -107,6 +109,26 @@ Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfi
   }
   if (!rs.empty()) return makeError(rs.front().error());
   return w;
+}
+
+Eigen::Index packHeadWeights(HeadWeights& w) {
+  Eigen::Index max_in = 0;
+  const auto pack = [&](LinearWeights& l) {
+    if (l.w.size() == 0) return;  // absent module (unconditioned head)
+    max_in = std::max(max_in, l.in());
+    l.pack();
+  };
+  for (LinearWeights* l :
+       {&w.state1, &w.state2, &w.prefix1, &w.prefix2, &w.prefix_mask, &w.dec1, &w.dec2}) {
+    pack(*l);
+  }
+  for (BlockWeights& b : w.blocks) {
+    for (LinearWeights* l :
+         {&b.self_qkv, &b.self_out, &b.cross_q, &b.cross_out, &b.ffn1, &b.ffn2}) {
+      pack(*l);
+    }
+  }
+  return max_in;
 }
 
 }  // namespace drift::policy

@@ -44,4 +44,10 @@ struct HeadWeights {
 Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfig& cfg,
                                     int embodiment);
 
+// Packs the per-request linear layers for packedGemm() (see packed_gemm.hpp); the layers
+// applied to the memory tokens (vl_proj, cross_attn.kv: up to max_vl_tokens columns, once
+// per feature frame) stay on Eigen's GEMM. Returns the largest input width packed, which
+// sizes the per-worker scratch. Setup only.
+Eigen::Index packHeadWeights(HeadWeights& w);
+
 }  // namespace drift::policy

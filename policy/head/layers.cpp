@@ -50,18 +50,32 @@ void applyActivation(MatView y, Activation act) noexcept {
   }
 }
 
-void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation act,
-                bool accumulate, int index, int count) noexcept {
-  const Range r = splitRange(l.out(), index, count, 16);
-  if (r.size() <= 0) return;
-  auto w = l.w.middleRows(r.begin, r.size());
-  auto out = y.middleRows(r.begin, r.size());
-  if (accumulate) {
-    out.noalias() += w * x;
-  } else {
-    out.noalias() = w * x;
+Range linearRowRange(const LinearWeights& l, int index, int count) noexcept {
+  if (l.packed.rows > 0) {
+    // Whole panels per worker, so that no two workers write the same output row.
+    const Range p = splitRange(l.packed.panels(), index, count, 1);
+    return Range{std::min(l.out(), p.begin * kPanelRows), std::min(l.out(), p.end * kPanelRows)};
   }
-  out.colwise() += l.b.segment(r.begin, r.size());
+  return splitRange(l.out(), index, count, 16);
+}
+
+void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation act,
+                bool accumulate, int index, int count, float* scratch) noexcept {
+  const Range r = linearRowRange(l, index, count);
+  if (r.size() <= 0) return;
+  auto out = y.middleRows(r.begin, r.size());
+  if (l.packed.rows > 0) {
+    packedGemm(l.packed, l.b.data(), x.data(), x.outerStride(), x.cols(), y.data(), y.outerStride(),
+               r.begin / kPanelRows, (r.end + kPanelRows - 1) / kPanelRows, accumulate, scratch);
+  } else {
+    auto w = l.w.middleRows(r.begin, r.size());
+    if (accumulate) {
+      out.noalias() += w * x;
+    } else {
+      out.noalias() = w * x;
+    }
+    out.colwise() += l.b.segment(r.begin, r.size());
+  }
   applyActivation(out, act);
 }
 

@@ -9,6 +9,8 @@
 
 #include <Eigen/Core>
 
+#include "policy/head/packed_gemm.hpp"
+
 namespace drift::policy {
 
 using Mat = Eigen::MatrixXf;
@@ -17,10 +19,18 @@ using MatView = Eigen::Ref<Mat, 0, Eigen::OuterStride<>>;
 using CMatView = Eigen::Ref<const Mat, 0, Eigen::OuterStride<>>;
 
 struct LinearWeights {
-  Mat w;  // [out, in]
-  Vec b;  // [out]
-  Eigen::Index in() const { return w.cols(); }
-  Eigen::Index out() const { return w.rows(); }
+  Mat w;                // [out, in] as loaded; released by pack()
+  Vec b;                // [out]
+  PackedMatrix packed;  // the layout linearRows() multiplies with, once packed
+  Eigen::Index in() const { return packed.rows > 0 ? packed.cols : w.cols(); }
+  Eigen::Index out() const { return packed.rows > 0 ? packed.rows : w.rows(); }
+  // Packs w for packedGemm() and frees it (the weights are not kept twice); a no-op
+  // without AVX-512. Setup only.
+  void pack() {
+    if (!kPackedGemm) return;
+    packed.pack(w);
+    w = Mat();
+  }
 };
 
 struct NormWeights {
@@ -43,10 +53,15 @@ Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexc
 void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y, int index,
                    int count) noexcept;
 
+// The output rows that worker `index` of `count` computes in linearRows(l, ...); code that
+// post-processes a layer's output inside the same dispatch must use the same rows.
+Range linearRowRange(const LinearWeights& l, int index, int count) noexcept;
+
 // Rows of this worker's slice of y = act(W x + b), or y += W x + b when accumulate is true
-// (a residual add, act must be kNone). RT-safe.
+// (a residual add, act must be kNone). A packed layer needs `scratch`, this worker's
+// 64-byte aligned buffer of packedScratchSize(in, x.cols()) floats. RT-safe.
 void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation act,
-                bool accumulate, int index, int count) noexcept;
+                bool accumulate, int index, int count, float* scratch) noexcept;
 
 // Multi-head attention for this worker's heads: ctx rows of head h = V_h softmax(K_h^T Q_h /
 // sqrt(hd)). q [d, Tq], k and v [d, Tk] with Tk >= 1; scores is per-worker scratch with at

@@ -102,11 +102,9 @@ void ThreadPool::run(Task task, void* ctx) noexcept {  // allocation-free
   remaining_.store(size(), std::memory_order_relaxed);
   const std::uint32_t g = generation_.fetch_add(1, std::memory_order_release) + 1;
   generation_.notify_all();
+  // The caller sleeps instead of spinning: with as many workers as cores, a spinning
+  // caller would steal a core from a worker and double the time of every op.
   std::uint32_t d = done_.load(std::memory_order_acquire);
-  for (int spin = 0; d != g && spin < kSpinIterations; ++spin) {
-    cpuRelax();
-    d = done_.load(std::memory_order_acquire);
-  }
   while (d != g) {
     done_.wait(d, std::memory_order_acquire);
     d = done_.load(std::memory_order_acquire);

@@ -134,8 +134,10 @@ class CrossAttention(nn.Module):
         self.out = nn.Linear(c.d_model, c.d_model)
         self.nh = c.n_heads
 
-    def forward(self, x, mem, mem_valid):
-        k, v = self.kv(mem).chunk(2, dim=-1)
+    def memory_kv(self, mem):
+        return self.kv(mem).chunk(2, dim=-1)
+
+    def forward(self, x, k, v, mem_valid):
         return self.out(attention(self.q(x), k, v, self.nh, mem_valid))
 
 
@@ -159,9 +161,9 @@ class Block(nn.Module):
         self.norm3 = nn.LayerNorm(c.d_model, eps=c.ln_eps)
         self.ffn = FeedForward(c)
 
-    def forward(self, x, mem, mem_valid):
+    def forward(self, x, k, v, mem_valid):
         x = x + self.self_attn(self.norm1(x))
-        x = x + self.cross_attn(self.norm2(x), mem, mem_valid)
+        x = x + self.cross_attn(self.norm2(x), k, v, mem_valid)
         return x + self.ffn(self.norm3(x))
 
 
@@ -195,16 +197,29 @@ class DrifOvHead(nn.Module):
         self.final_norm = nn.LayerNorm(c.d_model, eps=c.ln_eps)
         self.decoder = Decoder(c)
 
-    def forward(self, vl, is_image, vl_valid, state, e, prefix, prefix_mask, L, offset,
-                action_seed=None, t=0.0):
-        """vl [S, D_vl]; is_image, vl_valid bool [S]; state [max_state_dim];
-        prefix, prefix_mask [H, max_action_dim] (mask already includes I[h < L]).
-        Returns the decoded chunk A_tilde [H, max_action_dim] (before the prefix copy)."""
-        c = self.c
-        H = c.horizon
+    def memory_kv(self, vl, is_image, vl_valid):
+        """Per-block cross-attention (K, V, key_valid) of one feature frame: the part a
+        runtime computes once per frame and reuses while the features are unchanged.
+        Block b attends image tokens when b is even and text tokens when b is odd."""
         mem = self.vl_proj(self.vl_norm(vl))
         img_valid = vl_valid & is_image
         txt_valid = vl_valid & ~is_image
+        out = []
+        for b, blk in enumerate(self.blocks):
+            k, v = blk.cross_attn.memory_kv(mem)
+            out.append((k, v, img_valid if b % 2 == 0 else txt_valid))
+        return out
+
+    def forward(self, vl, is_image, vl_valid, state, e, prefix, prefix_mask, L, offset,
+                action_seed=None, t=0.0, memory=None):
+        """vl [S, D_vl]; is_image, vl_valid bool [S]; state [max_state_dim];
+        prefix, prefix_mask [H, max_action_dim] (mask already includes I[h < L]);
+        memory: optional result of memory_kv() for these features (then vl is not read).
+        Returns the decoded chunk A_tilde [H, max_action_dim] (before the prefix copy)."""
+        c = self.c
+        H = c.horizon
+        if memory is None:
+            memory = self.memory_kv(vl, is_image, vl_valid)
         s_tok = self.state_enc(state, e).view(1, -1)
         if action_seed is None:
             action_seed = torch.zeros(H, c.max_action_dim)
@@ -214,8 +229,8 @@ class DrifOvHead(nn.Module):
             q = q + self.overlap_emb.weight[L] + self.offset_emb.weight[offset]
         q = q + self.pos_emb.weight
         x = torch.cat([s_tok, q], dim=0)
-        for b, blk in enumerate(self.blocks):
-            x = blk(x, mem, img_valid if b % 2 == 0 else txt_valid)
+        for blk, (k, v, valid) in zip(self.blocks, memory):
+            x = blk(x, k, v, valid)
         return self.decoder(self.final_norm(x[1:]), e)
 
 

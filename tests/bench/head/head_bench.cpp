@@ -1,0 +1,188 @@
+// Benchmarks of the DrifOv head (full size, weights from DRIFT_HEAD_BENCH_DIR) and of the
+// single-precision GEMM rate of this machine measured with the same Eigen kernels and the
+// same pinned pool. Run through tests/bench/head/run_head_bench.py, which generates the
+// weights and runs the PyTorch reference side by side.
+//
+// Environment: DRIFT_HEAD_BENCH_DIR (head.safetensors, stats.json), DRIFT_HEAD_BENCH_THREADS
+// (default 2), DRIFT_HEAD_BENCH_CPUS (comma list, default none), DRIFT_HEAD_BENCH_L and
+// DRIFT_HEAD_BENCH_OFFSET (default 10 and 4), DRIFT_HEAD_BENCH_IMAGE/TEXT (256, 64).
+#include <benchmark/benchmark.h>
+
+#include <Eigen/Core>
+#include <cstdlib>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "policy/head/drifov_head.hpp"
+#include "policy/head/layers.hpp"
+#include "policy/head/thread_pool.hpp"
+
+namespace drift::policy {
+namespace {
+
+int envInt(const char* name, int fallback) {
+  const char* v = std::getenv(name);
+  return v != nullptr ? std::atoi(v) : fallback;
+}
+
+std::vector<int> envCpus() {
+  std::vector<int> cpus;
+  const char* v = std::getenv("DRIFT_HEAD_BENCH_CPUS");
+  if (v == nullptr) return cpus;
+  std::string s(v);
+  std::size_t pos = 0;
+  while (pos < s.size()) {
+    const std::size_t comma = s.find(',', pos);
+    cpus.push_back(std::atoi(s.substr(pos, comma - pos).c_str()));
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  return cpus;
+}
+
+struct BenchHead {
+  std::unique_ptr<DrifOvHead> head;
+  std::string error;
+  std::vector<float> vl, state, prefix, out;
+  std::vector<std::uint8_t> is_image, valid;
+  int L = 0, offset = 0;
+
+  HeadRequest request(std::uint64_t seq) const {
+    HeadRequest r;
+    r.vl_tokens = vl;
+    r.is_image = is_image;
+    r.token_valid = valid;
+    r.feature_seq = seq;
+    r.state = state;
+    r.prefix = prefix;
+    r.prefix_len = L;
+    r.offset = offset;
+    return r;
+  }
+};
+
+BenchHead& benchHead() {
+  static BenchHead b = [] {
+    BenchHead h;
+    const char* dir = std::getenv("DRIFT_HEAD_BENCH_DIR");
+    if (dir == nullptr) {
+      h.error = "set DRIFT_HEAD_BENCH_DIR (run tests/bench/head/run_head_bench.py)";
+      return h;
+    }
+    HeadLoadOptions o;
+    o.weights_path = std::string(dir) + "/head.safetensors";
+    o.stats_path = std::string(dir) + "/stats.json";
+    o.threads = envInt("DRIFT_HEAD_BENCH_THREADS", 2);
+    o.cpus = envCpus();
+    auto loaded = DrifOvHead::load(o);
+    if (!loaded) {
+      h.error = loaded.error();
+      return h;
+    }
+    h.head = std::make_unique<DrifOvHead>(std::move(loaded.value()));
+    const HeadDims& d = h.head->dims();
+    const int n_img = envInt("DRIFT_HEAD_BENCH_IMAGE", 256);
+    const int n_txt = envInt("DRIFT_HEAD_BENCH_TEXT", 64);
+    h.L = envInt("DRIFT_HEAD_BENCH_L", 10);
+    h.offset = envInt("DRIFT_HEAD_BENCH_OFFSET", 4);
+    std::mt19937 rng(7);
+    std::normal_distribution<float> nd(0.0f, 1.0f);
+    const auto S = static_cast<std::size_t>(n_img + n_txt);
+    h.vl.resize(S * static_cast<std::size_t>(d.vl_dim));
+    for (float& v : h.vl)
+      v = nd(rng);
+    h.is_image.assign(S, 0);
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n_img); ++i)
+      h.is_image[i] = 1;
+    h.valid.assign(S, 1);
+    h.state.resize(static_cast<std::size_t>(d.state_dim));
+    for (float& v : h.state)
+      v = 0.5f * nd(rng);
+    h.prefix.resize(static_cast<std::size_t>(h.L * d.action_dim));
+    for (float& v : h.prefix)
+      v = 0.5f * nd(rng);
+    h.out.resize(static_cast<std::size_t>(d.horizon * d.action_dim));
+    return h;
+  }();
+  return b;
+}
+
+// A new feature frame on every call: memory projection and all K/V are recomputed.
+void BM_HeadNewFeatures(benchmark::State& state) {
+  BenchHead& b = benchHead();
+  if (!b.head) {
+    state.SkipWithError(b.error.c_str());
+    return;
+  }
+  std::uint64_t seq = 1000;
+  (void)b.head->predict(b.request(seq), b.out);  // warm-up outside the timing
+  for (auto _ : state) {
+    const HeadStatus s = b.head->predict(b.request(++seq), b.out);
+    if (s != HeadStatus::kOk) state.SkipWithError(headStatusMessage(s));
+    benchmark::DoNotOptimize(b.out.data());
+  }
+}
+
+// The same feature frame (cached memory K/V): the steady state between backbone frames.
+void BM_HeadCachedFeatures(benchmark::State& state) {
+  BenchHead& b = benchHead();
+  if (!b.head) {
+    state.SkipWithError(b.error.c_str());
+    return;
+  }
+  (void)b.head->predict(b.request(1), b.out);
+  for (auto _ : state) {
+    const HeadStatus s = b.head->predict(b.request(1), b.out);
+    if (s != HeadStatus::kOk) state.SkipWithError(headStatusMessage(s));
+    benchmark::DoNotOptimize(b.out.data());
+  }
+}
+
+// Y[m, n] = W[m, k] X[k, n] on the head's pool, split by rows exactly as the head's linear
+// layers are. Args: m, k, n, kernel (0: Eigen's GEMM, 1: the head's packed kernel).
+void BM_Gemm(benchmark::State& state) {
+  const auto m = static_cast<Eigen::Index>(state.range(0));
+  const auto k = static_cast<Eigen::Index>(state.range(1));
+  const auto n = static_cast<Eigen::Index>(state.range(2));
+  auto pool = ThreadPool::create(envInt("DRIFT_HEAD_BENCH_THREADS", 2), envCpus());
+  if (!pool) {
+    state.SkipWithError(pool.error().c_str());
+    return;
+  }
+  LinearWeights l;
+  l.w = Mat::Random(m, k);
+  l.b = Vec::Zero(m);
+  if (state.range(3) == 1) l.pack();
+  Mat x = Mat::Random(k, n);
+  Mat y = Mat::Zero(m, n);
+  std::vector<Vec> scratch(static_cast<std::size_t>((*pool)->size()),
+                           Vec::Zero(packedScratchSize(k, n)));
+  auto op = [&](int i, int c) noexcept {
+    linearRows(l, x, y, Activation::kNone, false, i, c,
+               scratch[static_cast<std::size_t>(i)].data());
+  };
+  (*pool)->forEach(op);
+  for (auto _ : state) {
+    (*pool)->forEach(op);
+    benchmark::DoNotOptimize(y.data());
+  }
+  state.counters["GFLOPS"] = benchmark::Counter(2.0 * static_cast<double>(m * k * n) * 1e-9,
+                                                benchmark::Counter::kIsIterationInvariantRate);
+}
+
+BENCHMARK(BM_HeadNewFeatures)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_HeadCachedFeatures)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_Gemm)
+    ->ArgsProduct({{4096}, {1024}, {41}, {0, 1}})    // FFN up-projection of the 41 tokens
+    ->ArgsProduct({{1024}, {4096}, {41}, {0, 1}})    // FFN down-projection
+    ->ArgsProduct({{3072}, {1024}, {41}, {0, 1}})    // fused self-attention QKV
+    ->ArgsProduct({{1024}, {1024}, {1024}, {0, 1}})  // square GEMM
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+}  // namespace
+}  // namespace drift::policy
+
+BENCHMARK_MAIN();
