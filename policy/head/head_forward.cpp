@@ -47,6 +47,7 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   dec_h.setZero(cfg.decoder_hidden, H);
   out_n.setZero(A, H);
   scores.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(std::max(S, T), T));
+  xn_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
   gemm_scratch.assign(static_cast<std::size_t>(pool->size()),
                       Vec::Zero(std::max<Index>(1, packedScratchSize(max_in, T))));
   cache_valid = false;
@@ -147,14 +148,17 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
 }
 
 void DrifOvHead::Impl::runBlock(int b) noexcept {
-  // allocation-free
+  // allocation-free. Eight dispatches (barriers) per block: each worker normalizes all
+  // columns into its own xn buffer right before its slice of the next product, instead of a
+  // separate LayerNorm dispatch, because on a shared machine every barrier waits for the
+  // slowest worker.
   const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
   const Index d = cfg.d_model;
   const float eps = cfg.ln_eps;
-  auto ln1 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm1, eps, xn, i, c); };
-  pool->forEach(ln1);
   auto qkv_op = [&](int i, int c) noexcept {
-    linearRows(bw.self_qkv, xn, qkv, Activation::kNone, false, i, c, scratch(i));
+    Mat& xi = xn_worker[static_cast<std::size_t>(i)];
+    layerNormCols(x, bw.norm1, eps, xi, 0, 1);
+    linearRows(bw.self_qkv, xi, qkv, Activation::kNone, false, i, c, scratch(i));
   };
   pool->forEach(qkv_op);
   auto self_attn = [&](int i, int c) noexcept {
@@ -169,10 +173,10 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
 
   const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
   if (nb > 0) {
-    auto ln2 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm2, eps, xn, i, c); };
-    pool->forEach(ln2);
     auto q_op = [&](int i, int c) noexcept {
-      linearRows(bw.cross_q, xn, q, Activation::kNone, false, i, c, scratch(i));
+      Mat& xi = xn_worker[static_cast<std::size_t>(i)];
+      layerNormCols(x, bw.norm2, eps, xi, 0, 1);
+      linearRows(bw.cross_q, xi, q, Activation::kNone, false, i, c, scratch(i));
     };
     pool->forEach(q_op);
     const Mat& kvb = kv[static_cast<std::size_t>(b)];
@@ -191,10 +195,10 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
     x.colwise() += bw.cross_out.b;
   }
 
-  auto ln3 = [&](int i, int c) noexcept { layerNormCols(x, bw.norm3, eps, xn, i, c); };
-  pool->forEach(ln3);
   auto ffn1 = [&](int i, int c) noexcept {
-    linearRows(bw.ffn1, xn, hid, Activation::kGeluTanh, false, i, c, scratch(i));
+    Mat& xi = xn_worker[static_cast<std::size_t>(i)];
+    layerNormCols(x, bw.norm3, eps, xi, 0, 1);
+    linearRows(bw.ffn1, xi, hid, Activation::kGeluTanh, false, i, c, scratch(i));
   };
   pool->forEach(ffn1);
   auto ffn2 = [&](int i, int c) noexcept {

@@ -44,6 +44,7 @@ struct DrifOvHead::Impl {
   Mat prefix_h;                   // [d, H]
   Mat x;                          // [d, 1 + H]: state token, then H action queries
   Mat xn;                         // [d, 1 + H]
+  std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm fused into the GEMMs
   Mat qkv;                        // [3d, 1 + H]
   Mat q;                          // [d, 1 + H]
   Mat ctx;                        // [d, 1 + H]
