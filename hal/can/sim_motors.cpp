@@ -155,7 +155,8 @@ void SimMotorBank::applyBusFaults(int64_t now) {
 }
 
 double SimMotorBank::motorPosition(const Sim& s) const {
-  return s.cfg->direction * s.cfg->gear_ratio * s.truth.position + s.cfg->zero_offset;
+  return s.cfg->direction * s.cfg->gear_ratio * s.truth.position + s.cfg->zero_offset +
+         s.encoder_bias;
 }
 
 double SimMotorBank::torque(const Sim& s) const {

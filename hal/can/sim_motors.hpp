@@ -101,6 +101,8 @@ class SimMotorBank {
   comms::can::cia402::NmtState nmtState(uint32_t joint) const { return find(joint).nmt; }
   const SimMotorStats& stats(uint32_t joint) const { return find(joint).stats; }
   void setPosition(uint32_t joint, double q) { find(joint).truth.position = q; }
+  // An absolute-encoder offset unknown to the host (what "set zero" at bring-up removes).
+  void setEncoderBias(uint32_t joint, double rad) { find(joint).encoder_bias = rad; }
 
  private:
   struct Sim {
@@ -112,7 +114,8 @@ class SimMotorBank {
     bool limp = false;
     comms::can::mit::Command cmd;
     int64_t last_cmd_ns = 0;
-    double zero_shift = 0.0;
+    double zero_shift = 0.0;    // raw position at the last "set zero"
+    double encoder_bias = 0.0;  // raw = direction * gear * q + zero_offset + encoder_bias
     uint8_t error = 0;
     // CiA 402
     comms::can::cia402::NmtState nmt = comms::can::cia402::NmtState::kBootUp;

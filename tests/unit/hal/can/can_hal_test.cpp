@@ -377,6 +377,46 @@ TEST(CanHal, CommandsBeyondJointLimitsAreClampedAndCounted) {
   EXPECT_FALSE(c.fault_latched.load());
 }
 
+TEST(CanHal, ZeroOnStartMakesTheCurrentPoseMotorZero) {
+  std::string y = mitYaml();
+  test::replaceAll(
+      y, "{joint: j1, bus: bus0, id: 1, protocol: mit, model: ak80-9}",
+      "{joint: j1, bus: bus0, id: 1, protocol: mit, model: ak80-9, zero_on_start: true, "
+      "zero_offset: -0.3}");
+  CanRig rig(y);
+  ASSERT_TRUE(rig.error.empty()) << rig.error;
+  rig.bankOf(0).setPosition(0, 0.3);       // the arm rests at j1 = 0.3 rad at power-up
+  rig.bankOf(0).setEncoderBias(0, 1.234);  // and the motor's encoder zero is somewhere else
+  ASSERT_TRUE(rig.start()) << rig.error;
+  EXPECT_EQ(rig.bankOf(0).stats(0).specials, 2U);  // enter motor mode, set zero
+  EXPECT_EQ(rig.bankOf(1).stats(1).specials, 1U);  // enter only
+  // Motor 0 is now the power-up pose; zero_offset -0.3 says that pose is joint 0.3.
+  rig.cmd.position.fill(0.0);
+  rig.cmd.position[0] = 0.3;
+  rig.tick();
+  rig.tick();
+  EXPECT_NEAR(rig.state.position[0], 0.3, 25.0 / 65535);
+  EXPECT_NEAR(rig.bankOf(0).truth(0).position, 0.3, 1e-3);
+}
+
+TEST(CanHal, DisableSafeStateExitsMotorModeOnEveryMotor) {
+  std::string y = mitYaml();
+  test::replaceAll(y, "fault_state: damp ", "fault_state: disable ");
+  CanRig rig(y);
+  ASSERT_TRUE(rig.error.empty()) << rig.error;
+  for (auto& b : rig.banks)
+    b->addFault(parseSimFault("silent:j4:0.1").value());
+  ASSERT_TRUE(rig.start()) << rig.error;
+  track(rig, 200, 1000);
+  EXPECT_TRUE(rig.hal->counters().fault_latched.load());
+  EXPECT_EQ(rig.countLines({"FAULT motor 'j4'", "reply timeout", "safe state: disable"}), 1U);
+  for (uint32_t j = 0; j < 7; ++j) {
+    if (j == 3) continue;  // the silent one is limp anyway
+    EXPECT_FALSE(rig.bankOf(j).enabled(j)) << j;
+    EXPECT_DOUBLE_EQ(rig.bankOf(j).truth(j).effort, 0.0) << j;
+  }
+}
+
 TEST(CanHal, RtPathAllocatesNothing) {
   if (!test::allocCountingAvailable()) {
     GTEST_SKIP() << "allocation counting is unavailable in this build (sanitizers)";
