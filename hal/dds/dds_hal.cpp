@@ -57,6 +57,7 @@ struct DdsHal::Counters {
   std::atomic<uint64_t> foreign_events{0};   // relaxed: statistic
   std::atomic<uint32_t> command_writers{0};  // relaxed: statistic
   std::atomic<int64_t> last_rtt_ns{0};       // relaxed: statistic
+  std::atomic<uint64_t> round_trips{0};      // relaxed: statistic
   // relaxed: a stand-alone flag (another writer is on the command topic) read by the RT
   // thread; no other data is published with it.
   std::atomic<bool> foreign_present{false};
@@ -381,7 +382,8 @@ void DdsHal::handleState(const void* sample, const dds_sample_info_t& info, int6
   if (meta.command_stamp_ns > 0 && meta.command_seq != last_echo_seq_) {
     last_echo_seq_ = meta.command_seq;
     const int64_t rtt = now - meta.command_stamp_ns;
-    c.last_rtt_ns.store(rtt, std::memory_order_relaxed);  // relaxed: statistic
+    c.last_rtt_ns.store(rtt, std::memory_order_relaxed);    // relaxed: statistic
+    c.round_trips.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
     if (rtt_.size() < rtt_.capacity()) rtt_.push_back(rtt);
   }
   e.state.stamp_ns = now;
@@ -425,6 +427,7 @@ DdsHalCounters DdsHal::counters() const {
   o.foreign_writer_events = c.foreign_events.load(r);
   o.command_topic_writers = c.command_writers.load(r);
   o.last_round_trip_ns = c.last_rtt_ns.load(r);
+  o.round_trips = c.round_trips.load(r);
   o.first_stale_age_ns = c.first_stale_age_ns.load(r);
   return o;
 }

@@ -57,6 +57,7 @@ struct DdsHalCounters {
   uint64_t foreign_writer_events = 0;  // another writer appeared on the command topic
   uint32_t command_topic_writers = 0;  // writers currently matched on the command topic
   int64_t last_round_trip_ns = 0;      // native: command write -> echoing state received
+  uint64_t round_trips = 0;            // native: states that echoed a new command
   int64_t first_stale_age_ns = 0;      // age of the newest state when kStale was first reported
 };
 

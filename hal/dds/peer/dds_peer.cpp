@@ -222,11 +222,12 @@ void DdsPeer::run(const std::atomic<bool>& stop) {
   // relaxed: a stop request; the loop only needs to see it eventually.
   while (!stop.load(std::memory_order_relaxed)) {
     if (opt_.echo) {
-      // One simulated tick per command, answered at once.
-      dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(20));
+      // One simulated tick per command, answered at once; with no command for 20 ms, an idle
+      // state (so that the daemon can activate before it sends anything).
+      const dds_return_t woke = dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(20));
       const uint64_t before = counters().commands;
       takeCommands();
-      if (counters().commands == before) continue;
+      if (counters().commands == before && woke > 0) continue;
       step();
       publishState();
       continue;

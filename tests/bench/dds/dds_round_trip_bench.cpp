@@ -89,13 +89,13 @@ int main(int argc, char** argv) {
   drift::hal::RobotState st{};
   const long total = samples + warmup;
   for (long k = 0; k < total; ++k) {
-    const uint64_t before = hal.counters().samples_accepted;
+    const uint64_t before = hal.counters().round_trips;
     if (hal.write(cmd) != drift::hal::HalStatus::kOk) {
       ++lost;
       continue;
     }
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(1);
-    while (hal.counters().samples_accepted == before) {
+    while (hal.counters().round_trips == before) {
       if (std::chrono::steady_clock::now() > end) {
         ++lost;
         break;

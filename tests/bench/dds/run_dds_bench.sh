@@ -17,12 +17,31 @@ export CYCLONEDDS_URI="file://$src/tests/dds/cyclonedds-loopback.xml"
 
 echo "== host: $(uname -srm), $(nproc) CPUs; Cyclone DDS $(dpkg-query -W -f='${Version}' cyclonedds-tools 2>/dev/null || echo '?')"
 
-echo "== ddsperf ping/pong, ${secs} s, domain 150"
-ddsperf -i 150 -D $((secs + 3)) pong > "$out/ddsperf-pong.txt" 2>&1 &
-pong=$!
-ddsperf -i 150 -D "$secs" ping > "$out/ddsperf-ping.txt" 2>&1 || true
-wait "$pong" || true
-grep -E "rtt|roundtrip|ping" "$out/ddsperf-ping.txt" | tail -n 5 || cat "$out/ddsperf-ping.txt"
+# ddsperf prints one line per second: "... mean Xus min Xus 50% Xus 90% Xus 99% Xus max Xus cnt N".
+ddsperf_summary() {
+  awk -v label="$2" '/ 50% / {
+    for (i = 1; i <= NF; i++) {
+      if ($i == "50%") { v = $(i + 1); sub("us", "", v); v += 0; p50 += v }
+      if ($i == "99%") { v = $(i + 1); sub("us", "", v); v += 0; p99 += v; if (v > w99) w99 = v }
+      if ($i == "max") { v = $(i + 1); sub("us", "", v); v += 0; if (v > mx) mx = v }
+      if ($i == "cnt") cnt += $(i + 1)
+    }
+    n++
+  } END {
+    if (n == 0) { print "ddsperf " label ": no ping results"; exit 1 }
+    printf "ddsperf ping/pong %s: %d round trips over %d s  median %.1f us  p99 %.1f us (mean of per-second values; worst second %.1f us)  max %.1f us\n", label, cnt, n, p50 / n, p99 / n, w99, mx
+  }' "$1"
+}
+
+# Payload 12 bytes (ddsperf's minimum) and 2600 bytes (about one NativeCommand on the wire).
+for size in 12 2600; do
+  echo "== ddsperf ping/pong, ${secs} s, size ${size}, domain 150"
+  ddsperf -i 150 -D $((secs + 3)) pong > "$out/ddsperf-pong-$size.txt" 2>&1 &
+  pong=$!
+  ddsperf -i 150 -D "$secs" ping size "$size" > "$out/ddsperf-ping-$size.txt" 2>&1 || true
+  wait "$pong" || true
+  ddsperf_summary "$out/ddsperf-ping-$size.txt" "size $size" | tee "$out/ddsperf-summary-$size.txt"
+done
 
 echo "== drift DdsHal round trip (drift_native profile), ${samples} samples, domain 151"
 cfg="$src/tests/bench/dds/bench-native.yaml"
