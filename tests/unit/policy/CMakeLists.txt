@@ -9,6 +9,10 @@ drift_add_gtest(policy_safetensors_test
   SOURCES safetensors_test.cpp
   LIBS drift::policy_head
   LABELS unit)
+drift_add_gtest(policy_head_thread_pool_test
+  SOURCES thread_pool_test.cpp
+  LIBS drift::policy_head
+  LABELS unit)
 drift_add_gtest(policy_normalizer_test
   SOURCES normalizer_test.cpp
   LIBS drift::policy_head
