@@ -248,6 +248,11 @@ struct Scenario {
   std::string counter_not = "\x01";       // must not be in that line (a zero count)
 };
 
+// Names the parameter in test listings instead of dumping its bytes.
+void PrintTo(const Scenario& sc, std::ostream* os) {
+  *os << sc.name;
+}
+
 class CanDriftdFaults : public ::testing::TestWithParam<Scenario> {};
 
 TEST_P(CanDriftdFaults, EndsInTheDampSafeStateWithCounterAndLogLine) {

@@ -141,6 +141,11 @@ struct FaultCase {
   std::vector<std::string> log;   // substrings of the log line
 };
 
+// Names the parameter in test listings instead of dumping its bytes.
+void PrintTo(const FaultCase& fc, std::ostream* os) {
+  *os << fc.name;
+}
+
 class CanHalFaults : public ::testing::TestWithParam<FaultCase> {};
 
 TEST_P(CanHalFaults, EndsInTheSafeStateWithCounterAndLogLine) {
