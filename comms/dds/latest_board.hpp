@@ -32,12 +32,11 @@ class LatestBoard {
     std::array<uint64_t, kWords> tmp{};
     std::memcpy(tmp.data(), &value, sizeof(T));
     const uint64_t s = seq_.load(std::memory_order_relaxed);  // own counter: no sync needed
-    // relaxed + release fence: an odd count becomes visible before any payload word changes
-    // (pairs with the reader's acquire fence before it re-checks seq_).
-    seq_.store(s + 1, std::memory_order_relaxed);
-    std::atomic_thread_fence(std::memory_order_release);
+    seq_.store(s + 1, std::memory_order_relaxed);  // odd: write in progress
     for (size_t i = 0; i < kWords; ++i) {
-      words_[i].store(tmp[i], std::memory_order_relaxed);  // relaxed: ordered by seq_ fences
+      // release: a reader whose acquire load sees this new word also sees the odd count
+      // stored before it, so its re-check of seq_ fails (no fence needed; TSan-friendly).
+      words_[i].store(tmp[i], std::memory_order_release);
     }
     // release: publishes the payload words to the reader's acquire load of seq_.
     seq_.store(s + 2, std::memory_order_release);
@@ -53,11 +52,11 @@ class LatestBoard {
       if (s1 == 0) return false;
       if (s1 & 1U) continue;  // write in progress
       for (size_t i = 0; i < kWords; ++i) {
-        tmp[i] = words_[i].load(std::memory_order_relaxed);  // relaxed: validated by s2 below
+        // acquire: pairs with the writer's release store of the word (see writeFromNonRT).
+        tmp[i] = words_[i].load(std::memory_order_acquire);
       }
-      // acquire fence: the payload loads above complete before the re-check of seq_.
-      std::atomic_thread_fence(std::memory_order_acquire);
-      const uint64_t s2 = seq_.load(std::memory_order_relaxed);  // relaxed: ordered by fence
+      // relaxed: ordered after the payload loads by their acquire semantics.
+      const uint64_t s2 = seq_.load(std::memory_order_relaxed);
       if (s1 == s2) {
         std::memcpy(static_cast<void*>(&out), tmp.data(), sizeof(T));
         version = s1 / 2;
