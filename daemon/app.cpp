@@ -94,9 +94,9 @@ Result<void> App::configure() {
     if (!src) return makeError(src.error());
     traj_ = std::move(src.value());
   } else if (cfg_.policy.source == "builtin") {
-    return makeError(cfg_.file +
-                     ": policy.source 'builtin' (the drifting-head inference worker) is not "
-                     "available in this build");
+    auto w = policy::InferenceWorker::create(cfg_, *seg_);
+    if (!w) return makeError(w.error());
+    worker_ = std::move(w.value());
   }
   // `external`: another process takes the writer lease (docs/queue.md).
   exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
@@ -115,6 +115,9 @@ Result<void> App::activate() {
     logLine("warning: " + w);
   if (traj_) {
     if (auto r = traj_->start(); !r) return makeError(r.error());
+  }
+  if (worker_) {
+    if (auto r = worker_->start(); !r) return makeError(r.error());
   }
   logLine("active: " + std::to_string(cfg_.robot.joints.size()) + " joints, " +
           std::to_string(static_cast<int>(cfg_.rates.motorHz())) + " Hz motor rate, hal " +
@@ -215,6 +218,7 @@ int App::run() {
 
 void App::shutdown() {
   if (traj_) traj_->stop();
+  if (worker_) worker_->stop();
   if (loop_) {
     if (loop_->running()) {
       const double timeout = cfg_.executor.decelerate_time_s + 1.0;
@@ -238,7 +242,8 @@ Result<void> App::writeReport(double elapsed_s) const {
       << jsonEscape(hal_->name()) << "\",\"source\":\"" << cfg_.policy.source
       << "\",\"duration_s\":" << elapsed_s
       << ",\"safe_stop\":" << (safe_stop_reached_ ? "true" : "false")
-      << ",\"trajectory_chunks_published\":" << (traj_ ? traj_->published() : 0) << "},"
+      << ",\"trajectory_chunks_published\":" << (traj_ ? traj_->published() : 0)
+      << ",\"worker\":" << (worker_ ? worker_->statsJson() : std::string("null")) << "},"
       << "\"rt\":{\"sched_fifo\":" << (rt_report_.fifo ? "true" : "false")
       << ",\"memory_locked\":" << (memory_locked_ ? "true" : "false")
       << ",\"preempt_rt\":" << (env_.preempt_rt ? "true" : "false")

@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -281,6 +282,7 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch) noexcept {
     }
     return result;
   }
+  measureSeam(k, result);
   // Adopt: hazard[0] takes the slot before hazard[1] lets go of it.
   hdr_->hazard[0].store(candidate_.slot, std::memory_order_seq_cst);
   current_ = candidate_;
@@ -293,6 +295,25 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch) noexcept {
   result.delay = k - current_.obs_step;
   result.seq = current_.seq;
   return result;
+}
+
+void ChunkReader::measureSeam(int64_t k, PollResult& r) const noexcept {
+  // Both chunks are protected here (old in hazard[0], new in hazard[1]). O(D).
+  if (!current_.covers(k)) return;
+  const auto io = static_cast<size_t>(k - current_.start_step);
+  const auto in = static_cast<size_t>(k - candidate_.start_step);
+  const float* o = current_.data + io * dims_;
+  const float* n = candidate_.data + in * dims_;
+  const bool slope = io + 1 < current_.rows && in + 1 < candidate_.rows;
+  float dp = 0.0f;
+  float ds = 0.0f;
+  for (uint32_t j = 0; j < dims_; ++j) {
+    dp = std::max(dp, std::abs(n[j] - o[j]));
+    if (slope) ds = std::max(ds, std::abs((n[j + dims_] - n[j]) - (o[j + dims_] - o[j])));
+  }
+  r.has_seam = true;
+  r.seam_pos = dp;
+  r.seam_slope = ds;
 }
 
 RowStatus ChunkReader::readRowFromRT(int64_t step, float* out) const noexcept {

@@ -97,6 +97,11 @@ struct PollResult {
   int64_t delay = 0;  // k - obs_step of an adopted chunk
   uint64_t seq = 0;
   uint64_t superseded_seq = 0;  // a validated candidate replaced before it could start
+  // Seam at an adoption that replaces a chunk still covering k: max over coordinates of
+  // |new(k) - old(k)| (position, units) and of the per-step slope difference (units/step).
+  bool has_seam = false;
+  float seam_pos = 0.0f;
+  float seam_slope = 0.0f;
 };
 
 enum class RowStatus : uint8_t { kOk, kOutOfRange, kTorn, kNonFinite };
@@ -121,6 +126,7 @@ class ChunkReader {
  private:
   PollResult reject(uint64_t latest, RejectReason why) noexcept;
   void setCandidateHazard(uint32_t slot) noexcept;
+  void measureSeam(int64_t k, PollResult& r) const noexcept;
 
   SegmentHeader* hdr_;
   ShmSegment* seg_;

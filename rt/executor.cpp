@@ -157,6 +157,22 @@ void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
   rec.delay.store(p.delay, std::memory_order_relaxed);
   rec.late.store(p.late ? 1U : 0U, std::memory_order_relaxed);
   rec.prefix_len.store(c.prefix_len, std::memory_order_relaxed);
+  if (p.has_seam) {
+    // Inside the committed prefix the rows are bit-identical, so the position seam is 0; the
+    // slope seam is too when the interpolation segment [k, k+1] is committed as well (at the
+    // prefix's last row the next row is already a generated one).
+    const bool inside = c.prefix_len > 0 && !p.late;
+    const bool segment_inside = k + 1 < c.start_step + static_cast<int64_t>(c.prefix_len);
+    const double seam = std::max(static_cast<double>(p.seam_pos),
+                                 segment_inside ? static_cast<double>(p.seam_slope) : 0.0);
+    auto& max_seam = inside ? tel_->max_seam_inside_prefix : tel_->max_seam_outside_prefix;
+    bump(inside ? tel_->seams_inside_prefix : tel_->seams_outside_prefix);
+    if (inside && seam != 0.0) bump(tel_->seams_inside_nonzero);
+    if (seam > max_seam.load(std::memory_order_relaxed))
+      max_seam.store(seam, std::memory_order_relaxed);
+  }
+  rec.seam_pos.store(p.has_seam ? p.seam_pos : -1.0f, std::memory_order_relaxed);
+  rec.seam_slope.store(p.has_seam ? p.seam_slope : -1.0f, std::memory_order_relaxed);
   // release: the record's fields happen-before a reader that acquires its index / the count.
   rec.index.store(idx, std::memory_order_release);
   tel_->adoption_count.store(idx, std::memory_order_release);

@@ -153,6 +153,9 @@ struct AdoptionRecord {
   std::atomic<int64_t> delay;  // k - obs_step, in steps (the measured delay)
   std::atomic<uint32_t> late;  // adopted after its committed prefix
   std::atomic<uint32_t> prefix_len;
+  // Seam against the chunk it replaced at `step` (see PollResult); -1 = it replaced none.
+  std::atomic<float> seam_pos;
+  std::atomic<float> seam_slope;
 };
 
 // Seqlock'd latest robot state. Written by the executor (RT) only.
@@ -200,6 +203,12 @@ struct alignas(kCacheLine) TelemetryBlock {
   std::atomic<int64_t> start_ns;  // executor start
   std::atomic<double> motor_hz;
   std::atomic<double> max_tracking_error;                  // rad, max over joints and time
+  // Seams at adoptions that replaced a chunk still covering the step (see PollResult):
+  std::atomic<uint64_t> seams_inside_prefix;        // adopted inside the committed prefix
+  std::atomic<uint64_t> seams_inside_nonzero;       // ... with a non-zero position/slope seam
+  std::atomic<double> max_seam_inside_prefix;       // units
+  std::atomic<uint64_t> seams_outside_prefix;       // no prefix, or late
+  std::atomic<double> max_seam_outside_prefix;
   std::atomic<uint64_t> rejected[kRejectReasons];          // at adoption
   std::atomic<uint64_t> publish_rejected[kRejectReasons];  // at publish
   std::atomic<uint64_t> lateness_hist[kLatencyBins];       // wake-up lateness, 1 us bins
@@ -220,7 +229,15 @@ static_assert(offsetof(SegmentHeader, latest) == 256);
 static_assert(offsetof(SegmentHeader, hazard) == 320);
 static_assert(offsetof(SegmentHeader, mailbox_cmd) == 384);
 static_assert(offsetof(SlotHeader, start_step) == 24);
-static_assert(sizeof(AdoptionRecord) == 56);
+static_assert(sizeof(AdoptionRecord) == 64);
+// Offsets external clients rely on (tools/drift_shm.py, docs/queue.md).
+static_assert(offsetof(TelemetryBlock, adopted) == 40);
+static_assert(offsetof(TelemetryBlock, published) == 112);
+static_assert(offsetof(TelemetryBlock, lifecycle) == 120);
+static_assert(offsetof(TelemetryBlock, current_step) == 128);
+static_assert(offsetof(TelemetryBlock, last_delay) == 152);
+static_assert(offsetof(StateBlock, position) == 40);
+static_assert(std::atomic<float>::is_always_lock_free);
 
 // Geometry of a segment; everything else follows from it (see computeLayout()).
 struct SegmentSpec {

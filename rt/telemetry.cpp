@@ -45,6 +45,8 @@ std::vector<AdoptionEvent> readAdoptions(const TelemetryBlock& t, uint64_t since
     e.delay = r.delay.load(std::memory_order_relaxed);
     e.late = r.late.load(std::memory_order_relaxed) != 0;
     e.prefix_len = r.prefix_len.load(std::memory_order_relaxed);
+    e.seam_pos = r.seam_pos.load(std::memory_order_relaxed);
+    e.seam_slope = r.seam_slope.load(std::memory_order_relaxed);
     std::atomic_thread_fence(std::memory_order_acquire);
     if (r.index.load(std::memory_order_relaxed) != idx) continue;
     out.push_back(e);
@@ -82,6 +84,11 @@ TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg) {
   s.start_ns = t.start_ns.load(r);
   s.motor_hz = t.motor_hz.load(r);
   s.max_tracking_error = t.max_tracking_error.load(r);
+  s.seams_inside_prefix = t.seams_inside_prefix.load(r);
+  s.seams_inside_nonzero = t.seams_inside_nonzero.load(r);
+  s.max_seam_inside_prefix = t.max_seam_inside_prefix.load(r);
+  s.seams_outside_prefix = t.seams_outside_prefix.load(r);
+  s.max_seam_outside_prefix = t.max_seam_outside_prefix.load(r);
   for (uint32_t i = 0; i < kRejectReasons; ++i) {
     s.rejected[i] = t.rejected[i].load(r);
     s.publish_rejected[i] = t.publish_rejected[i].load(r);
@@ -153,7 +160,11 @@ std::string toJson(const TelemetrySnapshot& s, const std::vector<AdoptionEvent>&
     os << (first ? "" : ",") << "\"" << i << "\":" << dh[i];
     first = false;
   }
-  os << "}}";
+  os << "},\"seams\":{\"inside_prefix\":" << s.seams_inside_prefix
+     << ",\"inside_prefix_nonzero\":" << s.seams_inside_nonzero
+     << ",\"max_inside_prefix\":" << s.max_seam_inside_prefix
+     << ",\"outside_prefix\":" << s.seams_outside_prefix
+     << ",\"max_outside_prefix\":" << s.max_seam_outside_prefix << "}}";
   return os.str();
 }
 

@@ -24,6 +24,8 @@ struct AdoptionEvent {
   int64_t step = 0, obs_step = 0, start_step = 0, delay = 0;
   bool late = false;
   uint32_t prefix_len = 0;
+  float seam_pos = -1.0f;  // -1: it replaced no chunk covering that step
+  float seam_slope = -1.0f;
 };
 
 // Adoptions with index > since (at most kAdoptionLog of the newest), oldest first.
@@ -41,6 +43,8 @@ struct TelemetrySnapshot {
   int64_t last_delay = -1;
   int64_t last_tick_ns = 0, start_ns = 0;
   double motor_hz = 0, max_tracking_error = 0;
+  uint64_t seams_inside_prefix = 0, seams_inside_nonzero = 0, seams_outside_prefix = 0;
+  double max_seam_inside_prefix = 0, max_seam_outside_prefix = 0;
   std::array<uint64_t, kRejectReasons> rejected{};
   std::array<uint64_t, kRejectReasons> publish_rejected{};
   std::array<uint64_t, kLatencyBins> lateness_hist{};

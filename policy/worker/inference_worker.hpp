@@ -1,0 +1,73 @@
+#pragma once
+// InferenceWorker: the non-RT inference thread of `policy.source: builtin`. Runs the planner
+// (the DrifOv head, or the scripted reference policy) while the current chunk executes and
+// publishes overlap-conditioned chunks through the queue's writer API (WorkerCore). Never two
+// requests in flight: one thread, one request at a time.
+//
+// Thread contract: start()/stop()/stats from the owner thread; the worker runs its own thread
+// (SCHED_OTHER, or SCHED_FIFO below the executor, pinned to policy.builtin.cpus).
+
+#include <atomic>
+#include <memory>
+#include <random>
+#include <thread>
+
+#include "policy/worker/planner.hpp"
+#include "policy/worker/sim_scene.hpp"
+#include "policy/worker/worker_core.hpp"
+#include "rt/state_board.hpp"
+
+namespace drift::policy {
+
+// Samples the artificial inference latency (in steps) of policy.builtin.inject_latency.
+class LatencyInjector {
+ public:
+  explicit LatencyInjector(const LatencyInjection& l) : l_(l), rng_(l.seed) {}
+  double sampleSteps();
+
+ private:
+  LatencyInjection l_;
+  std::mt19937_64 rng_;
+};
+
+class InferenceWorker {
+ public:
+  static Result<std::unique_ptr<InferenceWorker>> create(const config::Config& cfg,
+                                                         rt::ShmSegment& seg);
+  ~InferenceWorker();
+  InferenceWorker(const InferenceWorker&) = delete;
+  InferenceWorker& operator=(const InferenceWorker&) = delete;
+
+  Result<void> start();
+  void stop();
+  const WorkerStats& stats() const { return core_->stats(); }
+  const WorkerConfig& config() const { return w_; }
+  uint64_t goalsReached() const { return goals_reached_.load(std::memory_order_relaxed); }
+  uint64_t cacheHits() const { return cache_hits_.load(std::memory_order_relaxed); }
+  std::string plannerName() const { return planner_->name(); }
+  // The worker's counters as a JSON object (for the daemon's report).
+  std::string statsJson() const;
+
+ private:
+  InferenceWorker(const config::Config& cfg, rt::ShmSegment& seg, WorkerConfig w,
+                  rt::ChunkWriter writer, std::unique_ptr<ChunkPlanner> planner);
+  void run();
+
+  const config::Config& cfg_;
+  rt::ShmSegment& seg_;
+  WorkerConfig w_;
+  rt::ChunkWriter writer_;
+  std::unique_ptr<ChunkPlanner> planner_;
+  std::unique_ptr<WorkerCore> core_;
+  SimScene scene_;
+  LatencyInjector latency_;
+  rt::StateBoard board_;
+  std::thread thread_;
+  // stop_: release by stop(), acquire by the worker thread each iteration.
+  std::atomic<bool> stop_{false};
+  // Relaxed counters for the report.
+  std::atomic<uint64_t> goals_reached_{0};
+  std::atomic<uint64_t> cache_hits_{0};
+};
+
+}  // namespace drift::policy

@@ -1,0 +1,107 @@
+#include "policy/worker/planner.hpp"
+
+#include <algorithm>
+
+namespace drift::policy {
+
+Result<std::unique_ptr<ChunkPlanner>> makePlanner(const WorkerConfig& w,
+                                                  const config::Config& cfg) {
+  if (w.planner == "scripted") {
+    return std::unique_ptr<ChunkPlanner>(
+        std::make_unique<ScriptedPlanner>(w, cfg.queue.horizon, cfg.queue.dims));
+  }
+  auto h = HeadPlanner::create(w, cfg);
+  if (!h) return makeError(h.error());
+  return std::unique_ptr<ChunkPlanner>(std::move(h.value()));
+}
+
+ScriptedPlanner::ScriptedPlanner(const WorkerConfig& w, uint32_t horizon, uint32_t dims)
+    : gain_(w.scripted_gain),
+      damping_(w.scripted_damping),
+      noise_(w.observation_noise),
+      h_(horizon),
+      d_(dims),
+      rng_(w.latency.seed * 7919 + 17) {}
+
+std::string ScriptedPlanner::plan(const PlanInput& in, SimScene& scene, std::span<float> out) {
+  if (out.size() != static_cast<size_t>(h_) * d_) return "output buffer has the wrong size";
+  const auto& g = scene.goal();
+  std::normal_distribution<double> noise(0.0, noise_);
+  const uint32_t L = in.prefix_len;
+  std::copy(in.prefix.begin(), in.prefix.begin() + static_cast<ptrdiff_t>(L) * d_, out.begin());
+  for (uint32_t j = 0; j < d_; ++j) {
+    // Continue from the end of the committed prefix (or the measured state), with its slope.
+    double x = L > 0 ? static_cast<double>(out[(L - 1) * d_ + j]) : in.q[j];
+    double v = L > 1 ? static_cast<double>(out[(L - 1) * d_ + j] - out[(L - 2) * d_ + j]) : 0.0;
+    const double goal = g[j] + (noise_ > 0 ? noise(rng_) : 0.0);
+    for (uint32_t i = L; i < h_; ++i) {
+      v = (1.0 - damping_) * v + gain_ * (goal - x);
+      x += v;
+      out[static_cast<size_t>(i) * d_ + j] = static_cast<float>(x);
+    }
+  }
+  return {};
+}
+
+Result<std::unique_ptr<HeadPlanner>> HeadPlanner::create(const WorkerConfig& w,
+                                                         const config::Config& cfg) {
+  HeadLoadOptions o;
+  o.weights_path = w.weights;
+  o.stats_path = w.stats;
+  o.embodiment_id = w.embodiment;
+  o.threads = w.threads;
+  o.cpus = w.head_cpus;
+  o.max_vl_tokens = w.image_tokens + w.text_tokens;
+  auto head = DrifOvHead::load(o);
+  if (!head) return makeError("policy.builtin.model: " + head.error());
+  const HeadDims& d = head->dims();
+  const auto joints = static_cast<int>(cfg.robot.joints.size());
+  if (d.action_dim != joints || d.state_dim != joints) {
+    return makeError("policy.builtin.model: the head's action_dim (" +
+                     std::to_string(d.action_dim) + ") and state_dim (" +
+                     std::to_string(d.state_dim) + ") must equal the joint count (" +
+                     std::to_string(joints) + ") for the sim embodiment");
+  }
+  if (d.horizon != static_cast<int>(cfg.queue.horizon)) {
+    return makeError("policy.builtin.model: the head's horizon (" + std::to_string(d.horizon) +
+                     ") must equal queue.horizon (" + std::to_string(cfg.queue.horizon) + ")");
+  }
+  return std::unique_ptr<HeadPlanner>(new HeadPlanner(std::move(head.value()), w, cfg.queue.dims));
+}
+
+HeadPlanner::HeadPlanner(DrifOvHead head, const WorkerConfig& w, uint32_t dims)
+    : head_(std::move(head)),
+      image_tokens_(w.image_tokens),
+      text_tokens_(w.text_tokens),
+      d_(dims),
+      tokens_(static_cast<size_t>(w.image_tokens + w.text_tokens) * head_.dims().vl_dim),
+      is_image_(static_cast<size_t>(w.image_tokens + w.text_tokens)),
+      valid_(static_cast<size_t>(w.image_tokens + w.text_tokens)),
+      state_(dims) {}
+
+std::string HeadPlanner::plan(const PlanInput& in, SimScene& scene, std::span<float> out) {
+  if (scene.featureSeq() != last_feature_seq_) {
+    encodeSimFeatures(scene.goal(), scene.taskId(), image_tokens_, text_tokens_,
+                      head_.dims().vl_dim, tokens_, is_image_, valid_);
+    last_feature_seq_ = scene.featureSeq();
+  } else {
+    ++cache_hits_;  // the head reuses its memory K/V for an unchanged feature seq
+  }
+  for (uint32_t j = 0; j < d_; ++j)
+    state_[j] = static_cast<float>(in.q[j]);
+  HeadRequest r;
+  r.vl_tokens = tokens_;
+  r.is_image = is_image_;
+  r.token_valid = valid_;
+  r.feature_seq = scene.featureSeq();
+  r.state = state_;
+  r.prefix = in.prefix.first(static_cast<size_t>(in.prefix_len) * d_);
+  r.prefix_mask = in.prefix_mask.first(static_cast<size_t>(in.prefix_len) * d_);
+  r.prefix_len = static_cast<int>(in.prefix_len);
+  r.offset = static_cast<int>(in.offset);
+  const HeadStatus s = head_.predict(r, out);
+  if (s != HeadStatus::kOk) return headStatusMessage(s);
+  return {};
+}
+
+}  // namespace drift::policy

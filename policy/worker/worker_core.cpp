@@ -1,0 +1,204 @@
+#include "policy/worker/worker_core.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace drift::policy {
+
+PlanInput WorkerRequest::input() const {
+  PlanInput in;
+  in.k0 = k0;
+  in.q = q;
+  in.prefix = prefix;
+  in.prefix_mask = prefix_mask;
+  in.prefix_len = prefix_len;
+  in.offset = offset;
+  return in;
+}
+
+WorkerCore::WorkerCore(const WorkerConfig& w, uint32_t horizon, uint32_t dims,
+                       rt::ChunkWriter& writer, bool planner_conditioned)
+    : w_(w),
+      h_(horizon),
+      d_(dims),
+      writer_(writer),
+      conditioned_(planner_conditioned),
+      est_(w.delay),
+      stitched_(static_cast<size_t>(horizon) * dims) {
+  last_.data.resize(static_cast<size_t>(horizon) * dims);
+  stats_.d_est.store(est_.estimate(), std::memory_order_relaxed);
+}
+
+void WorkerCore::noteAdoption(int64_t delay_steps) {
+  est_.addSample(delay_steps);
+  stats_.adoptions_seen.fetch_add(1, std::memory_order_relaxed);
+  stats_.d_est.store(est_.estimate(), std::memory_order_relaxed);
+}
+
+void WorkerCore::ingestAdoptions(const rt::TelemetryBlock& t) {
+  for (const rt::AdoptionEvent& e : rt::readAdoptions(t, adoption_index_)) {
+    adoption_index_ = e.index;
+    noteAdoption(e.delay);
+  }
+}
+
+void WorkerCore::syncEpoch(uint64_t epoch) {
+  if (epoch == epoch_) return;
+  // A reset / e-stop: nothing published before it will run again.
+  epoch_ = epoch;
+  last_.valid = false;
+  history_.clear();
+  last_request_k_ = -1;
+}
+
+bool WorkerCore::wantsRequest(int64_t k) const {
+  if (writer_.currentEpoch() != epoch_ || !last_.valid) return true;
+  if (w_.trigger == TriggerMode::kPeriod) {
+    return last_request_k_ < 0 || k - last_request_k_ >= static_cast<int64_t>(w_.period_steps);
+  }
+  const int64_t rows_left = last_.start + static_cast<int64_t>(last_.rows) - k;
+  return rows_left <= static_cast<int64_t>(est_.estimate() + w_.trigger_margin);
+}
+
+float WorkerCore::oldRow(int64_t step, uint32_t j) const {
+  // The committed row for `step`: inside the last chunk, or its last row held (never zeros).
+  const int64_t i =
+      std::clamp<int64_t>(step - last_.start, 0, static_cast<int64_t>(last_.rows) - 1);
+  return last_.data[static_cast<size_t>(i) * d_ + j];
+}
+
+void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req) {
+  syncEpoch(writer_.currentEpoch());
+  stats_.requests.fetch_add(1, std::memory_order_relaxed);
+  last_request_k_ = k;
+  req.k0 = k;
+  req.epoch = epoch_;
+  req.d_est = est_.estimate();
+  req.q.assign(q.begin(), q.end());
+  req.out.assign(static_cast<size_t>(h_) * d_, 0.0f);
+  req.prefix_len = 0;
+  req.offset = 0;
+  const bool covered =
+      last_.valid && k >= last_.start && k < last_.start + static_cast<int64_t>(last_.rows);
+  if (w_.strategy == HandoffStrategy::kPrefixCopy && conditioned_ && covered) {
+    const int64_t rows_left = last_.start + static_cast<int64_t>(last_.rows) - k;
+    const int64_t want = w_.prefix_policy == PrefixPolicy::kRemaining
+                             ? rows_left
+                             : static_cast<int64_t>(req.d_est + w_.prefix_margin);
+    req.prefix_len = static_cast<uint32_t>(std::clamp<int64_t>(want, 1, h_ - 1));
+    if (req.d_est > req.prefix_len) {
+      // The estimated delay outruns the prefix: never condition on an expired prefix; the
+      // offset is clamped to L and the chunk may be adopted late (late_chunk policy decides).
+      stats_.prefix_short.fetch_add(1, std::memory_order_relaxed);
+    }
+    req.offset = std::min(req.d_est, req.prefix_len);
+  } else if (w_.strategy == HandoffStrategy::kPrefixCopy) {
+    stats_.zero_prefix.fetch_add(1, std::memory_order_relaxed);
+  }
+  req.prefix.resize(static_cast<size_t>(req.prefix_len) * d_);
+  req.prefix_mask.assign(static_cast<size_t>(req.prefix_len) * d_, 1);
+  for (uint32_t i = 0; i < req.prefix_len; ++i) {
+    for (uint32_t j = 0; j < d_; ++j)
+      req.prefix[static_cast<size_t>(i) * d_ + j] = oldRow(k + i, j);
+  }
+  stats_.last_prefix_len.store(req.prefix_len, std::memory_order_relaxed);
+}
+
+CompleteResult WorkerCore::complete(WorkerRequest& req) {
+  CompleteResult res;
+  if (writer_.currentEpoch() != req.epoch) {
+    stats_.discarded_epoch.fetch_add(1, std::memory_order_relaxed);
+    res.discarded = true;
+    return res;
+  }
+  rt::ChunkMeta m;
+  m.start_step = req.k0;
+  m.obs_step = req.k0;
+  m.epoch = req.epoch;
+  m.source = static_cast<uint32_t>(w_.strategy) + 1;
+  std::copy(req.out.begin(), req.out.end(), stitched_.begin());
+  uint32_t n_rows = h_;
+  const float* rows = stitched_.data();
+  const bool have_old = last_.valid;
+  const int64_t old_end = last_.start + static_cast<int64_t>(last_.rows);
+  switch (w_.strategy) {
+    case HandoffStrategy::kPrefixCopy: {
+      const size_t bytes = static_cast<size_t>(req.prefix_len) * d_ * sizeof(float);
+      if (std::memcmp(stitched_.data(), req.prefix.data(), bytes) != 0) {
+        stats_.prefix_mismatch.fetch_add(1, std::memory_order_relaxed);
+      }
+      std::memcpy(stitched_.data(), req.prefix.data(), bytes);  // committed rows, bit for bit
+      m.prefix_len = req.prefix_len;
+      m.exec_offset = req.offset;
+      break;
+    }
+    case HandoffStrategy::kReplace:
+      break;
+    case HandoffStrategy::kBlend: {
+      // LeRobot-style: over the overlap, the new chunk's weight rises linearly from ~0 to ~1.
+      if (!have_old) break;
+      const int64_t n_ov = std::clamp<int64_t>(old_end - req.k0, 0, h_);
+      for (int64_t i = 0; i < n_ov; ++i) {
+        const double wn = static_cast<double>(i + 1) / static_cast<double>(n_ov + 1);
+        for (uint32_t j = 0; j < d_; ++j) {
+          const size_t x = static_cast<size_t>(i) * d_ + j;
+          stitched_[x] =
+              static_cast<float>((1.0 - wn) * static_cast<double>(oldRow(req.k0 + i, j)) +
+                                 wn * static_cast<double>(stitched_[x]));
+        }
+      }
+      break;
+    }
+    case HandoffStrategy::kEnsemble: {
+      // ACT temporal ensembling: every prediction made for a step, weighted exp(-m * i) with
+      // i = 0 for the oldest one.
+      history_.push_back({req.k0, req.out});
+      while (!history_.empty() && history_.front().start + static_cast<int64_t>(h_) <= req.k0) {
+        history_.pop_front();
+      }
+      for (uint32_t i = 0; i < h_; ++i) {
+        const int64_t s = req.k0 + i;
+        for (uint32_t j = 0; j < d_; ++j) {
+          double acc = 0.0;
+          double wsum = 0.0;
+          int idx = 0;
+          for (const Prediction& p : history_) {
+            if (s < p.start || s >= p.start + static_cast<int64_t>(h_)) continue;
+            const double wgt = std::exp(-w_.ensemble_m * idx++);
+            acc += wgt * static_cast<double>(p.rows[static_cast<size_t>(s - p.start) * d_ + j]);
+            wsum += wgt;
+          }
+          stitched_[static_cast<size_t>(i) * d_ + j] = static_cast<float>(acc / wsum);
+        }
+      }
+      break;
+    }
+    case HandoffStrategy::kDropDelay: {
+      // Inference-time delay compensation without conditioning: skip the rows that will
+      // already be in the past when the chunk arrives.
+      const uint32_t drop = std::min(req.d_est, h_ - 1);
+      rows = stitched_.data() + static_cast<size_t>(drop) * d_;
+      n_rows = h_ - drop;
+      m.start_step = req.k0 + drop;
+      break;
+    }
+  }
+  const rt::PublishResult pr = writer_.publish(
+      m, std::span<const float>(rows, static_cast<size_t>(n_rows) * d_), n_rows, {});
+  res.reason = pr.reason;
+  res.start_step = m.start_step;
+  if (!pr.ok()) {
+    stats_.publish_rejected.fetch_add(1, std::memory_order_relaxed);
+    return res;
+  }
+  last_.valid = true;
+  last_.start = m.start_step;
+  last_.rows = n_rows;
+  std::copy(rows, rows + static_cast<size_t>(n_rows) * d_, last_.data.begin());
+  stats_.published.fetch_add(1, std::memory_order_relaxed);
+  res.published = true;
+  return res;
+}
+
+}  // namespace drift::policy

@@ -1,0 +1,86 @@
+// driftd with policy.source: builtin — the DrifOv head in the asynchronous worker, with an
+// injected inference latency of 3..8 steps, on the simulated robot, as a real process.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+
+#include "tests/support/process.hpp"
+#include "tests/support/test_config.hpp"
+
+namespace drift {
+namespace {
+
+std::string tmp(const std::string& name) {
+  return "/tmp/drift-worker-" + std::to_string(getpid()) + "-" + name;
+}
+
+// config/sim.yaml with the builtin worker instead of the trajectory source.
+std::string workerConfig(const std::string& strategy, const std::string& latency) {
+  std::string yaml = test::readFile(test::sourceDir() + "/config/sim.yaml");
+  const auto p = yaml.find("policy:");
+  yaml = yaml.substr(0, p);
+  yaml = std::regex_replace(yaml, std::regex("action_hz: 50"), "action_hz: 100");
+  yaml = std::regex_replace(yaml, std::regex("ticks_per_step: 20"), "ticks_per_step: 10");
+  const std::string model = DRIFT_DEMO_MODEL_DIR;
+  yaml +=
+      "policy:\n  source: builtin\n  builtin:\n    planner: head\n"
+      "    model: {weights: " +
+      model + "/head.safetensors, stats: " + model +
+      "/stats.json}\n"
+      "    scene:\n      goals: [[0.3, -0.3, 0.8, -0.6, 0.2, 0.1], [-0.3, -0.7, 1.2, -0.3, -0.2, "
+      "0.4]]\n"
+      "      goal_tolerance: 0.05\n"
+      "    strategy: " +
+      strategy +
+      "\n"
+      "    delay: {method: max, window: 16, initial_steps: 8}\n"
+      "    trigger: {mode: period, period_steps: 2}\n"
+      "    inject_latency: " +
+      latency + "\n";
+  return yaml;
+}
+
+TEST(DriftdWorker, DrifOvHeadWithInjectedLatencyHasNoUnderrunsAndZeroSeamsInsidePrefix) {
+  const std::string cfg = tmp("drifov.yaml");
+  std::ofstream(cfg) << workerConfig("prefix_copy",
+                                     "{mode: uniform, min_steps: 3, max_steps: 8, seed: 5}");
+  const std::string report = tmp("drifov.json");
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg, "--duration", "30",
+                 "--report-json", report, "--shm-name", test::uniqueShmName("worker")},
+                tmp("drifov.log"));
+  ASSERT_GT(d.pid(), 0);
+  ASSERT_EQ(d.wait(120), 0) << d.output();
+  const std::string r = test::readFile(report);
+  ASSERT_FALSE(r.empty()) << d.output();
+  SCOPED_TRACE(r.substr(0, r.find("\"lateness_us\"")) + r.substr(r.find("\"delays\"")));
+  EXPECT_GE(test::jsonNumber(r, "chunks_adopted"), 300);
+  EXPECT_EQ(test::jsonNumber(r, "underruns"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "faults"), 0);
+  EXPECT_GE(test::jsonNumber(r, "inside_prefix"), 250);
+  EXPECT_EQ(test::jsonNumber(r, "inside_prefix_nonzero"), 0);  // bit-identical rows
+  EXPECT_EQ(test::jsonNumber(r, "max_inside_prefix"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "prefix_mismatch"), 0);  // the head copied the prefix
+  EXPECT_EQ(test::jsonNumber(r, "plan_errors"), 0);
+  // 3..8 injected steps plus the head's own time: the estimate lands in between (bounds
+  // generous for a loaded 2-core machine).
+  EXPECT_GE(test::jsonNumber(r, "d_est"), 3);
+  EXPECT_LE(test::jsonNumber(r, "d_est"), 20);
+  EXPECT_GT(test::jsonNumber(r, "feature_cache_hits"), 100);  // K/V reused per goal
+  EXPECT_NE(r.find("\"planner\":\"drifov-head\""), std::string::npos);
+}
+
+TEST(DriftdWorker, MissingModelFailsAtStartWithThePath) {
+  std::string yaml = workerConfig("prefix_copy", "{mode: none}");
+  yaml = std::regex_replace(yaml, std::regex("head\\.safetensors"), "nope.safetensors");
+  const std::string cfg = tmp("nomodel.yaml");
+  std::ofstream(cfg) << yaml;
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg, "--shm-name",
+                 test::uniqueShmName("nomodel")},
+                tmp("nomodel.log"));
+  EXPECT_EQ(d.wait(60), 1);
+  EXPECT_NE(d.output().find("nope.safetensors"), std::string::npos) << d.output();
+}
+
+}  // namespace
+}  // namespace drift
