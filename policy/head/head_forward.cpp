@@ -42,12 +42,12 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   xn.setZero(d, T);
   qkv.setZero(3 * d, T);
   q.setZero(d, T);
-  ctx.setZero(d, T);
   hid.setZero(cfg.ffn_dim, T);
   dec_h.setZero(cfg.decoder_hidden, H);
   out_n.setZero(A, H);
   scores.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(std::max(S, T), T));
   xn_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
+  ctx_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
   gemm_scratch.assign(static_cast<std::size_t>(pool->size()),
                       Vec::Zero(std::max<Index>(1, packedScratchSize(max_in, T))));
   cache_valid = false;
@@ -148,7 +148,7 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
 }
 
 void DrifOvHead::Impl::runBlock(int b) noexcept {
-  // allocation-free. Eight dispatches (barriers) per block: each worker normalizes all
+  // allocation-free. Six dispatches (barriers) per block: each worker normalizes all
   // columns into its own xn buffer right before its slice of the next product, instead of a
   // separate LayerNorm dispatch, because on a shared machine every barrier waits for the
   // slowest worker.
@@ -161,15 +161,15 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
     linearRows(bw.self_qkv, xi, qkv, Activation::kNone, false, i, c, scratch(i));
   };
   pool->forEach(qkv_op);
-  auto self_attn = [&](int i, int c) noexcept {
-    attentionHeads(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
-                   scores[static_cast<std::size_t>(i)], i, c);
+  // Attention is ~1-4 % of a block's FLOPs: every worker computes all heads into its own
+  // ctx and goes straight on to its rows of the output projection, saving a barrier.
+  auto self_attn_out = [&](int i, int c) noexcept {
+    Mat& ci = ctx_worker[static_cast<std::size_t>(i)];
+    attentionHeads(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ci,
+                   scores[static_cast<std::size_t>(i)], 0, 1);
+    linearRows(bw.self_out, ci, x, Activation::kNone, true, i, c, scratch(i));
   };
-  pool->forEach(self_attn);
-  auto self_out = [&](int i, int c) noexcept {
-    linearRows(bw.self_out, ctx, x, Activation::kNone, true, i, c, scratch(i));
-  };
-  pool->forEach(self_out);
+  pool->forEach(self_attn_out);
 
   const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
   if (nb > 0) {
@@ -180,15 +180,13 @@ void DrifOvHead::Impl::runBlock(int b) noexcept {
     };
     pool->forEach(q_op);
     const Mat& kvb = kv[static_cast<std::size_t>(b)];
-    auto cross = [&](int i, int c) noexcept {
-      attentionHeads(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads, ctx,
-                     scores[static_cast<std::size_t>(i)], i, c);
+    auto cross_attn_out = [&](int i, int c) noexcept {
+      Mat& ci = ctx_worker[static_cast<std::size_t>(i)];
+      attentionHeads(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads, ci,
+                     scores[static_cast<std::size_t>(i)], 0, 1);
+      linearRows(bw.cross_out, ci, x, Activation::kNone, true, i, c, scratch(i));
     };
-    pool->forEach(cross);
-    auto cross_out = [&](int i, int c) noexcept {
-      linearRows(bw.cross_out, ctx, x, Activation::kNone, true, i, c, scratch(i));
-    };
-    pool->forEach(cross_out);
+    pool->forEach(cross_attn_out);
   } else {
     // No memory token of this kind: attention contributes zeros, so only the output
     // projection's bias remains (the reference does the same).

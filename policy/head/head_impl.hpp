@@ -47,7 +47,7 @@ struct DrifOvHead::Impl {
   std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm fused into the GEMMs
   Mat qkv;                        // [3d, 1 + H]
   Mat q;                          // [d, 1 + H]
-  Mat ctx;                        // [d, 1 + H]
+  std::vector<Mat> ctx_worker;    // per worker [d, 1 + H]: attention output, all heads
   Mat hid;                        // [ffn, 1 + H]
   Mat dec_h;                      // [decoder_hidden, H]
   Mat out_n;                      // [A, H]
