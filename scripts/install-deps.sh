@@ -12,7 +12,7 @@ pkgs=(
   libsystemd-dev systemd
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   rt-tests iproute2 can-utils
-  python3-torch python3-numpy python3-yaml libopenblas0-pthread
+  python3-torch python3-numpy python3-yaml python3-matplotlib libopenblas0-pthread
   dpkg-dev file
 )
 

@@ -1,0 +1,151 @@
+// The committed demo head (models/sim-demo) loads in the C++ head, and for observation tokens
+// computed here from docs/sim_features.md it returns the chunks the PyTorch reference returned
+// when the model was trained (models/sim-demo/check.json), finite, with the prefix copied.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "policy/head/drifov_head.hpp"
+#include "policy/head/json_value.hpp"
+#include "tests/support/test_config.hpp"
+
+namespace drift::policy {
+namespace {
+
+// docs/sim_features.md, in double precision, stored as float.
+std::vector<float> simTokens(const std::vector<double>& goal, int vl_dim, int task_id,
+                             int image_tokens, int text_tokens) {
+  std::vector<float> tok(static_cast<std::size_t>((image_tokens + text_tokens) * vl_dim));
+  for (int t = 0; t < image_tokens; ++t) {
+    for (int i = 0; i < vl_dim; ++i) {
+      const double n1 = static_cast<double>(t * vl_dim + i) + 1.0;
+      double sum = 0.0;
+      for (std::size_t j = 0; j < goal.size(); ++j) {
+        sum += std::sin(12.9898 * n1 + 78.233 * static_cast<double>(j + 1)) * goal[j];
+      }
+      const double f = 0.5 + 1.5 * (0.5 + 0.5 * std::sin(4.1414 * n1));
+      const double phi = 3.14159265 * std::sin(2.7183 * n1);
+      tok[static_cast<std::size_t>(t * vl_dim + i)] = static_cast<float>(std::cos(f * sum + phi));
+    }
+  }
+  for (int t = 0; t < text_tokens; ++t) {
+    for (int i = 0; i < vl_dim; ++i) {
+      tok[static_cast<std::size_t>((image_tokens + t) * vl_dim + i)] = static_cast<float>(
+          std::sin(0.5 * (task_id + 1) * (i + 1) + 1.3 * (t + 1)));
+    }
+  }
+  return tok;
+}
+
+std::vector<double> numbers(const JsonValue& v) {
+  std::vector<double> out;
+  for (const auto& x : v.array()) {
+    if (x.isArray()) {
+      for (const auto& y : x.array()) out.push_back(y.number());
+    } else {
+      out.push_back(x.number());
+    }
+  }
+  return out;
+}
+
+class TrainedHead : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = test::sourceDir() + "/models/sim-demo";
+    std::ifstream f(dir_ + "/check.json");
+    ASSERT_TRUE(f) << dir_ << "/check.json";
+    std::stringstream ss;
+    ss << f.rdbuf();
+    auto parsed = parseJson(ss.str(), "check.json");
+    ASSERT_TRUE(parsed.ok()) << parsed.error();
+    check_ = std::move(parsed.value());
+    HeadLoadOptions opt;
+    opt.weights_path = dir_ + "/head.safetensors";
+    opt.stats_path = dir_ + "/stats.json";
+    auto head = DrifOvHead::load(opt);
+    ASSERT_TRUE(head.ok()) << head.error();
+    head_ = std::make_unique<DrifOvHead>(std::move(head.value()));
+  }
+
+  std::string dir_;
+  JsonValue check_;
+  std::unique_ptr<DrifOvHead> head_;
+};
+
+TEST_F(TrainedHead, DimensionsMatchTheSimArm) {
+  const HeadDims& d = head_->dims();
+  EXPECT_EQ(d.state_dim, 6);
+  EXPECT_EQ(d.action_dim, 6);
+  EXPECT_EQ(d.horizon, 40);  // config/sim.yaml queue.horizon
+  EXPECT_TRUE(d.prefix_conditioning);
+}
+
+TEST_F(TrainedHead, MatchesTheReferenceOnSimTokens) {
+  const HeadDims& d = head_->dims();
+  const int img = static_cast<int>(check_.find("image_tokens")->number());
+  const int txt = static_cast<int>(check_.find("text_tokens")->number());
+  const int task = static_cast<int>(check_.find("task_id")->number());
+  const auto& cases = check_.find("cases")->array();
+  ASSERT_EQ(cases.size(), 2u);
+  std::uint64_t seq = 1;
+  for (const auto& c : cases) {
+    const std::string name = c.find("name")->string();
+    const auto goal = numbers(*c.find("goal"));
+    const auto state_d = numbers(*c.find("state"));
+    const auto prefix_d = numbers(*c.find("prefix"));
+    const auto expected = numbers(*c.find("expected"));
+    const int L = static_cast<int>(c.find("prefix_len")->number());
+    const auto tokens = simTokens(goal, d.vl_dim, task, img, txt);
+    std::vector<std::uint8_t> is_image(static_cast<std::size_t>(img + txt), 0);
+    for (int t = 0; t < img; ++t) is_image[static_cast<std::size_t>(t)] = 1;
+    std::vector<std::uint8_t> valid(is_image.size(), 1);
+    std::vector<float> state(state_d.begin(), state_d.end());
+    std::vector<float> prefix(prefix_d.begin(), prefix_d.end());
+    std::vector<float> out(static_cast<std::size_t>(d.horizon * d.action_dim), NAN);
+    HeadRequest req;
+    req.vl_tokens = tokens;
+    req.is_image = is_image;
+    req.token_valid = valid;
+    req.feature_seq = seq++;
+    req.state = state;
+    req.prefix = prefix;
+    req.prefix_len = L;
+    req.offset = static_cast<int>(c.find("offset")->number());
+    ASSERT_EQ(head_->predict(req, out), HeadStatus::kOk) << name;
+    ASSERT_EQ(expected.size(), out.size()) << name;
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      ASSERT_TRUE(std::isfinite(out[k])) << name << " " << k;
+      EXPECT_NEAR(out[k], expected[k], 2e-4) << name << " element " << k;
+    }
+    for (std::size_t k = 0; k < prefix.size(); ++k) EXPECT_EQ(out[k], prefix[k]) << name;
+  }
+}
+
+TEST_F(TrainedHead, FirstChunkHeadsForTheGoal) {
+  // From the sim's initial pose with the scene at goal 0, the chunk's last row (0.8 s into a
+  // ~2.5 s move) is closer to goal 0 than the start: the shipped weights are trained, not
+  // random. (The expert's own chunk ends at about 0.82 of the start distance.)
+  const auto& c = check_.find("cases")->array()[0];
+  const auto goal = numbers(*c.find("goal"));
+  const auto state = numbers(*c.find("state"));
+  const auto expected = numbers(*c.find("expected"));
+  const int H = head_->dims().horizon;
+  double d0 = 0.0;
+  double d1 = 0.0;
+  for (std::size_t j = 0; j < goal.size(); ++j) {
+    d0 += (state[j] - goal[j]) * (state[j] - goal[j]);
+    const double last = expected[static_cast<std::size_t>(H - 1) * goal.size() + j];
+    d1 += (last - goal[j]) * (last - goal[j]);
+  }
+  EXPECT_LT(std::sqrt(d1), 0.95 * std::sqrt(d0));
+}
+
+}  // namespace
+}  // namespace drift::policy

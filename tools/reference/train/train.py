@@ -1,0 +1,315 @@
+"""Reference trainer of the DrifOv head on the simulated arm (issue 9).
+
+    /usr/bin/python3 tools/reference/train/train.py \
+        --config tools/reference/train/demo.yaml --out models/sim-demo
+
+Generates expert demonstrations on the Python port of the simulated robot, trains a small
+DrifOvHead (tools/reference/drifov_reference.py) with the seed report's objective (IDP
+potential with geometry weighting, overlap-aware suffix training, boundary terms) or with
+the direct MSE baseline, and writes into --out:
+
+  head.safetensors   the weights (export_safetensors.export_head), read by the C++ head
+  stats.json         normalization statistics computed from the training data
+  scene.yaml         the scene the head was trained on (for policy.builtin.scene)
+  train_config.json  the resolved configuration
+  loss_curve.csv     step, losses, validation error
+  loss_curve.png     the same, as a plot
+  check.json         two requests and the reference's chunks, for the C++ parity test
+
+Everything is seeded from `seed` in the config: the same command gives the same files on
+the same machine and thread count (`threads`).
+"""
+import argparse
+import copy
+import csv
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+import yaml
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+# Debian's torch calls the generic libblas.so.3, whose alternative may point to the reference
+# BLAS (several times slower than OpenBLAS on this model). Re-run under Debian's OpenBLAS
+# when it is installed and not already in use; nothing changes for the rest of the system.
+_OPENBLAS = "/usr/lib/x86_64-linux-gnu/openblas-pthread/libblas.so.3"
+
+
+def use_openblas():
+    if os.path.exists(_OPENBLAS) and _OPENBLAS not in os.environ.get("LD_PRELOAD", ""):
+        env = dict(os.environ, LD_PRELOAD=_OPENBLAS, OPENBLAS_NUM_THREADS="1")
+        os.execve(sys.executable, [sys.executable] + sys.argv, env)
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(HERE)))
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.dirname(HERE))
+
+from drifov_reference import DrifOvConfig, DrifOvHead  # noqa: E402
+from export_safetensors import export_head  # noqa: E402
+
+import batched_head as bh  # noqa: E402
+import dataset as ds  # noqa: E402
+import losses as L  # noqa: E402
+from expert import SceneSpec  # noqa: E402
+from sim_dynamics import load_robot_params  # noqa: E402
+
+
+def load_config(path):
+    """YAML config; `base: other.yaml` (relative to this file) is loaded first and this file's
+    keys are merged over it (dicts recursively)."""
+    with open(path) as f:
+        cfg = yaml.safe_load(f)
+    base = cfg.pop("base", None)
+    if base is None:
+        return cfg
+    merged = load_config(os.path.join(os.path.dirname(path), base))
+
+    def merge(a, b):
+        for k, v in b.items():
+            a[k] = merge(a.get(k, {}), v) if isinstance(v, dict) and isinstance(a.get(k), dict) \
+                else copy.deepcopy(v)
+        return a
+    return merge(merged, cfg)
+
+
+class Trainer:
+    def __init__(self, cfg, data, val):
+        self.cfg = cfg
+        tc = cfg["train"]
+        self.tc = tc
+        self.data, self.val = data, val
+        self.gen = torch.Generator().manual_seed(int(cfg["seed"]))
+        self.model = DrifOvHead(DrifOvConfig(**cfg["model"]))
+        self.opt = torch.optim.AdamW(self.model.parameters(), lr=tc["lr"],
+                                     weight_decay=tc.get("weight_decay", 0.0))
+        self.running_var = L.RunningVariance(tc["geometry"].get("running_momentum", 0.99))
+        self.H = cfg["model"]["horizon"]
+
+    def lr_at(self, step):
+        """Linear warm-up, then cosine decay to 10 % of the peak."""
+        tc = self.tc
+        warm = tc.get("warmup_steps", 50)
+        if step < warm:
+            return tc["lr"] * (step + 1) / warm
+        x = (step - warm) / max(1, tc["steps"] - warm)
+        return tc["lr"] * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * x)))
+
+    def model_prefix(self, idx, a_star, prefix, Lb):
+        """Option: replace the prefix of some samples by rows of the model's own proposal
+        for an earlier observation of the same episode (the seed's deployment gap). The
+        earlier step is k - s with s in 1 .. H - L, so rows s .. s+L-1 of that chunk are
+        the rows for steps k .. k+L-1."""
+        p = self.tc["overlap"].get("model_prefix_prob", 0.0)
+        if p <= 0.0:
+            return prefix
+        B = idx.shape[0]
+        d = self.data
+        use = (torch.rand(B, generator=self.gen) < p) & (Lb > 0)
+        span = (self.H - Lb).clamp_min(1)
+        s = 1 + (torch.rand(B, generator=self.gen) * span).floor().long()
+        s = torch.minimum(s, d.step[idx])  # stay inside the episode
+        use &= s > 0
+        if not bool(use.any()):
+            return prefix
+        j = idx[use] - s[use]
+        b = d.batch(j)
+        n = j.shape[0]
+        with torch.no_grad():
+            mem = bh.memory_kv(self.model, b["vl"], b["is_image"], b["tok_valid"])
+            zeros = torch.zeros(n, self.H, a_star.shape[2])
+            prev = bh.forward(self.model, mem, b["state"], zeros, zeros,
+                              torch.zeros(n, dtype=torch.long), torch.zeros(n, dtype=torch.long),
+                              zeros, torch.zeros(n))
+        # Row h of the new chunk is row h + s of the previous one (rows past H: last row).
+        rows = (torch.arange(self.H).view(1, -1) + s[use].view(-1, 1)).clamp_max(self.H - 1)
+        shifted = prev[torch.arange(n).view(-1, 1), rows]
+        out = prefix.clone()
+        out[use] = shifted * b["valid"]
+        return out
+
+    def step(self, it):
+        tc, H = self.tc, self.H
+        B = tc["batch"]
+        idx = torch.randint(0, self.data.n, (B,), generator=self.gen)
+        b = self.data.batch(idx)
+        a_star, valid = b["chunk"], b["valid"]
+        ov = tc["overlap"]
+        if ov.get("enabled", True):
+            Lb, off = L.sample_overlap(B, H, self.gen, ov["p_zero"])
+        else:
+            Lb = torch.zeros(B, dtype=torch.long)
+            off = torch.zeros(B, dtype=torch.long)
+        prefix = L.perturb_prefix(a_star, self.gen, ov["perturb_prob"], ov["sigma"], ov["clip"])
+        prefix = self.model_prefix(idx, a_star, prefix, Lb)
+        m = L.prefix_mask(valid, Lb)
+        omega = L.suffix_mask(valid, m)
+        prefix = prefix * m  # only committed coordinates are ever shown to the model
+
+        mem = bh.memory_kv(self.model, b["vl"], b["is_image"], b["tok_valid"])
+        zeros = torch.zeros_like(a_star)
+        y = bh.forward(self.model, mem, b["state"], prefix, m, Lb, off, zeros, torch.zeros(B))
+        y_hat = L.hard_prefix_copy(y, prefix, m)
+        bw = tc["boundary"]
+        boundary = L.boundary_terms(y_hat, a_star, valid, Lb, bw["action"], bw["velocity"],
+                                    bw["accel"])
+        mse = 2.0 * L.suffix_loss(y_hat, a_star, torch.zeros_like(a_star), omega)
+        logs = {"proposal_mse": float(mse), "boundary": float(boundary)}
+        if tc["objective"] == "mse":
+            loss = mse + boundary
+        else:
+            g = tc["geometry"]
+            flat = a_star.flatten(1)
+            if g.get("enabled", True):
+                feats = L.observation_features(b["vl"], b["state"])
+                ref = self.running_var.update(flat) if g["reference"] == "running" else None
+                geo = L.geometry_excess(feats, flat, g["exclude_self"], ref,
+                                        g.get("temperature", 1.0), g.get("eps", 1e-6),
+                                        g.get("m_max")).view_as(a_star) * valid
+            else:
+                geo = torch.zeros_like(a_star)
+            t_star = tc["t_star"]
+            eps = torch.randn(a_star.shape, generator=self.gen)
+            seed = (a_star + (1.0 - t_star) * eps) * valid
+            z = bh.forward(self.model, mem, b["state"], prefix, m, Lb, off, seed,
+                           torch.full((B,), t_star))
+            z_hat = L.hard_prefix_copy(z, prefix, m)
+            e_y = L.suffix_loss(y_hat, a_star, geo, omega)
+            e_z = L.suffix_loss(z_hat, a_star, geo, omega)
+            loss = e_y + tc["lambda_prox"] * e_z + boundary
+            logs.update({"E_y": float(e_y), "E_z": float(e_z),
+                         "m_mean": float((geo * omega).sum() / omega.sum())})
+        for gparam in self.opt.param_groups:
+            gparam["lr"] = self.lr_at(it)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), tc.get("grad_clip", 1.0))
+        self.opt.step()
+        logs["loss"] = float(loss)
+        return logs
+
+    @torch.no_grad()
+    def validate(self, n=512):
+        """Proposal error (normalized units, mean squared over the chunk) on held-out
+        episodes with an empty prefix: the synchronous one-step path."""
+        g = torch.Generator().manual_seed(12345)
+        idx = torch.randint(0, self.val.n, (n,), generator=g)
+        b = self.val.batch(idx)
+        mem = bh.memory_kv(self.model, b["vl"], b["is_image"], b["tok_valid"])
+        zeros = torch.zeros_like(b["chunk"])
+        zl = torch.zeros(n, dtype=torch.long)
+        y = bh.forward(self.model, mem, b["state"], zeros, zeros, zl, zl, zeros, torch.zeros(n))
+        v = b["valid"]
+        return float(((y - b["chunk"]) ** 2 * v).sum() / v.sum())
+
+
+def plot_curve(rows, path, title):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("train: matplotlib missing (scripts/install-deps.sh installs it): no PNG")
+        return
+    steps = [r["step"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    for key, label in (("loss", "training loss (objective)"),
+                       ("proposal_mse", "proposal suffix MSE (train batch)"),
+                       ("val_mse", "proposal MSE, held-out episodes, L = 0")):
+        pts = [(r["step"], r[key]) for r in rows if r.get(key) is not None]
+        if pts:
+            ax.plot(*zip(*pts), label=label, marker="o" if key == "val_mse" else None,
+                    ms=3, lw=1.2)
+    ax.set_yscale("log")
+    ax.set_xlabel("step")
+    ax.set_ylabel("loss (normalized action units)")
+    ax.set_title(title)
+    ax.set_xlim(0, max(steps))
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main():
+    use_openblas()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--steps", type=int, help="override train.steps (quick runs)")
+    args = ap.parse_args()
+    cfg = load_config(args.config)
+    if args.steps:
+        cfg["train"]["steps"] = args.steps
+    torch.set_num_threads(int(cfg.get("threads", 2)))
+    torch.manual_seed(int(cfg["seed"]))
+    np.random.seed(int(cfg["seed"]))
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.time()
+
+    params = load_robot_params(os.path.join(REPO, cfg["robot_config"]))
+    spec = SceneSpec.from_dict(cfg["scene"])
+    mc = cfg["model"]
+    train_eps, val_eps = ds.build(spec, params, cfg["data"], mc["horizon"], int(cfg["seed"]))
+    stats = ds.compute_stats(train_eps["state"], train_eps["chunk"])
+    mk = lambda e: ds.DemoDataset(e, spec, stats, mc["vl_dim"], mc["max_state_dim"],
+                                  mc["max_action_dim"], cfg["features"]["image_tokens"],
+                                  cfg["features"]["text_tokens"])
+    data, val = mk(train_eps), mk(val_eps)
+    t_data = time.time() - t0
+    print(f"train: {data.n} samples ({cfg['data']['episodes']} episodes), "
+          f"{val.n} held-out; data {t_data:.1f} s", flush=True)
+
+    tr = Trainer(cfg, data, val)
+    n_params = sum(p.numel() for p in tr.model.parameters())
+    print(f"train: {n_params} parameters, objective {cfg['train']['objective']}", flush=True)
+    rows = []
+    steps = cfg["train"]["steps"]
+    every = cfg["train"].get("log_every", 25)
+    acc = {}
+    for it in range(steps):
+        logs = tr.step(it)
+        for k, v in logs.items():
+            acc.setdefault(k, []).append(v)
+        if (it + 1) % every == 0 or it == steps - 1:
+            row = {"step": it + 1, **{k: float(np.mean(v)) for k, v in acc.items()}}
+            acc = {}
+            if (it + 1) % (every * 4) == 0 or it == steps - 1:
+                row["val_mse"] = tr.validate()
+            rows.append(row)
+            print("train: " + " ".join(f"{k}={v:.5g}" if isinstance(v, float) else f"{k}={v}"
+                                       for k, v in row.items()), flush=True)
+    t_train = time.time() - t0 - t_data
+
+    export_head(tr.model, os.path.join(args.out, "head.safetensors"), cfg.get("dtype", "F32"))
+    with open(os.path.join(args.out, "stats.json"), "w") as f:
+        json.dump(stats, f, indent=1)
+    scene = {"goals": spec.goals.tolist(), "goal_tolerance": spec.goal_tolerance,
+             "goal_hold_s": spec.goal_hold_s, "task_id": spec.task_id}
+    with open(os.path.join(args.out, "scene.yaml"), "w") as f:
+        f.write("# The scene this head was trained on (policy.builtin.scene); features: "
+                f"image_tokens {cfg['features']['image_tokens']}, "
+                f"text_tokens {cfg['features']['text_tokens']}.\n")
+        yaml.safe_dump(scene, f, default_flow_style=None, sort_keys=False)
+    with open(os.path.join(args.out, "train_config.json"), "w") as f:
+        json.dump(cfg, f, indent=1)
+    keys = sorted({k for r in rows for k in r} - {"step"})
+    with open(os.path.join(args.out, "loss_curve.csv"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["step"] + keys)
+        for r in rows:
+            w.writerow([r["step"]] + [f"{r[k]:.6g}" if k in r else "" for k in keys])
+    plot_curve(rows, os.path.join(args.out, "loss_curve.png"),
+               f"{os.path.basename(os.path.normpath(args.out))}: {cfg['train']['objective']}")
+    from make_check import make_check  # C++ parity requests (tests/unit/train)
+    make_check(args.out, cfg)
+    print(f"train: wrote {args.out}; data {t_data:.1f} s, training {t_train:.1f} s, "
+          f"total {time.time() - t0:.1f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
