@@ -236,6 +236,18 @@ TelemetryConfig parseTelemetry(YamlNode n) {
   return t;
 }
 
+LoggingConfig parseLogging(YamlNode n) {
+  LoggingConfig l;
+  if (n.isNull()) return l;
+  const auto level = n.getEnumOr("level", {"debug", "info", "warning", "error"}, "info");
+  l.level = level == "debug"     ? LogLevelSetting::kDebug
+            : level == "info"    ? LogLevelSetting::kInfo
+            : level == "warning" ? LogLevelSetting::kWarning
+                                 : LogLevelSetting::kError;
+  n.finish();
+  return l;
+}
+
 Config parseRoot(const YAML::Node& root, const std::string& file) {
   YamlNode n(root, "", file);
   if (!root.IsMap()) n.fail("the config must be a YAML map");
@@ -251,6 +263,7 @@ Config parseRoot(const YAML::Node& root, const std::string& file) {
   c.hal = parseHal(n.child("hal"), c.robot, file);
   c.policy = parsePolicy(n.child("policy"), file);
   c.telemetry = parseTelemetry(n.childOr("telemetry"));
+  c.logging = parseLogging(n.childOr("logging"));
   n.finish();
   return c;
 }
@@ -308,6 +321,19 @@ const char* toString(LateChunkPolicy v) {
 }
 const char* toString(SafeState v) {
   return v == SafeState::kHold ? "hold" : "damp";
+}
+const char* toString(LogLevelSetting v) {
+  switch (v) {
+    case LogLevelSetting::kDebug:
+      return "debug";
+    case LogLevelSetting::kInfo:
+      return "info";
+    case LogLevelSetting::kWarning:
+      return "warning";
+    case LogLevelSetting::kError:
+      return "error";
+  }
+  return "?";
 }
 
 }  // namespace drift::config

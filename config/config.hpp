@@ -120,6 +120,12 @@ struct TelemetryConfig {
   uint32_t delay_log = 256;      // adoption events kept in shm
 };
 
+enum class LogLevelSetting : uint8_t { kDebug, kInfo, kWarning, kError };
+
+struct LoggingConfig {
+  LogLevelSetting level = LogLevelSetting::kInfo;  // lowest level written (SIGHUP-reloadable)
+};
+
 struct Config {
   std::string file;  // absolute path of the loaded file
   RobotConfig robot;
@@ -130,6 +136,7 @@ struct Config {
   HalConfig hal;
   PolicyConfig policy;
   TelemetryConfig telemetry;
+  LoggingConfig logging;
 
   // Paths in the file are relative to the file's folder.
   std::string resolvePath(const std::string& p) const;
@@ -142,5 +149,6 @@ const char* toString(Interpolation v);
 const char* toString(UnderrunPolicy v);
 const char* toString(LateChunkPolicy v);
 const char* toString(SafeState v);
+const char* toString(LogLevelSetting v);
 
 }  // namespace drift::config

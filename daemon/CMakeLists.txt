@@ -1,7 +1,25 @@
-add_library(drift_daemon app.cpp)
-target_link_libraries(drift_daemon PUBLIC drift::hal drift::policy drift::rt)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+
+add_library(drift_daemon
+  app.cpp
+  config_reload.cpp
+  log_sink.cpp
+  notifier.cpp)
+target_link_libraries(drift_daemon PUBLIC drift::hal drift::policy drift::rt PRIVATE PkgConfig::SYSTEMD)
 drift_target_defaults(drift_daemon)
 
 add_executable(driftd driftd_main.cpp)
 target_link_libraries(driftd PRIVATE drift_daemon)
 drift_target_defaults(driftd)
+
+# driftctl: observer and operator tool; reads the shm segment (read-only except estop/reset).
+add_executable(driftctl
+  driftctl_main.cpp
+  driftctl_commands.cpp
+  driftctl_plot.cpp)
+target_include_directories(driftctl SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(driftctl PRIVATE drift::rt drift::config opencv_core opencv_imgproc
+                      opencv_imgcodecs)
+drift_target_defaults(driftctl)

@@ -1,17 +1,25 @@
 #pragma once
 // App: the wiring of one driftd instance (config -> shm segment -> HAL -> executor -> RT loop ->
-// chunk source), its supervision loop (signals, mailbox, status line, duration) and the final
-// report. main() stays thin.
+// chunk source), its supervision loop (signals, mailbox, watchdog, status line, duration, SIGHUP
+// reload) and the final report. main() stays thin.
+//
+// Lifecycle (logged and exported in shm telemetry and the systemd STATUS=):
+//   unconfigured -configure()-> inactive -activate()-> active -fault-> fault -reset-> active
+//   and on SIGTERM/SIGINT: safe stop (decelerate, hold) -> HAL deactivate -> inactive -> exit.
+// Thread contract: every member from the thread that owns the App (the supervisor), which must
+// have SIGINT/SIGTERM/SIGHUP blocked (driftd_main.cpp blocks them in every thread).
 
 #include <memory>
 #include <optional>
 #include <string>
 
 #include "config/config.hpp"
+#include "daemon/log_sink.hpp"
+#include "daemon/notifier.hpp"
 #include "hal/robot_hal.hpp"
 #include "policy/source/trajectory_source.hpp"
-#include "policy/worker/inference_worker.hpp"
 #include "rt/executor.hpp"
+#include "rt/log_ring.hpp"
 #include "rt/rt_loop.hpp"
 #include "rt/shm_segment.hpp"
 
@@ -23,6 +31,9 @@ struct AppOptions {
   std::string report_json;   // written at exit if not empty
   bool status_line = false;  // one-line status each status period (on a terminal)
   std::string shm_name;      // overrides queue.shm_name if not empty
+  // TEST ONLY (hidden --test-hang-executor-after): freeze the executor's loop after this many
+  // seconds (RtLoop::setHangForTest) to prove the watchdog stops pinging. 0 = never.
+  double test_hang_after_s = 0.0;
 };
 
 class App {
@@ -34,16 +45,20 @@ class App {
 
   // Loads and validates everything; nothing moves yet.
   Result<void> configure();
-  // Activates the HAL, starts the executor and the chunk source.
+  // Activates the HAL, starts the executor and the chunk source, and waits for the first tick
+  // (the first state read from the HAL is on the StateBoard).
   Result<void> activate();
-  // Supervises until the duration ends or a signal arrives; SIGINT/SIGTERM block-waited.
-  // Returns the process exit code.
+  // Tells systemd READY=1, then supervises until the duration ends or SIGINT/SIGTERM arrives.
+  // Returns the process exit code (0 only if the safe state was reached).
   int run();
 
  private:
   void shutdown();
   void pollMailbox();
+  void pollWatchdog(int64_t now);
+  void reload();
   void printStatus(double elapsed_s);
+  std::string summary() const;
   Result<void> writeReport(double elapsed_s) const;
 
   AppOptions opts_;
@@ -53,13 +68,25 @@ class App {
   std::unique_ptr<rt::Executor> exec_;
   std::unique_ptr<rt::RtLoop> loop_;
   std::unique_ptr<policy::TrajectorySource> traj_;
-  std::unique_ptr<policy::InferenceWorker> worker_;
   rt::RtEnvironment env_;
   rt::RtLoopReport rt_report_;
   bool memory_locked_ = false;
   bool hal_active_ = false;
   bool safe_stop_reached_ = false;
+  bool shut_down_ = false;
   uint64_t last_ticks_ = 0;
+
+  LogSink log_;
+  rt::LogRing ring_;  // executor -> log_ (RT-safe records)
+  Notifier notify_;
+  int64_t wd_period_ns_ = 0;  // how often the supervisor checks progress (and pings)
+  int64_t next_wd_ns_ = 0;
+  uint64_t wd_last_ticks_ = 0;     // tick counter at the last check
+  int64_t wd_stuck_since_ns_ = 0;  // 0 = the executor is making progress
+  bool hang_injected_ = false;
+  uint32_t reloads_ = 0;
+  uint32_t shutdown_signals_ = 0;  // SIGTERM/SIGINT received while the safe stop ran
+  rt::Lifecycle seen_lifecycle_ = rt::Lifecycle::kUnconfigured;
 };
 
 }  // namespace drift::daemon

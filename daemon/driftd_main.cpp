@@ -57,6 +57,17 @@ int main(int argc, char** argv) {
       opts.status_line = true;
     } else if (a == "--no-status") {
       opts.status_line = false;
+    } else if (a == "--test-hang-executor-after") {
+      // TEST ONLY, deliberately not in usage(): freezes the executor loop after SECONDS so
+      // that tests can prove the systemd watchdog pings stop (docs/operations.md).
+      const std::string v = value("--test-hang-executor-after");
+      char* end = nullptr;
+      opts.test_hang_after_s = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(opts.test_hang_after_s > 0.0)) {
+        std::fprintf(stderr, "driftd: --test-hang-executor-after needs seconds > 0, got '%s'\n",
+                     v.c_str());
+        return 2;
+      }
     } else if (a == "--check-config") {
       check_only = true;
     } else if (a == "--help" || a == "-h") {

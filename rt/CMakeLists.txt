@@ -6,7 +6,8 @@ add_library(drift_rt
   safety_filter.cpp
   executor.cpp
   rt_loop.cpp
-  telemetry.cpp)
+  telemetry.cpp
+  log_ring.cpp)
 add_library(drift::rt ALIAS drift_rt)
 target_link_libraries(drift_rt PUBLIC drift::hal_api drift::config Threads::Threads rt)
 drift_target_defaults(drift_rt)

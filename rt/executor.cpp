@@ -104,12 +104,30 @@ void Executor::enterStop(Mode m) noexcept {
   tel_->current_seq.store(0, std::memory_order_relaxed);
 }
 
+void Executor::logFromRT(LogLevel level, LogEvent ev, int64_t a, int64_t b, int64_t c) noexcept {
+  if (log_ == nullptr) return;
+  LogRecord r;
+  r.t_ns = wake_ns_;
+  r.tick = tick_;
+  r.a = a;
+  r.b = b;
+  r.c = c;
+  r.event = ev;
+  r.level = level;
+  log_->pushFromRT(r);  // a full ring counts the record as lost; never blocks
+}
+
 void Executor::latchFault(FaultCode code) noexcept {
   if (mode_ == Mode::kFault) return;  // the first cause stays the reported one
+  const auto held = static_cast<int64_t>(reader_.current().seq);
+  const auto before = static_cast<int64_t>(tel_->lifecycle.load(std::memory_order_relaxed));
   enterStop(Mode::kFault);
   bump(tel_->faults);
   tel_->fault_code.store(static_cast<uint32_t>(code), std::memory_order_relaxed);
   tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kFault), std::memory_order_relaxed);
+  logFromRT(LogLevel::kError, LogEvent::kFaultLatched, static_cast<int64_t>(code), k_, held);
+  logFromRT(LogLevel::kWarning, LogEvent::kLifecycle, before,
+            static_cast<int64_t>(Lifecycle::kFault), static_cast<int64_t>(code));
 }
 
 void Executor::handleRequests() noexcept {
@@ -125,6 +143,11 @@ void Executor::handleRequests() noexcept {
     bump(tel_->resets);
     tel_->fault_code.store(static_cast<uint32_t>(FaultCode::kNone), std::memory_order_relaxed);
     tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kActive), std::memory_order_relaxed);
+    logFromRT(LogLevel::kInfo, LogEvent::kReset, k_,
+              static_cast<int64_t>(tel_->resets.load(std::memory_order_relaxed)),
+              static_cast<int64_t>(seg_.header()->epoch.load(std::memory_order_relaxed)));
+    logFromRT(LogLevel::kInfo, LogEvent::kLifecycle, static_cast<int64_t>(Lifecycle::kFault),
+              static_cast<int64_t>(Lifecycle::kActive), 0);
   }
   if (safe_stop_req_.load(std::memory_order_acquire) && mode_ != Mode::kStopping &&
       mode_ != Mode::kFault) {
@@ -137,13 +160,19 @@ void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
   if (p.superseded_seq != 0) countReason(tel_, RejectReason::kSuperseded);
   if (p.event == PollResult::Event::kRejected) {
     countReason(tel_, p.reason);
-    if (p.reason == RejectReason::kLate) bump(tel_->late_rejected);
+    if (p.reason == RejectReason::kLate) {
+      bump(tel_->late_rejected);
+      logFromRT(LogLevel::kWarning, LogEvent::kLateChunk, static_cast<int64_t>(p.seq), k, 0);
+    }
     return;
   }
   if (p.event != PollResult::Event::kAdopted) return;
   const ChunkView& c = reader_.current();
   bump(tel_->adopted);
-  if (p.late) bump(tel_->late_accepted);
+  if (p.late) {
+    bump(tel_->late_accepted);
+    logFromRT(LogLevel::kWarning, LogEvent::kLateChunk, static_cast<int64_t>(c.seq), p.delay, 1);
+  }
   tel_->last_delay.store(p.delay, std::memory_order_relaxed);
   const uint64_t idx = tel_->adoption_count.load(std::memory_order_relaxed) + 1;
   AdoptionRecord& rec = tel_->adoptions[(idx - 1) % kAdoptionLog];
@@ -261,14 +290,19 @@ void Executor::decelerate(bool damp) noexcept {
       cmd_.kd[j] = cfg_.robot.joints[j].kd;
     }
   }
-  if (scale == 0.0 && safe_stop_req_.load(std::memory_order_relaxed)) {
+  if (scale == 0.0 && safe_stop_req_.load(std::memory_order_relaxed) &&
+      !safe_stopped_.load(std::memory_order_relaxed)) {
     safe_stopped_.store(true, std::memory_order_release);
+    logFromRT(LogLevel::kInfo, LogEvent::kSafeStop, k_, 0, 0);
   }
 }
 
 void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) noexcept {
   const auto k = static_cast<int64_t>(tick / r_);
   const double u = static_cast<double>(tick % r_) / r_;
+  tick_ = tick;
+  wake_ns_ = wake_ns;
+  k_ = k;
 
   const int64_t late_ns = std::max<int64_t>(0, wake_ns - deadline_ns);
   const auto bin = std::min<int64_t>(late_ns / 1000, kLatencyBins - 1);
@@ -292,8 +326,11 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
       mode_ = Mode::kTracking;
     } else {
       if (mode_ == Mode::kTracking) {
+        const auto ran_out = static_cast<int64_t>(reader_.current().seq);
         enterStop(Mode::kUnderrun);
         bump(tel_->underruns);
+        logFromRT(LogLevel::kWarning, LogEvent::kUnderrunStart, k, ran_out,
+                  static_cast<int64_t>(tel_->underruns.load(std::memory_order_relaxed)));
       }
       if (mode_ == Mode::kUnderrun) {
         bump(tel_->underrun_ticks);

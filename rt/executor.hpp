@@ -16,6 +16,7 @@
 #include "config/config.hpp"
 #include "hal/robot_hal.hpp"
 #include "rt/chunk_queue.hpp"
+#include "rt/log_ring.hpp"
 #include "rt/safety_filter.hpp"
 #include "rt/shm_segment.hpp"
 #include "rt/state_board.hpp"
@@ -44,6 +45,10 @@ class Executor {
   void requestSafeStop() noexcept { safe_stop_req_.store(true, std::memory_order_release); }
   bool safeStopped() const noexcept { return safe_stopped_.load(std::memory_order_acquire); }
 
+  // Non-RT, before the loop starts. Fault latches, resets, underrun starts, late chunks and
+  // the safe stop are then written to `ring` as fixed-size records (never formatted here).
+  void attachLog(LogRing* ring) noexcept { log_ = ring; }
+
   Lifecycle lifecycle() const noexcept;
   FaultCode fault() const noexcept;
   const hal::Command& lastCommand() const { return cmd_; }  // RT thread / loop stopped only
@@ -58,6 +63,7 @@ class Executor {
   void hold() noexcept;
   void enterStop(Mode m) noexcept;
   void publish(uint64_t tick, int64_t k) noexcept;
+  void logFromRT(LogLevel level, LogEvent ev, int64_t a, int64_t b, int64_t c) noexcept;
 
   const config::Config& cfg_;
   hal::RobotHal& hal_;
@@ -84,6 +90,10 @@ class Executor {
   bool damp_now_ = false;
   uint64_t consecutive_missed_ = 0;
   uint32_t consecutive_write_errors_ = 0;
+  LogRing* log_ = nullptr;  // optional; set before the loop starts
+  uint64_t tick_ = 0;       // tick being executed (for log records)
+  int64_t wake_ns_ = 0;     // its wake-up time
+  int64_t k_ = 0;           // its action step
 
   // Requests from other threads: exchange()d (acq_rel) by the RT thread once per tick.
   std::atomic<bool> estop_req_{false};

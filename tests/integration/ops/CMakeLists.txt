@@ -1,0 +1,17 @@
+# Operations tests: real driftd/driftctl processes (notify protocol, signals, shm permissions,
+# driftctl commands) and the install/packaging path. They need the driftd and driftctl
+# executables of this build tree.
+add_library(drift_ops_test_support STATIC ops_support.cpp)
+target_link_libraries(drift_ops_test_support PUBLIC drift::rt)
+target_include_directories(drift_ops_test_support PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(drift_ops_test_support PRIVATE
+  DRIFT_OPS_BINARY_DIR="${PROJECT_BINARY_DIR}" DRIFT_OPS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+drift_target_defaults(drift_ops_test_support)
+
+foreach(t notify driftctl signals shm_permissions install)
+  drift_add_gtest(ops_${t}_test SOURCES ${t}_test.cpp LIBS drift_ops_test_support
+                  LABELS integration)
+  add_dependencies(ops_${t}_test driftd driftctl)
+endforeach()
+target_compile_definitions(ops_install_test PRIVATE DRIFT_OPS_CMAKE="${CMAKE_COMMAND}"
+                                                   DRIFT_OPS_CPACK="${CMAKE_CPACK_COMMAND}")
