@@ -105,9 +105,9 @@ Result<void> App::configure() {
     if (!src) return makeError(src.error());
     traj_ = std::move(src.value());
   } else if (cfg_.policy.source == "builtin") {
-    return makeError(cfg_.file +
-                     ": policy.source 'builtin' (the drifting-head inference worker) is not "
-                     "available in this build");
+    auto w = policy::InferenceWorker::create(cfg_, *seg_);
+    if (!w) return makeError(w.error());
+    worker_ = std::move(w.value());
   }
   // `external`: another process takes the writer lease (docs/queue.md).
   exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
@@ -143,6 +143,9 @@ Result<void> App::activate() {
   }
   if (traj_) {
     if (auto r = traj_->start(); !r) return makeError(r.error());
+  }
+  if (worker_) {
+    if (auto r = worker_->start(); !r) return makeError(r.error());
   }
   seen_lifecycle_ = exec_->lifecycle();
   log_.info(std::string("lifecycle: inactive -> ") + rt::toString(seen_lifecycle_) + " (" +
@@ -352,6 +355,7 @@ void App::shutdown() {
   shut_down_ = true;
   if (loop_ && loop_->running()) notify_.stopping("stopping: decelerating to the safe state");
   if (traj_) traj_->stop();
+  if (worker_) worker_->stop();
   if (loop_) {
     if (loop_->running()) {
       // The safe stop always runs to its end (or its bound): further SIGTERM/SIGINT are only
@@ -401,7 +405,8 @@ Result<void> App::writeReport(double elapsed_s) const {
       << ",\"signals_during_shutdown\":" << shutdown_signals_ << ",\"reloads\":" << reloads_
       << ",\"watchdog_pings\":" << notify_.watchdogPings() << ",\"log_records\":" << log_.drained()
       << ",\"log_records_lost\":" << ring_.lost()
-      << ",\"trajectory_chunks_published\":" << (traj_ ? traj_->published() : 0) << "},"
+      << ",\"trajectory_chunks_published\":" << (traj_ ? traj_->published() : 0)
+      << ",\"worker\":" << (worker_ ? worker_->statsJson() : std::string("null")) << "},"
       << "\"rt\":{\"sched_fifo\":" << (rt_report_.fifo ? "true" : "false")
       << ",\"memory_locked\":" << (memory_locked_ ? "true" : "false")
       << ",\"preempt_rt\":" << (env_.preempt_rt ? "true" : "false")

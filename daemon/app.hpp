@@ -18,6 +18,7 @@
 #include "daemon/notifier.hpp"
 #include "hal/robot_hal.hpp"
 #include "policy/source/trajectory_source.hpp"
+#include "policy/worker/inference_worker.hpp"
 #include "rt/executor.hpp"
 #include "rt/log_ring.hpp"
 #include "rt/rt_loop.hpp"
@@ -68,6 +69,7 @@ class App {
   std::unique_ptr<rt::Executor> exec_;
   std::unique_ptr<rt::RtLoop> loop_;
   std::unique_ptr<policy::TrajectorySource> traj_;
+  std::unique_ptr<policy::InferenceWorker> worker_;
   rt::RtEnvironment env_;
   rt::RtLoopReport rt_report_;
   bool memory_locked_ = false;
