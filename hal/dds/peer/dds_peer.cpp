@@ -82,12 +82,7 @@ Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
   auto w = p->participant_->writer(p->state_topic_, p->dds_.state_qos);
   if (!w) return makeError("peer: " + w.error());
   p->state_writer_ = std::move(w.value());
-  if (opt.second_publisher) {
-    auto w2 = p->participant_->writer(p->command_topic_, p->dds_.command_qos);
-    if (!w2) return makeError("peer: second publisher: " + w2.error());
-    p->second_writer_ = std::move(w2.value());
-    p->second_profile_ = makeWireProfile(p->dds_, cfg.robot);
-  }
+  if (opt.second_publisher) p->second_profile_ = makeWireProfile(p->dds_, cfg.robot);
   const dds_entity_t ws = dds_create_waitset(p->participant_->get());
   if (ws < 0) return comms::dds::ddsError("peer: dds_create_waitset", ws);
   p->waitset_ = comms::dds::Entity(ws);
@@ -160,6 +155,11 @@ void DdsPeer::step() {
 }
 
 void DdsPeer::publishState() {
+  if (second_profile_ && locked_writer_ != 0 && !second_writer_.valid()) {
+    // Created only once the daemon commands us: another commander joining a running robot.
+    auto w2 = participant_->writer(command_topic_, dds_.command_qos);
+    if (w2) second_writer_ = std::move(w2.value());
+  }
   if (second_writer_.valid() && locked_writer_ != 0) {
     // A second commander: a disabled command, as another tool on the robot network might send.
     Command other{};

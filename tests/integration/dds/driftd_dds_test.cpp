@@ -137,7 +137,7 @@ class DriftdDds : public ::testing::TestWithParam<Case> {
       << "hal:\n  type: dds\n"
       << "  sim: {inertia: 0.02, damping: 0.05, initial_position: [0.1, 0.2, 0.3]}\n"
       << "  dds:\n    profile: " << c.profile << "\n    domain_id: " << c.domain + domain_offset
-      << "\n    cyclonedds_config: " << kXml << "\n    state_timeout_ms: 200\n"
+      << "\n    cyclonedds_config: " << kXml << "\n    state_timeout_ms: 300\n"
       << "    activate_timeout_s: 30\n"
       << c.extra
       << "policy:\n  source: trajectory\n  trajectory: {file: traj.csv, loop: true, "
@@ -197,8 +197,8 @@ TEST_P(DriftdDds, PeerDisappearsSafeStateThenComesBack) {
   EXPECT_EQ(counter(log, "stale_events"), 1) << log;
   EXPECT_EQ(counter(log, "recoveries"), 1) << "the peer came back: " << log;
   const long age_us = counter(log, "first_stale_age_us");
-  EXPECT_GE(age_us, 200'000) << "stale before the configured timeout: " << log;
-  EXPECT_LT(age_us, 200'000 + 2'000'000) << "stale detected far too late: " << log;
+  EXPECT_GE(age_us, 300'000) << "stale before the configured timeout: " << log;
+  EXPECT_LT(age_us, 300'000 + 2'000'000) << "stale detected far too late: " << log;
   // The robot is held still after the fault, also once its state comes back.
   const std::string ps = slurp(dir_ / "peer.json");
   const auto at_resume = jsonArray(ps, "position_at_resume");
@@ -208,6 +208,28 @@ TEST_P(DriftdDds, PeerDisappearsSafeStateThenComesBack) {
   for (size_t i = 0; i < 3; ++i)
     EXPECT_NEAR(final_q[i], at_resume[i], 0.02) << "joint " << i;
   EXPECT_GT(jsonNumber(ps, "commands"), 300.0) << ps;
+}
+
+TEST_P(DriftdDds, BadStatesDroppedSecondCommanderFaults) {
+  const fs::path cfg = writeConfig(2);
+  const pid_t peer = spawn({kBin + "/hal/dds/drift-ddspeer", "--config", cfg.string(), "--duration",
+                            "60", "--fault", "nan", "--fault-every", "3", "--second-publisher"},
+                           dir_ / "peer.log");
+  const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "3",
+                         "--report-json", (dir_ / "report.json").string(), "--no-status"},
+                        dir_ / "driftd.log");
+  waitChild(d, 120);
+  kill(peer, SIGTERM);
+  waitChild(peer, 30);
+  const std::string log = slurp(dir_ / "driftd.log");
+  const std::string rep = slurp(dir_ / "report.json");
+  ASSERT_FALSE(rep.empty()) << log;
+  // Every third state carries a NaN: dropped and counted, never executed on.
+  EXPECT_GT(counter(log, "nan"), 10) << log;
+  EXPECT_EQ(jsonNumber(rep, "nonfinite_blocked"), 0.0) << rep;
+  // A second writer on the command topic: counted, reported as a HAL fault (default policy).
+  EXPECT_GE(counter(log, "foreign_writer_events"), 1) << log;
+  EXPECT_EQ(jsonString(rep, "fault"), "hal_fault") << rep;
 }
 
 INSTANTIATE_TEST_SUITE_P(

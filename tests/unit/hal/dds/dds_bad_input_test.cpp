@@ -164,6 +164,28 @@ TEST(DdsBadInput, SecondCommandPublisherCountOnlyPolicy) {
   EXPECT_GE(f.hal->counters().foreign_writer_events, 1U);
 }
 
+TEST(DdsBadInput, CommanderAlreadyPresentFaultsFromTheStart) {
+  // Another process already writes rt/lowcmd when driftd starts: its first read is kFault, so
+  // the executor refuses to activate instead of fighting the other commander.
+  Spec s = spec("unitree_hg", 44);
+  const auto cfg = test::makeConfig(s);
+  auto dds = parseDdsHalConfig(cfg);
+  ASSERT_TRUE(dds.ok()) << dds.error();
+  auto other = comms::dds::Participant::create(dds->participant);
+  ASSERT_TRUE(other.ok()) << other.error();
+  auto prof = makeWireProfile(dds.value(), cfg.robot);
+  auto topic = other.value()->topic(prof->commandType(), dds->command_topic);
+  ASSERT_TRUE(topic.ok()) << topic.error();
+  auto writer = other.value()->writer(topic.value(), dds->command_qos);
+  ASSERT_TRUE(writer.ok()) << writer.error();
+  Fixture f(s);
+  auto st =
+      test::drive(*f.hal, f.cfg, 20.0, hold, [](const test::DriveStats& d) { return d.fault > 0; });
+  EXPECT_GT(st.fault, 0U);
+  EXPECT_EQ(f.hal->counters().foreign_writer_events, 1U);
+  EXPECT_EQ(f.hal->counters().command_topic_writers, 2U);
+}
+
 TEST(DdsBadInput, NativeRobotFaultBitsReportKFault) {
   PeerOptions opt;
   opt.native_fault_bits = 0x4;

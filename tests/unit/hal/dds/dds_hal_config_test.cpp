@@ -31,7 +31,7 @@ TEST(DdsHalConfig, DefaultsPerProfile) {
   EXPECT_EQ(hg->command_qos.reliability, Reliability::kBestEffort);
   EXPECT_EQ(hg->command_qos.depth, 1U);
   EXPECT_EQ(hg->motor_index, (std::vector<uint32_t>{0, 1, 2}));
-  EXPECT_DOUBLE_EQ(hg->state_timeout_s, 0.15);
+  EXPECT_DOUBLE_EQ(hg->state_timeout_s, 0.25);
   EXPECT_EQ(hg->participant.config_file, test::loopbackXml());
 
   auto ros = parseWith("ros2_control", "");
@@ -129,7 +129,6 @@ TEST(DdsExampleConfigs, LoadAndParse) {
 
 }  // namespace
 }  // namespace drift::hal
-
 
 namespace drift::hal {
 namespace {

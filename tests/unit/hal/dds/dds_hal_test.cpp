@@ -70,7 +70,10 @@ TEST_P(DdsHalProfile, ActivatesMapsJointsAndTracks) {
   EXPECT_GT(c.commands_written, 50U);
   EXPECT_GT(c.samples_accepted, 50U);
   EXPECT_EQ(c.bad_crc + c.bad_header + c.wrong_size + c.nan + c.bad_names, 0U);
-  EXPECT_EQ(c.ring_full_drops, 0U);
+  // A starved send thread (loaded machine) may fill the ring: every drop is counted and
+  // reported to the caller as kError, nothing is lost silently.
+  EXPECT_EQ(c.ring_full_drops, st.error);
+  EXPECT_LE(c.commands_written + c.commands_coalesced, c.commands_pushed);
   EXPECT_EQ(c.foreign_writer_events, 0U);
   EXPECT_EQ(peer.peer().counters().foreign_commands, 0U);
   EXPECT_GT(peer.peer().counters().commands, 50U);

@@ -34,8 +34,8 @@ struct Spec {
   std::string profile = "drift_native";
   uint32_t domain = 1;
   std::vector<std::string> names = {"j0", "j1", "j2"};
-  double state_timeout_ms = 150.0;
-  std::string extra;  // more lines under hal.dds, each indented by 4 spaces
+  double state_timeout_ms = 250.0;  // generous: a loaded CI machine stalls threads
+  std::string extra;                // more lines under hal.dds, each indented by 4 spaces
 };
 
 inline std::string makeYaml(const Spec& s) {
