@@ -160,7 +160,27 @@ void App::pollMailbox() {
   // acquire: pairs with the requester's release increment (its mailbox_cmd store is visible).
   const uint64_t seq = h->mailbox_seq.load(std::memory_order_acquire);
   // relaxed: only the supervisor writes mailbox_ack.
-  if (seq == h->mailbox_ack.load(std::memory_order_relaxed)) return;
+  if (seq == h->mailbox_ack.load(std::memory_order_relaxed)) {
+    // A requester that died between taking the mailbox (CAS of mailbox_cmd) and bumping
+    // mailbox_seq would block every later estop/reset: free the mailbox after 2 s.
+    // relaxed: a stale-state check only; the CAS below orders against a live requester.
+    uint32_t held = h->mailbox_cmd.load(std::memory_order_relaxed);
+    const int64_t now = rt::monotonicNs();
+    if (held == static_cast<uint32_t>(rt::MailboxCommand::kNone)) {
+      mailbox_taken_ns_ = 0;
+    } else if (mailbox_taken_ns_ == 0) {
+      mailbox_taken_ns_ = now;
+    } else if (now - mailbox_taken_ns_ > 2'000'000'000LL &&
+               h->mailbox_cmd.compare_exchange_strong(
+                   held, static_cast<uint32_t>(rt::MailboxCommand::kNone),
+                   std::memory_order_acq_rel)) {
+      // acq_rel: pairs with the requesters' CAS on mailbox_cmd.
+      log_.warning("mailbox held for 2 s without a request (a driftctl died mid-request); freed");
+      mailbox_taken_ns_ = 0;
+    }
+    return;
+  }
+  mailbox_taken_ns_ = 0;
   // acquire: pairs with the requester's CAS of mailbox_cmd (driftctl, see docs/operations.md).
   const auto cmd = static_cast<rt::MailboxCommand>(h->mailbox_cmd.load(std::memory_order_acquire));
   switch (cmd) {

@@ -86,6 +86,7 @@ class App {
   uint64_t wd_last_ticks_ = 0;     // tick counter at the last check
   int64_t wd_stuck_since_ns_ = 0;  // 0 = the executor is making progress
   bool hang_injected_ = false;
+  int64_t mailbox_taken_ns_ = 0;  // when a mailbox_cmd without a request was first seen
   uint32_t reloads_ = 0;
   uint32_t shutdown_signals_ = 0;  // SIGTERM/SIGINT received while the safe stop ran
   rt::Lifecycle seen_lifecycle_ = rt::Lifecycle::kUnconfigured;

@@ -103,6 +103,21 @@ TEST(Driftctl, EstopLatchesAndResetClears) {
   EXPECT_EQ(*code, 0) << d.log();
 }
 
+TEST(Driftctl, AMailboxLeftTakenByADeadRequesterIsFreedByTheDaemon) {
+  Daemon d("ctl-stale");
+  ASSERT_TRUE(d.waitMoving()) << d.log();
+  {
+    // What a driftctl killed between its CAS and its mailbox_seq increment leaves behind.
+    auto seg = rt::ShmSegment::open(d.shm(), true);
+    ASSERT_TRUE(seg.ok()) << seg.error();
+    seg->header()->mailbox_cmd.store(static_cast<uint32_t>(rt::MailboxCommand::kReset));
+  }
+  const RunResult e = d.ctl({"estop", "--timeout", "30"});
+  ASSERT_EQ(e.code, 0) << e.out << e.err << d.log();
+  EXPECT_EQ(snapshot(d.shm()).fault, rt::FaultCode::kEstop);
+  EXPECT_TRUE(d.waitLog("a driftctl died mid-request")) << d.log();
+}
+
 TEST(Driftctl, DumpChunkPrintsTheExecutedChunkAsCsv) {
   Daemon d("ctl-dump");
   ASSERT_TRUE(d.waitMoving()) << d.log();
