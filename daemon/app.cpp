@@ -109,6 +109,9 @@ Result<void> App::configure() {
     if (!w) return makeError(w.error());
     worker_ = std::move(w.value());
   }
+  auto bridge = DdsTelemetryBridge::create(cfg_);
+  if (!bridge) return makeError(bridge.error());
+  dds_telemetry_ = std::move(bridge.value());
   // `external`: another process takes the writer lease (docs/queue.md).
   exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
   exec_->attachLog(&ring_);
@@ -335,6 +338,9 @@ int App::run() {
       // The transition itself was logged from the RT ring; export it to systemd now.
       seen_lifecycle_ = lc;
       notify_.status(summary());
+    }
+    if (dds_telemetry_) {
+      if (auto r = dds_telemetry_->maybePublish(*seg_, now); !r) log_.warning(r.error());
     }
     if (now >= next_status) {
       if (opts_.status_line) printStatus(elapsed);

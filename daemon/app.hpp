@@ -14,6 +14,7 @@
 #include <string>
 
 #include "config/config.hpp"
+#include "daemon/dds_telemetry_bridge.hpp"
 #include "daemon/log_sink.hpp"
 #include "daemon/notifier.hpp"
 #include "hal/robot_hal.hpp"
@@ -70,6 +71,7 @@ class App {
   std::unique_ptr<rt::RtLoop> loop_;
   std::unique_ptr<policy::TrajectorySource> traj_;
   std::unique_ptr<policy::InferenceWorker> worker_;
+  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
   rt::RtEnvironment env_;
   rt::RtLoopReport rt_report_;
   bool memory_locked_ = false;

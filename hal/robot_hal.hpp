@@ -19,10 +19,10 @@ using config::kMaxJoints;
 
 enum class HalStatus : uint8_t {
   kOk = 0,
-  kNoData,     // nothing new this tick (state keeps its previous values; not a fault by itself)
-  kStale,      // state older than the HAL's timeout: the executor goes to its safe state
-  kError,      // transient I/O error (counted)
-  kFault,      // the robot side reports a fault: the executor latches its fault state
+  kNoData,  // nothing new this tick (state keeps its previous values; not a fault by itself)
+  kStale,   // state older than the HAL's timeout: the executor goes to its safe state
+  kError,   // transient I/O error (counted)
+  kFault,   // the robot side reports a fault: the executor latches its fault state
 };
 
 const char* toString(HalStatus s);

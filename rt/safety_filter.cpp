@@ -38,7 +38,21 @@ FilterReport SafetyFilter::applyFromRT(hal::Command& cmd) noexcept {
     // Rate limit: the commanded position moves at most vmax * dt per tick.
     double v = (p - prev_pos_[i]) / dt_;
     v = clampCount(v, -l.vmax, l.vmax);
-    if (l.amax > 0.0) v = clampCount(v, prev_vel_[i] - l.amax * dt_, prev_vel_[i] + l.amax * dt_);
+    if (l.amax > 0.0) {
+      // Plan the stop: relative to the target's own velocity, approach no faster than the
+      // speed from which amax can still brake within the remaining distance. Without this the
+      // acceleration cap alone overshoots every jump of the target and rings around it.
+      const double e = p - prev_pos_[i];
+      const double v_ref =
+          std::isfinite(cmd.velocity[i]) ? std::clamp(cmd.velocity[i], -l.vmax, l.vmax) : 0.0;
+      const double v_stop = std::sqrt(2.0 * l.amax * std::abs(e));
+      if (e > 0.0) {
+        v = std::min(v, v_ref + v_stop);
+      } else if (e < 0.0) {
+        v = std::max(v, v_ref - v_stop);
+      }
+      v = clampCount(v, prev_vel_[i] - l.amax * dt_, prev_vel_[i] + l.amax * dt_);
+    }
     p = std::clamp(prev_pos_[i] + v * dt_, l.pmin, l.pmax);
     double vff = cmd.velocity[i];
     if (!std::isfinite(vff)) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 
 #include "rt/chunk_queue.hpp"
@@ -106,6 +107,33 @@ TEST(Driftd, CheckConfigAndUsageErrors) {
   test::Child bad({driftd(), "--config", "x.yaml", "--duration", "-1"}, tmp("usage.log"));
   EXPECT_EQ(bad.wait(30), 2);
   EXPECT_NE(bad.output().find("--duration"), std::string::npos);
+}
+
+TEST(Driftd, EveryShippedConfigIsValid) {
+  int checked = 0;
+  for (const auto& e : std::filesystem::directory_iterator(test::sourceDir() + "/config")) {
+    if (e.path().extension() != ".yaml") continue;
+    test::Child c({driftd(), "--config", e.path().string(), "--check-config"},
+                  tmp("check-" + e.path().stem().string() + ".log"));
+    EXPECT_EQ(c.wait(30), 0) << e.path() << ": " << c.output();
+    ++checked;
+  }
+  EXPECT_GE(checked, 6);
+}
+
+TEST(Driftd, TrainedHeadConfigRunsTheAsyncWorker) {
+  const std::string report = tmp("drifov.json");
+  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim-drifov.yaml", "--duration",
+                 "4", "--report-json", report, "--shm-name", test::uniqueShmName("drifov")},
+                tmp("drifov.log"));
+  ASSERT_EQ(d.wait(90), 0) << d.output();
+  const std::string r = test::readFile(report);
+  EXPECT_NE(r.find("\"planner\":\"drifov-head\""), std::string::npos);
+  EXPECT_GE(test::jsonNumber(r, "chunks_adopted"), 10);
+  EXPECT_EQ(test::jsonNumber(r, "underruns"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "faults"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "inside_prefix_nonzero"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "plan_errors"), 0);
 }
 
 TEST(Driftd, SecondInstanceOnTheSameSegmentIsRefused) {

@@ -1,5 +1,5 @@
 # driftd + drift-ddspeer as separate processes on the loopback-only Cyclone config.
-drift_add_gtest(integration_driftd_dds_test SOURCES driftd_dds_test.cpp LABELS integration)
+drift_add_gtest(integration_driftd_dds_test SOURCES driftd_dds_test.cpp LIBS drift::comms_dds LABELS integration)
 target_compile_definitions(integration_driftd_dds_test PRIVATE
   DRIFT_BINARY_DIR_STR="${PROJECT_BINARY_DIR}"
   DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")

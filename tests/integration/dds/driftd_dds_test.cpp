@@ -23,6 +23,10 @@
 #include <thread>
 #include <vector>
 
+#include "comms/dds/participant.hpp"
+#include "comms/dds/qos.hpp"
+#include "drift_msgs.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -157,6 +161,40 @@ TEST_P(DriftdDds, TracksTrajectoryOnThePeer) {
   const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "4",
                          "--report-json", (dir_ / "report.json").string(), "--no-status"},
                         dir_ / "driftd.log");
+  // What `ros2 topic echo /drift/status` sees while driftd runs: the daemon's status over DDS.
+  uint64_t status_samples = 0;
+  uint64_t last_step = 0;
+  std::string fault_reason;
+  {
+    auto part = drift::comms::dds::Participant::create(
+        drift::comms::dds::ParticipantConfig{GetParam().domain, kXml});
+    ASSERT_TRUE(part.ok()) << part.error();
+    auto topic = part.value()->topic(&drift_msg_Status_desc, "rt/drift/status");
+    ASSERT_TRUE(topic.ok()) << topic.error();
+    auto reader = part.value()->reader(
+        topic.value(), drift::comms::dds::defaultQos(drift::comms::dds::QosProfile::kTelemetry));
+    ASSERT_TRUE(reader.ok()) << reader.error();
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (std::chrono::steady_clock::now() < until) {
+      void* buf[1] = {nullptr};
+      dds_sample_info_t info;
+      if (dds_take(reader.value().get(), buf, &info, 1, 1) > 0) {
+        if (info.valid_data) {
+          const auto* st = static_cast<const drift_msg_Status*>(buf[0]);
+          ++status_samples;
+          last_step = st->step;
+          fault_reason = st->fault_reason;
+        }
+        dds_return_loan(reader.value().get(), buf, 1);
+        continue;
+      }
+      if (status_samples >= 20) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  EXPECT_GE(status_samples, 20U);
+  EXPECT_GT(last_step, 0U);
+  EXPECT_EQ(fault_reason, "none");
   const int drc = waitChild(d, 120);
   kill(peer, SIGTERM);
   waitChild(peer, 30);

@@ -67,7 +67,8 @@ TEST(SafetyFilter, ClampsPositionRateAccelerationEffortAndBlocksNonFinite) {
   EXPECT_FALSE(r.nonfinite);
   EXPECT_GE(r.clamps, 3U);
   for (int i = 0; i < 200; ++i) {
-    c.position[0] = 0.5;
+    c.position[0] = 0.5;  // a target at rest
+    c.velocity[0] = 0.0;
     f.applyFromRT(c);
   }
   EXPECT_NEAR(c.position[0], 0.5, 1e-9);
@@ -83,6 +84,51 @@ TEST(SafetyFilter, ClampsPositionRateAccelerationEffortAndBlocksNonFinite) {
     f.applyFromRT(c);
   }
   EXPECT_EQ(c.position[0], 1.0);
+}
+
+TEST(SafetyFilter, AccelerationLimitedStepDoesNotOvershootOrRing) {
+  config::RobotConfig robot;
+  robot.joints.push_back({"j", -2.0, 2.0, 2.0, 20.0, 5.0, 10.0, 1.0});
+  SafetyFilter f(robot, 0.001);
+  const double q0 = 0.0;
+  f.reset(&q0);
+  hal::Command c;
+  c.joints = 1;
+  c.kp[0] = 10.0;
+  c.kd[0] = 1.0;
+  double peak = 0.0;
+  double prev_v = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    c.position[0] = 0.6;  // a step of the target (e.g. a replaced chunk), no velocity
+    c.velocity[0] = 0.0;
+    f.applyFromRT(c);
+    peak = std::max(peak, c.position[0]);
+    const double v = f.lastVelocity()[0];
+    EXPECT_LE(std::abs(v - prev_v), 20.0 * 0.001 + 1e-9) << i;  // the acceleration limit holds
+    prev_v = v;
+  }
+  EXPECT_NEAR(c.position[0], 0.6, 1e-6);  // arrives
+  EXPECT_LT(peak, 0.6 + 2e-3);            // without overshoot beyond discretisation
+  EXPECT_NEAR(f.lastVelocity()[0], 0.0, 1e-6);
+}
+
+TEST(SafetyFilter, AccelerationLimitDoesNotLagASmoothTarget) {
+  config::RobotConfig robot;
+  robot.joints.push_back({"j", -2.0, 2.0, 2.0, 20.0, 5.0, 10.0, 1.0});
+  SafetyFilter f(robot, 0.001);
+  const double q0 = 0.0;
+  f.reset(&q0);
+  hal::Command c;
+  c.joints = 1;
+  double max_err = 0.0;
+  for (int i = 0; i < 4000; ++i) {
+    const double t = i * 0.001;
+    c.position[0] = 0.3 * std::sin(2.0 * t);  // 0.6 rad/s peak, 1.2 rad/s^2 peak
+    c.velocity[0] = 0.6 * std::cos(2.0 * t);
+    f.applyFromRT(c);
+    if (i > 500) max_err = std::max(max_err, std::abs(c.position[0] - 0.3 * std::sin(2.0 * t)));
+  }
+  EXPECT_LT(max_err, 1e-3);
 }
 
 TEST(SimRobot, StepResponseConvergesAndIsDeterministic) {

@@ -36,6 +36,9 @@ inline void replaceAll(std::string& s, const std::string& from, const std::strin
 
 inline std::string sourcePath(const std::string& rel) {
   const char* dir = std::getenv("DRIFT_SOURCE_DIR");
+#ifdef DRIFT_TEST_SOURCE_DIR
+  if (dir == nullptr) dir = DRIFT_TEST_SOURCE_DIR;
+#endif
   return std::string(dir != nullptr ? dir : ".") + "/" + rel;
 }
 
