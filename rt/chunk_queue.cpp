@@ -305,13 +305,20 @@ void ChunkReader::measureSeam(int64_t k, PollResult& r) const noexcept {
   const float* o = current_.data + io * dims_;
   const float* n = candidate_.data + in * dims_;
   const bool slope = io + 1 < current_.rows && in + 1 < candidate_.rows;
+  r.has_seam = true;
+  // The DrifOv case (committed rows copied bit for bit) is settled by one memcmp; the float
+  // loop below only runs when the rows differ.
+  if (std::memcmp(n, o, (slope ? 2U : 1U) * dims_ * sizeof(float)) == 0) {
+    r.seam_pos = 0.0f;
+    r.seam_slope = 0.0f;
+    return;
+  }
   float dp = 0.0f;
   float ds = 0.0f;
   for (uint32_t j = 0; j < dims_; ++j) {
     dp = std::max(dp, std::abs(n[j] - o[j]));
     if (slope) ds = std::max(ds, std::abs((n[j + dims_] - n[j]) - (o[j + dims_] - o[j])));
   }
-  r.has_seam = true;
   r.seam_pos = dp;
   r.seam_slope = ds;
 }
