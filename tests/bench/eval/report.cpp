@@ -195,11 +195,10 @@ EvalResults noAccelView(const EvalResults& r) {
 
 constexpr const char* kNoAccelNote =
     "The same strategy sweep with the joints' acceleration limits removed from the executor's "
-    "safety filter (position and velocity limits kept). With the limits of config/sim.yaml the "
-    "filter clamps the acceleration tick by tick without planning the deceleration, so a jump "
-    "in the commanded rows (a seam) turns into a sustained oscillation of the filtered command "
-    "around the rows (see docs/evaluation.md); this run separates the strategies' own seams from "
-    "that effect.\n\n";
+    "safety filter (position and velocity limits kept). The filter plans the stop under its "
+    "acceleration limit (it approaches a jumped target no faster than it can brake); this run "
+    "shows how much of each strategy's tracking error and goal success the acceleration limit "
+    "itself accounts for (see docs/evaluation.md).\n\n";
 
 }  // namespace
 
