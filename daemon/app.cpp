@@ -83,14 +83,7 @@ Result<void> App::configure() {
     }
   }
 
-  rt::SegmentSpec spec;
-  spec.horizon = cfg_.queue.horizon;
-  spec.dims = cfg_.queue.dims;
-  spec.capacity = cfg_.queue.capacity;
-  spec.joints = static_cast<uint32_t>(cfg_.robot.joints.size());
-  spec.action_hz = cfg_.rates.action_hz;
-  spec.ticks_per_step = cfg_.rates.ticks_per_step;
-  auto seg = rt::ShmSegment::create(cfg_.queue.shm_name, spec,
+  auto seg = rt::ShmSegment::create(cfg_.queue.shm_name, rt::segmentSpecFor(cfg_),
                                     rt::CreateOptions{cfg_.queue.mode, cfg_.queue.group});
   if (!seg) return makeError(seg.error());
   seg_.emplace(std::move(seg.value()));

@@ -81,8 +81,9 @@ void ChunkWriter::heartbeat() {
 uint32_t ChunkWriter::pickFreeSlot() const {
   const SegmentHeader* h = seg_->header();
   // seq_cst loads: ordered after our previous seq_cst store of `latest` (hazard-pointer rule).
-  const auto latest_slot = static_cast<uint32_t>(h->latest.load(std::memory_order_seq_cst) & 0xFFU);
-  const bool any = h->latest.load(std::memory_order_seq_cst) != 0;
+  const uint64_t latest = h->latest.load(std::memory_order_seq_cst);
+  const auto latest_slot = static_cast<uint32_t>(latest & 0xFFU);
+  const bool any = latest != 0;
   const uint32_t h0 = h->hazard[0].load(std::memory_order_seq_cst);
   const uint32_t h1 = h->hazard[1].load(std::memory_order_seq_cst);
   const uint32_t cap = seg_->capacity();

@@ -202,12 +202,12 @@ struct alignas(kCacheLine) TelemetryBlock {
   std::atomic<int64_t> max_lateness_ns;
   std::atomic<int64_t> start_ns;  // executor start
   std::atomic<double> motor_hz;
-  std::atomic<double> max_tracking_error;                  // rad, max over joints and time
+  std::atomic<double> max_tracking_error;  // rad, max over joints and time
   // Seams at adoptions that replaced a chunk still covering the step (see PollResult):
-  std::atomic<uint64_t> seams_inside_prefix;        // adopted inside the committed prefix
-  std::atomic<uint64_t> seams_inside_nonzero;       // ... with a non-zero position/slope seam
-  std::atomic<double> max_seam_inside_prefix;       // units
-  std::atomic<uint64_t> seams_outside_prefix;       // no prefix, or late
+  std::atomic<uint64_t> seams_inside_prefix;   // adopted inside the committed prefix
+  std::atomic<uint64_t> seams_inside_nonzero;  // ... with a non-zero position/slope seam
+  std::atomic<double> max_seam_inside_prefix;  // units
+  std::atomic<uint64_t> seams_outside_prefix;  // no prefix, or late
   std::atomic<double> max_seam_outside_prefix;
   std::atomic<uint64_t> rejected[kRejectReasons];          // at adoption
   std::atomic<uint64_t> publish_rejected[kRejectReasons];  // at publish
@@ -261,5 +261,9 @@ struct SegmentLayout {
 };
 
 SegmentLayout computeLayout(const SegmentSpec& spec);
+
+// The segment geometry a driftd instance with this config uses (queue H, D, capacity; joints;
+// rates).
+SegmentSpec segmentSpecFor(const config::Config& cfg);
 
 }  // namespace drift::rt

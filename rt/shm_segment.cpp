@@ -99,6 +99,17 @@ SegmentLayout computeLayout(const SegmentSpec& spec) {
   return l;
 }
 
+SegmentSpec segmentSpecFor(const config::Config& cfg) {
+  SegmentSpec s;
+  s.horizon = cfg.queue.horizon;
+  s.dims = cfg.queue.dims;
+  s.capacity = cfg.queue.capacity;
+  s.joints = static_cast<uint32_t>(cfg.robot.joints.size());
+  s.action_hz = cfg.rates.action_hz;
+  s.ticks_per_step = cfg.rates.ticks_per_step;
+  return s;
+}
+
 Result<void> validateHeader(const SegmentHeader& h, size_t mapped, const std::string& name) {
   const std::string where = "shm segment '" + name + "': ";
   if (h.magic != kSegmentMagic) return makeError(where + "bad magic (not a driftd segment)");

@@ -38,14 +38,7 @@ class Rig {
   Rig& operator=(const Rig&) = delete;
 
   std::string setup() {
-    rt::SegmentSpec s;
-    s.horizon = cfg_.queue.horizon;
-    s.dims = cfg_.queue.dims;
-    s.capacity = cfg_.queue.capacity;
-    s.joints = static_cast<uint32_t>(cfg_.robot.joints.size());
-    s.action_hz = cfg_.rates.action_hz;
-    s.ticks_per_step = cfg_.rates.ticks_per_step;
-    auto seg = rt::ShmSegment::createAnonymous(s);
+    auto seg = rt::ShmSegment::createAnonymous(rt::segmentSpecFor(cfg_));
     if (!seg) return seg.error();
     seg_.emplace(std::move(seg.value()));
     sim_ = std::make_unique<hal::SimRobot>(cfg_.robot, cfg_.hal.sim, cfg_.rates.motorHz());

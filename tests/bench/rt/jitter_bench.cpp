@@ -37,14 +37,7 @@ LatencySummary runExecutor(const Args& a, drift::config::Config cfg) {
   cfg.rt.cpus.clear();
   if (a.cpu >= 0) cfg.rt.cpus.push_back(a.cpu);
   cfg.executor.overrun_limit = 1000000;  // measure, do not stop
-  drift::rt::SegmentSpec spec;
-  spec.horizon = cfg.queue.horizon;
-  spec.dims = cfg.queue.dims;
-  spec.capacity = cfg.queue.capacity;
-  spec.joints = spec.dims;
-  spec.action_hz = cfg.rates.action_hz;
-  spec.ticks_per_step = cfg.rates.ticks_per_step;
-  auto seg = drift::rt::ShmSegment::createAnonymous(spec);
+  auto seg = drift::rt::ShmSegment::createAnonymous(drift::rt::segmentSpecFor(cfg));
   drift::hal::SimRobot sim(cfg.robot, cfg.hal.sim, cfg.rates.motorHz());
   if (!sim.configure() || !sim.activate()) std::exit(1);
   drift::rt::Executor exec(cfg, sim, *seg);

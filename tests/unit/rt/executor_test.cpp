@@ -48,12 +48,7 @@ class ExecutorTest : public ::testing::Test {
   void build(const std::function<void(config::Config&)>& adjust = {}) {
     cfg_ = test::smallConfig();
     if (adjust) adjust(cfg_);
-    SegmentSpec spec;
-    spec.horizon = cfg_.queue.horizon;
-    spec.dims = 3;
-    spec.joints = 3;
-    spec.capacity = 4;
-    auto s = ShmSegment::createAnonymous(spec);
+    auto s = ShmSegment::createAnonymous(segmentSpecFor(cfg_));
     ASSERT_TRUE(s.ok());
     seg_.emplace(std::move(s.value()));
     sim_ = std::make_unique<hal::SimRobot>(cfg_.robot, cfg_.hal.sim, cfg_.rates.motorHz());
