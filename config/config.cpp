@@ -222,6 +222,7 @@ PolicyConfig parsePolicy(YamlNode n, const std::string& file) {
   }
   p.builtin = rawSection(n, "builtin", file);
   p.external = rawSection(n, "external", file);
+  p.features = rawSection(n, "features", file);
   n.finish();
   return p;
 }
@@ -262,6 +263,7 @@ Config parseRoot(const YAML::Node& root, const std::string& file) {
   c.executor = parseExecutor(n.childOr("executor"));
   c.hal = parseHal(n.child("hal"), c.robot, file);
   c.policy = parsePolicy(n.child("policy"), file);
+  c.cameras = rawSection(n, "cameras", file);
   c.telemetry = parseTelemetry(n.childOr("telemetry"));
   c.logging = parseLogging(n.childOr("logging"));
   n.finish();

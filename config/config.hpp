@@ -113,6 +113,7 @@ struct PolicyConfig {
   TrajectorySourceConfig trajectory;
   RawSection builtin;
   RawSection external;
+  RawSection features;  // policy.features: sim | builtin | shm | dds (policy/features/)
 };
 
 struct TelemetryConfig {
@@ -135,6 +136,7 @@ struct Config {
   ExecutorConfig executor;
   HalConfig hal;
   PolicyConfig policy;
+  RawSection cameras;  // cameras: a list, parsed by policy/sensors (docs/cameras.md)
   TelemetryConfig telemetry;
   LoggingConfig logging;
 
