@@ -1,4 +1,14 @@
 add_subdirectory(head)
+# Vision parts (issue 8), each its own target: cameras, shm boards, built-in encoder.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sensors/CMakeLists.txt)
+  add_subdirectory(sensors)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/boards/CMakeLists.txt)
+  add_subdirectory(boards)
+endif()
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/encoder/CMakeLists.txt)
+  add_subdirectory(encoder)
+endif()
 # drift::policy — chunk sources that write the queue through rt's writer API: the trajectory
 # player and the asynchronous inference worker (DrifOv head or scripted reference planner).
 add_library(drift_policy
