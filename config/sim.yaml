@@ -1,5 +1,7 @@
-# driftd on the simulated robot: the default instance, used by the README's first command and
-# by CI. Every key is documented in docs/config.md.
+# driftd on the simulated robot with the trained DrifOv head (models/sim-demo/) in the
+# asynchronous inference worker: the default instance, run by the README's first command and
+# by CI. Every key is documented in docs/config.md and
+# docs/inference.md.
 robot:
   name: sim-arm-6dof
   joints:
@@ -46,11 +48,27 @@ hal:
     command_latency_ticks: 1
 
 policy:
-  source: trajectory        # trajectory | builtin | external
-  trajectory:
-    file: trajectories/sim_reach.csv
-    loop: true
-    approach_time_s: 1.0
+  source: builtin
+  builtin:
+    planner: head
+    model:
+      weights: ../models/sim-demo/head.safetensors
+      stats: ../models/sim-demo/stats.json
+      threads: 1
+    features: {image_tokens: 4, text_tokens: 2}
+    scene:                 # the scene the head was trained on (models/sim-demo/scene.yaml)
+      goals:
+      - [0.8, -0.2, 0.6, -0.9, 0.5, 0.3]
+      - [0.2, 0.4, 1.4, -0.2, -0.6, -0.5]
+      - [-0.7, -0.1, 0.5, 0.4, 0.3, 0.6]
+      - [0.0, -0.5, 1.0, -0.5, 0.0, 0.0]
+      goal_tolerance: 0.05
+      goal_hold_s: 0.3
+      task_id: 0
+    strategy: prefix_copy   # prefix_copy | replace | blend | ensemble | drop_delay
+    prefix: {policy: delay_margin, margin: 2}
+    trigger: {mode: period, period_steps: 5}   # re-plan every 100 ms (closed loop)
+    delay: {method: max, window: 16, initial_steps: 6}
 
 telemetry:
   status_period_s: 1.0

@@ -15,5 +15,8 @@ l = t["lateness_us"]
 print(f"report: results/sim-report.json")
 print(f"  ticks {t['ticks']} at {t['motor_hz']:.0f} Hz, lateness p50 {l['p50']:.0f} us, p99 {l['p99']:.0f} us, max {l['max']:.0f} us")
 print(f"  chunks published {t['chunks_published']}, adopted {t['chunks_adopted']}, underruns {t['underruns']}, overruns {t['overruns']}, faults {t['faults']}")
+w = r["driftd"].get("worker")
+if w:
+    print(f"  worker: planner {w['planner']}, requests {w['requests']}, published {w['published']}, d_est {w['d_est']} steps, goals reached {w['goals_reached']}")
 print(f"  max tracking error {t['max_tracking_error_rad']:.4f} rad, SCHED_FIFO {r['rt']['sched_fifo']}, safe stop {r['driftd']['safe_stop']}")
 PY

@@ -8,20 +8,20 @@ install(FILES driftd.tmpfiles DESTINATION lib/tmpfiles.d RENAME driftd.conf COMP
 install(FILES ${PROJECT_SOURCE_DIR}/docs/operations.md DESTINATION ${CMAKE_INSTALL_DOCDIR}
         COMPONENT driftd)
 
-# /etc/driftd/driftd.yaml, the config of driftd.service: the simulated robot (config/sim.yaml)
+# /etc/driftd/driftd.yaml, the config of driftd.service: the simulated robot (config/sim-trajectory.yaml)
 # with a segment the driftd group may open (0660), so operators in the group can run driftctl.
-set(_sim ${PROJECT_SOURCE_DIR}/config/sim.yaml)
+set(_sim ${PROJECT_SOURCE_DIR}/config/sim-trajectory.yaml)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${_sim})
 file(READ ${_sim} _sim_text)
 string(REGEX REPLACE "mode: 0600[^\n]*"
        "mode: 0660           # the driftd group may observe and estop/reset (driftctl)"
        _svc_text "${_sim_text}")
 if(_svc_text STREQUAL _sim_text)
-  message(FATAL_ERROR "systemd/CMakeLists.txt: config/sim.yaml has no 'mode: 0600' line to "
+  message(FATAL_ERROR "systemd/CMakeLists.txt: config/sim-trajectory.yaml has no 'mode: 0600' line to "
                       "turn into the service's 0660; update this rule")
 endif()
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/driftd.yaml
-     "# /etc/driftd/driftd.yaml: the instance of driftd.service (installed from config/sim.yaml:\n"
+     "# /etc/driftd/driftd.yaml: the instance of driftd.service (installed from config/sim-trajectory.yaml:\n"
      "# the simulated robot until you edit it for your robot; see docs/operations.md).\n"
      "${_svc_text}")
 

@@ -23,7 +23,7 @@ foreach(unit driftd.service driftd@.service)
 endforeach()
 
 file(INSTALL DESTINATION "${DRIFT_CONFDIR}" TYPE FILE FILES "${DRIFT_GEN_DIR}/driftd.yaml"
-     "${DRIFT_CONFIG_DIR}/sim.yaml")
+     "${DRIFT_CONFIG_DIR}/sim-trajectory.yaml")
 # Only the trajectory the installed configs use (systemd/debian/conffiles lists the same files).
 file(INSTALL DESTINATION "${DRIFT_CONFDIR}/trajectories" TYPE FILE
      FILES "${DRIFT_CONFIG_DIR}/trajectories/sim_reach.csv")

@@ -27,7 +27,7 @@ struct Args {
   double duration = 10.0;
   int priority = 80;
   int cpu = -1;
-  std::string config = "config/sim.yaml";
+  std::string config = "config/sim-trajectory.yaml";
 };
 
 LatencySummary runExecutor(const Args& a, drift::config::Config cfg) {

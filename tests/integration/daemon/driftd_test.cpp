@@ -23,7 +23,7 @@ std::string tmp(const std::string& name) {
 
 TEST(Driftd, SimConfigRunsTrajectoryWithZeroUnderruns) {
   const std::string report = tmp("sim.json");
-  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim.yaml", "--duration", "3",
+  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim-trajectory.yaml", "--duration", "3",
                  "--report-json", report, "--shm-name", test::uniqueShmName("sim")},
                 tmp("sim.log"));
   ASSERT_GT(d.pid(), 0);
@@ -123,7 +123,7 @@ TEST(Driftd, EveryShippedConfigIsValid) {
 
 TEST(Driftd, TrainedHeadConfigRunsTheAsyncWorker) {
   const std::string report = tmp("drifov.json");
-  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim-drifov.yaml", "--duration",
+  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim.yaml", "--duration",
                  "4", "--report-json", report, "--shm-name", test::uniqueShmName("drifov")},
                 tmp("drifov.log"));
   ASSERT_EQ(d.wait(90), 0) << d.output();

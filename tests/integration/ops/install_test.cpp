@@ -61,7 +61,7 @@ TEST(Install, StagingPrefixHasEveryFileAndTheUnitsVerify) {
   for (const char* f :
        {"lib/systemd/system/driftd.service", "lib/systemd/system/driftd@.service",
         "lib/sysusers.d/driftd.conf", "lib/tmpfiles.d/driftd.conf", "etc/driftd/driftd.yaml",
-        "etc/driftd/sim.yaml", "etc/driftd/trajectories/sim_reach.csv",
+        "etc/driftd/sim-trajectory.yaml", "etc/driftd/trajectories/sim_reach.csv",
         "share/doc/drift-rt/operations.md"}) {
     EXPECT_TRUE(fileExists(prefix + "/" + f)) << f;
   }
@@ -119,7 +119,7 @@ TEST(Install, CpackBuildsADebWithTheServiceFiles) {
   for (const char* f :
        {"./usr/bin/driftd", "./usr/bin/driftctl", "./usr/lib/systemd/system/driftd.service",
         "./usr/lib/systemd/system/driftd@.service", "./usr/lib/sysusers.d/driftd.conf",
-        "./usr/lib/tmpfiles.d/driftd.conf", "./etc/driftd/driftd.yaml", "./etc/driftd/sim.yaml",
+        "./usr/lib/tmpfiles.d/driftd.conf", "./etc/driftd/driftd.yaml", "./etc/driftd/sim-trajectory.yaml",
         "./usr/share/doc/drift-rt/operations.md"}) {
     EXPECT_NE(list.out.find(std::string(f) + "\n"), std::string::npos) << f << " in\n" << list.out;
   }

@@ -87,10 +87,10 @@ bool fileExists(const std::string& path) {
 
 void writeSimConfig(const std::string& path,
                     const std::vector<std::pair<std::string, std::string>>& replace) {
-  std::string text = readFile(sourceDir() + "/config/sim.yaml");
+  std::string text = readFile(sourceDir() + "/config/sim-trajectory.yaml");
   auto sub = [&](const std::string& from, const std::string& to) {
     const size_t at = text.find(from);
-    if (at == std::string::npos) throw std::runtime_error("sim.yaml has no '" + from + "'");
+    if (at == std::string::npos) throw std::runtime_error("sim-trajectory.yaml has no '" + from + "'");
     text.replace(at, from.size(), to);
   };
   sub("file: trajectories/sim_reach.csv",

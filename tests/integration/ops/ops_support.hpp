@@ -37,8 +37,8 @@ class TempDir {
 // Unique per process and call: tests may run in parallel.
 std::string uniqueShmName(const std::string& tag);
 
-// config/sim.yaml with the trajectory path made absolute and `replace` applied (each key is a
-// literal substring of sim.yaml replaced by its value). Written to `path`.
+// config/sim-trajectory.yaml with the trajectory path made absolute and `replace` applied (each key is a
+// literal substring of sim-trajectory.yaml replaced by its value). Written to `path`.
 void writeSimConfig(const std::string& path,
                     const std::vector<std::pair<std::string, std::string>>& replace = {});
 

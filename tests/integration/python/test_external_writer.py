@@ -20,7 +20,7 @@ import drift_shm  # noqa: E402
 
 
 def external_config():
-    with open(os.path.join(SOURCE, "config", "sim.yaml")) as f:
+    with open(os.path.join(SOURCE, "config", "sim-trajectory.yaml")) as f:
         text = f.read()
     text = text[: text.index("policy:")] + "policy:\n  source: external\n"
     return text

@@ -9,8 +9,16 @@
 namespace drift::config {
 namespace {
 
-TEST(Config, ShippedSimConfigLoads) {
+TEST(Config, ShippedDefaultConfigRunsTheBuiltinWorker) {
   auto c = loadConfig(test::sourceDir() + "/config/sim.yaml");
+  ASSERT_TRUE(c.ok()) << c.error();
+  EXPECT_EQ(c->hal.type, "sim");
+  EXPECT_EQ(c->policy.source, "builtin");
+  EXPECT_TRUE(c->policy.builtin.present());
+}
+
+TEST(Config, ShippedTrajectoryConfigLoads) {
+  auto c = loadConfig(test::sourceDir() + "/config/sim-trajectory.yaml");
   ASSERT_TRUE(c.ok()) << c.error();
   EXPECT_EQ(c->robot.joints.size(), 6U);
   EXPECT_EQ(c->queue.dims, 6U);

@@ -1,6 +1,6 @@
-# driftd on the simulated robot with the trained DrifOv head (models/sim-demo/) in the
-# asynchronous inference worker. Every key is documented in docs/config.md and
-# docs/inference.md.
+# driftd on the simulated robot playing a joint-space trajectory (policy.source: trajectory):
+# the runtime without any model, the base config of most integration tests and of the jitter
+# benchmark. Every key is documented in docs/config.md.
 robot:
   name: sim-arm-6dof
   joints:
@@ -22,7 +22,7 @@ rt:
   lock_memory: true
 
 queue:
-  shm_name: /driftd-sim-drifov
+  shm_name: /driftd-sim-trajectory
   horizon: 40          # H rows per chunk (0.8 s)
   capacity: 4
   mode: 0600
@@ -47,27 +47,11 @@ hal:
     command_latency_ticks: 1
 
 policy:
-  source: builtin
-  builtin:
-    planner: head
-    model:
-      weights: ../models/sim-demo/head.safetensors
-      stats: ../models/sim-demo/stats.json
-      threads: 1
-    features: {image_tokens: 4, text_tokens: 2}
-    scene:                 # the scene the head was trained on (models/sim-demo/scene.yaml)
-      goals:
-      - [0.8, -0.2, 0.6, -0.9, 0.5, 0.3]
-      - [0.2, 0.4, 1.4, -0.2, -0.6, -0.5]
-      - [-0.7, -0.1, 0.5, 0.4, 0.3, 0.6]
-      - [0.0, -0.5, 1.0, -0.5, 0.0, 0.0]
-      goal_tolerance: 0.05
-      goal_hold_s: 0.3
-      task_id: 0
-    strategy: prefix_copy   # prefix_copy | replace | blend | ensemble | drop_delay
-    prefix: {policy: delay_margin, margin: 2}
-    trigger: {mode: period, period_steps: 5}   # re-plan every 100 ms (closed loop)
-    delay: {method: max, window: 16, initial_steps: 6}
+  source: trajectory        # trajectory | builtin | external
+  trajectory:
+    file: trajectories/sim_reach.csv
+    loop: true
+    approach_time_s: 1.0
 
 telemetry:
   status_period_s: 1.0

@@ -1,0 +1,12 @@
+# drift::boards — the shared-memory observation board and feature board (issue 8), read and
+# written by the daemon, backbone processes (tools/drift_vision.py) and the built-in encoder.
+add_library(drift_boards
+  board_common.cpp
+  observation_board.cpp
+  feature_board.cpp)
+add_library(drift::boards ALIAS drift_boards)
+target_link_libraries(drift_boards PUBLIC drift::config Threads::Threads rt)
+target_include_directories(drift_boards PUBLIC ${PROJECT_SOURCE_DIR})
+drift_target_defaults(drift_boards)
+# The word-wise payload copies are meant to run at memcpy speed.
+target_compile_options(drift_boards PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)
