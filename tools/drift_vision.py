@@ -20,7 +20,7 @@ with the config's group setting, or run it as the same user)::
     assert feat.dim == MODEL_DIM and feat.max_tokens >= MODEL_MAX_TOKENS
     mean, std = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)  # your model's preprocessing
     last = None
-    while True:
+    while obs.owner_alive():                           # ends when driftd goes away
         frames = [obs.read_latest(c) for c in range(len(obs.cameras))]
         if any(f is None for f in frames):             # a camera has not delivered yet
             time.sleep(0.005); continue
@@ -209,6 +209,16 @@ class _Board:
     def _put_u64(self, off, v):
         # One aligned 8-byte store (numpy element assignment), never split.
         np.frombuffer(self.mm, np.uint64, 1, off)[0] = v
+
+    def owner_alive(self):
+        """Whether the process that created the board (driftd) still runs."""
+        try:
+            os.kill(self.owner_pid, 0)
+            return True
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
 
     def close(self):
         self.mm.close()

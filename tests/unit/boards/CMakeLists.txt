@@ -1,7 +1,7 @@
 # Observation and feature boards (issue 8). The stress binary is meant for the TSan job.
 drift_add_gtest(observation_board_test SOURCES observation_board_test.cpp board_malformed_test.cpp
                 LIBS drift::boards LABELS "unit;tsan")
-drift_add_gtest(feature_board_test SOURCES feature_board_test.cpp LIBS drift::boards
+drift_add_gtest(feature_board_test SOURCES feature_board_test.cpp LIBS drift::boards drift_test_alloc
                 LABELS "unit;tsan")
 drift_add_gtest(boards_stress_test SOURCES boards_stress_test.cpp LIBS drift::boards
                 LABELS "stress;tsan")

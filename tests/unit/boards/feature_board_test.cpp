@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "tests/support/alloc_counter.hpp"
 #include "tests/support/test_config.hpp"
 #include "tests/unit/boards/board_fixture.hpp"
 
@@ -331,6 +332,47 @@ TEST(FeatureBoard, ChunkQueueSegmentIsNeverReplaced) {
     ASSERT_FALSE(again.ok());
     EXPECT_NE(again.error().find("chunk-queue"), std::string::npos) << again.error();
   }
+}
+
+// Both boards' writers and readers allocate nothing after setup (the inference worker and the
+// capture threads call them in their loops).
+TEST(Boards, WritersAndReadersAllocateNothingAfterSetup) {
+  if (!drift::test::allocCountingAvailable()) GTEST_SKIP() << "no allocation counting here";
+  ObservationBoardSpec os;
+  os.cameras = {"front"};
+  os.width = 8;
+  os.height = 4;
+  os.joints = 2;
+  auto obs = ObservationBoard::createAnonymous(os);
+  ASSERT_TRUE(obs.ok()) << obs.error();
+  auto feat = FeatureBoard::createAnonymous({kS, kD});
+  ASSERT_TRUE(feat.ok()) << feat.error();
+  std::vector<uint8_t> px(obs->pixelBytes());
+  const std::vector<float> tok = tokenPattern(1, kS * kD);
+  const std::vector<uint8_t> ones(kS, 1);
+  std::vector<float> out(kS * kD);
+  std::vector<uint8_t> img(kS), val(kS);
+  std::string text;
+  text.reserve(kInstructionCapacity);
+  ObservationMeta om = test::obsMeta(0, 1, 2);
+  FeatureMeta fm;
+  fm.tokens = kS;
+  fm.dim = kD;
+  drift::test::AllocGuard guard;
+  for (int i = 0; i < 3; ++i) {
+    auto back = obs->beginWrite(0);
+    back[0] = static_cast<uint8_t>(i);
+    EXPECT_GT(obs->commitWrite(0, om), 0U);
+    EXPECT_EQ(obs->readLatest(0, om, px), BoardStatus::kOk);
+    EXPECT_EQ(obs->writeInstruction("pick"), BoardStatus::kOk);
+    EXPECT_EQ(obs->readInstruction(text), BoardStatus::kOk);
+    obs->beat(i);
+    fm.feature_seq = 0;
+    EXPECT_EQ(feat->write(fm, tok, ones, ones), BoardStatus::kOk);
+    EXPECT_EQ(feat->read(fm, out, img, val), BoardStatus::kOk);
+    EXPECT_GT(feat->latestSeq(), 0U);
+  }
+  EXPECT_EQ(guard.count(), 0U);
 }
 
 }  // namespace

@@ -50,6 +50,7 @@ class AgainstCpp(unittest.TestCase):
             self.assertEqual(obs.cameras, ["front", "wrist"])
             self.assertEqual((obs.width, obs.height, obs.joints), (32, 24, 3))
             self.assertEqual(obs.owner_pid, p.pid)
+            self.assertTrue(obs.owner_alive())
             self.assertGreater(obs.heartbeat_ns(), 0)
             self.assertEqual(obs.read_instruction(), "pick up the red cube")
             self.assertEqual(obs.read_instruction(with_seq=True), ("pick up the red cube", 1))
