@@ -101,8 +101,7 @@ void Preprocessor::prepare(int src_w, int src_h, int channels) {
   geom_ = geometry(src_w, src_h);
   buildAxis(geom_.src.width, geom_.dst.width, ax_);
   buildAxis(geom_.src.height, geom_.dst.height, ay_);
-  hbuf_.assign(static_cast<size_t>(geom_.src.height) * geom_.dst.width * 3, 0.0F);
-  vacc_.assign(static_cast<size_t>(geom_.dst.width) * 3, 0.0F);
+  vacc_.assign(static_cast<size_t>(geom_.src.width) * channels, 0.0F);
   if (channels == 1) {
     order_ = {0, 0, 0};
   } else if (cfg_.rgb) {
@@ -165,41 +164,36 @@ void Preprocessor::toRgb(const cv::Mat& bgr, std::span<uint8_t> rgb_hwc) {
     return;
   }
 
-  // Horizontal pass over the used source rows into hbuf_ (float, output channel order).
-  const size_t hstride = static_cast<size_t>(d.width) * 3;
-  for (int y = 0; y < s.height; ++y) {
-    const uint8_t* row = bgr.ptr<uint8_t>(s.y + y) + static_cast<size_t>(s.x) * cn;
-    float* h = hbuf_.data() + static_cast<size_t>(y) * hstride;
-    for (int i = 0; i < d.width; ++i, h += 3) {
-      const uint8_t* p = row + static_cast<size_t>(ax_.first[i]) * cn;
-      const float* w = ax_.w.data() + static_cast<size_t>(i) * ax_.k;
-      float a0 = 0.0F;
-      float a1 = 0.0F;
-      float a2 = 0.0F;
-      for (int t = 0; t < ax_.count[i]; ++t, p += cn) {
-        a0 += w[t] * static_cast<float>(p[o0]);
-        a1 += w[t] * static_cast<float>(p[o1]);
-        a2 += w[t] * static_cast<float>(p[o2]);
-      }
-      h[0] = a0;
-      h[1] = a1;
-      h[2] = a2;
-    }
-  }
-  // Vertical pass: weighted rows of hbuf_, rounded and saturated into the output.
+  // Separable resampling, vertical pass first: each output row is a weighted sum of a few
+  // source rows over the used columns (one contiguous loop the compiler vectorizes), then
+  // the horizontal taps pick from that row, reorder the channels and round into the output.
+  const size_t src_len = static_cast<size_t>(s.width) * cn;
   float* acc = vacc_.data();
   for (int y = 0; y < d.height; ++y) {
-    const float* w = ay_.w.data() + static_cast<size_t>(y) * ay_.k;
-    std::fill(vacc_.begin(), vacc_.end(), 0.5F);  // + 0.5: round to nearest below
+    const float* wy = ay_.w.data() + static_cast<size_t>(y) * ay_.k;
+    std::fill(vacc_.begin(), vacc_.end(), 0.0F);
     for (int t = 0; t < ay_.count[y]; ++t) {
-      const float* h = hbuf_.data() + static_cast<size_t>(ay_.first[y] + t) * hstride;
-      const float wt = w[t];
-      for (size_t x = 0; x < hstride; ++x)
-        acc[x] += wt * h[x];
+      const uint8_t* p = bgr.ptr<uint8_t>(s.y + ay_.first[y] + t) + static_cast<size_t>(s.x) * cn;
+      const float wt = wy[t];
+      for (size_t x = 0; x < src_len; ++x)
+        acc[x] += wt * static_cast<float>(p[x]);
     }
     uint8_t* o = out + static_cast<size_t>(d.y + y) * out_stride + static_cast<size_t>(d.x) * 3;
-    for (size_t x = 0; x < hstride; ++x)
-      o[x] = static_cast<uint8_t>(std::clamp(acc[x], 0.0F, 255.0F));
+    for (int i = 0; i < d.width; ++i, o += 3) {
+      const float* p = acc + static_cast<size_t>(ax_.first[i]) * cn;
+      const float* wx = ax_.w.data() + static_cast<size_t>(i) * ax_.k;
+      float a0 = 0.5F;  // + 0.5: the truncation below rounds to nearest
+      float a1 = 0.5F;
+      float a2 = 0.5F;
+      for (int t = 0; t < ax_.count[i]; ++t, p += cn) {
+        a0 += wx[t] * p[o0];
+        a1 += wx[t] * p[o1];
+        a2 += wx[t] * p[o2];
+      }
+      o[0] = static_cast<uint8_t>(std::clamp(a0, 0.0F, 255.0F));
+      o[1] = static_cast<uint8_t>(std::clamp(a1, 0.0F, 255.0F));
+      o[2] = static_cast<uint8_t>(std::clamp(a2, 0.0F, 255.0F));
+    }
   }
 }
 

@@ -66,8 +66,7 @@ class Preprocessor {
   Geometry geom_;
   Axis ax_;                         // over the columns of geom_.src
   Axis ay_;                         // over its rows
-  std::vector<float> hbuf_;         // horizontal pass: geom_.src.height x geom_.dst.width x 3
-  std::vector<float> vacc_;         // vertical pass accumulator: one output row
+  std::vector<float> vacc_;         // vertical pass: one row of the used source columns
   std::array<uint8_t, 3> order_{};  // output channel c <- BGR channel order_[c]
 };
 

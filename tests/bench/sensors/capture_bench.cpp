@@ -10,6 +10,7 @@
 #include <stdlib.h>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include <cstdio>
@@ -124,6 +125,21 @@ void BM_Preprocess(benchmark::State& st, int w, int h) {
   st.SetItemsProcessed(st.iterations());
 }
 
+// Reference only: what OpenCV's own resize + cvtColor cost for the same 224x224 letterbox
+// content (224x168). Not used by the capture because cv::resize allocates its tables at every
+// call; shown so the cost of our allocation-free resampler is visible.
+void BM_OpenCvResizeReference(benchmark::State& st) {
+  const cv::Mat bgr = makeFrame(7);
+  cv::Mat small;
+  cv::Mat rgb;
+  for (auto _ : st) {
+    cv::resize(bgr, small, cv::Size(224, 168), 0, 0, cv::INTER_AREA);
+    cv::cvtColor(small, rgb, cv::COLOR_BGR2RGB);
+    benchmark::DoNotOptimize(rgb.data);
+  }
+  st.SetItemsProcessed(st.iterations());
+}
+
 void BM_NormalizeChw(benchmark::State& st, int w, int h) {
   std::vector<uint8_t> rgb(static_cast<size_t>(w) * h * 3, 100);
   std::vector<float> chw(rgb.size());
@@ -158,6 +174,8 @@ int main(int argc, char** argv) {
   benchmark::RegisterBenchmark("Preprocess/letterbox224x224", BM_Preprocess, 224, 224)
       ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark("Preprocess/640x480", BM_Preprocess, 640, 480)
+      ->Unit(benchmark::kMicrosecond);
+  benchmark::RegisterBenchmark("Reference/cv_resize_area_cvtColor224x168", BM_OpenCvResizeReference)
       ->Unit(benchmark::kMicrosecond);
   benchmark::RegisterBenchmark("NormalizeChw/224x224", BM_NormalizeChw, 224, 224)
       ->Unit(benchmark::kMicrosecond);
