@@ -1,0 +1,204 @@
+// encode() after warm-up allocates nothing, on the calling thread or the encoder's workers:
+// global operator new/delete are replaced in this binary and malloc-family calls (Eigen
+// allocates with malloc, not new) are interposed, and both are counted while a flag is set.
+// (tests/support's AllocGuard counts the calling thread only; the forward pass runs on the
+// workers.) The replacement is the one of tests/unit/policy/head_alloc_test.cpp.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "encoder_test_util.hpp"
+#include "policy/encoder/vision_encoder.hpp"
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_allocs{0};
+
+// Out of line so that a debugger can break on a counted allocation (gdb: b allocationSeen).
+__attribute__((noinline)) void allocationSeen() noexcept {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+}
+
+void noteAlloc() noexcept {
+  if (g_counting.load(std::memory_order_relaxed)) allocationSeen();
+}
+
+// Counts allocations made on any thread (the head's workers included) inside its scope.
+class AllocationCounter {
+ public:
+  AllocationCounter() {
+    g_allocs.store(0);
+    g_counting.store(true);
+  }
+  ~AllocationCounter() { g_counting.store(false); }
+  long count() const { return g_allocs.load(); }
+};
+}  // namespace
+
+#ifndef DRIFT_SANITIZER_BUILD
+// The sanitizers own malloc and new; replacing them there would break their bookkeeping.
+extern "C" {
+void* __libc_malloc(std::size_t);  // NOLINT: glibc's implementation behind malloc
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void __libc_free(void*);
+
+void* malloc(std::size_t n) {
+  noteAlloc();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t a, std::size_t b) {
+  noteAlloc();
+  return __libc_calloc(a, b);
+}
+void* realloc(void* p, std::size_t n) {
+  noteAlloc();
+  return __libc_realloc(p, n);
+}
+int posix_memalign(void** out, std::size_t align, std::size_t n) {
+  noteAlloc();
+  void* p = __libc_memalign(align, n);
+  if (p == nullptr) return ENOMEM;
+  *out = p;
+  return 0;
+}
+void* aligned_alloc(std::size_t align, std::size_t n) {
+  noteAlloc();
+  return __libc_memalign(align, n);
+}
+}
+
+void* operator new(std::size_t n) {
+  noteAlloc();
+  if (void* p = __libc_malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+  return operator new(n);
+}
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
+  noteAlloc();
+  return __libc_malloc(n == 0 ? 1 : n);
+}
+void* operator new[](std::size_t n, const std::nothrow_t& t) noexcept {
+  return operator new(n, t);
+}
+void* operator new(std::size_t n, std::align_val_t a) {
+  noteAlloc();
+  if (void* p = __libc_memalign(static_cast<std::size_t>(a), n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n, std::align_val_t a) {
+  return operator new(n, a);
+}
+// Everything above came from glibc's malloc family, so glibc's free releases it.
+void operator delete(void* p) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p) noexcept {
+  __libc_free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  __libc_free(p);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  __libc_free(p);
+}
+#endif
+
+namespace drift::policy {
+namespace {
+
+#ifdef DRIFT_SANITIZER_BUILD
+#define SKIP_UNDER_SANITIZERS() GTEST_SKIP() << "allocation counting is off under sanitizers"
+#else
+#define SKIP_UNDER_SANITIZERS() (void)0
+#endif
+
+TEST(EncoderAllocations, CounterSeesNewAndMalloc) {
+  SKIP_UNDER_SANITIZERS();
+  AllocationCounter c;
+  auto* v = new std::vector<int>(100);
+  void* m = std::malloc(64);
+  const long n = c.count();
+  std::free(m);
+  delete v;
+  EXPECT_GE(n, 3);
+}
+
+class EncoderAllocationsThreads : public ::testing::TestWithParam<int> {};
+
+TEST_P(EncoderAllocationsThreads, EncodeAfterWarmupAllocatesNothing) {
+  SKIP_UNDER_SANITIZERS();
+  auto enc = VisionEncoder::load(test::demoModel(), 2, GetParam());
+  ASSERT_TRUE(enc.ok()) << enc.error();
+  const int s = enc->dims().image_size;
+  std::vector<std::vector<float>> frames(2,
+                                         std::vector<float>(static_cast<std::size_t>(3 * s * s)));
+  for (int c = 0; c < 2; ++c) {
+    const auto rgb = test::hashImage(c, s, 1);
+    ASSERT_EQ(enc->preprocessRgb8(rgb, frames[static_cast<std::size_t>(c)]), EncoderStatus::kOk);
+  }
+  std::vector<std::span<const float>> two{frames[0], frames[1]}, one{frames[0]};
+  const auto ids = enc->tokenize("pick up the red cube");
+  const auto S = static_cast<std::size_t>(enc->outputTokens(2));
+  std::vector<float> tokens(S * static_cast<std::size_t>(enc->dims().vl_dim));
+  std::vector<std::uint8_t> is_image(S), valid(S);
+  ASSERT_EQ(enc->encode(two, ids, tokens, is_image, valid), EncoderStatus::kOk);  // warm-up
+
+  const auto S1 = static_cast<std::size_t>(enc->outputTokens(1));
+  const auto vl = static_cast<std::size_t>(enc->dims().vl_dim);
+  std::int32_t id_buf[16];
+  long n_two = 0, n_one = 0, n_text = 0, n_rejected = 0;
+  {
+    AllocationCounter c;
+    for (int i = 0; i < 2; ++i)
+      (void)enc->encode(two, ids, tokens, is_image, valid);
+    n_two = c.count();
+  }
+  {
+    AllocationCounter c;
+    (void)enc->encode(one, ids, std::span(tokens).first(S1 * vl), std::span(is_image).first(S1),
+                      std::span(valid).first(S1));
+    n_one = c.count();
+  }
+  {
+    AllocationCounter c;
+    const int n = enc->tokenize("Place the blue ball in the bowl, then go home!", id_buf);
+    (void)enc->encodeText(
+        std::span<const std::int32_t>(id_buf, static_cast<std::size_t>(n)),
+        std::span(tokens).last(static_cast<std::size_t>(enc->dims().max_text_tokens) * vl),
+        std::span(is_image).last(static_cast<std::size_t>(enc->dims().max_text_tokens)),
+        std::span(valid).last(static_cast<std::size_t>(enc->dims().max_text_tokens)));
+    n_text = c.count();
+  }
+  {
+    AllocationCounter c;
+    (void)enc->encode(two, ids, std::span(tokens).first(3), is_image, valid);
+    n_rejected = c.count();
+  }
+  EXPECT_EQ(n_two, 0);
+  EXPECT_EQ(n_one, 0);
+  EXPECT_EQ(n_text, 0);
+  EXPECT_EQ(n_rejected, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Threads, EncoderAllocationsThreads, ::testing::Values(1, 2));
+
+}  // namespace
+}  // namespace drift::policy
