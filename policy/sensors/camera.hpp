@@ -56,8 +56,8 @@ struct CaptureStats {
   std::string source;      // FrameSource::describe() of the last successful open
 };
 
-// Thread contract: the constructor, start(), stop() and the destructor are called by one
-// owner thread; stats()/statsJson() from any thread; the source, preprocessor and sink are
+// Thread contract: the constructor, start(), stop(), running() and the destructor are called
+// by one owner thread; stats()/statsJson() from any thread; the source, preprocessor and sink are
 // used by the capture thread only.
 class CameraCapture {
  public:

@@ -47,6 +47,16 @@ std::string fmt(int w, int h, double fps, const std::string& fourcc) {
 
 }  // namespace
 
+std::string redactUrl(const std::string& url) {
+  const auto scheme = url.find("://");
+  if (scheme == std::string::npos) return url;
+  const auto host = scheme + 3;
+  const auto at = url.find('@', host);
+  const auto slash = url.find('/', host);
+  if (at == std::string::npos || (slash != std::string::npos && at > slash)) return url;
+  return url.substr(0, host) + "***@" + url.substr(at + 1);
+}
+
 OpenCvSource::OpenCvSource(CameraConfig cfg) : cfg_(std::move(cfg)) {}
 
 OpenCvSource::~OpenCvSource() {
@@ -154,13 +164,14 @@ Result<void> OpenCvSource::openStream() {
   const std::vector<int> params{cv::CAP_PROP_OPEN_TIMEOUT_MSEC, kStreamTimeoutMs,
                                 cv::CAP_PROP_READ_TIMEOUT_MSEC, kStreamTimeoutMs};
   if (!cap_.open(cfg_.source.url, cv::CAP_FFMPEG, params)) {
-    return makeError("camera '" + cfg_.name + "': FFmpeg cannot open stream " + cfg_.source.url +
-                     " (within " + std::to_string(kStreamTimeoutMs / 1000) + " s)");
+    return makeError("camera '" + cfg_.name + "': FFmpeg cannot open stream " +
+                     redactUrl(cfg_.source.url) + " (within " +
+                     std::to_string(kStreamTimeoutMs / 1000) + " s)");
   }
   readBack();
   pace_fps_ = 0.0;
-  description_ =
-      "rtsp " + cfg_.source.url + ": " + fmt(actual_w_, actual_h_, actual_fps_, actual_fourcc_);
+  description_ = "rtsp " + redactUrl(cfg_.source.url) + ": " +
+                 fmt(actual_w_, actual_h_, actual_fps_, actual_fourcc_);
   return {};
 }
 

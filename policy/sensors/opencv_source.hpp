@@ -12,6 +12,9 @@
 
 namespace drift::sensors {
 
+// `url` with any user:password replaced by *** (errors and stats end up in logs/telemetry).
+std::string redactUrl(const std::string& url);
+
 class OpenCvSource final : public FrameSource {
  public:
   explicit OpenCvSource(CameraConfig cfg);

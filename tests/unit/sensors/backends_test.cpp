@@ -133,5 +133,20 @@ TEST(Backends, UnreachableRtspStreamIsAnOpenFailure) {
   EXPECT_NE(s.last_error.find("rtsp://127.0.0.1:1/none"), std::string::npos) << s.last_error;
 }
 
+TEST(Backends, CredentialsInUrlsAreRedacted) {
+  EXPECT_EQ(redactUrl("rtsp://admin:secret@10.0.0.5:554/live"), "rtsp://***@10.0.0.5:554/live");
+  EXPECT_EQ(redactUrl("rtsp://10.0.0.5/a@b"), "rtsp://10.0.0.5/a@b");
+  EXPECT_EQ(redactUrl("rtsp://cam"), "rtsp://cam");
+  CameraConfig cfg;
+  cfg.name = "ip";
+  cfg.source.type = SourceType::kRtsp;
+  cfg.source.url = "rtsp://admin:secret@127.0.0.1:1/none";
+  OpenCvSource src(cfg);
+  const auto r = src.open();
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().find("secret"), std::string::npos) << r.error();
+  EXPECT_NE(r.error().find("rtsp://***@127.0.0.1:1/none"), std::string::npos) << r.error();
+}
+
 }  // namespace
 }  // namespace drift::sensors
