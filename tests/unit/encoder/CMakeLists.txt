@@ -22,8 +22,12 @@ drift_add_gtest(encoder_alloc_test
   SOURCES encoder_alloc_test.cpp encoder_test_util.cpp
   LIBS ${_enc_test_libs}
   LABELS unit)
+drift_add_gtest(encoder_head_test
+  SOURCES encoder_head_test.cpp encoder_test_util.cpp
+  LIBS ${_enc_test_libs}
+  LABELS unit)
 add_custom_target(encoder_tests DEPENDS encoder_tokenizer_test encoder_parity_test
-                  encoder_load_test encoder_input_test encoder_alloc_test)
+                  encoder_load_test encoder_input_test encoder_alloc_test encoder_head_test)
 
 if(NOT DEFINED DRIFT_REFERENCE_PYTHON)
   set(DRIFT_REFERENCE_PYTHON /usr/bin/python3)
