@@ -1,7 +1,8 @@
 // Camera capture costs per frame (issue 8): MJPG decode alone, decode + preprocess, and
 // preprocess alone, at 224x224 (letterbox) and 640x480 outputs, from a 640x480 MJPG AVI
 // written at startup with cv::VideoWriter. The frames are the test pattern plus Gaussian
-// noise so that the JPEG size per frame is close to a real camera's (printed as a counter).
+// noise so that the JPEG size per frame is in the range of a real camera's (the mean frame
+// size in the file is printed as the counter jpeg_bytes).
 //
 //   build-sensors/tests/bench/sensors/drift_capture_bench --benchmark_repetitions=5
 //       --benchmark_report_aggregates_only=true
@@ -9,7 +10,6 @@
 #include <benchmark/benchmark.h>
 #include <stdlib.h>
 
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -43,18 +43,17 @@ cv::Mat makeFrame(int i) {
 }
 
 bool writeVideo(const std::string& path) {
-  cv::VideoWriter wr(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30.0,
-                     cv::Size(kSrcW, kSrcH));
-  if (!wr.isOpened()) return false;
-  double bytes = 0;
-  for (int i = 0; i < kFrames; ++i) {
-    const cv::Mat f = makeFrame(i);
-    wr.write(f);
-    std::vector<uint8_t> jpg;
-    cv::imencode(".jpg", f, jpg, {cv::IMWRITE_JPEG_QUALITY, 95});
-    bytes += static_cast<double>(jpg.size());
+  {
+    cv::VideoWriter wr(path, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 30.0,
+                       cv::Size(kSrcW, kSrcH));
+    if (!wr.isOpened()) return false;
+    for (int i = 0; i < kFrames; ++i)
+      wr.write(makeFrame(i));
   }
-  g_jpeg_bytes = bytes / kFrames;
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  if (ec) return false;
+  g_jpeg_bytes = static_cast<double>(bytes) / kFrames;  // container overhead included
   return true;
 }
 
