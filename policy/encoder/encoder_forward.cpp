@@ -1,4 +1,4 @@
-// The encoder's image path on preprallocated buffers (see encoder_impl.hpp for the layout).
+// The encoder's image path on preallocated buffers (see encoder_impl.hpp for the layout).
 #include <algorithm>
 
 #include "policy/encoder/encoder_config.hpp"

@@ -9,9 +9,10 @@
 // camera 0's image tokens, camera 1's, ..., then max_text_tokens text tokens of which the
 // first n (the instruction's words) are valid and the rest are zero padding.
 //
-// Thread contract: load(), tokenize() on any thread at setup; encode()/encodeImages() by one
-// thread at a time (the inference thread; they use the encoder's buffers and workers);
-// encodeText() is const and may run concurrently with nothing else writing the encoder.
+// Thread contract: encode()/encodeImages() by one thread at a time (the inference thread;
+// they use the encoder's buffers and workers). tokenize(), encodeText() and preprocessRgb8()
+// only read the weights and the config, so they may run on any thread, also concurrently
+// with encode() (e.g. preprocessing in a camera thread).
 
 #include <array>
 #include <cstdint>

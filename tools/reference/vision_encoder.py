@@ -232,8 +232,8 @@ class VisionEncoder(nn.Module):
 
 def hash_image(cam, size, seed=0):
     """Deterministic pseudo-random uint8 RGB [size, size, 3] from an integer hash, computed
-    bit-identically by the C++ tests (tests/unit/encoder/golden.cpp) so that golden inputs
-    need not be stored."""
+    bit-identically by the C++ tests (tests/unit/encoder/encoder_test_util.cpp) so that
+    golden inputs need not be stored."""
     import numpy as np
     i = np.arange(size * size * 3, dtype=np.uint64)
     h = (i + np.uint64(cam * 1000003 + seed * 7919)) * np.uint64(2654435761)

@@ -100,9 +100,11 @@ class Module(unittest.TestCase):
                 np.testing.assert_array_equal(tensors[k], v.numpy())
 
     def test_hash_image_is_stable(self):
-        # Pinned values: tests/unit/encoder/encoder_test_util.cpp computes the same hash.
+        # Pinned values: tests/unit/encoder/encoder_test_util.cpp computes the same hash
+        # (and encoder_tokenizer_test pins the same 8 bytes on the C++ side).
         img = ve.hash_image(1, 4, 2)
         self.assertEqual(img.shape, (4, 4, 3))
+        self.assertEqual(img.reshape(-1)[:8].tolist(), [254, 79, 255, 166, 68, 48, 12, 248])
         self.assertEqual(img.dtype, np.uint8)
         np.testing.assert_array_equal(img, ve.hash_image(1, 4, 2))
         self.assertFalse(np.array_equal(img, ve.hash_image(0, 4, 2)))

@@ -86,5 +86,13 @@ TEST(Tokenizer, RejectsBadVocabularies) {
   EXPECT_EQ(err({"<pad>", "<unk>", "ok", "é"}), "ok");
 }
 
+TEST(GoldenImages, HashMatchesPythonPinnedBytes) {
+  // tools/reference/vision_encoder_test.py pins the same bytes of hash_image(1, 4, 2).
+  const auto img = test::hashImage(1, 4, 2);
+  ASSERT_EQ(img.size(), 48u);
+  const std::vector<std::uint8_t> head(img.begin(), img.begin() + 8);
+  EXPECT_EQ(head, (std::vector<std::uint8_t>{254, 79, 255, 166, 68, 48, 12, 248}));
+}
+
 }  // namespace
 }  // namespace drift::policy
