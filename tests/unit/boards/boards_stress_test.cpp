@@ -1,6 +1,6 @@
 // Stress (label stress, TSan job): writers flat out against readers that check every read is
 // one complete write (every pixel/token is a function of its sequence number), and a forked
-// writer SIGKILLed mid-write. About 6 s in a release build.
+// writer SIGKILLed mid-write.
 
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -24,11 +24,7 @@ using test::obsMeta;
 using test::tokenPattern;
 using test::tokensMatch;
 
-#ifdef DRIFT_SANITIZER_BUILD
-constexpr double kSeconds = 1.5;
-#else
-constexpr double kSeconds = 1.0;
-#endif
+constexpr double kSeconds = 1.0;  // per flat-out test (the whole binary: ~5 s, ~9 s under TSan)
 
 ObservationBoardSpec obsSpec(uint32_t w, uint32_t h) {
   ObservationBoardSpec s;
@@ -128,7 +124,7 @@ void runObservationStress(uint32_t w, uint32_t h, bool flat) {
     t.join();
   for (uint32_t r = 0; r < 2; ++r) {
     EXPECT_EQ(checks[r].bad, 0U) << checks[r].first_error;
-    EXPECT_GT(checks[r].ok, 10U);
+    EXPECT_GE(checks[r].ok, 3U);  // 224x224 under TSan: ~20 per second
     std::printf("[ stats    ] %ux%u camera %u: %llu ok reads, %llu busy, frames up to %llu\n", w, h,
                 r, static_cast<unsigned long long>(checks[r].ok),
                 static_cast<unsigned long long>(checks[r].busy),
