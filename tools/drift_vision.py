@@ -147,15 +147,19 @@ def feat_layout(max_tokens, dim):
 
 
 def normalize(rgb, mean, std):
-    """HxWx3 uint8 RGB -> 3xHxW float32 (rgb / 255 - mean) / std, computed in float32
-    (the formula of the C++ preprocessing, normalizeChw)."""
+    """HxWx3 uint8 RGB -> 3xHxW float32 (rgb / 255 - mean) / std.
+
+    Computed as C++ sensors::normalizeChw does, so the two agree bit for bit: in float32,
+    v * scale + bias with scale = 1 / (255 * std) and bias = -mean / std."""
     rgb = np.asarray(rgb)
-    if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"normalize expects HxWx3, got shape {rgb.shape}")
-    m = np.asarray(mean, np.float32).reshape(1, 1, 3)
-    s = np.asarray(std, np.float32).reshape(1, 1, 3)
-    x = (rgb.astype(np.float32) / np.float32(255.0) - m) / s
-    return np.ascontiguousarray(x.transpose(2, 0, 1), dtype=np.float32)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ValueError(f"normalize expects HxWx3 uint8, got {rgb.dtype} {rgb.shape}")
+    m = np.asarray(mean, np.float32).reshape(3)
+    s = np.asarray(std, np.float32).reshape(3)
+    scale = (np.float32(1.0) / (np.float32(255.0) * s)).astype(np.float32)
+    bias = (-m / s).astype(np.float32)
+    x = rgb.transpose(2, 0, 1).astype(np.float32)
+    return np.ascontiguousarray(x * scale[:, None, None] + bias[:, None, None], dtype=np.float32)
 
 
 class _Board:

@@ -163,16 +163,21 @@ class Rejections(unittest.TestCase):
 
 class Normalize(unittest.TestCase):
     def test_chw_float32(self):
-        rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3) * 13
-        mean, std = (0.5, 0.25, 0.0), (0.5, 2.0, 1.0)
+        rgb = (np.arange(4 * 5 * 3, dtype=np.uint32).reshape(4, 5, 3) * 13 % 256).astype(np.uint8)
+        mean, std = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
         x = dv.normalize(rgb, mean, std)
-        self.assertEqual(x.shape, (3, 2, 3))
+        self.assertEqual(x.shape, (3, 4, 5))
         self.assertEqual(x.dtype, np.float32)
         self.assertTrue(x.flags["C_CONTIGUOUS"])
         for c in range(3):
-            want = (rgb[:, :, c].astype(np.float32) / np.float32(255) - np.float32(mean[c])) \
-                / np.float32(std[c])
+            # Bit-exact with sensors::normalizeChw's float32 v * scale + bias ...
+            scale = np.float32(1) / (np.float32(255) * np.float32(std[c]))
+            bias = -np.float32(mean[c]) / np.float32(std[c])
+            want = rgb[:, :, c].astype(np.float32) * scale + bias
             np.testing.assert_array_equal(x[c], want)
+            # ... which is (v / 255 - mean) / std up to float32 rounding.
+            ref = (rgb[:, :, c] / 255.0 - mean[c]) / std[c]
+            np.testing.assert_allclose(x[c], ref, rtol=0, atol=1e-5)
         with self.assertRaises(ValueError):
             dv.normalize(np.zeros((4, 4)), mean, std)
 
