@@ -159,12 +159,13 @@ void CameraCapture::run() {
       next_ns = monotonicNs();
     }
     if (period_ns > 0) {
-      // Absolute deadlines: the rate does not drift with decode time. After a stall of more
-      // than a period, start again from now instead of delivering a burst.
+      // Absolute deadlines: the rate does not drift with decode time. Woken more than a
+      // period late (a stall), the schedule restarts one period from now: one late frame,
+      // never a burst of the missed ones.
       if (!waitUntil(next_ns)) break;
       next_ns += period_ns;
       const int64_t now = monotonicNs();
-      if (now - next_ns > period_ns) next_ns = now;
+      if (next_ns < now) next_ns = now + period_ns;
     }
     GrabStatus st = GrabStatus::kError;
     std::string err;

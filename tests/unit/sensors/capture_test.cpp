@@ -210,6 +210,36 @@ TEST(Capture, StopIsPromptDuringPacing) {
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 1.0);
 }
 
+TEST(Capture, NoBurstAfterAStall) {
+  // A sink that stalls 300 ms on the 5th frame of a 50 fps pattern: afterwards the schedule
+  // restarts from now, so frames keep their 20 ms spacing instead of catching up in a burst.
+  CameraConfig cfg;
+  cfg.name = "stall";
+  cfg.source.type = SourceType::kPattern;
+  cfg.width = 64;
+  cfg.height = 48;
+  cfg.fps = 50.0;
+  cfg.preprocess.width = 64;
+  cfg.preprocess.height = 48;
+  struct Sink : RecordingSink {
+    void onFrame(const CapturedFrame& f) override {
+      RecordingSink::onFrame(f);
+      if (f.frame_seq == 5) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+  } sink;
+  CameraCapture cam(0, cfg, sink);
+  ASSERT_TRUE(cam.start().ok());
+  ASSERT_TRUE(waitFor([&] { return sink.size() >= 12; }, 20.0));
+  cam.stop();
+  const auto recs = sink.records();
+  // Frames 6..12 after the stall: a catch-up burst would deliver the ~15 missed deadlines
+  // back to back (sub-millisecond spacing).
+  for (size_t i = 6; i < 12; ++i) {
+    EXPECT_GE(static_cast<double>(recs[i].capture_ns - recs[i - 1].capture_ns) * 1e-9, 0.020 * 0.5)
+        << "frame " << i;
+  }
+}
+
 TEST(Capture, PatternSourceThroughTheCapture) {
   CameraConfig cfg;
   cfg.name = "pat";
