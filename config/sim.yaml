@@ -49,13 +49,13 @@ hal:
 
 policy:
   source: builtin
+  features: {source: sim, image_tokens: 4, text_tokens: 2}   # docs/sim_features.md
   builtin:
     planner: head
     model:
       weights: ../models/sim-demo/head.safetensors
       stats: ../models/sim-demo/stats.json
       threads: 1
-    features: {image_tokens: 4, text_tokens: 2}
     scene:                 # the scene the head was trained on (models/sim-demo/scene.yaml)
       goals:
       - [0.8, -0.2, 0.6, -0.9, 0.5, 0.3]

@@ -6,9 +6,11 @@ add_library(drift_daemon
   app.cpp
   config_reload.cpp
   dds_telemetry_bridge.cpp
+  dds_vision_bridge.cpp
   log_sink.cpp
   notifier.cpp)
-target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::rt PRIVATE PkgConfig::SYSTEMD)
+target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::vision drift::rt
+                      PRIVATE PkgConfig::SYSTEMD)
 drift_target_defaults(drift_daemon)
 
 add_executable(driftd driftd_main.cpp)

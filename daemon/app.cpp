@@ -101,6 +101,23 @@ Result<void> App::configure() {
     auto w = policy::InferenceWorker::create(cfg_, *seg_);
     if (!w) return makeError(w.error());
     worker_ = std::move(w.value());
+    const policy::FeatureSourceConfig& f = worker_->config().features;
+    if (f.usesBoards()) {
+      auto v = policy::VisionPipeline::create(cfg_, f, *seg_, worker_->vlDim());
+      if (!v) return makeError(v.error());
+      vision_ = std::move(v.value());
+      worker_->attachFeatures(vision_.get());
+      if (f.kind == policy::FeatureSourceKind::kDds) {
+        auto b = DdsVisionBridge::create(f, *vision_);
+        if (!b) return makeError(b.error());
+        dds_vision_ = std::move(b.value());
+      }
+      log_.info(std::string("vision: ") + std::to_string(vision_->cameras().size()) +
+                " camera(s), features from '" + policy::toString(f.kind) + "', boards " +
+                f.observation_board + " and " + f.feature_board);
+    }
+  } else if (cfg_.cameras.present()) {
+    log_.warning("cameras: ignored: cameras feed policy.features of the builtin source");
   }
   auto bridge = DdsTelemetryBridge::create(cfg_);
   if (!bridge) return makeError(bridge.error());
@@ -139,6 +156,12 @@ Result<void> App::activate() {
   }
   if (traj_) {
     if (auto r = traj_->start(); !r) return makeError(r.error());
+  }
+  if (vision_) {
+    if (auto r = vision_->start(); !r) return makeError(r.error());
+  }
+  if (dds_vision_) {
+    if (auto r = dds_vision_->start(); !r) return makeError(r.error());
   }
   if (worker_) {
     if (auto r = worker_->start(); !r) return makeError(r.error());
@@ -285,7 +308,12 @@ void App::printStatus(double elapsed_s) {
                 static_cast<uint64_t>(static_cast<double>(dt) / cfg_.telemetry.status_period_s),
                 s.lateness.p99_us, s.lateness.max_us, s.adopted, s.underruns, s.overruns, s.faults,
                 s.fault == rt::FaultCode::kNone ? "" : rt::toString(s.fault));
-  log_.raw(buf);
+  std::string line = buf;
+  if (vision_) {
+    const std::string why = vision_->lastRefusal();
+    if (!why.empty()) line += " no request: " + why + "   ";
+  }
+  log_.raw(line);
 }
 
 int App::run() {
@@ -319,6 +347,7 @@ int App::run() {
     // relaxed: a liveness counter for observers, no ordering needed.
     seg_->header()->daemon_heartbeat.fetch_add(1, std::memory_order_relaxed);
     const int64_t now = rt::monotonicNs();
+    if (vision_) vision_->beat(now);
     const double elapsed = static_cast<double>(now - t0) / 1e9;
     if (opts_.test_hang_after_s > 0.0 && !hang_injected_ && elapsed >= opts_.test_hang_after_s) {
       hang_injected_ = true;
@@ -375,6 +404,8 @@ void App::shutdown() {
   if (loop_ && loop_->running()) notify_.stopping("stopping: decelerating to the safe state");
   if (traj_) traj_->stop();
   if (worker_) worker_->stop();
+  if (dds_vision_) dds_vision_->stop();
+  if (vision_) vision_->stop();
   if (loop_) {
     if (loop_->running()) {
       // The safe stop always runs to its end (or its bound): further SIGTERM/SIGINT are only
@@ -425,7 +456,10 @@ Result<void> App::writeReport(double elapsed_s) const {
       << ",\"watchdog_pings\":" << notify_.watchdogPings() << ",\"log_records\":" << log_.drained()
       << ",\"log_records_lost\":" << ring_.lost()
       << ",\"trajectory_chunks_published\":" << (traj_ ? traj_->published() : 0)
-      << ",\"worker\":" << (worker_ ? worker_->statsJson() : std::string("null")) << "},"
+      << ",\"worker\":" << (worker_ ? worker_->statsJson() : std::string("null"))
+      << ",\"vision\":" << (vision_ ? vision_->statsJson() : std::string("null"))
+      << ",\"dds_vision\":" << (dds_vision_ ? dds_vision_->statsJson() : std::string("null"))
+      << "},"
       << "\"rt\":{\"sched_fifo\":" << (rt_report_.fifo ? "true" : "false")
       << ",\"memory_locked\":" << (memory_locked_ ? "true" : "false")
       << ",\"preempt_rt\":" << (env_.preempt_rt ? "true" : "false")

@@ -14,6 +14,7 @@ endif()
 add_library(drift_policy
   source/trajectory_file.cpp
   source/trajectory_source.cpp
+  features/feature_config.cpp
   worker/delay_estimator.cpp
   worker/worker_config.cpp
   worker/sim_scene.cpp
@@ -23,3 +24,14 @@ add_library(drift_policy
 add_library(drift::policy ALIAS drift_policy)
 target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head)
 drift_target_defaults(drift_policy)
+
+# drift::vision — the daemon's vision side (docs/vision.md): cameras → observation board →
+# backbone (built-in encoder, external process, DDS bridge) → feature board → the worker.
+add_library(drift_vision
+  features/observation_writer.cpp
+  features/builtin_source.cpp
+  features/vision_pipeline.cpp)
+add_library(drift::vision ALIAS drift_vision)
+target_link_libraries(drift_vision PUBLIC drift::policy drift::sensors drift::boards drift::encoder
+                      drift::rt)
+drift_target_defaults(drift_vision)

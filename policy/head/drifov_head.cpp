@@ -44,6 +44,10 @@ const HeadDims& DrifOvHead::dims() const noexcept {
   return impl_->dims;
 }
 
+DrifOvHead::CacheStats DrifOvHead::cacheStats() const noexcept {
+  return {impl_->cache_hits, impl_->cache_misses};
+}
+
 void DrifOvHead::invalidateFeatureCache() noexcept {
   impl_->cache_valid = false;
 }

@@ -90,6 +90,14 @@ class DrifOvHead {
   // is left untouched. Allocation-free after load; noexcept.
   HeadStatus predict(const HeadRequest& request, std::span<float> out) noexcept;
 
+  // How often predict() reused the memory K/V (same feature_seq) or recomputed it; counted
+  // by successful predictions. Same thread as predict().
+  struct CacheStats {
+    std::uint64_t hits = 0;
+    std::uint64_t misses = 0;
+  };
+  CacheStats cacheStats() const noexcept;
+
   // Forces the next predict() to recompute the memory K/V. Allocation-free.
   void invalidateFeatureCache() noexcept;
 

@@ -236,7 +236,12 @@ void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexce
 
 void DrifOvHead::Impl::forward(const HeadRequest& r, std::span<float> out) noexcept {
   // allocation-free
-  if (!cache_valid || r.feature_seq != cache_seq) updateFeatureCache(r);
+  if (!cache_valid || r.feature_seq != cache_seq) {
+    updateFeatureCache(r);
+    ++cache_misses;
+  } else {
+    ++cache_hits;
+  }
   buildTokens(r);
   for (int b = 0; b < cfg.n_blocks; ++b)
     runBlock(b);

@@ -35,6 +35,8 @@ struct DrifOvHead::Impl {
   Eigen::Index n_txt = 0;
   bool cache_valid = false;
   std::uint64_t cache_seq = 0;
+  std::uint64_t cache_hits = 0;    // requests that reused the memory K/V
+  std::uint64_t cache_misses = 0;  // requests that recomputed it
 
   // Per-request scratch.
   Vec state_n;                    // [max_state_dim]

@@ -8,8 +8,19 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 
 namespace drift::policy {
+
+namespace {
+
+int64_t monotonicNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+}  // namespace
 
 double LatencyInjector::sampleSteps() {
   switch (l_.mode) {
@@ -31,6 +42,10 @@ Result<std::unique_ptr<InferenceWorker>> InferenceWorker::create(const config::C
                                                                  rt::ShmSegment& seg) {
   auto w = parseWorkerConfig(cfg);
   if (!w) return makeError(w.error());
+  if (w->features.usesBoards() && w->planner != "head") {
+    return makeError(cfg.file + ": policy.features.source '" + toString(w->features.kind) +
+                     "' feeds the head; planner 'scripted' ignores features (use source: sim)");
+  }
   auto planner = makePlanner(w.value(), cfg);
   if (!planner) return makeError(planner.error());
   auto writer = rt::ChunkWriter::attach(seg);
@@ -59,6 +74,10 @@ InferenceWorker::~InferenceWorker() {
 
 Result<void> InferenceWorker::start() {
   if (thread_.joinable()) return makeError("inference worker already started");
+  if (w_.features.usesBoards() && features_ == nullptr) {
+    return makeError(std::string("policy.features.source '") + toString(w_.features.kind) +
+                     "' needs the vision pipeline (cameras and feature board) of the daemon");
+  }
   stop_.store(false, std::memory_order_release);
   thread_ = std::thread([this] { run(); });
   return {};
@@ -90,7 +109,46 @@ std::string InferenceWorker::statsJson() const {
   add("last_prefix_len", s.last_prefix_len.load(r));
   add("goals_reached", goals_reached_.load(r));
   add("feature_cache_hits", cache_hits_.load(r));
+  o += ",\"features\":{\"source\":\"" + std::string(toString(w_.features.kind)) + "\"";
+  add("used", gate_.ok.load(r));
+  add("skipped_no_features", gate_.no_features.load(r));
+  add("skipped_stale_frames", gate_.stale_frames.load(r));
+  add("skipped_stale_features", gate_.stale_features.load(r));
+  add("skipped_rejected", gate_.rejected.load(r));
+  o += "}";
+  if (features_ != nullptr) {
+    o += ",\"recent_chunks\":[";
+    bool first = true;
+    for (const Provenance& p : recentChunks()) {
+      o += first ? "" : ",";
+      first = false;
+      o += "{\"chunk_seq\":" + std::to_string(p.chunk_seq) + ",\"k0\":" + std::to_string(p.k0) +
+           ",\"obs_step\":" + std::to_string(p.obs_step) +
+           ",\"feature_seq\":" + std::to_string(p.feature_seq) +
+           ",\"frame_seq0\":" + std::to_string(p.frame_seq0) +
+           ",\"obs_capture_ns\":" + std::to_string(p.obs_capture_ns) +
+           ",\"obs_state_ns\":" + std::to_string(p.obs_state_ns) +
+           ",\"request_ns\":" + std::to_string(p.request_ns) +
+           ",\"publish_ns\":" + std::to_string(p.publish_ns) + "}";
+    }
+    o += "]";
+  }
   return o + "}";
+}
+
+void InferenceWorker::noteProvenance(const Provenance& p) {
+  std::lock_guard<std::mutex> lock(prov_mu_);
+  prov_[prov_n_ % prov_.size()] = p;
+  ++prov_n_;
+}
+
+std::vector<InferenceWorker::Provenance> InferenceWorker::recentChunks() const {
+  std::lock_guard<std::mutex> lock(prov_mu_);
+  std::vector<Provenance> out;
+  const uint64_t n = std::min<uint64_t>(prov_n_, prov_.size());
+  for (uint64_t i = prov_n_ - n; i < prov_n_; ++i)
+    out.push_back(prov_[i % prov_.size()]);
+  return out;
 }
 
 void InferenceWorker::run() {
@@ -133,8 +191,24 @@ void InferenceWorker::run() {
       usleep(idle_us);
       continue;
     }
+    FeatureView view;
+    int64_t request_ns = 0;
+    if (features_ != nullptr) {
+      request_ns = monotonicNs();
+      const FeatureGate g = features_->acquire(request_ns, view);
+      gate_.count(g);
+      if (g != FeatureGate::kOk) {
+        usleep(idle_us);  // no request on stale or missing observations
+        continue;
+      }
+    }
     core_->begin(k, q, req);
-    const std::string err = planner_->plan(req.input(), scene_, req.out);
+    PlanInput in = req.input();
+    if (features_ != nullptr) {
+      req.obs_step = view.obs_step;
+      in.features = &view;
+    }
+    const std::string err = planner_->plan(in, scene_, req.out);
     cache_hits_.store(planner_->cacheHits(), std::memory_order_relaxed);
     if (!err.empty()) {
       core_->notePlanError();
@@ -145,7 +219,12 @@ void InferenceWorker::run() {
     }
     const double extra = latency_.sampleSteps();
     if (extra > 0) usleep(static_cast<useconds_t>(extra * step_s * 1e6));
-    core_->complete(req);
+    const CompleteResult cr = core_->complete(req);
+    if (features_ != nullptr && cr.published) {
+      noteProvenance({core_->lastPublishedSeq(), req.k0, view.obs_step, view.feature_seq,
+                      view.obs_frame_seq0, view.obs_capture_ns, view.obs_state_ns, request_ns,
+                      monotonicNs()});
+    }
   }
 }
 

@@ -7,11 +7,14 @@
 // Thread contract: start()/stop()/stats from the owner thread; the worker runs its own thread
 // (SCHED_OTHER, or SCHED_FIFO below the executor, pinned to policy.builtin.cpus).
 
+#include <array>
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <random>
 #include <thread>
 
+#include "policy/features/feature_provider.hpp"
 #include "policy/worker/planner.hpp"
 #include "policy/worker/sim_scene.hpp"
 #include "policy/worker/worker_core.hpp"
@@ -34,6 +37,11 @@ class InferenceWorker {
  public:
   static Result<std::unique_ptr<InferenceWorker>> create(const config::Config& cfg,
                                                          rt::ShmSegment& seg);
+  // Required before start() when policy.features is not `sim`: the worker then runs only on
+  // features the provider hands out. Owned by the caller; outlives the worker's thread.
+  void attachFeatures(FeatureProvider* features) { features_ = features; }
+  // The head's token width (what a feature board must hold); 0 for the scripted planner.
+  int vlDim() const { return planner_->vlDim(); }
   ~InferenceWorker();
   InferenceWorker(const InferenceWorker&) = delete;
   InferenceWorker& operator=(const InferenceWorker&) = delete;
@@ -44,6 +52,20 @@ class InferenceWorker {
   const WorkerConfig& config() const { return w_; }
   uint64_t goalsReached() const { return goals_reached_.load(std::memory_order_relaxed); }
   uint64_t cacheHits() const { return cache_hits_.load(std::memory_order_relaxed); }
+  const FeatureGateStats& gateStats() const { return gate_; }
+  // Provenance of a published chunk (camera features): which observation it came from.
+  struct Provenance {
+    uint64_t chunk_seq = 0;
+    int64_t k0 = 0;
+    int64_t obs_step = 0;
+    uint64_t feature_seq = 0;
+    uint64_t frame_seq0 = 0;
+    int64_t obs_capture_ns = 0;
+    int64_t obs_state_ns = 0;
+    int64_t request_ns = 0;  // when the request started (CLOCK_MONOTONIC)
+    int64_t publish_ns = 0;  // when the chunk was published
+  };
+  std::vector<Provenance> recentChunks() const;
   std::string plannerName() const { return planner_->name(); }
   // The worker's counters as a JSON object (for the daemon's report).
   std::string statsJson() const;
@@ -51,6 +73,7 @@ class InferenceWorker {
  private:
   InferenceWorker(const config::Config& cfg, rt::ShmSegment& seg, WorkerConfig w,
                   rt::ChunkWriter writer, std::unique_ptr<ChunkPlanner> planner);
+  void noteProvenance(const Provenance& p);
   void run();
 
   const config::Config& cfg_;
@@ -68,6 +91,11 @@ class InferenceWorker {
   // Relaxed counters for the report.
   std::atomic<uint64_t> goals_reached_{0};
   std::atomic<uint64_t> cache_hits_{0};
+  FeatureProvider* features_ = nullptr;
+  FeatureGateStats gate_;
+  mutable std::mutex prov_mu_;  // guards prov_ (worker thread writes, report reads)
+  std::array<Provenance, 64> prov_{};
+  uint64_t prov_n_ = 0;
 };
 
 }  // namespace drift::policy

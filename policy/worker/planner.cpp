@@ -51,7 +51,7 @@ Result<std::unique_ptr<HeadPlanner>> HeadPlanner::create(const WorkerConfig& w,
   o.embodiment_id = w.embodiment;
   o.threads = w.threads;
   o.cpus = w.head_cpus;
-  o.max_vl_tokens = w.image_tokens + w.text_tokens;
+  o.max_vl_tokens = w.maxVlTokens();
   auto head = DrifOvHead::load(o);
   if (!head) return makeError("policy.builtin.model: " + head.error());
   const HeadDims& d = head->dims();
@@ -71,29 +71,37 @@ Result<std::unique_ptr<HeadPlanner>> HeadPlanner::create(const WorkerConfig& w,
 
 HeadPlanner::HeadPlanner(DrifOvHead head, const WorkerConfig& w, uint32_t dims)
     : head_(std::move(head)),
-      image_tokens_(w.image_tokens),
-      text_tokens_(w.text_tokens),
+      image_tokens_(w.features.image_tokens),
+      text_tokens_(w.features.text_tokens),
       d_(dims),
-      tokens_(static_cast<size_t>(w.image_tokens + w.text_tokens) * head_.dims().vl_dim),
-      is_image_(static_cast<size_t>(w.image_tokens + w.text_tokens)),
-      valid_(static_cast<size_t>(w.image_tokens + w.text_tokens)),
+      tokens_(static_cast<size_t>(image_tokens_ + text_tokens_) * head_.dims().vl_dim),
+      is_image_(static_cast<size_t>(image_tokens_ + text_tokens_)),
+      valid_(static_cast<size_t>(image_tokens_ + text_tokens_)),
       state_(dims) {}
 
 std::string HeadPlanner::plan(const PlanInput& in, SimScene& scene, std::span<float> out) {
-  if (scene.featureSeq() != last_feature_seq_) {
-    encodeSimFeatures(scene.goal(), scene.taskId(), image_tokens_, text_tokens_,
-                      head_.dims().vl_dim, tokens_, is_image_, valid_);
-    last_feature_seq_ = scene.featureSeq();
+  HeadRequest r;
+  if (in.features != nullptr) {
+    const FeatureView& f = *in.features;
+    if (f.feature_seq == 0) return "features without a sequence number";
+    r.vl_tokens = f.tokens;
+    r.is_image = f.is_image;
+    r.token_valid = f.valid;
+    // Offset the key so that a board's sequence can never alias a sim scene's.
+    r.feature_seq = f.feature_seq | (uint64_t{1} << 63);
   } else {
-    ++cache_hits_;  // the head reuses its memory K/V for an unchanged feature seq
+    if (scene.featureSeq() != last_feature_seq_) {
+      encodeSimFeatures(scene.goal(), scene.taskId(), image_tokens_, text_tokens_,
+                        head_.dims().vl_dim, tokens_, is_image_, valid_);
+    }
+    r.vl_tokens = tokens_;
+    r.is_image = is_image_;
+    r.token_valid = valid_;
+    r.feature_seq = scene.featureSeq();
   }
+  last_feature_seq_ = r.feature_seq;
   for (uint32_t j = 0; j < d_; ++j)
     state_[j] = static_cast<float>(in.q[j]);
-  HeadRequest r;
-  r.vl_tokens = tokens_;
-  r.is_image = is_image_;
-  r.token_valid = valid_;
-  r.feature_seq = scene.featureSeq();
   r.state = state_;
   r.prefix = in.prefix.first(static_cast<size_t>(in.prefix_len) * d_);
   r.prefix_mask = in.prefix_mask.first(static_cast<size_t>(in.prefix_len) * d_);

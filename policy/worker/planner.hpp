@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "config/config.hpp"
+#include "policy/features/feature_view.hpp"
 #include "policy/head/drifov_head.hpp"
 #include "policy/worker/sim_scene.hpp"
 #include "policy/worker/worker_config.hpp"
@@ -25,6 +26,9 @@ struct PlanInput {
   std::span<const uint8_t> prefix_mask;  // [L, D]
   uint32_t prefix_len = 0;               // L
   uint32_t offset = 0;                   // d_est
+  // Features from cameras/backbone (policy.features other than sim); null = the planner
+  // encodes the simulated scene itself (docs/sim_features.md).
+  const FeatureView* features = nullptr;
 };
 
 class ChunkPlanner {
@@ -36,6 +40,7 @@ class ChunkPlanner {
   // Whether the planner conditions on the prefix (DrifOv) or ignores it.
   virtual bool conditioned() const = 0;
   virtual uint64_t cacheHits() const { return 0; }
+  virtual int vlDim() const { return 0; }
 };
 
 Result<std::unique_ptr<ChunkPlanner>> makePlanner(const WorkerConfig& w, const config::Config& cfg);
@@ -63,7 +68,10 @@ class HeadPlanner final : public ChunkPlanner {
   std::string name() const override { return "drifov-head"; }
   std::string plan(const PlanInput& in, SimScene& scene, std::span<float> out) override;
   bool conditioned() const override { return head_.dims().prefix_conditioning; }
-  uint64_t cacheHits() const override { return cache_hits_; }
+  // The head's own count of requests that reused its memory K/V (same feature_seq).
+  uint64_t cacheHits() const override { return head_.cacheStats().hits; }
+  const HeadDims& dims() const { return head_.dims(); }
+  int vlDim() const override { return head_.dims().vl_dim; }
 
  private:
   HeadPlanner(DrifOvHead head, const WorkerConfig& w, uint32_t dims);
@@ -76,7 +84,6 @@ class HeadPlanner final : public ChunkPlanner {
   std::vector<uint8_t> valid_;
   std::vector<float> state_;
   uint64_t last_feature_seq_ = 0;
-  uint64_t cache_hits_ = 0;
 };
 
 }  // namespace drift::policy

@@ -8,6 +8,7 @@ SimScene::SimScene(SceneConfig cfg, double action_hz)
     : cfg_(std::move(cfg)), action_hz_(action_hz) {}
 
 bool SimScene::update(std::span<const double> q, int64_t step) {
+  if (cfg_.goals.empty()) return false;  // camera features without a scored scene
   const auto& g = goal();
   double err = 0.0;
   for (size_t j = 0; j < g.size() && j < q.size(); ++j)

@@ -108,12 +108,9 @@ Result<WorkerConfig> parseWorkerConfig(const config::Config& cfg) {
     }
     YamlNode feat = n.childOr("features");
     if (!feat.isNull()) {
-      w.image_tokens = feat.getOr<int>("image_tokens", w.image_tokens);
-      w.text_tokens = feat.getOr<int>("text_tokens", w.text_tokens);
-      config::require(
-          w.image_tokens >= 1 && w.text_tokens >= 0 && w.image_tokens + w.text_tokens <= 512, feat,
-          "image_tokens >= 1, text_tokens >= 0, at most 512 in all");
-      feat.finish();
+      feat.fail(
+          "moved to policy.features (source: sim, image_tokens, text_tokens); see "
+          "docs/vision.md");
     }
     YamlNode scripted = n.childOr("scripted");
     if (!scripted.isNull()) {
@@ -125,7 +122,16 @@ Result<WorkerConfig> parseWorkerConfig(const config::Config& cfg) {
                       scripted, "gain in (0, 1), damping in [0, 1), observation_noise >= 0");
       scripted.finish();
     }
-    parseScene(n.childOr("scene"), cfg, w.scene);
+    auto fc = parseFeatureConfig(cfg);
+    if (!fc) return makeError(fc.error());
+    w.features = fc.value();
+    // The scene is the simulated task: the sim features encode its goal and the scripted
+    // planner drives toward it. With camera features it is optional (goals are then only
+    // scored, not seen by the head).
+    if (w.features.kind == FeatureSourceKind::kSim || w.planner == "scripted" ||
+        !n.childOr("scene").isNull()) {
+      parseScene(n.childOr("scene"), cfg, w.scene);
+    }
     const auto st = n.getEnumOr(
         "strategy", {"prefix_copy", "replace", "blend", "ensemble", "drop_delay"}, "prefix_copy");
     w.strategy = st == "prefix_copy" ? HandoffStrategy::kPrefixCopy

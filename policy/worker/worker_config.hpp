@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "config/config.hpp"
+#include "policy/features/feature_config.hpp"
 #include "policy/worker/delay_estimator.hpp"
 
 namespace drift::policy {
@@ -28,6 +29,7 @@ struct LatencyInjection {
 };
 
 struct SceneConfig {
+  // Empty with camera features and the head planner: there is no simulated task to score.
   std::vector<std::vector<double>> goals;
   double goal_tolerance = 0.05;
   double goal_hold_s = 0.3;
@@ -42,8 +44,11 @@ struct WorkerConfig {
   int embodiment = 0;
   int threads = 1;
   std::vector<int> head_cpus;
-  int image_tokens = 4;
-  int text_tokens = 2;
+  FeatureSourceConfig features;  // policy.features
+  int maxVlTokens() const {
+    return features.kind == FeatureSourceKind::kSim ? features.image_tokens + features.text_tokens
+                                                    : static_cast<int>(features.max_tokens);
+  }
   // scripted reference policy (evaluation): PD-like approach to the goal, in steps
   double scripted_gain = 0.08;
   double scripted_damping = 0.5;

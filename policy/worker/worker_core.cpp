@@ -39,7 +39,8 @@ void WorkerCore::noteAdoption(int64_t delay_steps) {
 void WorkerCore::ingestAdoptions(const rt::TelemetryBlock& t) {
   for (const rt::AdoptionEvent& e : rt::readAdoptions(t, adoption_index_)) {
     adoption_index_ = e.index;
-    noteAdoption(e.delay);
+    const ObsLag& l = obs_lag_[e.seq % obs_lag_.size()];
+    noteAdoption(l.seq == e.seq ? e.delay - l.lag : e.delay);
   }
 }
 
@@ -73,6 +74,7 @@ void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req)
   stats_.requests.fetch_add(1, std::memory_order_relaxed);
   last_request_k_ = k;
   req.k0 = k;
+  req.obs_step = -1;
   req.epoch = epoch_;
   req.d_est = est_.estimate();
   req.q.assign(q.begin(), q.end());
@@ -114,7 +116,7 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
   }
   rt::ChunkMeta m;
   m.start_step = req.k0;
-  m.obs_step = req.k0;
+  m.obs_step = req.obs_step >= 0 ? std::min(req.obs_step, req.k0) : req.k0;
   m.epoch = req.epoch;
   m.source = static_cast<uint32_t>(w_.strategy) + 1;
   std::copy(req.out.begin(), req.out.end(), stitched_.begin());
@@ -192,6 +194,8 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
     stats_.publish_rejected.fetch_add(1, std::memory_order_relaxed);
     return res;
   }
+  obs_lag_[pr.seq % obs_lag_.size()] = {pr.seq, req.k0 - m.obs_step};
+  last_seq_ = pr.seq;
   last_.valid = true;
   last_.start = m.start_step;
   last_.rows = n_rows;

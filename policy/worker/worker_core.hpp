@@ -11,6 +11,7 @@
 //
 // Thread contract: one thread.
 
+#include <array>
 #include <atomic>
 #include <deque>
 #include <span>
@@ -42,6 +43,9 @@ struct WorkerStats {
 
 struct WorkerRequest {
   int64_t k0 = 0;
+  // Step of the observation the chunk is computed from (the camera frame's step when features
+  // come from cameras); -1 = k0 (simulated features, taken at the request).
+  int64_t obs_step = -1;
   uint64_t epoch = 0;
   uint32_t prefix_len = 0;
   uint32_t offset = 0;
@@ -74,6 +78,7 @@ class WorkerCore {
   void notePlanError() { stats_.plan_errors.fetch_add(1, std::memory_order_relaxed); }
   const WorkerStats& stats() const { return stats_; }
   const DelayEstimator& estimator() const { return est_; }
+  uint64_t lastPublishedSeq() const { return last_seq_; }
 
  private:
   struct Published {
@@ -97,6 +102,14 @@ class WorkerCore {
   DelayEstimator est_;
   Published last_;
   std::deque<Prediction> history_;  // ensemble strategy
+  // k0 - obs_step of recently published chunks by seq: an adoption's measured delay minus
+  // this is the execution offset (what d_est estimates), the observation's age excluded.
+  struct ObsLag {
+    uint64_t seq = 0;
+    int64_t lag = 0;
+  };
+  std::array<ObsLag, 32> obs_lag_{};
+  uint64_t last_seq_ = 0;
   uint64_t epoch_ = 0;
   int64_t last_request_k_ = -1;
   uint64_t adoption_index_ = 0;

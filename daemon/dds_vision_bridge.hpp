@@ -1,0 +1,59 @@
+#pragma once
+// DdsVisionBridge (`policy.features.source: dds`): the robot PC's side of a backbone on another
+// host. One non-RT thread publishes every new camera frame of the observation board as an
+// ObservationFrame (with its paired state and step, robot clock); the feature subscriber's
+// thread validates each FeatureFrame the backbone sends back (comms/dds/vision_topics) and
+// writes it to the feature board, where the inference worker takes it like any other source
+// (its freshness is judged there, against this host's clock: the features echo the
+// observation's robot-clock stamps). docs/dds.md "Features over DDS", docs/vision.md.
+//
+// Thread contract: create/start/stop/statsJson from the daemon's main thread.
+
+#include <atomic>
+#include <condition_variable>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "comms/dds/participant.hpp"
+#include "comms/dds/vision_topics.hpp"
+#include "policy/features/vision_pipeline.hpp"
+
+namespace drift::daemon {
+
+class DdsVisionBridge {
+ public:
+  static Result<std::unique_ptr<DdsVisionBridge>> create(const policy::FeatureSourceConfig& f,
+                                                         policy::VisionPipeline& vision);
+  ~DdsVisionBridge();
+  DdsVisionBridge(const DdsVisionBridge&) = delete;
+  DdsVisionBridge& operator=(const DdsVisionBridge&) = delete;
+
+  Result<void> start();
+  void stop();
+  std::string statsJson() const;
+
+ private:
+  DdsVisionBridge(const policy::FeatureSourceConfig& f, policy::VisionPipeline& vision)
+      : f_(f), vision_(vision) {}
+  void publishLoop();
+  void onFeatures(const comms::dds::FeatureIn& in);
+
+  policy::FeatureSourceConfig f_;
+  policy::VisionPipeline& vision_;
+  std::unique_ptr<comms::dds::Participant> participant_;
+  std::unique_ptr<comms::dds::VisionObservationPublisher> pub_;
+  std::unique_ptr<comms::dds::VisionFeatureSubscriber> sub_;
+  std::thread thread_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stop_ = false;  // guarded by mu_
+  std::vector<uint8_t> px_;
+  // Relaxed counters for the report.
+  std::atomic<uint64_t> frames_published_{0}, publish_errors_{0}, features_written_{0},
+      board_refused_{0};
+};
+
+}  // namespace drift::daemon

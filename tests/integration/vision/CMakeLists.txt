@@ -1,0 +1,13 @@
+# driftd with cameras (issue 8): a real encoded video through the built-in encoder and the
+# trained head; camera faults; another process as the backbone (C++ and Python clients).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
+drift_add_gtest(driftd_vision_test SOURCES driftd_vision_test.cpp
+                LIBS drift::boards drift::policy_head opencv_core opencv_imgproc opencv_videoio
+                LABELS integration)
+target_include_directories(driftd_vision_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+add_dependencies(driftd_vision_test driftd)
+
+add_test(NAME python_backbone
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_python_backbone.py
+                 $<TARGET_FILE:driftd> ${PROJECT_SOURCE_DIR})
+set_tests_properties(python_backbone PROPERTIES LABELS integration TIMEOUT 180)
