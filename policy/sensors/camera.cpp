@@ -125,7 +125,7 @@ void CameraCapture::run() {
   bool is_open = false;
   uint64_t frames_since_open = 0;
   int64_t period_ns = 0;
-  int64_t next_ns = 0;
+  int64_t next_ns = monotonicNs();
   std::string desc;
   for (;;) {
     {
@@ -156,7 +156,9 @@ void CameraCapture::run() {
       state_.store(CaptureState::kRunning, kRelaxed);
       const double fps = source_->paceFps();
       period_ns = fps > 0 ? static_cast<int64_t>(1e9 / fps) : 0;
-      next_ns = monotonicNs();
+      // next_ns is kept: a loop restart stays on the schedule (the first frame of the new
+      // pass comes one period after the last one); after a backoff it is in the past and
+      // the first frame comes at once.
     }
     if (period_ns > 0) {
       // Absolute deadlines: the rate does not drift with decode time. Woken more than a

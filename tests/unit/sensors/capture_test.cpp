@@ -92,6 +92,13 @@ TEST(Capture, LoopRestartsAtTheEnd) {
     ASSERT_EQ(recs[i].index, static_cast<int64_t>(i % 10)) << "frame " << i;
     ASSERT_EQ(recs[i].seq, i + 1);  // frame_seq keeps counting across loops
   }
+  // The restarts stay on the 50 fps schedule (no early frame at the start of a pass).
+  const double span_s = static_cast<double>(recs[34].capture_ns - recs[0].capture_ns) * 1e-9;
+  EXPECT_GE(span_s, 34 * 0.020 * 0.9);
+  for (size_t i = 10; i < 35; i += 10) {
+    EXPECT_GE(static_cast<double>(recs[i].capture_ns - recs[i - 1].capture_ns) * 1e-9, 0.020 * 0.5)
+        << "first frame of pass " << i / 10;
+  }
   const auto s = cam.stats();
   EXPECT_GE(s.file_ends, 3U);
   EXPECT_EQ(s.reopens, 0U);  // a loop restart is not a fault
