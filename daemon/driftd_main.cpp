@@ -8,6 +8,8 @@
 #include <string>
 
 #include "daemon/app.hpp"
+#include "policy/sensors/camera_config.hpp"
+#include "policy/worker/worker_config.hpp"
 
 namespace {
 
@@ -88,6 +90,21 @@ int main(int argc, char** argv) {
     if (!cfg) {
       std::fprintf(stderr, "driftd: %s\n", cfg.error().c_str());
       return 1;
+    }
+    // The sections parsed by their owners: the worker (with policy.features) and the cameras.
+    if (cfg->policy.source == "builtin") {
+      auto w = drift::policy::parseWorkerConfig(cfg.value());
+      if (!w) {
+        std::fprintf(stderr, "driftd: %s\n", w.error().c_str());
+        return 1;
+      }
+    }
+    if (cfg->cameras.present()) {
+      auto c = drift::sensors::parseCameras(cfg.value());
+      if (!c) {
+        std::fprintf(stderr, "driftd: %s\n", c.error().c_str());
+        return 1;
+      }
     }
     std::printf("driftd: %s is valid\n", cfg->file.c_str());
     return 0;

@@ -8,7 +8,7 @@ pkgs=(
   clang clang-format clang-tidy libclang-rt-14-dev
   libeigen3-dev libyaml-cpp-dev
   cyclonedds-dev cyclonedds-tools
-  libopencv-dev
+  libopencv-dev gstreamer1.0-plugins-base
   libsystemd-dev systemd
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   rt-tests iproute2 can-utils

@@ -6,14 +6,16 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
 
-echo "== ThreadSanitizer: queue, state board, executor =="
+echo "== ThreadSanitizer: queue, state board, executor, vision boards, vision pipeline =="
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDRIFT_SANITIZE=thread \
   -DDRIFT_BUILD_BENCH=OFF >/dev/null
-tsan_tests=(chunk_queue_test queue_stress_test executor_test rt_pieces_test)
-cmake --build build-tsan -j"$(nproc)" --target "${tsan_tests[@]}"
+tsan_tests=(rt/chunk_queue_test rt/queue_stress_test rt/executor_test rt/rt_pieces_test
+  boards/observation_board_test boards/feature_board_test boards/boards_stress_test
+  features/features_pipeline_test)
+cmake --build build-tsan -j"$(nproc)" --target "${tsan_tests[@]#*/}"
 for t in "${tsan_tests[@]}"; do
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
-    DRIFT_SOURCE_DIR="$PWD" "build-tsan/tests/unit/rt/$t" --gtest_brief=1
+    DRIFT_SOURCE_DIR="$PWD" "build-tsan/tests/unit/$t" --gtest_brief=1
 done
 
 echo "== CTest: all tests =="

@@ -5,9 +5,21 @@
 
 namespace drift::policy {
 
+void ObservationWriter::onGrabbed(uint32_t camera, int64_t /*capture_ns*/) {
+  if (camera >= at_grab_.size()) return;
+  Sample& s = at_grab_[camera];
+  s.ok = state_.read(s.snap);
+}
+
 void ObservationWriter::onFrame(const sensors::CapturedFrame& frame) {
-  rt::StateSnapshot snap;
-  if (!state_.read(snap)) {
+  if (frame.camera >= at_grab_.size()) return;
+  Sample& sample = at_grab_[frame.camera];
+  // The state of the capture instant (onGrabbed); a sink used without it reads it now.
+  if (!sample.ok) sample.ok = state_.read(sample.snap);
+  const rt::StateSnapshot& snap = sample.snap;
+  const bool have_state = sample.ok;
+  sample.ok = false;
+  if (!have_state) {
     // No state yet (the executor has not ticked): a frame without a state it belongs to is
     // never shown to a backbone.
     no_state_.fetch_add(1, std::memory_order_relaxed);

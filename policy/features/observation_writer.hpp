@@ -19,6 +19,8 @@ class ObservationWriter final : public sensors::FrameSink {
  public:
   ObservationWriter(ObservationBoard& board, rt::StateBlock* state, uint32_t joints)
       : board_(board), state_(state), joints_(joints) {}
+  // Samples the robot state at the capture instant (before preprocessing).
+  void onGrabbed(uint32_t camera, int64_t capture_ns) override;
   void onFrame(const sensors::CapturedFrame& frame) override;
 
   // Frames dropped because the executor had not published a state yet (relaxed counters).
@@ -36,6 +38,12 @@ class ObservationWriter final : public sensors::FrameSink {
   std::atomic<uint64_t> no_state_{0};
   std::atomic<uint64_t> rejected_{0};
   std::array<std::atomic<int64_t>, kMaxCameras> pair_err_{};
+  // The state sampled by onGrabbed, per camera (each touched only by its capture thread).
+  struct Sample {
+    bool ok = false;
+    rt::StateSnapshot snap;
+  };
+  std::array<Sample, kMaxCameras> at_grab_{};
 };
 
 }  // namespace drift::policy

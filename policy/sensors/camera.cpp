@@ -178,6 +178,7 @@ void CameraCapture::run() {
     }
     const int64_t t = monotonicNs();
     if (st == GrabStatus::kOk) {
+      sink_.onGrabbed(camera_, t);
       try {
         pre_.toRgb(bgr_, rgb_);
       } catch (const std::exception& e) {

@@ -36,6 +36,12 @@ struct CapturedFrame {
 class FrameSink {
  public:
   virtual ~FrameSink() = default;
+  // Right after a grab returned and was stamped (before preprocessing): a sink that pairs
+  // frames with other state samples it here, at the capture instant. Must not throw.
+  virtual void onGrabbed(uint32_t camera, int64_t capture_ns) {
+    (void)camera;
+    (void)capture_ns;
+  }
   virtual void onFrame(const CapturedFrame& frame) = 0;
 };
 

@@ -5,9 +5,9 @@
 //                     [--tokens T] [--cameras C] [--count N] [--delay-ms MS] [--duration S]
 //
 // Serve mode (default): subscribes <prefix>/observation, and whenever it holds a new frame of
-// each of the C lowest camera ids, all paired with the same step, computes the features of
-// backbone_features.hpp and publishes them on <prefix>/features, echoing the observation's
-// frame_seq (camera order), oldest capture_ns, step and state_ns exactly as received. Stops
+// each of the C lowest camera ids, computes the features of backbone_features.hpp and
+// publishes them on <prefix>/features, echoing the frames' frame_seq (camera order) and the
+// capture_ns, step and state_ns of the oldest of them exactly as received. Stops
 // after N feature frames (--count), S seconds (--duration) or SIGINT/SIGTERM.
 //
 //   drift-ddsbackbone --bench N [--width W] [--height H] [--bench-json FILE] ...
@@ -153,7 +153,9 @@ int serve(const Options& o, dds::Participant& part) {
     if (n > 0) dds_return_loan(reader->get(), buf, n);
     if (newest.size() < o.cameras) continue;
 
-    // The C lowest cameras, all paired with one step, and not the set used last time.
+    // The newest frame of each of the C lowest cameras, unless that set was used last time.
+    // Cameras capture independently (each frame is paired with the state of its own
+    // instant), so the stamps of the set are those of its oldest frame, as on the shm board.
     std::vector<const Frame*> used;
     std::vector<uint64_t> seqs;
     for (const auto& [cam, f] : newest) {
@@ -161,16 +163,15 @@ int serve(const Options& o, dds::Participant& part) {
       used.push_back(&f);
       seqs.push_back(f.frame_seq);
     }
-    const bool same_step = std::all_of(used.begin(), used.end(),
-                                       [&](const Frame* f) { return f->step == used[0]->step; });
-    if (!same_step || seqs == last_used) continue;
+    if (seqs == last_used) continue;
 
     std::vector<drift::tools::FrameView> views;
-    int64_t oldest = used[0]->capture_ns;
+    const Frame* oldest_frame = used[0];
     for (const Frame* f : used) {
       views.push_back({f->width, f->height, f->rgb.data()});
-      oldest = std::min(oldest, f->capture_ns);
+      if (f->capture_ns < oldest_frame->capture_ns) oldest_frame = f;
     }
+    const int64_t oldest = oldest_frame->capture_ns;
     const int64_t c0 = monotonicNs();
     if (!drift::tools::computeFeatures(views, used[0]->instruction, o.tokens, o.dim, data.data(),
                                        is_image.data(), valid.data())) {
@@ -186,8 +187,8 @@ int serve(const Options& o, dds::Participant& part) {
     ff.obs_frame_seq._buffer = seqs.data();
     ff.obs_frame_seq._length = ff.obs_frame_seq._maximum = static_cast<uint32_t>(seqs.size());
     ff.obs_capture_ns = oldest;
-    ff.obs_step = used[0]->step;
-    ff.obs_state_ns = used[0]->state_ns;
+    ff.obs_step = oldest_frame->step;
+    ff.obs_state_ns = oldest_frame->state_ns;
     ff.tokens = o.tokens;
     ff.dim = o.dim;
     ff.data._buffer = data.data();

@@ -5,7 +5,11 @@ drift_add_gtest(driftd_vision_test SOURCES driftd_vision_test.cpp
                 LIBS drift::boards drift::policy_head opencv_core opencv_imgproc opencv_videoio
                 LABELS integration)
 target_include_directories(driftd_vision_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-add_dependencies(driftd_vision_test driftd)
+add_dependencies(driftd_vision_test driftd drift-ddsbackbone)
+target_compile_definitions(
+  driftd_vision_test PRIVATE
+  DRIFT_DDS_BACKBONE="$<TARGET_FILE:drift-ddsbackbone>"
+  DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
 
 add_test(NAME python_backbone
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_python_backbone.py

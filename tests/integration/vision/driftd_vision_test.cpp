@@ -317,5 +317,51 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
 }
 
+// A backbone on "another host": drift-ddsbackbone as its own process over Cyclone DDS on
+// loopback. driftd publishes the camera's frames with their paired state; the features that
+// come back echo the observation's identity and robot-clock stamps and drive the head.
+TEST(DriftdVision, RemoteBackboneOverDds) {
+  const std::string shm = test::uniqueShmName("dds");
+  const std::string prefix = "rt/drift/test" + std::to_string(getpid());
+  const std::string cfg = tmp("dds.yaml");
+  writeFile(cfg,
+            simWith("cameras:\n  - {name: front, source: {type: pattern}, width: 160, height: "
+                    "120, fps: 30, preprocess: {width: 32, height: 32}, max_staleness_s: 1.0}\n" +
+                    headPolicy("    source: dds\n    max_tokens: 16\n"
+                               "    max_observation_age_s: 1.0\n"
+                               "    dds: {domain: 207, topic_prefix: " +
+                               prefix + ", cyclonedds_config: " + DRIFT_DDS_LOOPBACK_XML + "}\n")));
+  const std::string rep = tmp("dds.json");
+  test::Child d({driftd(), "--config", cfg, "--duration", "6", "--report-json", rep, "--shm-name",
+                 shm, "--no-status"},
+                tmp("dds.log"));
+  ASSERT_GT(d.pid(), 0);
+  test::Child bb(
+      {DRIFT_DDS_BACKBONE, "--domain", "207", "--cyclonedds-config", DRIFT_DDS_LOOPBACK_XML,
+       "--prefix", prefix, "--dim", "64", "--tokens", "10", "--cameras", "1", "--duration", "8"},
+      tmp("dds-backbone.log"));
+  ASSERT_GT(bb.pid(), 0);
+  ASSERT_EQ(d.wait(90), 0) << d.output();
+  bb.signal(SIGTERM);
+  bb.wait(20);
+
+  const JsonValue r = report(rep);
+  const JsonValue& b = at(r, {"driftd", "dds_vision"});
+  EXPECT_GE(num(b, {"frames_published"}), 30) << bb.output();
+  EXPECT_GE(num(b, {"features_written"}), 10) << bb.output();
+  EXPECT_EQ(num(b, {"board_refused"}), 0);
+  const JsonValue& w = at(r, {"driftd", "worker"});
+  EXPECT_GE(num(w, {"features", "used"}), 5);
+  EXPECT_GE(num(w, {"published"}), 5);
+  EXPECT_EQ(num(w, {"plan_errors"}), 0);
+  for (const JsonValue& c : at(w, {"recent_chunks"}).array()) {
+    EXPECT_GE(num(c, {"frame_seq0"}), 1);
+    EXPECT_LT(std::abs(num(c, {"obs_capture_ns"}) - num(c, {"obs_state_ns"})), 250e6);
+    EXPECT_LE(num(c, {"request_ns"}) - num(c, {"obs_capture_ns"}), 1.0e9);
+    EXPECT_LE(num(c, {"obs_step"}), num(c, {"k0"}));
+  }
+  EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
+}
+
 }  // namespace
 }  // namespace drift
