@@ -7,17 +7,9 @@
 #include <cstdio>
 #include <ctime>
 
+#include "rt/rt_loop.hpp"
+
 namespace drift::policy {
-
-namespace {
-
-int64_t monoNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-}  // namespace
 
 Result<std::unique_ptr<BuiltinFeatureSource>> BuiltinFeatureSource::create(
     const FeatureSourceConfig& f, const ObservationBoard& obs, FeatureBoard& feat,
@@ -123,9 +115,9 @@ bool BuiltinFeatureSource::step(int64_t now_ns) {
       return false;
     }
   }
-  const int64_t t0 = monoNs();
+  const int64_t t0 = rt::monotonicNs();
   const EncoderStatus es = enc_.encode(views_, text_ids_, tokens_, is_image_, valid_);
-  const int64_t dt = monoNs() - t0;
+  const int64_t dt = rt::monotonicNs() - t0;
   if (es != EncoderStatus::kOk) {
     errors_.fetch_add(1, std::memory_order_relaxed);
     std::fprintf(stderr, "driftd: builtin encoder: %s\n", encoderStatusMessage(es));
@@ -150,16 +142,16 @@ bool BuiltinFeatureSource::step(int64_t now_ns) {
 
 void BuiltinFeatureSource::run() {
   pthread_setname_np(pthread_self(), "drift-encoder");
-  int64_t next = monoNs();
+  int64_t next = rt::monotonicNs();
   std::unique_lock<std::mutex> l(mu_);
   while (!stop_) {
     l.unlock();
-    const int64_t now = monoNs();
+    const int64_t now = rt::monotonicNs();
     const bool wrote = step(now);
     l.lock();
     // After an encoding wait a full period; otherwise poll for the next frame at 2 ms.
     next = wrote ? std::max(next + period_ns_, now) : now + 2'000'000;
-    cv_.wait_for(l, std::chrono::nanoseconds(next - monoNs()), [this] { return stop_; });
+    cv_.wait_for(l, std::chrono::nanoseconds(next - rt::monotonicNs()), [this] { return stop_; });
   }
 }
 

@@ -10,17 +10,11 @@
 #include <cstring>
 #include <ctime>
 
+#include "rt/rt_loop.hpp"
+
 namespace drift::policy {
 
-namespace {
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-}  // namespace
+using rt::monotonicNs;
 
 double LatencyInjector::sampleSteps() {
   switch (l_.mode) {

@@ -19,7 +19,7 @@ drift_add_gtest(encoder_input_test
   LIBS ${_enc_test_libs}
   LABELS unit)
 drift_add_gtest(encoder_alloc_test
-  SOURCES encoder_alloc_test.cpp encoder_test_util.cpp
+  SOURCES encoder_alloc_test.cpp encoder_test_util.cpp ${PROJECT_SOURCE_DIR}/tests/support/any_thread_alloc.cpp
   LIBS ${_enc_test_libs}
   LABELS unit)
 drift_add_gtest(encoder_head_test

@@ -41,7 +41,7 @@ drift_add_gtest(policy_head_parity_test
   LIBS drift::policy_head
   LABELS unit)
 drift_add_gtest(policy_head_alloc_test
-  SOURCES head_alloc_test.cpp golden_case.cpp
+  SOURCES head_alloc_test.cpp golden_case.cpp ${PROJECT_SOURCE_DIR}/tests/support/any_thread_alloc.cpp
   LIBS drift::policy_head
   LABELS unit)
 foreach(t policy_head_parity_test policy_head_alloc_test)
