@@ -67,8 +67,12 @@ class DemoDataset:
 
 def build(spec, params, cfg_data, horizon, seed):
     """Generates the training and validation episodes (disjoint seeds)."""
+    # data.plan_stop_filter: false records with the safety-filter port as it was before
+    # rt/safety_filter.cpp planned the stop (fa817e4); the committed heads were recorded so
+    # (for the smooth expert the two differ by < 2e-4 rad in the recorded states).
+    ps = bool(cfg_data.get("plan_stop_filter", True))
     train = generate_episodes(spec, params, cfg_data["episodes"], cfg_data["steps"], horizon,
-                              seed)
+                              seed, ps)
     val = generate_episodes(spec, params, cfg_data["val_episodes"], cfg_data["steps"],
-                            horizon, seed + 1_000_003)
+                            horizon, seed + 1_000_003, ps)
     return train, val

@@ -24,9 +24,14 @@ scene:                      # also written to <out>/scene.yaml for policy.builti
 features: {image_tokens: 4, text_tokens: 2}
 
 data:
-  episodes: 32
+  episodes: 64
   steps: 800                # 16 s per episode at 50 Hz
   val_episodes: 4
+  goal_hold_s: 0.8          # hold time of the scene that records the demonstrations (the
+                            # deployed scene keeps 0.3 s): more samples at rest on the goal
+  plan_stop_filter: false   # recorded with the simulator's safety-filter port before it
+                            # planned the stop like rt/ since fa817e4 (states differ < 2e-4
+                            # rad); the evaluation uses the current filter
 
 model:
   n_blocks: 4
@@ -44,13 +49,16 @@ model:
 
 train:
   objective: idp            # idp | mse
-  steps: 600
+  steps: 4000
   batch: 32
   lr: 1.5e-3
-  warmup_steps: 30
+  warmup_steps: 100
+  lr_min_frac: 0.02         # cosine decay to 2 % of the peak
+  ema: 0.999                # EMA of the weights: validated and exported
   weight_decay: 0.0
   grad_clip: 1.0
-  log_every: 25
+  log_every: 50
+  checkpoint_every: 1000    # intermediate export into --out (overwritten at the end)
   t_star: 0.9
   lambda_prox: 81.0
   geometry:

@@ -146,7 +146,8 @@ def initial_poses(spec: SceneSpec, params, batch, rng):
     return np.clip(q0, params.pmin, params.pmax)
 
 
-def generate_episodes(spec: SceneSpec, params, n_episodes, steps, horizon, seed):
+def generate_episodes(spec: SceneSpec, params, n_episodes, steps, horizon, seed,
+                      plan_stop=True):
     """Runs the expert on `n_episodes` simulated arms for `steps` action steps.
 
     Returns a dict of arrays (episode-major, [E, steps, ...]):
@@ -157,7 +158,8 @@ def generate_episodes(spec: SceneSpec, params, n_episodes, steps, horizon, seed)
     """
     rng = np.random.default_rng(seed)
     q0 = initial_poses(spec, params, n_episodes, rng)
-    arm = SimArm(params, n_episodes, seed=int(rng.integers(1 << 31)), q0=q0)
+    arm = SimArm(params, n_episodes, seed=int(rng.integers(1 << 31)), q0=q0,
+                 plan_stop=plan_stop)
     scene = SceneTracker(spec, n_episodes, params.action_hz)
     expert = Expert(spec, params, n_episodes, rng)
     expert.start_segments(np.ones(n_episodes, bool), arm.read(), scene.goal(), 0)

@@ -13,8 +13,9 @@ once with numpy. The equations and parameters are those of the C++ code:
   the command is the linear interpolation of rows k and k+1 with velocity feed-forward
   (p1 - p0) * action_hz (the last row of a chunk is held with zero velocity).
 - rt/safety_filter.cpp: position clamp, then the commanded position moves at most vmax*dt
-  per tick and its rate changes at most amax*dt per tick; the feed-forward velocity is
-  clamped to +-vmax.
+  per tick, approaches the target no faster than the target's velocity + sqrt(2 amax |e|)
+  (the stop is planned under the acceleration limit, since commit fa817e4) and its rate
+  changes at most amax*dt per tick; the feed-forward velocity is clamped to +-vmax.
 """
 from dataclasses import dataclass
 
@@ -98,8 +99,11 @@ def step_joint(p: RobotParams, q, qd, tau, h):
 class SimArm:
     """B simulated arms driven by position-target rows through the executor's tick path."""
 
-    def __init__(self, params: RobotParams, batch, seed, q0=None):
+    def __init__(self, params: RobotParams, batch, seed, q0=None, plan_stop=True):
+        """plan_stop=False: the safety filter as before commit fa817e4 (acceleration cap
+        only), kept to reproduce the data of heads recorded with it."""
         self.p = params
+        self.plan_stop = plan_stop
         self.B = batch
         self.rng = np.random.default_rng(seed)
         J = params.joints
@@ -128,7 +132,17 @@ class SimArm:
         pos = np.clip(pos, p.pmin, p.pmax)
         v = np.clip((pos - self.f_pos) / dt, -p.vmax, p.vmax)
         lim = p.amax > 0.0
-        v = np.where(lim, np.clip(v, self.f_vel - p.amax * dt, self.f_vel + p.amax * dt), v)
+        # Plan the stop (rt/safety_filter.cpp since fa817e4): relative to the target's own
+        # velocity, approach no faster than the speed from which amax can still brake within
+        # the remaining distance, then cap the acceleration.
+        e = pos - self.f_pos
+        v_ref = np.clip(np.where(np.isfinite(vel), vel, 0.0), -p.vmax, p.vmax)
+        v_stop = np.sqrt(2.0 * p.amax * np.abs(e))
+        v_plan = np.where(e > 0.0, np.minimum(v, v_ref + v_stop),
+                          np.where(e < 0.0, np.maximum(v, v_ref - v_stop), v))
+        if not self.plan_stop:
+            v_plan = v
+        v = np.where(lim, np.clip(v_plan, self.f_vel - p.amax * dt, self.f_vel + p.amax * dt), v)
         pos = np.clip(self.f_pos + v * dt, p.pmin, p.pmax)
         self.f_pos, self.f_vel = pos, v
         return pos, np.clip(vel, -p.vmax, p.vmax)

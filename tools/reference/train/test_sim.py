@@ -65,6 +65,19 @@ class DynamicsTest(unittest.TestCase):
         self.assertLess(err, 0.01)  # PD with velocity feed-forward tracks the rows closely
         self.assertLess(np.max(np.abs(arm.q - 0.1)), 1e-3)
 
+    def test_filter_plans_the_stop(self):
+        # rt/safety_filter.cpp (fa817e4): filter at 0 moving at 0.1 rad/s, target 2e-4 ahead
+        # with zero velocity, dt = 1 ms, amax = 20 (joint 0): rate 0.2 -> v_stop =
+        # sqrt(2 * 20 * 2e-4) = 0.08944; acceleration cap [0.08, 0.12] -> v = 0.08944.
+        # The earlier port (acceleration cap only) gives 0.12.
+        for plan_stop, want in ((True, math.sqrt(2 * 20 * 2e-4)), (False, 0.12)):
+            arm = SimArm(PARAMS, 1, seed=0, q0=np.zeros(6), plan_stop=plan_stop)
+            arm.f_pos = np.zeros((1, 6))
+            arm.f_vel = np.full((1, 6), 0.1)
+            pos, vel = arm._filter(np.full((1, 6), 2e-4), np.zeros((1, 6)))
+            self.assertAlmostEqual(float(arm.f_vel[0, 0]), want, places=9)
+            self.assertAlmostEqual(float(pos[0, 0]), want * 0.001, places=12)
+
 
 class FeaturesTest(unittest.TestCase):
     def test_values(self):

@@ -77,26 +77,50 @@ def load_config(path):
 
 
 class Trainer:
-    def __init__(self, cfg, data, val):
+    def __init__(self, cfg, data, val, stats=None, goals=None):
         self.cfg = cfg
         tc = cfg["train"]
         self.tc = tc
         self.data, self.val = data, val
+        self.stats, self.goals = stats, goals
         self.gen = torch.Generator().manual_seed(int(cfg["seed"]))
         self.model = DrifOvHead(DrifOvConfig(**cfg["model"]))
+        # Exponential moving average of the weights (train.ema, 0 = off): what is validated
+        # and exported. A training-procedure choice; the objective is unchanged.
+        self.ema_decay = float(tc.get("ema", 0.0))
+        self.ema = copy.deepcopy(self.model) if self.ema_decay > 0 else None
+        if self.ema is not None:
+            for p in self.ema.parameters():
+                p.requires_grad_(False)
         self.opt = torch.optim.AdamW(self.model.parameters(), lr=tc["lr"],
                                      weight_decay=tc.get("weight_decay", 0.0))
         self.running_var = L.RunningVariance(tc["geometry"].get("running_momentum", 0.99))
         self.H = cfg["model"]["horizon"]
 
+    @property
+    def export_model(self):
+        """The weights that are validated and exported: the EMA when enabled."""
+        return self.ema if self.ema is not None else self.model
+
+    def update_ema(self, it):
+        if self.ema is None:
+            return
+        # Warm-up of the decay (short runs are not dominated by the initial weights).
+        d = min(self.ema_decay, (1.0 + it) / (10.0 + it))
+        with torch.no_grad():
+            pe = list(self.ema.parameters())
+            torch._foreach_mul_(pe, d)
+            torch._foreach_add_(pe, list(self.model.parameters()), alpha=1.0 - d)
+
     def lr_at(self, step):
-        """Linear warm-up, then cosine decay to 10 % of the peak."""
+        """Linear warm-up, then cosine decay to `lr_min_frac` (default 10 %) of the peak."""
         tc = self.tc
         warm = tc.get("warmup_steps", 50)
         if step < warm:
             return tc["lr"] * (step + 1) / warm
         x = (step - warm) / max(1, tc["steps"] - warm)
-        return tc["lr"] * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * x)))
+        lo = float(tc.get("lr_min_frac", 0.1))
+        return tc["lr"] * (lo + (1.0 - lo) * 0.5 * (1 + math.cos(math.pi * x)))
 
     def model_prefix(self, idx, a_star, prefix, Lb):
         """Option: replace the prefix of some samples by rows of the model's own proposal
@@ -186,24 +210,54 @@ class Trainer:
             gparam["lr"] = self.lr_at(it)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.model.parameters(), tc.get("grad_clip", 1.0))
+        gn = torch.nn.utils.clip_grad_norm_(self.model.parameters(), tc.get("grad_clip", 1.0))
         self.opt.step()
+        self.update_ema(it)
         logs["loss"] = float(loss)
+        logs["grad_norm"] = float(gn)
         return logs
 
     @torch.no_grad()
     def validate(self, n=512):
         """Proposal error (normalized units, mean squared over the chunk) on held-out
         episodes with an empty prefix: the synchronous one-step path."""
+        model = self.export_model
         g = torch.Generator().manual_seed(12345)
         idx = torch.randint(0, self.val.n, (n,), generator=g)
         b = self.val.batch(idx)
-        mem = bh.memory_kv(self.model, b["vl"], b["is_image"], b["tok_valid"])
+        mem = bh.memory_kv(model, b["vl"], b["is_image"], b["tok_valid"])
         zeros = torch.zeros_like(b["chunk"])
         zl = torch.zeros(n, dtype=torch.long)
-        y = bh.forward(self.model, mem, b["state"], zeros, zeros, zl, zl, zeros, torch.zeros(n))
+        y = bh.forward(model, mem, b["state"], zeros, zeros, zl, zl, zeros, torch.zeros(n))
         v = b["valid"]
         return float(((y - b["chunk"]) ** 2 * v).sum() / v.sum())
+
+    @torch.no_grad()
+    def validate_goal(self, per_goal=16):
+        """Precision where the task is decided: at rest near each goal (state = goal +
+        N(0, 0.01^2) rad) with that goal's tokens and an empty prefix, the expert's chunk is
+        the goal itself. Returns the mean over samples of the max |error| over the chunk's
+        rows and joints, in rad (the scene's tolerance is a max over joints)."""
+        if self.stats is None or self.goals is None:
+            return None
+        model = self.export_model
+        d = self.val
+        G, J = self.goals.shape
+        rng = np.random.default_rng(54321)
+        q = np.repeat(self.goals, per_goal, axis=0) + 0.01 * rng.standard_normal((G * per_goal, J))
+        gi = torch.arange(G).repeat_interleave(per_goal)
+        n = gi.shape[0]
+        s = torch.zeros(n, d.state.shape[1])
+        s[:, :J] = torch.from_numpy(ds.nref.normalize(self.stats["state"], q)).float()
+        H, A = d.chunk.shape[1], d.chunk.shape[2]
+        mem = bh.memory_kv(model, d.vl_table[gi], d.is_image.expand(n, -1),
+                           d.tok_valid.expand(n, -1))
+        zeros = torch.zeros(n, H, A)
+        zl = torch.zeros(n, dtype=torch.long)
+        y = bh.forward(model, mem, s, zeros, zeros, zl, zl, zeros, torch.zeros(n))
+        a = ds.nref.unnormalize(self.stats["action"], y[:, :, :J].numpy().reshape(-1, J))
+        err = np.abs(a.reshape(n, H, J) - np.repeat(self.goals, per_goal, axis=0)[:, None])
+        return float(err.max(axis=(1, 2)).mean())
 
 
 def plot_curve(rows, path, title):
@@ -218,14 +272,15 @@ def plot_curve(rows, path, title):
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
     for key, label in (("loss", "training loss (objective)"),
                        ("proposal_mse", "proposal suffix MSE (train batch)"),
-                       ("val_mse", "proposal MSE, held-out episodes, L = 0")):
+                       ("val_mse", "proposal MSE, held-out episodes, L = 0"),
+                       ("val_goal_maxerr_rad", "at rest on a goal: max |chunk - goal|, rad")):
         pts = [(r["step"], r[key]) for r in rows if r.get(key) is not None]
         if pts:
-            ax.plot(*zip(*pts), label=label, marker="o" if key == "val_mse" else None,
+            ax.plot(*zip(*pts), label=label, marker="o" if key.startswith("val") else None,
                     ms=3, lw=1.2)
     ax.set_yscale("log")
     ax.set_xlabel("step")
-    ax.set_ylabel("loss (normalized action units)")
+    ax.set_ylabel("loss (normalized action units); error (rad)")
     ax.set_title(title)
     ax.set_xlim(0, max(steps))
     ax.grid(True, which="both", alpha=0.3)
@@ -233,6 +288,12 @@ def plot_curve(rows, path, title):
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def export_outputs(tr, stats, out, cfg):
+    export_head(tr.export_model, os.path.join(out, "head.safetensors"), cfg.get("dtype", "F32"))
+    with open(os.path.join(out, "stats.json"), "w") as f:
+        json.dump(stats, f, indent=1)
 
 
 def main():
@@ -254,7 +315,15 @@ def main():
     params = load_robot_params(os.path.join(REPO, cfg["robot_config"]))
     spec = SceneSpec.from_dict(cfg["scene"])
     mc = cfg["model"]
-    train_eps, val_eps = ds.build(spec, params, cfg["data"], mc["horizon"], int(cfg["seed"]))
+    # data.goal_hold_s: the hold time of the scene used to *record* the demonstrations
+    # (default: the scene's). A longer hold records more samples at rest on the goal (label:
+    # the goal itself) without changing what the expert does anywhere; the deployed scene
+    # (scene.yaml) keeps its own hold time.
+    data_spec = copy.deepcopy(spec)
+    if cfg["data"].get("goal_hold_s") is not None:
+        data_spec.goal_hold_s = float(cfg["data"]["goal_hold_s"])
+    train_eps, val_eps = ds.build(data_spec, params, cfg["data"], mc["horizon"],
+                                  int(cfg["seed"]))
     stats = ds.compute_stats(train_eps["state"], train_eps["chunk"])
     mk = lambda e: ds.DemoDataset(e, spec, stats, mc["vl_dim"], mc["max_state_dim"],
                                   mc["max_action_dim"], cfg["features"]["image_tokens"],
@@ -264,7 +333,7 @@ def main():
     print(f"train: {data.n} samples ({cfg['data']['episodes']} episodes), "
           f"{val.n} held-out; data {t_data:.1f} s", flush=True)
 
-    tr = Trainer(cfg, data, val)
+    tr = Trainer(cfg, data, val, stats, spec.goals)
     n_params = sum(p.numel() for p in tr.model.parameters())
     print(f"train: {n_params} parameters, objective {cfg['train']['objective']}", flush=True)
     rows = []
@@ -280,14 +349,19 @@ def main():
             acc = {}
             if (it + 1) % (every * 4) == 0 or it == steps - 1:
                 row["val_mse"] = tr.validate()
+                row["val_goal_maxerr_rad"] = tr.validate_goal()
+                row["wall_s"] = time.time() - t0
             rows.append(row)
             print("train: " + " ".join(f"{k}={v:.5g}" if isinstance(v, float) else f"{k}={v}"
                                        for k, v in row.items()), flush=True)
+            ck = cfg["train"].get("checkpoint_every")
+            if ck and (it + 1) % ck == 0 and it != steps - 1:
+                # Intermediate export (same files as the end of the run), so that a run cut
+                # short still leaves a usable head; overwritten by the final export.
+                export_outputs(tr, stats, args.out, cfg)
     t_train = time.time() - t0 - t_data
 
-    export_head(tr.model, os.path.join(args.out, "head.safetensors"), cfg.get("dtype", "F32"))
-    with open(os.path.join(args.out, "stats.json"), "w") as f:
-        json.dump(stats, f, indent=1)
+    export_outputs(tr, stats, args.out, cfg)
     scene = {"goals": spec.goals.tolist(), "goal_tolerance": spec.goal_tolerance,
              "goal_hold_s": spec.goal_hold_s, "task_id": spec.task_id}
     with open(os.path.join(args.out, "scene.yaml"), "w") as f:
