@@ -153,9 +153,10 @@ int serve(const Options& o, dds::Participant& part) {
     if (n > 0) dds_return_loan(reader->get(), buf, n);
     if (newest.size() < o.cameras) continue;
 
-    // The newest frame of each of the C lowest cameras, unless that set was used last time.
-    // Cameras capture independently (each frame is paired with the state of its own
-    // instant), so the stamps of the set are those of its oldest frame, as on the shm board.
+    // The newest frame of each of the C lowest cameras, once every one of them has a frame
+    // newer than the set used last time. Cameras capture independently (each frame is paired
+    // with the state of its own instant), so the stamps of the set are those of its oldest
+    // frame, as on the shm board.
     std::vector<const Frame*> used;
     std::vector<uint64_t> seqs;
     for (const auto& [cam, f] : newest) {
@@ -163,7 +164,10 @@ int serve(const Options& o, dds::Participant& part) {
       used.push_back(&f);
       seqs.push_back(f.frame_seq);
     }
-    if (seqs == last_used) continue;
+    bool all_new = true;
+    for (size_t i = 0; i < last_used.size() && i < seqs.size(); ++i)
+      all_new = all_new && seqs[i] != last_used[i];
+    if (!all_new) continue;
 
     std::vector<drift::tools::FrameView> views;
     const Frame* oldest_frame = used[0];

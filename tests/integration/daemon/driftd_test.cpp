@@ -23,9 +23,10 @@ std::string tmp(const std::string& name) {
 
 TEST(Driftd, SimConfigRunsTrajectoryWithZeroUnderruns) {
   const std::string report = tmp("sim.json");
-  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim-trajectory.yaml", "--duration", "3",
-                 "--report-json", report, "--shm-name", test::uniqueShmName("sim")},
-                tmp("sim.log"));
+  test::Child d(
+      {driftd(), "--config", test::sourceDir() + "/config/sim-trajectory.yaml", "--duration", "3",
+       "--report-json", report, "--shm-name", test::uniqueShmName("sim")},
+      tmp("sim.log"));
   ASSERT_GT(d.pid(), 0);
   ASSERT_EQ(d.wait(60), 0) << d.output();
   const std::string r = test::readFile(report);
@@ -45,7 +46,11 @@ TEST(Driftd, SimConfigRunsTrajectoryWithZeroUnderruns) {
 
 TEST(Driftd, ExternalWriterProcessDrivesTheQueueAndSigtermStopsSafely) {
   const std::string cfg_path = tmp("ext.yaml");
-  std::ofstream(cfg_path) << test::smallConfigYaml();
+  // This test is about the external writer, not the overrun fault: a loaded machine that
+  // misses 3 deadlines in a row must not latch a fault here (overrun_limit 3 in the base).
+  std::string yaml = test::smallConfigYaml();
+  yaml.replace(yaml.find("overrun_limit: 3"), 16, "overrun_limit: 1000");
+  std::ofstream(cfg_path) << yaml;
   const std::string shm = test::uniqueShmName("ext");
   const std::string report = tmp("ext.json");
   test::Child d({driftd(), "--config", cfg_path, "--report-json", report, "--shm-name", shm},
@@ -123,8 +128,8 @@ TEST(Driftd, EveryShippedConfigIsValid) {
 
 TEST(Driftd, TrainedHeadConfigRunsTheAsyncWorker) {
   const std::string report = tmp("drifov.json");
-  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim.yaml", "--duration",
-                 "4", "--report-json", report, "--shm-name", test::uniqueShmName("drifov")},
+  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim.yaml", "--duration", "4",
+                 "--report-json", report, "--shm-name", test::uniqueShmName("drifov")},
                 tmp("drifov.log"));
   ASSERT_EQ(d.wait(90), 0) << d.output();
   const std::string r = test::readFile(report);
