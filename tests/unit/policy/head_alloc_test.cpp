@@ -27,8 +27,10 @@ TEST(HeadAllocations, CounterSeesNewAndMalloc) {
   SKIP_UNDER_SANITIZERS();
   // Guards the guard: the counter must catch both allocation paths.
   AllocationCounter c;
-  auto* v = new std::vector<int>(100);
-  void* m = std::malloc(64);
+  // volatile: the compiler may elide an allocation whose result is unused (it knows the
+  // semantics of new and malloc), which would leave nothing to count.
+  std::vector<int>* volatile v = new std::vector<int>(100);
+  void* volatile m = std::malloc(64);
   const long n = c.count();
   std::free(m);
   delete v;
