@@ -191,26 +191,8 @@ std::map<std::string, std::vector<std::size_t>> expectedEncoderTensors(const Enc
 }
 
 Result<void> checkEncoderTensors(const SafetensorsFile& file, const EncoderDims& e) {
-  const std::string& path = file.path();
-  const auto expected = expectedEncoderTensors(e);
-  for (const auto& [name, shape] : expected) {
-    const TensorInfo* t = file.find(name);
-    if (!t) {
-      return makeError(path + ": missing tensor '" + name + "' (shape " + shapeString(shape) + ")");
-    }
-    if (t->shape != shape) {
-      return makeError(path + ": tensor '" + name + "' has shape " + shapeString(t->shape) +
-                       " but the config in __metadata__ needs " + shapeString(shape));
-    }
-  }
-  for (const auto& [name, t] : file.tensors()) {
-    (void)t;
-    if (!expected.count(name)) {
-      return makeError(path + ": unexpected tensor '" + name + "' (not part of a " +
-                       kEncoderFormat + " encoder with this config)");
-    }
-  }
-  return {};
+  return checkTensorSet(file, expectedEncoderTensors(e),
+                        std::string("a ") + kEncoderFormat + " encoder with this config");
 }
 
 }  // namespace drift::policy

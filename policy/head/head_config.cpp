@@ -138,27 +138,9 @@ std::map<std::string, std::vector<std::size_t>> expectedTensors(const HeadConfig
 }
 
 Result<void> checkHeadTensors(const SafetensorsFile& file, const HeadConfig& cfg) {
-  const std::string& path = file.path();
-  const auto expected = expectedTensors(cfg);
-  for (const auto& [name, shape] : expected) {
-    const TensorInfo* t = file.find(name);
-    if (!t) {
-      return makeError(path + ": missing tensor '" + name + "' (shape " + shapeString(shape) + ")");
-    }
-    if (t->shape != shape) {
-      return makeError(path + ": tensor '" + name + "' has shape " + shapeString(t->shape) +
-                       " but the config in __metadata__ needs " + shapeString(shape));
-    }
-  }
-  for (const auto& [name, t] : file.tensors()) {
-    (void)t;
-    if (!expected.count(name)) {
-      return makeError(path + ": unexpected tensor '" + name + "' (not part of a " + kHeadFormat +
-                       " head with prefix_conditioning=" + (cfg.prefix_conditioning ? "1" : "0") +
-                       ")");
-    }
-  }
-  return {};
+  return checkTensorSet(file, expectedTensors(cfg),
+                        std::string("a ") + kHeadFormat + " head with prefix_conditioning=" +
+                            (cfg.prefix_conditioning ? "1" : "0"));
 }
 
 }  // namespace drift::policy

@@ -61,6 +61,29 @@ std::string shapeString(const std::vector<std::size_t>& shape) {
   return s + "]";
 }
 
+Result<void> checkTensorSet(const SafetensorsFile& file,
+                            const std::map<std::string, std::vector<std::size_t>>& expected,
+                            const std::string& what) {
+  const std::string& path = file.path();
+  for (const auto& [name, shape] : expected) {
+    const TensorInfo* t = file.find(name);
+    if (!t) {
+      return makeError(path + ": missing tensor '" + name + "' (shape " + shapeString(shape) + ")");
+    }
+    if (t->shape != shape) {
+      return makeError(path + ": tensor '" + name + "' has shape " + shapeString(t->shape) +
+                       " but the config in __metadata__ needs " + shapeString(shape));
+    }
+  }
+  for (const auto& entry : file.tensors()) {
+    if (!expected.count(entry.first)) {
+      return makeError(path + ": unexpected tensor '" + entry.first + "' (not part of " + what +
+                       ")");
+    }
+  }
+  return {};
+}
+
 float bf16ToF32(std::uint16_t bits) {
   return std::bit_cast<float>(static_cast<std::uint32_t>(bits) << 16);
 }

@@ -70,6 +70,13 @@ class SafetensorsFile {
   std::map<std::string, std::string> metadata_;
 };
 
+// Checks that `file` holds exactly the tensors of `expected` (name -> shape): a missing,
+// mis-shaped or unexpected tensor is an error naming the file and the tensor; `what`
+// completes "unexpected tensor 'x' (not part of <what>)".
+Result<void> checkTensorSet(const SafetensorsFile& file,
+                            const std::map<std::string, std::vector<std::size_t>>& expected,
+                            const std::string& what);
+
 // Bit-exact conversions used by readF32 (exposed for tests).
 float bf16ToF32(std::uint16_t bits);
 float f16ToF32(std::uint16_t bits);

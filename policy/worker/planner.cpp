@@ -87,8 +87,7 @@ std::string HeadPlanner::plan(const PlanInput& in, SimScene& scene, std::span<fl
     r.vl_tokens = f.tokens;
     r.is_image = f.is_image;
     r.token_valid = f.valid;
-    // Offset the key so that a board's sequence can never alias a sim scene's.
-    r.feature_seq = f.feature_seq | (uint64_t{1} << 63);
+    r.feature_seq = f.feature_seq;
   } else {
     if (scene.featureSeq() != last_feature_seq_) {
       encodeSimFeatures(scene.goal(), scene.taskId(), image_tokens_, text_tokens_,

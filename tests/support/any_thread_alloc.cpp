@@ -10,6 +10,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <new>
+#include <vector>
 
 namespace {
 std::atomic<bool> g_counting{false};
@@ -36,6 +37,18 @@ AnyThreadAllocCounter::~AnyThreadAllocCounter() {
 }
 long AnyThreadAllocCounter::count() const {
   return g_allocs.load();
+}
+
+long countedSelfTestAllocations() {
+  AnyThreadAllocCounter c;
+  // volatile: the compiler may elide an allocation whose result is unused (it knows the
+  // semantics of new and malloc), which would leave nothing to count.
+  std::vector<int>* volatile v = new std::vector<int>(100);
+  void* volatile m = std::malloc(64);
+  const long n = c.count();
+  std::free(m);
+  delete v;
+  return n;
 }
 
 }  // namespace drift::test

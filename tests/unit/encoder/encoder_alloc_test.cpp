@@ -17,29 +17,15 @@ using AllocationCounter = drift::test::AnyThreadAllocCounter;
 namespace drift::policy {
 namespace {
 
-#ifdef DRIFT_SANITIZER_BUILD
-#define SKIP_UNDER_SANITIZERS() GTEST_SKIP() << "allocation counting is off under sanitizers"
-#else
-#define SKIP_UNDER_SANITIZERS() (void)0
-#endif
-
 TEST(EncoderAllocations, CounterSeesNewAndMalloc) {
-  SKIP_UNDER_SANITIZERS();
-  AllocationCounter c;
-  // volatile: the compiler may elide an allocation whose result is unused (it knows the
-  // semantics of new and malloc), which would leave nothing to count.
-  std::vector<int>* volatile v = new std::vector<int>(100);
-  void* volatile m = std::malloc(64);
-  const long n = c.count();
-  std::free(m);
-  delete v;
-  EXPECT_GE(n, 3);
+  DRIFT_SKIP_UNDER_SANITIZERS();
+  EXPECT_GE(drift::test::countedSelfTestAllocations(), 3);  // the counter catches new and malloc
 }
 
 class EncoderAllocationsThreads : public ::testing::TestWithParam<int> {};
 
 TEST_P(EncoderAllocationsThreads, EncodeAfterWarmupAllocatesNothing) {
-  SKIP_UNDER_SANITIZERS();
+  DRIFT_SKIP_UNDER_SANITIZERS();
   auto enc = VisionEncoder::load(test::demoModel(), 2, GetParam());
   ASSERT_TRUE(enc.ok()) << enc.error();
   const int s = enc->dims().image_size;

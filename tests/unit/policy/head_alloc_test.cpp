@@ -17,30 +17,15 @@ using AllocationCounter = drift::test::AnyThreadAllocCounter;
 namespace drift::policy {
 namespace {
 
-#ifdef DRIFT_SANITIZER_BUILD
-#define SKIP_UNDER_SANITIZERS() GTEST_SKIP() << "allocation counting is off under sanitizers"
-#else
-#define SKIP_UNDER_SANITIZERS() (void)0
-#endif
-
 TEST(HeadAllocations, CounterSeesNewAndMalloc) {
-  SKIP_UNDER_SANITIZERS();
-  // Guards the guard: the counter must catch both allocation paths.
-  AllocationCounter c;
-  // volatile: the compiler may elide an allocation whose result is unused (it knows the
-  // semantics of new and malloc), which would leave nothing to count.
-  std::vector<int>* volatile v = new std::vector<int>(100);
-  void* volatile m = std::malloc(64);
-  const long n = c.count();
-  std::free(m);
-  delete v;
-  EXPECT_GE(n, 3);
+  DRIFT_SKIP_UNDER_SANITIZERS();
+  EXPECT_GE(drift::test::countedSelfTestAllocations(), 3);  // the counter catches new and malloc
 }
 
 class HeadAllocationsThreads : public ::testing::TestWithParam<int> {};
 
 TEST_P(HeadAllocationsThreads, ForwardAfterWarmupAllocatesNothing) {
-  SKIP_UNDER_SANITIZERS();
+  DRIFT_SKIP_UNDER_SANITIZERS();
   auto a = test::loadGoldenCase("partial_prefix");
   auto b = test::loadGoldenCase("offset_zero");
   ASSERT_TRUE(a.ok() && b.ok());
