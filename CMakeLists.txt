@@ -27,6 +27,7 @@ add_subdirectory(comms)
 add_subdirectory(hal)
 add_subdirectory(rt)
 add_subdirectory(policy)
+add_subdirectory(vision)
 add_subdirectory(daemon)
 
 if(DRIFT_BUILD_TESTS)

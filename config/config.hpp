@@ -136,7 +136,7 @@ struct Config {
   ExecutorConfig executor;
   HalConfig hal;
   PolicyConfig policy;
-  RawSection cameras;  // cameras: a list, parsed by policy/sensors (docs/cameras.md)
+  RawSection cameras;  // cameras: a list, parsed by vision/sensors/camera_config (docs/cameras.md)
   TelemetryConfig telemetry;
   LoggingConfig logging;
 

@@ -1,15 +1,15 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+# OpenCV only for driftctl's plots: driftd links no camera or video library (vision/).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(drift_daemon
   app.cpp
   config_reload.cpp
   dds_telemetry_bridge.cpp
-  dds_vision_bridge.cpp
   log_sink.cpp
   notifier.cpp)
-target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::vision drift::rt
+target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::rt
                       PRIVATE PkgConfig::SYSTEMD)
 drift_target_defaults(drift_daemon)
 

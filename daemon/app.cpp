@@ -103,18 +103,16 @@ Result<void> App::configure() {
     worker_ = std::move(w.value());
     const policy::FeatureSourceConfig& f = worker_->config().features;
     if (f.usesBoards()) {
-      auto v = policy::VisionPipeline::create(cfg_, f, *seg_, worker_->vlDim());
+      // The cameras and the backbone run in drift-vision (or an external process); driftd
+      // only creates the boards and reads them.
+      auto v = policy::BoardFeatures::create(cfg_, f, worker_->vlDim());
       if (!v) return makeError(v.error());
       vision_ = std::move(v.value());
       worker_->attachFeatures(vision_.get());
-      if (f.kind == policy::FeatureSourceKind::kDds) {
-        auto b = DdsVisionBridge::create(f, *vision_);
-        if (!b) return makeError(b.error());
-        dds_vision_ = std::move(b.value());
-      }
       log_.info(std::string("vision: ") + std::to_string(vision_->cameras().size()) +
-                " camera(s), features from '" + policy::toString(f.kind) + "', boards " +
-                f.observation_board + " and " + f.feature_board);
+                " camera(s), features from '" + policy::toString(f.kind) + "' (drift-vision" +
+                (f.kind == policy::FeatureSourceKind::kShm ? " and an external backbone" : "") +
+                "), boards " + f.observation_board + " and " + f.feature_board);
     }
   } else if (cfg_.cameras.present()) {
     log_.warning("cameras: ignored: cameras feed policy.features of the builtin source");
@@ -156,12 +154,6 @@ Result<void> App::activate() {
   }
   if (traj_) {
     if (auto r = traj_->start(); !r) return makeError(r.error());
-  }
-  if (vision_) {
-    if (auto r = vision_->start(); !r) return makeError(r.error());
-  }
-  if (dds_vision_) {
-    if (auto r = dds_vision_->start(); !r) return makeError(r.error());
   }
   if (worker_) {
     if (auto r = worker_->start(); !r) return makeError(r.error());
@@ -404,8 +396,6 @@ void App::shutdown() {
   if (loop_ && loop_->running()) notify_.stopping("stopping: decelerating to the safe state");
   if (traj_) traj_->stop();
   if (worker_) worker_->stop();
-  if (dds_vision_) dds_vision_->stop();
-  if (vision_) vision_->stop();
   if (loop_) {
     if (loop_->running()) {
       // The safe stop always runs to its end (or its bound): further SIGTERM/SIGINT are only
@@ -457,9 +447,7 @@ Result<void> App::writeReport(double elapsed_s) const {
       << ",\"log_records_lost\":" << ring_.lost()
       << ",\"trajectory_chunks_published\":" << (traj_ ? traj_->published() : 0)
       << ",\"worker\":" << (worker_ ? worker_->statsJson() : std::string("null"))
-      << ",\"vision\":" << (vision_ ? vision_->statsJson() : std::string("null"))
-      << ",\"dds_vision\":" << (dds_vision_ ? dds_vision_->statsJson() : std::string("null"))
-      << "},"
+      << ",\"vision\":" << (vision_ ? vision_->statsJson() : std::string("null")) << "},"
       << "\"rt\":{\"sched_fifo\":" << (rt_report_.fifo ? "true" : "false")
       << ",\"memory_locked\":" << (memory_locked_ ? "true" : "false")
       << ",\"preempt_rt\":" << (env_.preempt_rt ? "true" : "false")

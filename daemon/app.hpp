@@ -15,11 +15,10 @@
 
 #include "config/config.hpp"
 #include "daemon/dds_telemetry_bridge.hpp"
-#include "daemon/dds_vision_bridge.hpp"
 #include "daemon/log_sink.hpp"
 #include "daemon/notifier.hpp"
 #include "hal/robot_hal.hpp"
-#include "policy/features/vision_pipeline.hpp"
+#include "policy/features/board_features.hpp"
 #include "policy/source/trajectory_source.hpp"
 #include "policy/worker/inference_worker.hpp"
 #include "rt/executor.hpp"
@@ -73,8 +72,8 @@ class App {
   std::unique_ptr<rt::RtLoop> loop_;
   std::unique_ptr<policy::TrajectorySource> traj_;
   std::unique_ptr<policy::InferenceWorker> worker_;
-  std::unique_ptr<policy::VisionPipeline> vision_;     // camera feature sources only
-  std::unique_ptr<DdsVisionBridge> dds_vision_;        // policy.features.source dds only
+  // Camera feature sources only: the boards drift-vision (or a backbone) writes.
+  std::unique_ptr<policy::BoardFeatures> vision_;
   std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
   rt::RtEnvironment env_;
   rt::RtLoopReport rt_report_;

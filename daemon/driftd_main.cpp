@@ -8,7 +8,7 @@
 #include <string>
 
 #include "daemon/app.hpp"
-#include "policy/sensors/camera_config.hpp"
+#include "vision/sensors/camera_config.hpp"
 #include "policy/worker/worker_config.hpp"
 
 namespace {

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "policy/encoder/vision_encoder.hpp"
+#include "vision/encoder/vision_encoder.hpp"
 
 namespace drift::policy {
 namespace {

@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "policy/sensors/opencv_source.hpp"
-#include "policy/sensors/pattern_source.hpp"
-#include "policy/sensors/preprocess.hpp"
+#include "vision/sensors/opencv_source.hpp"
+#include "vision/sensors/pattern_source.hpp"
+#include "vision/sensors/preprocess.hpp"
 
 namespace {
 

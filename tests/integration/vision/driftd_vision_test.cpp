@@ -17,8 +17,8 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 
-#include "policy/boards/feature_board.hpp"
-#include "policy/boards/observation_board.hpp"
+#include "vision/boards/feature_board.hpp"
+#include "vision/boards/observation_board.hpp"
 #include "policy/head/json_value.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/test_config.hpp"
