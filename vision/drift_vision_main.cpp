@@ -34,9 +34,20 @@ double seconds(const std::string& v, const char* name) {
 
 }  // namespace
 
+extern "C" void onShutdownSignal(int sig) {
+  drift::vision::noteShutdownSignal(sig);
+}
+
 int main(int argc, char** argv) {
-  // Before any thread exists (OpenCV's and OpenBLAS's pools start at library load or first
-  // use): every thread inherits the mask, and the main loop takes the signals synchronously.
+  // Threads started from here on inherit the mask, and the main loop takes the signals
+  // synchronously. A library may have started threads at load time, before main() (OpenBLAS's
+  // pool, pulled in by OpenCV): a signal the kernel hands to one of those runs this handler
+  // instead of the default action, which would end the process without stopping cleanly.
+  struct sigaction sa {};
+  sa.sa_handler = onShutdownSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGINT);

@@ -4,6 +4,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <fstream>
@@ -14,6 +15,10 @@ namespace drift::vision {
 
 namespace {
 
+// relaxed: a flag polled by run(); the handler only stores it (lock-free, async-signal-safe).
+std::atomic<int> g_signal{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
 bool processAlive(uint32_t pid) {
   return pid != 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM);
 }
@@ -23,6 +28,10 @@ uint32_t ownerPid(const policy::ObservationBoard& b) {
 }
 
 }  // namespace
+
+void noteShutdownSignal(int sig) noexcept {
+  g_signal.store(sig, std::memory_order_relaxed);
+}
 
 VisionApp::~VisionApp() {
   if (s_) disconnect("exit");
@@ -135,6 +144,9 @@ std::string VisionApp::peerGone(int64_t now_ns) {
     return "the boards' owner (pid " + std::to_string(s_->owner_pid) + ") exited";
   }
   const int64_t beat = s_->obs->heartbeatNs();
+  // Until driftd's first beat (it is still loading models or waiting for the first tick) only
+  // its liveness counts.
+  if (beat == 0) return "";
   if (beat != s_->last_beat) {
     s_->last_beat = beat;
     s_->beat_seen_ns = now_ns;
@@ -157,7 +169,8 @@ int VisionApp::run() {
   double backoff_s = 0.05;
   const timespec wait{0, 20'000'000};
   while (true) {
-    const int sig = sigtimedwait(&set, nullptr, &wait);
+    int sig = sigtimedwait(&set, nullptr, &wait);
+    if (sig <= 0) sig = g_signal.load(std::memory_order_relaxed);
     if (sig == SIGINT || sig == SIGTERM) {
       log(std::string("received ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") + ": stopping");
       break;

@@ -32,6 +32,11 @@
 
 namespace drift::vision {
 
+// Async-signal-safe: records a SIGINT/SIGTERM that the kernel delivered to a thread which does
+// not block it (a pool started by a library at load time, before main() could block the
+// signals, e.g. OpenBLAS under OpenCV). run() stops on it as on one it waited for.
+void noteShutdownSignal(int sig) noexcept;
+
 struct VisionOptions {
   std::string config_path;
   std::string shm_name;     // overrides queue.shm_name (as driftd's --shm-name)

@@ -1,11 +1,14 @@
-// driftd with cameras, as a real process (issue 8, docs/vision.md):
-//   - a real MJPG/AVI video written here with cv::VideoWriter is driftd's camera; the built-in
-//     encoder turns its frames into features and the trained DrifOv head into chunks; every
-//     chunk's observation is a frame of that video, paired with the robot state of its time;
+// driftd and drift-vision with cameras, both as real processes (docs/vision.md):
+//   - a real MJPG/AVI video written here with cv::VideoWriter is drift-vision's camera; its
+//     built-in encoder turns the frames into features and driftd's trained DrifOv head into
+//     chunks; every chunk's observation is a frame of that video, paired with the robot state
+//     of its time (read from driftd's StateBoard);
 //   - camera faults: the file vanishes mid-run and comes back (reopen, counters, no request
 //     on stale frames) and ends (reopened);
 //   - this test as the backbone process over the shm feature board: malformed contents and
-//     features of an old observation are refused, good features drive the head.
+//     features of an old observation are refused, good features drive the head;
+//   - drift-vision killed with SIGKILL while driftd runs: no request on stale frames, the
+//     robot finishes the committed chunk and holds, no fault; a new drift-vision is adopted.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -17,11 +20,13 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 
-#include "vision/boards/feature_board.hpp"
-#include "vision/boards/observation_board.hpp"
 #include "policy/head/json_value.hpp"
+#include "rt/shm_segment.hpp"
+#include "rt/telemetry.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/test_config.hpp"
+#include "vision/boards/feature_board.hpp"
+#include "vision/boards/observation_board.hpp"
 
 namespace drift {
 namespace {
@@ -34,6 +39,14 @@ constexpr int kBits = 8;
 
 std::string driftd() {
   return test::binaryDir() + "/daemon/driftd";
+}
+std::string driftVision() {
+  return test::binaryDir() + "/vision/drift-vision";
+}
+// drift-vision on the same config and segment as driftd; it waits for driftd's boards.
+std::vector<std::string> visionArgs(const std::string& cfg, const std::string& shm,
+                                    const std::string& report) {
+  return {driftVision(), "--config", cfg, "--shm-name", shm, "--report-json", report};
 }
 std::string tmp(const std::string& name) {
   return "/tmp/drift-vis-" + std::to_string(getpid()) + "-" + name;
@@ -133,6 +146,9 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
                  shm, "--no-status"},
                 tmp("video.log"));
   ASSERT_GT(d.pid(), 0);
+  const std::string vrep = tmp("video-vision.json");
+  test::Child vis(visionArgs(cfg, shm, vrep), tmp("video-vision.log"));
+  ASSERT_GT(vis.pid(), 0);
 
   // While it runs: the observation board holds frames of the video, in order, each with the
   // robot state of its capture time.
@@ -166,6 +182,8 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
   }
   EXPECT_GE(checked, 10);
   ASSERT_EQ(d.wait(90), 0) << d.output();
+  vis.signal(SIGTERM);
+  ASSERT_EQ(vis.wait(30), 0) << vis.output();
 
   const JsonValue r = report(rep);
   const JsonValue& w = at(r, {"driftd", "worker"});
@@ -173,7 +191,10 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
   EXPECT_GE(num(w, {"published"}), 3);
   EXPECT_GE(num(w, {"features", "used"}), 3);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
-  const JsonValue& v = at(r, {"driftd", "vision"});
+  EXPECT_EQ(at(r, {"driftd", "vision", "source"}).string(), "builtin");
+  const JsonValue rv = report(vrep);
+  EXPECT_EQ(num(rv, {"drift_vision", "connections"}), 1);
+  const JsonValue& v = at(rv, {"drift_vision", "vision"});
   EXPECT_EQ(at(v, {"source"}).string(), "builtin");
   EXPECT_GE(num(v, {"encoder", "encodings"}), 3);
   EXPECT_EQ(num(v, {"encoder", "errors"}), 0);
@@ -218,14 +239,21 @@ TEST(DriftdVision, CameraFileVanishesAndReturnsAndEnds) {
                  shm, "--no-status"},
                 tmp("gone.log"));
   ASSERT_GT(d.pid(), 0);
+  const std::string vrep = tmp("gone-vision.json");
+  test::Child vis(visionArgs(cfg, shm, vrep), tmp("gone-vision.log"));
+  ASSERT_GT(vis.pid(), 0);
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   std::filesystem::rename(video, away);  // the "device" vanishes
   std::this_thread::sleep_for(std::chrono::milliseconds(2500));
   std::filesystem::rename(away, video);  // and comes back
   ASSERT_EQ(d.wait(90), 0) << d.output();
+  vis.signal(SIGTERM);
+  ASSERT_EQ(vis.wait(30), 0) << vis.output();
 
   const JsonValue r = report(rep);
-  const JsonValue& cam = at(r, {"driftd", "vision", "cameras"}).array().at(0);
+  const JsonValue rv = report(vrep);
+  ASSERT_TRUE(at(rv, {"drift_vision", "vision", "cameras"}).isArray()) << vis.output();
+  const JsonValue& cam = at(rv, {"drift_vision", "vision", "cameras"}).array().at(0);
   EXPECT_GE(num(cam, {"file_ends"}), 1);
   EXPECT_GE(num(cam, {"open_failures"}), 1) << "the vanished file is retried";
   EXPECT_GE(num(cam, {"reopens"}), 2) << "after each end and after it came back";
@@ -254,6 +282,8 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
                  shm, "--no-status"},
                 tmp("ext.log"));
   ASSERT_GT(d.pid(), 0);
+  test::Child vis(visionArgs(cfg, shm, tmp("ext-vision.json")), tmp("ext-vision.log"));
+  ASSERT_GT(vis.pid(), 0);
   std::optional<policy::ObservationBoard> obs;
   std::optional<policy::FeatureBoard> feat;
   for (int i = 0; i < 1000 && !(obs && feat); ++i) {
@@ -304,6 +334,8 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   ASSERT_EQ(d.wait(90), 0) << d.output();
+  vis.signal(SIGTERM);
+  ASSERT_EQ(vis.wait(30), 0) << vis.output();
   const JsonValue r = report(rep);
   const JsonValue& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "skipped_rejected"}), 1);
@@ -318,8 +350,9 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
 }
 
 // A backbone on "another host": drift-ddsbackbone as its own process over Cyclone DDS on
-// loopback. driftd publishes the camera's frames with their paired state; the features that
-// come back echo the observation's identity and robot-clock stamps and drive the head.
+// loopback. drift-vision publishes the camera's frames with their paired state; the features
+// that come back echo the observation's identity and robot-clock stamps, are written to the
+// feature board and drive driftd's head.
 TEST(DriftdVision, RemoteBackboneOverDds) {
   const std::string shm = test::uniqueShmName("dds");
   const std::string prefix = "rt/drift/test" + std::to_string(getpid());
@@ -336,17 +369,23 @@ TEST(DriftdVision, RemoteBackboneOverDds) {
                  shm, "--no-status"},
                 tmp("dds.log"));
   ASSERT_GT(d.pid(), 0);
+  const std::string vrep = tmp("dds-vision.json");
+  test::Child vis(visionArgs(cfg, shm, vrep), tmp("dds-vision.log"));
+  ASSERT_GT(vis.pid(), 0);
   test::Child bb(
       {DRIFT_DDS_BACKBONE, "--domain", "207", "--cyclonedds-config", DRIFT_DDS_LOOPBACK_XML,
        "--prefix", prefix, "--dim", "64", "--tokens", "10", "--cameras", "1", "--duration", "8"},
       tmp("dds-backbone.log"));
   ASSERT_GT(bb.pid(), 0);
   ASSERT_EQ(d.wait(90), 0) << d.output();
+  vis.signal(SIGTERM);
+  ASSERT_EQ(vis.wait(30), 0) << vis.output();
   bb.signal(SIGTERM);
   bb.wait(20);
 
   const JsonValue r = report(rep);
-  const JsonValue& b = at(r, {"driftd", "dds_vision"});
+  const JsonValue rv = report(vrep);
+  const JsonValue& b = at(rv, {"drift_vision", "vision", "dds"});
   EXPECT_GE(num(b, {"frames_published"}), 30) << bb.output();
   EXPECT_GE(num(b, {"features_written"}), 10) << bb.output();
   EXPECT_EQ(num(b, {"board_refused"}), 0);
@@ -361,6 +400,92 @@ TEST(DriftdVision, RemoteBackboneOverDds) {
     EXPECT_LE(num(c, {"obs_step"}), num(c, {"k0"}));
   }
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
+}
+
+}  // namespace
+}  // namespace drift
+
+namespace drift {
+namespace {
+
+// Adopted chunks, as driftctl reads them: driftd's segment, read-only.
+uint64_t adopted(const rt::ShmSegment& seg) {
+  return rt::snapshotTelemetry(seg).adopted;
+}
+
+// drift-vision dies (SIGKILL: no cleanup) while driftd runs: the camera frames go stale, the
+// worker starts no request, the robot runs out the chunk already committed and holds (the
+// underrun policy), with no fault and driftd running; a new drift-vision reconnects to the
+// same boards and its features drive the head again.
+TEST(DriftdVision, KilledVisionProcessStopsRequestsAndARestartedOneIsAdoptedAgain) {
+  const std::string shm = test::uniqueShmName("kill");
+  const std::string cfg = tmp("kill.yaml");
+  writeFile(cfg, simWith("cameras:\n  - {name: front, source: {type: pattern}, width: 160, "
+                         "height: 120, fps: 30, preprocess: {width: 224, height: 224, resize: "
+                         "stretch}, max_staleness_s: 0.5}\n" +
+                         headPolicy("    source: builtin\n    max_observation_age_s: 1.5\n"
+                                    "    builtin: {weights: " +
+                                    test::sourceDir() +
+                                    "/models/vision-demo/encoder.safetensors, rate_hz: 10}\n")));
+  const std::string rep = tmp("kill.json");
+  // The duration only bounds a broken run; the test ends driftd with SIGTERM.
+  test::Child d({driftd(), "--config", cfg, "--duration", "120", "--report-json", rep, "--shm-name",
+                 shm, "--no-status"},
+                tmp("kill.log"));
+  ASSERT_GT(d.pid(), 0);
+  auto vis = std::make_unique<test::Child>(visionArgs(cfg, shm, tmp("kill-vision1.json")),
+                                           tmp("kill-vision1.log"));
+  ASSERT_GT(vis->pid(), 0);
+  std::optional<rt::ShmSegment> seg;
+  for (int i = 0; i < 1000 && !seg; ++i) {
+    auto s = rt::ShmSegment::open(shm, false);
+    if (s)
+      seg.emplace(std::move(s.value()));
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(seg) << d.output();
+  // Bounded waits: a slow machine only makes them take longer.
+  auto waitAdopted = [&](uint64_t n) {
+    for (int i = 0; i < 3000 && adopted(*seg) < n; ++i)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    return adopted(*seg);
+  };
+  ASSERT_GE(waitAdopted(3), 3U) << d.output() << vis->output();
+
+  vis->signal(SIGKILL);
+  ASSERT_EQ(vis->wait(20), 128 + SIGKILL);
+  vis.reset();
+  // Frames are stale 0.5 s after the kill, features 1.5 s after their capture: after 3 s no
+  // request has started for a while, and the last chunk published before has run out.
+  std::this_thread::sleep_for(std::chrono::milliseconds(3000));
+  const uint64_t after_kill = adopted(*seg);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const rt::TelemetrySnapshot held = rt::snapshotTelemetry(*seg);
+  EXPECT_EQ(held.adopted, after_kill) << "no chunk without a live vision process";
+  EXPECT_EQ(held.lifecycle, rt::Lifecycle::kActive) << "the robot holds, it does not fault";
+  EXPECT_EQ(held.faults, 0U);
+  EXPECT_GE(held.underruns, 1U) << "the committed chunk ran out (underrun policy: decelerate)";
+
+  const std::string vrep = tmp("kill-vision2.json");
+  vis = std::make_unique<test::Child>(visionArgs(cfg, shm, vrep), tmp("kill-vision2.log"));
+  ASSERT_GT(vis->pid(), 0);
+  EXPECT_GE(waitAdopted(after_kill + 3), after_kill + 3) << vis->output();
+
+  d.signal(SIGTERM);
+  ASSERT_EQ(d.wait(90), 0) << d.output();
+  vis->signal(SIGTERM);
+  ASSERT_EQ(vis->wait(30), 0) << vis->output();
+  const JsonValue r = report(rep);
+  const JsonValue& w = at(r, {"driftd", "worker"});
+  EXPECT_GE(
+      num(w, {"features", "skipped_stale_frames"}) + num(w, {"features", "skipped_stale_features"}),
+      1)
+      << "requests not started while drift-vision was dead are counted";
+  EXPECT_EQ(num(w, {"plan_errors"}), 0);
+  EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
+  EXPECT_EQ(at(r, {"driftd", "safe_stop"}).boolValue(), true);
+  EXPECT_EQ(num(report(vrep), {"drift_vision", "connections"}), 1);
 }
 
 }  // namespace

@@ -1,12 +1,12 @@
-"""tools/drift_vision.py as the backbone of a running driftd (issue 8, docs/vision.md).
+"""tools/drift_vision.py as the backbone of a running driftd (docs/vision.md).
 
-driftd captures a synthetic camera and runs the trained DrifOv head on `policy.features.source:
-shm`; this process reads the observation board, computes features from the frames (a fixed
+drift-vision captures a synthetic camera, driftd runs the trained DrifOv head on
+`policy.features.source: shm` (both real processes); this process reads the observation board, computes features from the frames (a fixed
 numpy projection of patch means, standing in for a GPU backbone) and writes them to the
 feature board every 0.4 s. The head runs on exactly these features, and reuses its K/V cache
 while their sequence number does not change (driftd counts both).
 
-Usage: test_python_backbone.py DRIFTD SOURCE_DIR
+Usage: test_python_backbone.py DRIFTD SOURCE_DIR DRIFT_VISION
 """
 import json
 import os
@@ -20,6 +20,7 @@ import numpy as np
 
 DRIFTD = sys.argv[1] if len(sys.argv) > 1 else "build/daemon/driftd"
 SOURCE = sys.argv[2] if len(sys.argv) > 2 else "."
+VISION = sys.argv[3] if len(sys.argv) > 3 else "build/vision/drift-vision"
 sys.path.insert(0, os.path.join(SOURCE, "tools"))
 import drift_vision as dv  # noqa: E402
 
@@ -67,6 +68,9 @@ class PythonBackbone(unittest.TestCase):
         d = subprocess.Popen([DRIFTD, "--config", cfg, "--shm-name", shm, "--duration", "6",
                               "--report-json", report, "--no-status"],
                              stdout=log, stderr=subprocess.STDOUT)
+        vlog = open(os.path.join(tmp, "drift-vision.log"), "w")
+        v = subprocess.Popen([VISION, "--config", cfg, "--shm-name", shm],
+                             stdout=vlog, stderr=subprocess.STDOUT)
         try:
             obs = feat = None
             for _ in range(1000):
@@ -93,11 +97,15 @@ class PythonBackbone(unittest.TestCase):
                 written[seq] = meta["frame_seq"]
                 time.sleep(0.4)
             self.assertEqual(d.wait(90), 0, open(log.name).read())
+            v.terminate()
+            self.assertEqual(v.wait(30), 0, open(vlog.name).read())
         finally:
-            if d.poll() is None:
-                d.kill()
-                d.wait()
+            for p in (d, v):
+                if p.poll() is None:
+                    p.kill()
+                    p.wait()
             log.close()
+            vlog.close()
         r = json.load(open(report))
         w = r["driftd"]["worker"]
         used = w["features"]["used"]

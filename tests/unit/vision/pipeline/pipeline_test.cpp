@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "policy/features/board_features.hpp"
+#include "rt/shm_segment.hpp"
 #include "rt/state_board.hpp"
 #include "tests/support/test_config.hpp"
 #include "vision/pipeline/observation_writer.hpp"
@@ -60,8 +61,8 @@ class PipelineTest : public ::testing::Test {
                                                   static_cast<uint32_t>(cfg_.robot.joints.size()));
     auto cams = sensors::parseCameras(cfg_);
     ASSERT_TRUE(cams.ok()) << cams.error();
-    for (uint32_t c = 0; c < cams->size(); ++c) {
-      cams_.push_back(std::make_unique<sensors::CameraCapture>(c, cams->at(c), *writer_));
+    for (uint32_t i = 0; i < cams->size(); ++i) {
+      cams_.push_back(std::make_unique<sensors::CameraCapture>(i, cams->at(i), *writer_));
       ASSERT_TRUE(cams_.back()->start().ok());
     }
     auto w = FeatureBoard::open(shm_ + ".feat", BoardAccess::kWrite);
