@@ -38,7 +38,7 @@ endif()
 
 # --- install and packaging (systemd/, docs/operations.md) ---
 # `install` must not build every target of the tree first: the driftd component needs only
-# driftd and driftctl (CPack's preinstall step honours this too).
+# driftd, driftctl and drift-vision (CPack's preinstall step honours this too).
 set(CMAKE_SKIP_INSTALL_ALL_DEPENDENCY ON)
 add_subdirectory(systemd)
 set(CPACK_GENERATOR DEB)

@@ -1,6 +1,8 @@
-# driftd on the simulated robot with a camera: frames -> the built-in vision encoder
+# driftd and drift-vision on the simulated robot with a camera (run both:
+# scripts/run-sim-camera.sh): a synthetic camera and the built-in vision encoder in drift-vision
 # (models/vision-demo/, randomly initialised: it shows the data path, not a vision policy) ->
-# the DrifOv head -> chunks. docs/vision.md; swap the camera source for your device. Every key is documented in docs/config.md and
+# the shm feature board -> the DrifOv head in driftd -> chunks. docs/vision.md; swap the
+# camera source for your device. Every key is documented in docs/config.md and
 # docs/inference.md.
 robot:
   name: sim-arm-6dof

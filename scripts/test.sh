@@ -10,9 +10,9 @@ echo "== ThreadSanitizer: queue, state board, executor, vision boards, vision pi
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDRIFT_SANITIZE=thread \
   -DDRIFT_BUILD_BENCH=OFF >/dev/null
 tsan_tests=(rt/chunk_queue_test rt/queue_stress_test rt/executor_test rt/rt_pieces_test
-  boards/observation_board_test boards/feature_board_test boards/boards_stress_test
-  features/features_pipeline_test)
-cmake --build build-tsan -j"$(nproc)" --target "${tsan_tests[@]#*/}"
+  vision/boards/observation_board_test vision/boards/feature_board_test
+  vision/boards/boards_stress_test vision/pipeline/vision_pipeline_test)
+cmake --build build-tsan -j"$(nproc)" --target "${tsan_tests[@]##*/}"
 for t in "${tsan_tests[@]}"; do
   TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
     DRIFT_SOURCE_DIR="$PWD" "build-tsan/tests/unit/$t" --gtest_brief=1

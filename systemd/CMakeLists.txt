@@ -1,8 +1,8 @@
-# Install rules of the driftd service: binaries, systemd units, sysusers/tmpfiles, example
+# Install rules of the driftd service and its vision process: binaries, systemd units, sysusers/tmpfiles, example
 # configs under /etc/driftd, the operations guide. Everything is in the component "driftd"
 # (the .deb packs that component only). See docs/operations.md.
 
-install(TARGETS driftd driftctl RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT driftd)
+install(TARGETS driftd driftctl drift-vision RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT driftd)
 install(FILES driftd.sysusers DESTINATION lib/sysusers.d RENAME driftd.conf COMPONENT driftd)
 install(FILES driftd.tmpfiles DESTINATION lib/tmpfiles.d RENAME driftd.conf COMPONENT driftd)
 install(FILES ${PROJECT_SOURCE_DIR}/docs/operations.md DESTINATION ${CMAKE_INSTALL_DOCDIR}

@@ -17,7 +17,7 @@ set(_unitdir "${_prefix}/lib/systemd/system")
 # One folder per destination: concurrent installs (cpack and a test) must not share files.
 string(MD5 _key "$ENV{DESTDIR}|${_prefix}")
 set(_gen "${DRIFT_GEN_DIR}/units-${_key}")
-foreach(unit driftd.service driftd@.service)
+foreach(unit driftd.service driftd@.service drift-vision.service drift-vision@.service)
   configure_file("${DRIFT_SRC_DIR}/${unit}.in" "${_gen}/${unit}" @ONLY)
   file(INSTALL DESTINATION "${_unitdir}" TYPE FILE FILES "${_gen}/${unit}")
 endforeach()

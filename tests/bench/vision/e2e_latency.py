@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """End-to-end latency on the simulated robot: frame captured -> chunk published.
 
-Runs driftd (a real process) with a synthetic camera (640x480 at 30 fps, letterboxed to the
+Runs driftd and drift-vision (real processes) with a synthetic camera (640x480 at 30 fps, letterboxed to the
 encoder's 224x224), the built-in vision encoder and the trained DrifOv head, re-planning every
 `--period` steps, and reads the provenance of the published chunks from its report
 (driftd.worker.recent_chunks, docs/vision.md):
@@ -54,6 +54,8 @@ def pct(v, p):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--driftd", default=os.path.join(REPO, "build", "daemon", "driftd"))
+    ap.add_argument("--drift-vision", dest="vision",
+                    default=os.path.join(REPO, "build", "vision", "drift-vision"))
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--duration", type=float, default=12)
     ap.add_argument("--period", type=int, default=5)
@@ -67,17 +69,25 @@ def main():
     for run in range(a.runs):
         rep = os.path.join(tmp, f"r{run}.json")
         shm = f"/drift-e2e-{os.getpid()}-{run}"
+        vrep = os.path.join(tmp, f"v{run}.json")
+        # The cameras and the encoder run in drift-vision, beside driftd (docs/vision.md).
+        v = subprocess.Popen([a.vision, "--config", cfg, "--shm-name", shm, "--report-json", vrep],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         p = subprocess.run([a.driftd, "--config", cfg, "--duration", str(a.duration),
                             "--report-json", rep, "--shm-name", shm, "--no-status"],
                            capture_output=True, text=True)
+        v.terminate()
+        _, verr = v.communicate(timeout=60)
         if p.returncode != 0:
             sys.exit(f"driftd failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
+        if v.returncode != 0:
+            sys.exit(f"drift-vision failed ({v.returncode}):\n{verr}")
         r = json.load(open(rep))
         ch = r["driftd"]["worker"]["recent_chunks"]
         cap_req = [(c["request_ns"] - c["obs_capture_ns"]) / 1e3 for c in ch]
         req_pub = [(c["publish_ns"] - c["request_ns"]) / 1e3 for c in ch]
         cap_pub = [(c["publish_ns"] - c["obs_capture_ns"]) / 1e3 for c in ch]
-        enc = r["driftd"]["vision"]["encoder"]
+        enc = json.load(open(vrep))["drift_vision"]["vision"]["encoder"]
         row = dict(run=run, chunks=len(ch), published=r["driftd"]["worker"]["published"],
                    underruns=r["telemetry"]["underruns"],
                    capture_to_request_us=(statistics.median(cap_req), pct(cap_req, 90)),

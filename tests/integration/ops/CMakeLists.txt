@@ -13,6 +13,7 @@ foreach(t notify driftctl signals shm_permissions install)
                   LABELS integration)
   add_dependencies(ops_${t}_test driftd driftctl)
 endforeach()
+add_dependencies(ops_install_test drift-vision)
 # The RT-safe log ring of the executor (in-process, no daemon needed).
 drift_add_gtest(ops_log_ring_test SOURCES log_ring_test.cpp LIBS drift::rt LABELS unit)
 

@@ -55,11 +55,12 @@ TEST(Install, StagingPrefixHasEveryFileAndTheUnitsVerify) {
           300.0);
   ASSERT_EQ(inst.code, 0) << inst.out << inst.err;
 
-  for (const char* bin : {"bin/driftd", "bin/driftctl"}) {
+  for (const char* bin : {"bin/driftd", "bin/driftctl", "bin/drift-vision"}) {
     EXPECT_TRUE(executable(prefix + "/" + bin)) << bin;
   }
   for (const char* f :
        {"lib/systemd/system/driftd.service", "lib/systemd/system/driftd@.service",
+        "lib/systemd/system/drift-vision.service", "lib/systemd/system/drift-vision@.service",
         "lib/sysusers.d/driftd.conf", "lib/tmpfiles.d/driftd.conf", "etc/driftd/driftd.yaml",
         "etc/driftd/sim-trajectory.yaml", "etc/driftd/trajectories/sim_reach.csv",
         "share/doc/drift-rt/operations.md"}) {
@@ -85,8 +86,12 @@ TEST(Install, StagingPrefixHasEveryFileAndTheUnitsVerify) {
   // systemd-analyze verify on exactly what was installed (an instance of the template too).
   const std::string inst_unit = stage.file("driftd@sim.service");
   fs::copy_file(prefix + "/lib/systemd/system/driftd@.service", inst_unit);
+  const std::string vis_inst_unit = stage.file("drift-vision@sim.service");
+  fs::copy_file(prefix + "/lib/systemd/system/drift-vision@.service", vis_inst_unit);
   std::string skip;
-  for (const std::string& u : {prefix + "/lib/systemd/system/driftd.service", inst_unit}) {
+  for (const std::string& u : {prefix + "/lib/systemd/system/driftd.service", inst_unit,
+                               prefix + "/lib/systemd/system/drift-vision.service",
+                               vis_inst_unit}) {
     const std::string err = verifyUnit(u, skip);
     if (!skip.empty()) GTEST_SKIP() << skip;
     EXPECT_EQ(err, "") << u;
@@ -117,7 +122,9 @@ TEST(Install, CpackBuildsADebWithTheServiceFiles) {
   const RunResult list = run({"/usr/bin/dpkg-deb", "-c", deb});
   ASSERT_EQ(list.code, 0) << list.err;
   for (const char* f :
-       {"./usr/bin/driftd", "./usr/bin/driftctl", "./usr/lib/systemd/system/driftd.service",
+       {"./usr/bin/driftd", "./usr/bin/driftctl", "./usr/bin/drift-vision",
+        "./usr/lib/systemd/system/driftd.service",
+        "./usr/lib/systemd/system/drift-vision.service",
         "./usr/lib/systemd/system/driftd@.service", "./usr/lib/sysusers.d/driftd.conf",
         "./usr/lib/tmpfiles.d/driftd.conf", "./etc/driftd/driftd.yaml", "./etc/driftd/sim-trajectory.yaml",
         "./usr/share/doc/drift-rt/operations.md"}) {
