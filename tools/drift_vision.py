@@ -6,7 +6,7 @@ instruction from the **observation board**, runs the backbone, and writes the vi
 tokens to the **feature board**, stamped with the observations they were computed from. The
 inference worker in driftd runs the drifting head on them (its cross-attention K/V cache is
 keyed by the feature sequence number). Byte layout and protocol: docs/vision_boards.md; the C++
-side is policy/boards/.
+side is vision/boards/.
 
 Running a real backbone next to the daemon (driftd creates both boards; the names come from its
 config, e.g. /driftd-sim-obs and /driftd-sim-feat; give the backbone's user the board's group

@@ -1,5 +1,5 @@
 """Exporter: a VisionEncoder (tools/reference/vision_encoder.py) -> safetensors for the C++
-built-in encoder (policy/encoder/). The config, vocabulary and mean/std travel in
+built-in encoder (vision/encoder/). The config, vocabulary and mean/std travel in
 __metadata__ as {"format": "drift-vision-encoder-v1", "config": "<JSON>"}.
 
 Usage as a tool (after training your own encoder with the same module):

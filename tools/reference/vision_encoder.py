@@ -1,4 +1,4 @@
-"""PyTorch reference of drift-rt's built-in vision encoder (policy/encoder/, issue 8).
+"""PyTorch reference of drift-rt's built-in vision encoder (vision/encoder/, issue 8).
 
 A small ViT-style feature extractor that turns preprocessed camera frames and a task
 instruction into the VL tokens the DrifOv head consumes. This module is the source of the
@@ -87,7 +87,7 @@ class EncoderConfig:
         return EncoderConfig(**json.loads(md["config"]))
 
 
-# ---- tokenizer (identical rules in policy/encoder/tokenizer.cpp) -------------------------
+# ---- tokenizer (identical rules in vision/encoder/tokenizer.cpp) -------------------------
 
 def _is_word_byte(b):
     # ASCII letters and digits, and every byte of a multi-byte UTF-8 sequence (so that a
@@ -232,7 +232,7 @@ class VisionEncoder(nn.Module):
 
 def hash_image(cam, size, seed=0):
     """Deterministic pseudo-random uint8 RGB [size, size, 3] from an integer hash, computed
-    bit-identically by the C++ tests (tests/unit/encoder/encoder_test_util.cpp) so that
+    bit-identically by the C++ tests (tests/unit/vision/encoder/encoder_test_util.cpp) so that
     golden inputs need not be stored."""
     import numpy as np
     i = np.arange(size * size * 3, dtype=np.uint64)

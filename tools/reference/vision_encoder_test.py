@@ -21,7 +21,7 @@ GOLD = os.path.join(HERE, "goldens", "vision_encoder")
 
 class Tokenizer(unittest.TestCase):
     def test_committed_cases(self):
-        # The same file is checked by tests/unit/encoder/tokenizer_test.cpp.
+        # The same file is checked by tests/unit/vision/encoder/tokenizer_test.cpp.
         with open(os.path.join(GOLD, "tokenizer_cases.json")) as f:
             data = json.load(f)
         self.assertEqual(data["vocab"], DEMO_VOCAB)
@@ -100,7 +100,7 @@ class Module(unittest.TestCase):
                 np.testing.assert_array_equal(tensors[k], v.numpy())
 
     def test_hash_image_is_stable(self):
-        # Pinned values: tests/unit/encoder/encoder_test_util.cpp computes the same hash
+        # Pinned values: tests/unit/vision/encoder/encoder_test_util.cpp computes the same hash
         # (and encoder_tokenizer_test pins the same 8 bytes on the C++ side).
         img = ve.hash_image(1, 4, 2)
         self.assertEqual(img.shape, (4, 4, 3))

@@ -1,7 +1,7 @@
 #pragma once
 // Deterministic contents for the board tests: every pixel and token is a function of its
 // sequence number, so a reader can check that what it got is one complete write. The token
-// pattern is replicated in tests/unit/boards/test_drift_vision.py (bit-exact cross-language
+// pattern is replicated in tests/unit/vision/boards/test_drift_vision.py (bit-exact cross-language
 // check); change both together.
 
 #include <fcntl.h>

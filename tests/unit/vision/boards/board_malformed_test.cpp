@@ -5,7 +5,7 @@
 
 #include "vision/boards/observation_board.hpp"
 #include "tests/support/test_config.hpp"
-#include "tests/unit/boards/board_fixture.hpp"
+#include "tests/unit/vision/boards/board_fixture.hpp"
 
 namespace drift::policy {
 namespace {

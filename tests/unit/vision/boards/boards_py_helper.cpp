@@ -1,4 +1,4 @@
-// boards_py_helper OBS_NAME FEAT_NAME: plays the daemon for tests/unit/boards/test_drift_vision.py.
+// boards_py_helper OBS_NAME FEAT_NAME: plays the daemon for tests/unit/vision/boards/test_drift_vision.py.
 // Creates both boards, writes frames (camera 0: frames 1..3, camera 1: frames 1..2, patterns of
 // board_fixture.hpp) and an instruction, prints READY, then waits for the Python backbone to
 // write feature_seq 2 and checks it bit-exactly. Exit 0 = everything matched.
@@ -10,7 +10,7 @@
 #include <string>
 #include <thread>
 
-#include "tests/unit/boards/board_fixture.hpp"
+#include "tests/unit/vision/boards/board_fixture.hpp"
 
 using namespace drift::policy;  // NOLINT
 

@@ -12,7 +12,7 @@
 #include <random>
 #include <thread>
 
-#include "tests/unit/boards/board_fixture.hpp"
+#include "tests/unit/vision/boards/board_fixture.hpp"
 
 namespace drift::policy {
 namespace {

@@ -8,7 +8,7 @@
 
 #include "tests/support/alloc_counter.hpp"
 #include "tests/support/test_config.hpp"
-#include "tests/unit/boards/board_fixture.hpp"
+#include "tests/unit/vision/boards/board_fixture.hpp"
 
 namespace drift::policy {
 namespace {

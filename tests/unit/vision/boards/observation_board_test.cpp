@@ -6,7 +6,7 @@
 #include <unistd.h>
 
 #include "tests/support/test_config.hpp"
-#include "tests/unit/boards/board_fixture.hpp"
+#include "tests/unit/vision/boards/board_fixture.hpp"
 
 namespace drift::policy {
 namespace {

@@ -1,6 +1,6 @@
 """tools/drift_vision.py against the C++ boards.
 
-    /usr/bin/python3 tests/unit/boards/test_drift_vision.py build-boards/tests/unit/boards/boards_py_helper
+    /usr/bin/python3 tests/unit/vision/boards/test_drift_vision.py build-boards/tests/unit/vision/boards/boards_py_helper
 
 The helper (boards_py_helper.cpp) plays the daemon: it creates both boards and writes frames;
 this test reads them with drift_vision, checks them, and writes features (token bits of

@@ -11,7 +11,7 @@
 #include <filesystem>
 
 #include "vision/sensors/opencv_source.hpp"
-#include "tests/unit/sensors/capture_fixture.hpp"
+#include "tests/unit/vision/sensors/capture_fixture.hpp"
 
 namespace drift::sensors {
 namespace {

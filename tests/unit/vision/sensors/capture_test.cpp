@@ -10,7 +10,7 @@
 #include <filesystem>
 
 #include "vision/sensors/camera.hpp"
-#include "tests/unit/sensors/capture_fixture.hpp"
+#include "tests/unit/vision/sensors/capture_fixture.hpp"
 
 namespace drift::sensors {
 namespace {
