@@ -8,8 +8,8 @@ inference worker in driftd runs the drifting head on them (its cross-attention K
 keyed by the feature sequence number). Byte layout and protocol: docs/vision_boards.md; the C++
 side is vision/boards/.
 
-Running a real backbone next to the daemon (driftd creates both boards; the names come from its
-config, e.g. /driftd-sim-obs and /driftd-sim-feat; give the backbone's user the board's group
+Running a real backbone next to the daemon (driftd creates both boards, drift-vision writes the
+camera frames; the names come from the config, e.g. /driftd-sim-obs and /driftd-sim-feat; give the backbone's user the board's group
 with the config's group setting, or run it as the same user)::
 
     import time, numpy as np, torch
