@@ -490,3 +490,45 @@ TEST(DriftdVision, KilledVisionProcessStopsRequestsAndARestartedOneIsAdoptedAgai
 
 }  // namespace
 }  // namespace drift
+
+namespace drift {
+namespace {
+
+// driftd ends and a new driftd starts on the same names (a systemd restart): drift-vision,
+// still running, notices that the boards' owner is gone, drops its mappings and reconnects
+// to the new boards; the new driftd's head runs on its frames.
+TEST(DriftdVision, VisionProcessReconnectsToARestartedDriftd) {
+  const std::string shm = test::uniqueShmName("restart");
+  const std::string cfg = tmp("restart.yaml");
+  writeFile(cfg, simWith("cameras:\n  - {name: front, source: {type: pattern}, width: 160, height: "
+                         "120, fps: 30, preprocess: {width: 224, height: 224, resize: stretch}, "
+                         "max_staleness_s: 0.5}\n" +
+                         headPolicy("    source: builtin\n    max_observation_age_s: 1.5\n"
+                                    "    builtin: {weights: " +
+                                    test::sourceDir() +
+                                    "/models/vision-demo/encoder.safetensors, rate_hz: 10}\n")));
+  const std::string vrep = tmp("restart-vision.json");
+  test::Child vis(visionArgs(cfg, shm, vrep), tmp("restart-vision.log"));
+  ASSERT_GT(vis.pid(), 0);
+  for (int run = 0; run < 2; ++run) {
+    const std::string rep = tmp("restart" + std::to_string(run) + ".json");
+    test::Child d({driftd(), "--config", cfg, "--duration", "4", "--report-json", rep, "--shm-name",
+                   shm, "--no-status"},
+                  tmp("restart" + std::to_string(run) + ".log"));
+    ASSERT_GT(d.pid(), 0);
+    ASSERT_EQ(d.wait(90), 0) << d.output();
+    const JsonValue r = report(rep);
+    EXPECT_GE(num(r, {"driftd", "worker", "features", "used"}), 3) << "run " << run << "\n"
+                                                                   << vis.output();
+    EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
+  }
+  vis.signal(SIGTERM);
+  ASSERT_EQ(vis.wait(30), 0) << vis.output();
+  const JsonValue rv = report(vrep);
+  EXPECT_EQ(num(rv, {"drift_vision", "connections"}), 2) << vis.output();
+  EXPECT_GE(num(rv, {"drift_vision", "disconnections"}), 1);
+  EXPECT_GE(num(at(rv, {"drift_vision", "vision", "encoder"}), {"encodings"}), 3);
+}
+
+}  // namespace
+}  // namespace drift
