@@ -1,8 +1,7 @@
 // drift-vision: the vision process beside driftd (docs/vision.md). Cameras, the built-in
 // encoder and the DDS bridge run here, not in the RT daemon: driftd links no camera or video
 // library, and a camera driver crash cannot take the motors down.
-#include <signal.h>
-
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <string>

@@ -1,12 +1,11 @@
 #include "vision/pipeline/vision_app.hpp"
 
-#include <signal.h>
-#include <time.h>
-
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 
 #include "rt/rt_loop.hpp"
