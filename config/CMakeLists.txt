@@ -1,4 +1,12 @@
-add_library(drift_config config.cpp yaml_node.cpp)
+add_library(drift_config
+  config.cpp
+  yaml_node.cpp
+  yaml_load.cpp
+  hal_can.cpp
+  hal_dds.cpp
+  features.cpp
+  policy_builtin.cpp
+  cameras.cpp)
 add_library(drift::config ALIAS drift_config)
 target_include_directories(drift_config PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(drift_config PUBLIC yaml-cpp)

@@ -1,10 +1,13 @@
 #include "config/config.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <set>
 #include <sstream>
+
+#include "config/section_parsers.hpp"
+#include "config/yaml_load.hpp"
 
 namespace drift::config {
 
@@ -19,11 +22,6 @@ std::string Config::resolvePath(const std::string& p) const {
 }
 
 namespace {
-
-RawSection rawSection(YamlNode& parent, const std::string& key, const std::string& file) {
-  YamlNode c = parent.childOr(key);
-  return RawSection{c.raw(), c.path(), file};
-}
 
 JointConfig parseJoint(YamlNode n) {
   JointConfig j;
@@ -78,10 +76,27 @@ RatesConfig parseRates(YamlNode n) {
   return r;
 }
 
+// Every entry must be a CPU this machine has online: pinning to another fails at start-up
+// (sched_setaffinity EINVAL), and --check-config must say so first.
 std::vector<int> parseCpus(YamlNode& n, const std::string& key) {
   auto cpus = n.getOr<std::vector<int>>(key, {});
-  for (int c : cpus)
-    require(c >= 0 && c < 1024, n.child(key), "CPU ids must be in [0, 1023]");
+  if (cpus.empty()) return cpus;
+  YamlNode list = n.child(key);
+  const std::vector<int> online = onlineCpus();
+  std::vector<int> missing;
+  std::set<int> seen;
+  for (int c : cpus) {
+    require(seen.insert(c).second, list, "CPU " + std::to_string(c) + " is listed twice");
+    if (std::find(online.begin(), online.end(), c) == online.end()) missing.push_back(c);
+  }
+  if (!missing.empty()) {
+    std::string names;
+    for (int c : missing)
+      names += (names.empty() ? "" : ", ") + std::to_string(c);
+    list.fail(std::string(missing.size() == 1 ? "CPU " : "CPUs ") + names +
+              (missing.size() == 1 ? " does" : " do") +
+              " not exist on this machine (online: " + describeCpus(online) + ")");
+  }
   return cpus;
 }
 
@@ -192,21 +207,21 @@ SimConfig parseSim(YamlNode n, const RobotConfig& robot) {
   return s;
 }
 
-HalConfig parseHal(YamlNode n, const RobotConfig& robot, const std::string& file) {
+HalConfig parseHal(YamlNode n, const Config& cfg) {
   HalConfig h;
   h.type = n.getEnum("type", {"sim", "can", "dds"});
-  h.sim = parseSim(n.childOr("sim"), robot);
-  h.can = rawSection(n, "can", file);
-  h.dds = rawSection(n, "dds", file);
-  if (h.type == "can" && !h.can.present())
-    n.fail("hal.type is 'can' but there is no hal.can section");
-  if (h.type == "dds" && !h.dds.present())
-    n.fail("hal.type is 'dds' but there is no hal.dds section");
+  h.sim = parseSim(n.childOr("sim"), cfg.robot);
+  YamlNode can = n.childOr("can");
+  if (!can.isNull()) h.can = parseCanHal(can, cfg);
+  YamlNode dds = n.childOr("dds");
+  if (!dds.isNull()) h.dds = parseDdsHal(dds, cfg);
+  if (h.type == "can" && !h.can) n.fail("hal.type is 'can' but there is no hal.can section");
+  if (h.type == "dds" && !h.dds) n.fail("hal.type is 'dds' but there is no hal.dds section");
   n.finish();
   return h;
 }
 
-PolicyConfig parsePolicy(YamlNode n, const std::string& file) {
+PolicyConfig parsePolicy(YamlNode n, const Config& cfg, bool has_cameras) {
   PolicyConfig p;
   p.source = n.getEnum("source", {"trajectory", "builtin", "external"});
   YamlNode t = n.childOr("trajectory");
@@ -216,15 +231,39 @@ PolicyConfig parsePolicy(YamlNode n, const std::string& file) {
     p.trajectory.approach_time_s = t.getOr<double>("approach_time_s", 1.0);
     require(p.trajectory.approach_time_s >= 0.0, t.childOr("approach_time_s"), "must be >= 0");
     p.trajectory.republish_rows = t.getOr<uint32_t>("republish_rows", 0);
+    require(p.trajectory.republish_rows < cfg.queue.horizon, t.childOr("republish_rows"),
+            "must be below queue.horizon (" + std::to_string(cfg.queue.horizon) + ")");
     t.finish();
   } else if (p.source == "trajectory") {
     n.fail("policy.source is 'trajectory' but there is no policy.trajectory section");
   }
-  p.builtin = rawSection(n, "builtin", file);
-  p.external = rawSection(n, "external", file);
-  p.features = rawSection(n, "features", file);
+  p.features = parseFeatures(n.childOr("features"), cfg, has_cameras);
+  YamlNode builtin = n.childOr("builtin");
+  if (!builtin.isNull()) p.builtin = parsePolicyBuiltin(builtin, cfg, p.features);
+  if (p.source == "builtin" && !p.builtin) {
+    n.fail("policy.source is 'builtin' but there is no policy.builtin section");
+  }
+  YamlNode external = n.childOr("external");
+  if (!external.isNull()) p.external = parsePolicyExternal(external);
   n.finish();
   return p;
+}
+
+// The observation board holds one RGB image size for every camera.
+void checkCamerasForBoards(const YamlNode& list, const std::vector<CameraConfig>& cams) {
+  const auto elems = list.elements();
+  for (size_t i = 0; i < cams.size(); ++i) {
+    YamlNode e = elems[i];
+    const auto& p = cams[i].preprocess;
+    if (p.width != cams[0].preprocess.width || p.height != cams[0].preprocess.height) {
+      (e.has("preprocess") ? e.child("preprocess") : e)
+          .fail("camera '" + cams[i].name + "' has another preprocess size than '" + cams[0].name +
+                "': the observation board holds one size for all cameras");
+    }
+    if (!p.rgb) {
+      e.child("preprocess").child("rgb").fail("must be true: the observation board holds RGB");
+    }
+  }
 }
 
 TelemetryConfig parseTelemetry(YamlNode n) {
@@ -249,21 +288,24 @@ LoggingConfig parseLogging(YamlNode n) {
   return l;
 }
 
-Config parseRoot(const YAML::Node& root, const std::string& file) {
+Config parseRoot(const YAML::Node& root, const std::string& file, const LoadOptions& opts) {
   YamlNode n(root, "", file);
   if (!root.IsMap()) n.fail("the config must be a YAML map");
   Config c;
   c.file = file;
+  c.key_values = flattenKeys(root);
   c.robot = parseRobot(n.child("robot"));
   c.rates = parseRates(n.child("rates"));
   c.rt = parseRt(n.childOr("rt"));
   c.queue = parseQueue(n.child("queue"), c.robot.joints.size());
+  if (!opts.shm_name.empty()) c.queue.shm_name = opts.shm_name;
   require(c.queue.horizon * 1.0 / c.rates.action_hz >= 0.04, n.child("queue"),
           "the chunk horizon must cover at least 40 ms");
   c.executor = parseExecutor(n.childOr("executor"));
-  c.hal = parseHal(n.child("hal"), c.robot, file);
-  c.policy = parsePolicy(n.child("policy"), file);
-  c.cameras = rawSection(n, "cameras", file);
+  c.hal = parseHal(n.child("hal"), c);
+  c.cameras = parseCameras(n.childOr("cameras"), c);
+  c.policy = parsePolicy(n.child("policy"), c, !c.cameras.empty());
+  if (c.policy.features.usesBoards()) checkCamerasForBoards(n.child("cameras"), c.cameras);
   c.telemetry = parseTelemetry(n.childOr("telemetry"));
   c.logging = parseLogging(n.childOr("logging"));
   n.finish();
@@ -272,10 +314,11 @@ Config parseRoot(const YAML::Node& root, const std::string& file) {
 
 }  // namespace
 
-Result<Config> parseConfig(const std::string& yaml_text, const std::string& name) {
+Result<Config> parseConfig(const std::string& yaml_text, const std::string& name,
+                           const LoadOptions& opts) {
   try {
-    const YAML::Node root = YAML::Load(yaml_text);
-    return parseRoot(root, name);
+    const YAML::Node root = loadSingleDocument(yaml_text, name);
+    return parseRoot(root, name, opts);
   } catch (const ConfigError& e) {
     return makeError(e.what());
   } catch (const YAML::Exception& e) {
@@ -287,13 +330,11 @@ Result<Config> parseConfig(const std::string& yaml_text, const std::string& name
   }
 }
 
-Result<Config> loadConfig(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return errnoError("cannot open config file '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
+Result<Config> loadConfig(const std::string& path, const LoadOptions& opts) {
+  auto text = readConfigFile(path);
+  if (!text) return makeError(text.error());
   const std::string abs = std::filesystem::absolute(path).lexically_normal().string();
-  return parseConfig(ss.str(), abs);
+  return parseConfig(text.value(), abs, opts);
 }
 
 const char* toString(Interpolation v) {

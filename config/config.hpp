@@ -3,12 +3,17 @@
 // See config/sim.yaml for a complete, commented example and docs/config.md for every key.
 
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "config/cameras.hpp"
+#include "config/features.hpp"
+#include "config/hal_can.hpp"
+#include "config/hal_dds.hpp"
+#include "config/policy_builtin.hpp"
 #include "config/result.hpp"
-#include "config/yaml_node.hpp"
 
 namespace drift::config {
 
@@ -84,21 +89,13 @@ struct SimConfig {
   uint32_t substeps = 4;                 // integration substeps per tick
 };
 
-// A section parsed by the component that owns it (HAL or policy source), kept raw here so that
-// config/ does not depend on every transport. Parsing it still fails on unknown keys.
-struct RawSection {
-  YAML::Node node;
-  std::string path;
-  std::string file;
-  bool present() const { return node && !node.IsNull(); }
-  YamlNode reader() const { return YamlNode(node, path, file); }
-};
-
 struct HalConfig {
   std::string type = "sim";  // sim | can | dds
   SimConfig sim;
-  RawSection can;
-  RawSection dds;
+  // Parsed whenever present, whatever hal.type selects (drift-canmotors and drift-ddspeer read
+  // the robot side from the same file).
+  std::optional<CanHalConfig> can;
+  std::optional<DdsHalConfig> dds;
 };
 
 struct TrajectorySourceConfig {
@@ -111,9 +108,9 @@ struct TrajectorySourceConfig {
 struct PolicyConfig {
   std::string source = "trajectory";  // trajectory | builtin | external
   TrajectorySourceConfig trajectory;
-  RawSection builtin;
-  RawSection external;
-  RawSection features;  // policy.features: sim | builtin | shm | dds (policy/features/)
+  std::optional<WorkerConfig> builtin;
+  std::optional<ExternalSourceConfig> external;
+  FeatureSourceConfig features;  // policy.features: sim (the default) | builtin | shm | dds
 };
 
 struct TelemetryConfig {
@@ -136,16 +133,31 @@ struct Config {
   ExecutorConfig executor;
   HalConfig hal;
   PolicyConfig policy;
-  RawSection cameras;  // cameras: a list, parsed by policy/sensors (docs/cameras.md)
+  std::vector<CameraConfig> cameras;  // docs/cameras.md; empty if absent
   TelemetryConfig telemetry;
   LoggingConfig logging;
+
+  // Every leaf key path of the file and its text ("cameras[0].fps" -> "30"): what the SIGHUP
+  // reload compares, so that no key can change unnoticed (daemon/config_reload.cpp).
+  std::map<std::string, std::string> key_values;
 
   // Paths in the file are relative to the file's folder.
   std::string resolvePath(const std::string& p) const;
 };
 
-Result<Config> loadConfig(const std::string& path);
-Result<Config> parseConfig(const std::string& yaml_text, const std::string& name);
+struct LoadOptions {
+  // Replaces queue.shm_name before the sections that derive names from it (the vision boards)
+  // are parsed (driftd --shm-name).
+  std::string shm_name;
+};
+
+// The one entry point: reads the file (a regular file of at most kMaxConfigBytes, see
+// config/yaml_load.hpp), parses exactly one YAML document without duplicate keys into every
+// typed section and runs every check that needs only the file and this machine (CPU ids, CAN
+// motor ranges and bus capacity, ...). Errors read "file:line:col: key.path: cause".
+Result<Config> loadConfig(const std::string& path, const LoadOptions& opts = {});
+Result<Config> parseConfig(const std::string& yaml_text, const std::string& name,
+                           const LoadOptions& opts = {});
 
 const char* toString(Interpolation v);
 const char* toString(UnderrunPolicy v);

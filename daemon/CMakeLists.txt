@@ -4,6 +4,7 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(drift_daemon
   app.cpp
+  config_check.cpp
   config_reload.cpp
   dds_telemetry_bridge.cpp
   dds_vision_bridge.cpp

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 
+#include "daemon/config_check.hpp"
 #include "daemon/config_reload.hpp"
 #include "hal/hal_factory.hpp"
 #include "rt/telemetry.hpp"
@@ -52,10 +53,9 @@ App::~App() {
 }
 
 Result<void> App::configure() {
-  auto cfg = config::loadConfig(opts_.config_path);
+  auto cfg = validateAll(opts_.config_path, {opts_.shm_name});
   if (!cfg) return makeError(cfg.error());
   cfg_ = std::move(cfg.value());
-  if (!opts_.shm_name.empty()) cfg_.queue.shm_name = opts_.shm_name;
   log_.setLevel(toLogLevel(cfg_.logging.level));
 
   env_ = rt::probeRtEnvironment();
@@ -116,7 +116,7 @@ Result<void> App::configure() {
                 " camera(s), features from '" + policy::toString(f.kind) + "', boards " +
                 f.observation_board + " and " + f.feature_board);
     }
-  } else if (cfg_.cameras.present()) {
+  } else if (!cfg_.cameras.empty()) {
     log_.warning("cameras: ignored: cameras feed policy.features of the builtin source");
   }
   auto bridge = DdsTelemetryBridge::create(cfg_);
@@ -255,17 +255,14 @@ void App::pollWatchdog(int64_t now) {
 
 void App::reload() {
   notify_.reloading("reloading " + cfg_.file);
-  auto loaded = config::loadConfig(opts_.config_path);
+  auto loaded = validateAll(opts_.config_path, {opts_.shm_name});
   if (!loaded) {
     log_.error("SIGHUP: reload failed, keeping the running configuration: " + loaded.error());
     notify_.ready(summary());
     return;
   }
-  config::Config next = std::move(loaded.value());
-  if (!opts_.shm_name.empty()) next.queue.shm_name = opts_.shm_name;
-  const ReloadPlan plan = planReload(cfg_, next);
-  cfg_.logging = next.logging;
-  cfg_.telemetry.status_period_s = next.telemetry.status_period_s;
+  const ReloadPlan plan = planReload(cfg_, loaded.value());
+  applyLive(plan, loaded.value(), cfg_);
   log_.setLevel(toLogLevel(cfg_.logging.level));
   ++reloads_;
   if (plan.applied.empty() && plan.refused.empty()) {

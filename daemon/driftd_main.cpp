@@ -8,8 +8,7 @@
 #include <string>
 
 #include "daemon/app.hpp"
-#include "policy/sensors/camera_config.hpp"
-#include "policy/worker/worker_config.hpp"
+#include "daemon/config_check.hpp"
 
 namespace {
 
@@ -86,25 +85,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (check_only) {
-    auto cfg = drift::config::loadConfig(opts.config_path);
+    // The same checks as start-up (App::configure), in the same order, with the same messages.
+    auto cfg = drift::daemon::validateAll(opts.config_path, {opts.shm_name});
     if (!cfg) {
-      std::fprintf(stderr, "driftd: %s\n", cfg.error().c_str());
+      std::fprintf(stderr, "driftd: error: %s\n", cfg.error().c_str());
       return 1;
-    }
-    // The sections parsed by their owners: the worker (with policy.features) and the cameras.
-    if (cfg->policy.source == "builtin") {
-      auto w = drift::policy::parseWorkerConfig(cfg.value());
-      if (!w) {
-        std::fprintf(stderr, "driftd: %s\n", w.error().c_str());
-        return 1;
-      }
-    }
-    if (cfg->cameras.present()) {
-      auto c = drift::sensors::parseCameras(cfg.value());
-      if (!c) {
-        std::fprintf(stderr, "driftd: %s\n", c.error().c_str());
-        return 1;
-      }
     }
     std::printf("driftd: %s is valid\n", cfg->file.c_str());
     return 0;

@@ -13,9 +13,9 @@ Result<std::unique_ptr<RobotHal>> makeHal(const config::Config& cfg) {
   }
   if (cfg.hal.type == "can") return makeCanHal(cfg);
   if (cfg.hal.type == "dds") {
-    auto dds = parseDdsHalConfig(cfg);
-    if (!dds) return makeError(dds.error());
-    return std::unique_ptr<RobotHal>(std::make_unique<DdsHal>(std::move(dds.value()), cfg.robot));
+    if (!cfg.hal.dds)
+      return makeError(cfg.file + ": hal.type is 'dds' but there is no hal.dds section");
+    return std::unique_ptr<RobotHal>(std::make_unique<DdsHal>(*cfg.hal.dds, cfg.robot));
   }
   return makeError(cfg.file + ": hal.type '" + cfg.hal.type + "' is not available in this build");
 }

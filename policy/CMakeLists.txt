@@ -16,7 +16,6 @@ add_library(drift_policy
   source/trajectory_source.cpp
   features/feature_config.cpp
   worker/delay_estimator.cpp
-  worker/worker_config.cpp
   worker/sim_scene.cpp
   worker/planner.cpp
   worker/worker_core.cpp

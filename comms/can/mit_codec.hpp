@@ -22,20 +22,14 @@
 #include <optional>
 
 #include "comms/can/frame.hpp"
+#include "config/hal_can.hpp"
 
 namespace drift::comms::can::mit {
 
-enum class ReplyFormat : uint8_t { kCheetah6 = 0, kCubeMars8, kDamiao8 };
-
-// Ranges of one motor model (physical units at the motor's output: rad, rad/s, Nm).
-struct Range {
-  double p_min = -12.5, p_max = 12.5;
-  double v_min = -50.0, v_max = 50.0;
-  double kp_min = 0.0, kp_max = 500.0;
-  double kd_min = 0.0, kd_max = 5.0;
-  double t_min = -18.0, t_max = 18.0;
-  ReplyFormat reply = ReplyFormat::kCheetah6;
-};
+// The reply layouts and a model's ranges are configuration (hal.can.models), so their types live
+// in config/hal_can.hpp; the codec uses them under its own names.
+using ReplyFormat = config::MitReplyFormat;
+using Range = config::MitRange;
 
 struct Command {
   double p = 0.0, v = 0.0, kp = 0.0, kd = 0.0, t = 0.0;

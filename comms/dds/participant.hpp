@@ -22,10 +22,9 @@
 
 namespace drift::comms::dds {
 
-struct ParticipantConfig {
-  uint32_t domain_id = 0;
-  std::string config_file;  // absolute path of a Cyclone XML file; empty = CYCLONEDDS_URI
-};
+// {domain_id, config_file}: the Cyclone XML path is absolute; empty = CYCLONEDDS_URI. The type is
+// the hal.dds section's (config/hal_dds.hpp).
+using ParticipantConfig = config::DdsParticipantConfig;
 
 class Participant {
  public:

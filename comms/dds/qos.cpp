@@ -2,34 +2,6 @@
 
 namespace drift::comms::dds {
 
-QosSpec defaultQos(QosProfile p) {
-  switch (p) {
-    case QosProfile::kCommand:
-    case QosProfile::kState:
-      return QosSpec{Reliability::kBestEffort, 1, Durability::kVolatile};
-    case QosProfile::kTelemetry:
-      return QosSpec{Reliability::kReliable, 10, Durability::kVolatile};
-  }
-  return QosSpec{};
-}
-
-QosSpec parseQos(config::YamlNode n, QosSpec base) {
-  if (n.isNull()) return base;
-  const auto rel =
-      n.getEnumOr("reliability", {"best_effort", "reliable"},
-                  base.reliability == Reliability::kReliable ? "reliable" : "best_effort");
-  base.reliability = rel == "reliable" ? Reliability::kReliable : Reliability::kBestEffort;
-  base.depth = n.getOr<uint32_t>("depth", base.depth);
-  config::require(base.depth >= 1 && base.depth <= 1000, n.childOr("depth"),
-                  "must be in [1, 1000]");
-  const auto dur =
-      n.getEnumOr("durability", {"volatile", "transient_local"},
-                  base.durability == Durability::kVolatile ? "volatile" : "transient_local");
-  base.durability = dur == "volatile" ? Durability::kVolatile : Durability::kTransientLocal;
-  n.finish();
-  return base;
-}
-
 QosPtr makeQos(const QosSpec& spec) {
   QosPtr q(dds_create_qos());
   dds_qset_reliability(q.get(),

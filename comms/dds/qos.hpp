@@ -17,27 +17,21 @@
 #include <memory>
 #include <string>
 
+#include "config/hal_dds.hpp"
 #include "config/result.hpp"
-#include "config/yaml_node.hpp"
 
 namespace drift::comms::dds {
 
-enum class QosProfile : uint8_t { kCommand, kState, kTelemetry };
-enum class Reliability : uint8_t { kBestEffort, kReliable };
-enum class Durability : uint8_t { kVolatile, kTransientLocal };
+// The value types and their YAML form (`qos: {reliability, depth, durability}`) are part of the
+// configuration schema: config/hal_dds.hpp owns them, this layer maps them onto Cyclone.
+using QosProfile = config::DdsQosProfile;
+using Reliability = config::DdsReliability;
+using Durability = config::DdsDurability;
+using QosSpec = config::DdsQos;
 
-struct QosSpec {
-  Reliability reliability = Reliability::kBestEffort;
-  uint32_t depth = 1;  // keep-last depth
-  Durability durability = Durability::kVolatile;
-  bool operator==(const QosSpec&) const = default;
-};
-
-QosSpec defaultQos(QosProfile p);
-
-// Parses {reliability: best_effort|reliable, depth: N, durability: volatile|transient_local}
-// over `base` (every key optional). Throws config::ConfigError (parse time only).
-QosSpec parseQos(config::YamlNode n, QosSpec base);
+inline QosSpec defaultQos(QosProfile p) {
+  return config::defaultDdsQos(p);
+}
 
 struct QosDeleter {
   void operator()(dds_qos_t* q) const { dds_delete_qos(q); }

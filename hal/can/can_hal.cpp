@@ -478,9 +478,9 @@ Result<void> CanHal::deactivate() {
 }
 
 Result<std::unique_ptr<RobotHal>> makeCanHal(const config::Config& cfg) {
-  auto can = parseCanHalConfig(cfg);
-  if (!can) return makeError(can.error());
-  return std::unique_ptr<RobotHal>(std::make_unique<CanHal>(cfg, std::move(can.value())));
+  if (!cfg.hal.can)
+    return makeError(cfg.file + ": hal.type is 'can' but there is no hal.can section");
+  return std::unique_ptr<RobotHal>(std::make_unique<CanHal>(cfg, *cfg.hal.can));
 }
 
 }  // namespace drift::hal

@@ -153,6 +153,6 @@ class CanHal final : public RobotHal {
 }  // namespace drift::hal
 
 namespace drift::hal {
-// Parses hal.can and builds the HAL (used by makeHal for hal.type: can).
+// Builds the HAL from the parsed hal.can (used by makeHal for hal.type: can).
 Result<std::unique_ptr<RobotHal>> makeCanHal(const config::Config& cfg);
 }  // namespace drift::hal

@@ -76,13 +76,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "drift-canmotors: %s\n", cfg.error().c_str());
     return 1;
   }
-  // The layout is parsed from hal.can even when hal.type selects another HAL, so that one file
-  // can describe both sides.
-  auto can = hal::parseCanHalConfig(cfg.value());
-  if (!can) {
-    std::fprintf(stderr, "drift-canmotors: %s\n", can.error().c_str());
+  // hal.can is parsed whenever it is present, even when hal.type selects another HAL, so that
+  // one file can describe both sides.
+  if (!cfg->hal.can) {
+    std::fprintf(stderr, "drift-canmotors: %s has no hal.can section\n", cfg->file.c_str());
     return 1;
   }
+  const hal::CanHalConfig* can = &*cfg->hal.can;
   std::unique_ptr<cc::FrameLog> log;
   if (!log_path.empty()) {
     auto l = cc::FrameLog::open(log_path, 1 << 16);
@@ -115,8 +115,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "drift-canmotors: %s\n", ep.error().c_str());
       return 1;
     }
-    auto bank = std::make_unique<hal::SimMotorBank>(cfg.value(), can.value(), b,
-                                                    std::move(ep.value()), clock, bus.get());
+    auto bank = std::make_unique<hal::SimMotorBank>(cfg.value(), *can, b, std::move(ep.value()),
+                                                    clock, bus.get());
     bank->setWatchdog(watchdog_ms * 1e-3);
     buses.push_back(std::move(bus));
     banks.push_back(std::move(bank));

@@ -1,7 +1,6 @@
 # drift::hal_dds — robots that speak DDS (Unitree low-level, ros2_control, drift native), and
 # drift-ddspeer, the test robot that plays each profile's robot side.
 add_library(drift_hal_dds
-  dds_hal_config.cpp
   joint_name_map.cpp
   wire_profile.cpp
   unitree_profile.cpp

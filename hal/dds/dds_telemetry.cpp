@@ -8,8 +8,8 @@ Result<comms::dds::TelemetryConfig> ddsTelemetryConfig(const config::Config& cfg
   if (cfg.hal.type != "dds") {
     return makeError(cfg.file + ": DDS telemetry needs hal.type dds (for its domain and config)");
   }
-  auto dds = parseDdsHalConfig(cfg);
-  if (!dds) return makeError(dds.error());
+  const auto& dds = cfg.hal.dds;
+  if (!dds) return makeError(cfg.file + ": DDS telemetry needs a hal.dds section");
   comms::dds::TelemetryConfig t;
   t.participant = dds->participant;
   for (const auto& j : cfg.robot.joints)

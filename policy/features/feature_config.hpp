@@ -1,56 +1,16 @@
 #pragma once
-// `policy.features`: where the head's vision-language features come from (docs/vision.md).
-//   sim      encoded from the simulated scene's goal (docs/sim_features.md); no cameras
-//   builtin  the C++ vision encoder on the cameras' frames, in the daemon (CPU)
-//   shm      an external backbone process reads the observation board and writes the
-//            feature board (tools/drift_vision.py), e.g. the GR00T VLM on a GPU
-//   dds      a backbone on another host: observations out, features back over Cyclone DDS
-// Every source other than sim writes the shm feature board; the inference worker reads only
-// that board, checks the age of the observation the features came from, and never starts a
-// request on stale frames or features.
-
-#include <cstdint>
-#include <string>
+// The vision glue's configuration types. `policy.features` is parsed and validated by
+// config::loadConfig() (config/features.hpp: the sources sim | builtin | shm | dds); the worker
+// and the vision pipeline take the typed section.
 
 #include "config/config.hpp"
+#include "config/features.hpp"
 
 namespace drift::policy {
 
-enum class FeatureSourceKind : uint8_t { kSim, kBuiltin, kShm, kDds };
-
-const char* toString(FeatureSourceKind k);
-
-struct DdsFeatureConfig {
-  uint32_t domain = 0;
-  std::string cyclonedds_config;                 // Cyclone XML (absolute); "" = CYCLONEDDS_URI
-  std::string topic_prefix = "rt/drift/vision";  // <prefix>/observation, <prefix>/features
-  std::string robot;                             // robot name in the messages; robot.name
-  bool check_robot = true;                       // drop features that name another robot
-};
-
-struct FeatureSourceConfig {
-  FeatureSourceKind kind = FeatureSourceKind::kSim;
-  // sim
-  int image_tokens = 4;
-  int text_tokens = 2;
-  // builtin, shm, dds
-  std::string instruction;             // task instruction, written to the observation board
-  double max_observation_age_s = 0.3;  // features from an older observation start no request
-  uint32_t max_tokens = 64;            // feature board capacity S_max (shm, dds)
-  std::string observation_board;       // shm names; default <queue.shm_name>.obs / .feat
-  std::string feature_board;
-  // builtin
-  std::string encoder_weights;  // safetensors of tools/reference/export_vision_encoder.py
-  int encoder_threads = 1;
-  double encoder_rate_hz = 15.0;  // at most this many encodings per second
-  // dds
-  DdsFeatureConfig dds;
-
-  bool usesBoards() const { return kind != FeatureSourceKind::kSim; }
-};
-
-// Parses policy.features (absent = sim with the defaults). Strict: unknown keys are errors
-// naming the key and line; a camera source without a `cameras:` section is an error.
-Result<FeatureSourceConfig> parseFeatureConfig(const config::Config& cfg);
+using config::DdsFeatureConfig;
+using config::FeatureSourceConfig;
+using config::FeatureSourceKind;
+using config::toString;
 
 }  // namespace drift::policy

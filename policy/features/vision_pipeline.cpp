@@ -8,14 +8,14 @@ Result<std::unique_ptr<VisionPipeline>> VisionPipeline::create(const config::Con
                                                                const FeatureSourceConfig& f,
                                                                rt::ShmSegment& seg, int vl_dim) {
   if (!f.usesBoards()) return makeError("the vision pipeline serves camera feature sources only");
-  auto cams = sensors::parseCameras(cfg);
-  if (!cams) return makeError(cams.error());
+  // config::loadConfig() checked the list against the boards (non-empty, one size, RGB).
+  const std::vector<sensors::CameraConfig>* cams = &cfg.cameras;
   if (cams->empty()) return makeError(cfg.file + ": cameras: the list is empty");
   ObservationBoardSpec os;
   os.width = static_cast<uint32_t>(cams->front().preprocess.width);
   os.height = static_cast<uint32_t>(cams->front().preprocess.height);
   os.joints = static_cast<uint32_t>(cfg.robot.joints.size());
-  for (const auto& c : cams.value()) {
+  for (const auto& c : *cams) {
     if (static_cast<uint32_t>(c.preprocess.width) != os.width ||
         static_cast<uint32_t>(c.preprocess.height) != os.height) {
       return makeError(cfg.file + ": cameras: '" + c.name + "' has another preprocess size than '" +
@@ -38,8 +38,8 @@ Result<std::unique_ptr<VisionPipeline>> VisionPipeline::create(const config::Con
   fs.dim = static_cast<uint32_t>(vl_dim);
   auto feat = FeatureBoard::create(f.feature_board, fs, bo);
   if (!feat) return makeError("policy.features.feature_board: " + feat.error());
-  std::unique_ptr<VisionPipeline> p(new VisionPipeline(
-      f, std::move(cams.value()), std::move(obs.value()), std::move(feat.value()), seg, os.joints));
+  std::unique_ptr<VisionPipeline> p(new VisionPipeline(f, *cams, std::move(obs.value()),
+                                                       std::move(feat.value()), seg, os.joints));
   if (p->obs_.writeInstruction(f.instruction) != BoardStatus::kOk) {
     return makeError("policy.features.instruction: does not fit the observation board");
   }

@@ -2,7 +2,6 @@
 # synthetic pattern), preprocessing, one capture thread per camera (docs/cameras.md).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
 add_library(drift_sensors
-  camera_config.cpp
   preprocess.cpp
   pattern_source.cpp
   opencv_source.cpp

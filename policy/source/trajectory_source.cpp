@@ -6,8 +6,7 @@
 
 namespace drift::policy {
 
-Result<std::unique_ptr<TrajectorySource>> TrajectorySource::create(const config::Config& cfg,
-                                                                   rt::ShmSegment& seg) {
+Result<Trajectory> loadConfiguredTrajectory(const config::Config& cfg) {
   const auto& tc = cfg.policy.trajectory;
   const std::string path = cfg.resolvePath(tc.file);
   auto traj = Trajectory::load(path, cfg.robot);
@@ -23,6 +22,14 @@ Result<std::unique_ptr<TrajectorySource>> TrajectorySource::create(const config:
       }
     }
   }
+  return traj;
+}
+
+Result<std::unique_ptr<TrajectorySource>> TrajectorySource::create(const config::Config& cfg,
+                                                                   rt::ShmSegment& seg) {
+  const auto& tc = cfg.policy.trajectory;
+  auto traj = loadConfiguredTrajectory(cfg);
+  if (!traj) return makeError(traj.error());
   if (tc.republish_rows >= seg.horizon()) {
     return makeError(cfg.file + ": policy.trajectory.republish_rows must be below the horizon (" +
                      std::to_string(seg.horizon()) + ")");

@@ -22,6 +22,11 @@
 
 namespace drift::policy {
 
+// policy.trajectory.file loaded for the robot of `cfg` and checked (times, positions inside the
+// joint limits, a looped path that returns to its start). A pure function of the config and the
+// file: driftd --check-config runs it (daemon/config_check.hpp) as start-up does.
+Result<Trajectory> loadConfiguredTrajectory(const config::Config& cfg);
+
 class TrajectorySource {
  public:
   static Result<std::unique_ptr<TrajectorySource>> create(const config::Config& cfg,

@@ -15,19 +15,12 @@
 #include <cstdint>
 #include <vector>
 
+#include "config/policy_builtin.hpp"
+
 namespace drift::policy {
 
-enum class DelayMethod : uint8_t { kMax, kQuantile, kJacobsonKarels };
-
-struct DelayEstimatorConfig {
-  DelayMethod method = DelayMethod::kMax;
-  uint32_t window = 16;
-  double quantile = 0.95;
-  uint32_t initial_steps = 4;
-  uint32_t warmup = 1;
-  uint32_t min_samples = 3;
-  double jk_k = 4.0;  // rttvar multiplier
-};
+using config::DelayEstimatorConfig;
+using config::DelayMethod;
 
 class DelayEstimator {
  public:

@@ -34,18 +34,14 @@ double LatencyInjector::sampleSteps() {
 
 Result<std::unique_ptr<InferenceWorker>> InferenceWorker::create(const config::Config& cfg,
                                                                  rt::ShmSegment& seg) {
-  auto w = parseWorkerConfig(cfg);
-  if (!w) return makeError(w.error());
-  if (w->features.usesBoards() && w->planner != "head") {
-    return makeError(cfg.file + ": policy.features.source '" + toString(w->features.kind) +
-                     "' feeds the head; planner 'scripted' ignores features (use source: sim)");
-  }
-  auto planner = makePlanner(w.value(), cfg);
+  if (!cfg.policy.builtin) return makeError(cfg.file + ": there is no policy.builtin section");
+  WorkerConfig w = *cfg.policy.builtin;
+  auto planner = makePlanner(w, cfg);
   if (!planner) return makeError(planner.error());
   auto writer = rt::ChunkWriter::attach(seg);
   if (!writer) return makeError(writer.error());
   return std::unique_ptr<InferenceWorker>(new InferenceWorker(
-      cfg, seg, std::move(w.value()), std::move(writer.value()), std::move(planner.value())));
+      cfg, seg, std::move(w), std::move(writer.value()), std::move(planner.value())));
 }
 
 InferenceWorker::InferenceWorker(const config::Config& cfg, rt::ShmSegment& seg, WorkerConfig w,

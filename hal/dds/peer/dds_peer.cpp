@@ -46,10 +46,10 @@ Result<PeerFault> parsePeerFault(const std::string& s) {
 
 Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
                                                  const PeerOptions& opt) {
-  auto dds = parseDdsHalConfig(cfg);
-  if (!dds) return makeError(dds.error());
+  const auto& dds = cfg.hal.dds;
+  if (!dds) return makeError(cfg.file + ": the DDS peer needs a hal.dds section");
   std::unique_ptr<DdsPeer> p(new DdsPeer());
-  p->dds_ = dds.value();
+  p->dds_ = *dds;
   p->robot_ = cfg.robot;
   p->opt_ = opt;
   p->motor_hz_ = cfg.rates.motorHz();

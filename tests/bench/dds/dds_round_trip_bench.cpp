@@ -60,9 +60,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", cfg.error().c_str());
     return 1;
   }
-  auto dds = drift::hal::parseDdsHalConfig(cfg.value());
+  const auto& dds = cfg->hal.dds;
   if (!dds) {
-    std::fprintf(stderr, "%s\n", dds.error().c_str());
+    std::fprintf(stderr, "%s: no hal.dds section\n", cfg->file.c_str());
     return 1;
   }
   if (dds->profile != drift::hal::WireProfileKind::kDriftNative) {

@@ -142,14 +142,7 @@ int main(int argc, char** argv) {
   }
   policy::WorkerConfig w;
   w.delay.initial_steps = 8;  // as driftd's worker tests: never under-estimate at start
-  if (cfg->policy.builtin.present()) {
-    auto parsed = policy::parseWorkerConfig(cfg.value());
-    if (!parsed) {
-      std::fprintf(stderr, "drift_eval: %s\n", parsed.error().c_str());
-      return 1;
-    }
-    w = parsed.value();
-  }
+  if (cfg->policy.builtin) w = *cfg->policy.builtin;
   w.scripted_gain = gain;
   w.scripted_damping = damping;
   w.observation_noise = noise;

@@ -73,7 +73,7 @@ ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& 
   EXPECT_TRUE(cfg) << cfg.error();
   if (!cfg) return run;
   run.cfg = cfg.value();
-  run.can = hal::parseCanHalConfig(run.cfg).value();
+  run.can = *run.cfg.hal.can;
 
   const std::string ready = tmp(tag + ".ready");
   ::unlink(ready.c_str());

@@ -1,1 +1,3 @@
 drift_add_gtest(config_test SOURCES config_test.cpp LIBS drift::config)
+drift_add_gtest(config_sections_test SOURCES sections_test.cpp LIBS drift::config)
+drift_add_gtest(config_reload_test SOURCES config_reload_test.cpp LIBS drift_daemon)

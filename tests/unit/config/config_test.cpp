@@ -14,7 +14,7 @@ TEST(Config, ShippedDefaultConfigRunsTheBuiltinWorker) {
   ASSERT_TRUE(c.ok()) << c.error();
   EXPECT_EQ(c->hal.type, "sim");
   EXPECT_EQ(c->policy.source, "builtin");
-  EXPECT_TRUE(c->policy.builtin.present());
+  EXPECT_TRUE(c->policy.builtin.has_value());
 }
 
 TEST(Config, ShippedTrajectoryConfigLoads) {

@@ -19,7 +19,7 @@ const std::string kCameras = "cameras:\n  - {name: front, source: {type: pattern
 Result<FeatureSourceConfig> parse(const std::string& yaml) {
   auto c = config::parseConfig(yaml, "f.yaml");
   if (!c) return makeError(c.error());
-  return parseFeatureConfig(c.value());
+  return c->policy.features;
 }
 
 TEST(FeatureConfig, AbsentIsSimWithDefaults) {
@@ -111,19 +111,15 @@ TEST(FeatureConfig, OldLocationUnderBuiltinIsAnErrorThatSaysWhere) {
       withPolicy("policy:\n  source: builtin\n  builtin:\n    planner: scripted\n"
                  "    features: {image_tokens: 4}\n    scene: {goals: [[0, 0, 0]]}\n"),
       "f.yaml");
-  ASSERT_TRUE(c.ok()) << c.error();
-  auto w = parseWorkerConfig(c.value());
-  ASSERT_FALSE(w.ok());
-  EXPECT_NE(w.error().find("moved to policy.features"), std::string::npos) << w.error();
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.error().find("moved to policy.features"), std::string::npos) << c.error();
 }
 
 TEST(FeatureConfig, SceneOptionalOnlyWithCameraFeatures) {
   auto sim = config::parseConfig(
       withPolicy("policy:\n  source: builtin\n  builtin: {planner: scripted}\n"), "f.yaml");
-  ASSERT_TRUE(sim.ok()) << sim.error();
-  auto w = parseWorkerConfig(sim.value());
-  ASSERT_FALSE(w.ok());
-  EXPECT_NE(w.error().find("scene is required"), std::string::npos) << w.error();
+  ASSERT_FALSE(sim.ok());
+  EXPECT_NE(sim.error().find("scene is required"), std::string::npos) << sim.error();
 }
 
 }  // namespace

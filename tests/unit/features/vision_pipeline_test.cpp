@@ -40,13 +40,12 @@ class PipelineTest : public ::testing::Test {
     auto c = config::parseConfig(y, "vp.yaml");
     ASSERT_TRUE(c.ok()) << c.error();
     cfg_ = c.value();
-    auto f = parseFeatureConfig(cfg_);
-    ASSERT_TRUE(f.ok()) << f.error();
+    const FeatureSourceConfig* f = &cfg_.policy.features;
     auto seg = rt::ShmSegment::createAnonymous(rt::segmentSpecFor(cfg_));
     ASSERT_TRUE(seg.ok()) << seg.error();
     seg_.emplace(std::move(seg.value()));
     writeState(5);
-    auto p = VisionPipeline::create(cfg_, f.value(), *seg_, kDim);
+    auto p = VisionPipeline::create(cfg_, *f, *seg_, kDim);
     ASSERT_TRUE(p.ok()) << p.error();
     p_ = std::move(p.value());
     ASSERT_TRUE(p_->start().ok());

@@ -15,7 +15,7 @@ Result<std::vector<CameraConfig>> parse(const std::string& cameras_yaml,
                                         const std::string& file = "/robot/cfg/test.yaml") {
   auto cfg = config::parseConfig(test::smallConfigYaml() + cameras_yaml, file);
   if (!cfg) return makeError("config: " + cfg.error());
-  return parseCameras(cfg.value());
+  return cfg->cameras;
 }
 
 // The error of a parse that must fail; also checks that it carries file:line:col.

@@ -29,13 +29,7 @@ TEST(Qos, ProfilesFollowTheIssue) {
   EXPECT_EQ(describe(defaultQos(QosProfile::kCommand)), "best_effort, keep-last 1, volatile");
 }
 
-TEST(Qos, ParsesYamlOverBase) {
-  const YAML::Node n = YAML::Load("{reliability: reliable, depth: 3}");
-  const QosSpec q = parseQos(config::YamlNode(n, "q", "f.yaml"), defaultQos(QosProfile::kCommand));
-  EXPECT_EQ(q, (QosSpec{Reliability::kReliable, 3, Durability::kVolatile}));
-  const YAML::Node bad = YAML::Load("{reliability: reliable, dept: 3}");
-  EXPECT_THROW(parseQos(config::YamlNode(bad, "q", "f.yaml"), QosSpec{}), config::ConfigError);
-}
+// The YAML form (hal.dds.qos) is parsed by config/: tests/unit/config/sections_test.cpp.
 
 TEST(Qos, EntitiesCarryTheRequestedQos) {
   auto p = Participant::create(loopback(70));

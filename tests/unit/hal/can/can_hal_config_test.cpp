@@ -15,7 +15,8 @@ using test::replaceAll;
 Result<CanHalConfig> parse(const std::string& yaml) {
   auto cfg = config::parseConfig(yaml, "/cfg/robot.yaml");
   if (!cfg) return makeError(cfg.error());
-  return parseCanHalConfig(cfg.value());
+  if (!cfg->hal.can) return makeError("no hal.can section");
+  return *cfg->hal.can;
 }
 
 std::string exampleFile(const std::string& name) {

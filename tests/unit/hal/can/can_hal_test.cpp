@@ -479,9 +479,8 @@ TEST(CanHal, ConfigureNamesAMissingBroker) {
   const std::string y = mitYaml();  // nobody listens on these paths
   auto cfg = config::parseConfig(y, "x.yaml");
   ASSERT_TRUE(cfg) << cfg.error();
-  auto can = parseCanHalConfig(cfg.value());
-  ASSERT_TRUE(can) << can.error();
-  CanHal hal(cfg.value(), can.value());
+  ASSERT_TRUE(cfg->hal.can);
+  CanHal hal(cfg.value(), *cfg->hal.can);
   auto r = hal.configure();
   ASSERT_FALSE(r);
   EXPECT_NE(r.error().find("hal.can.buses 'bus0': mock:/tmp/"), std::string::npos) << r.error();

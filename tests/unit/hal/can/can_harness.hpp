@@ -69,12 +69,7 @@ class CanRig {
       return;
     }
     cfg = c.value();
-    auto h = hal::parseCanHalConfig(cfg);
-    if (!h) {
-      error = h.error();
-      return;
-    }
-    can = h.value();
+    can = *cfg.hal.can;
     for (uint32_t b = 0; b < can.buses.size(); ++b) {
       auto bus = std::make_unique<comms::can::MockBus>(can.buses[b].name, clock);
       auto r = bus->listen(can.buses[b].interface.substr(5));

@@ -31,7 +31,7 @@ struct Bench {
     auto c = config::parseConfig(yaml, "/x/y.yaml");
     EXPECT_TRUE(c) << c.error();
     cfg = c.value();
-    can = parseCanHalConfig(cfg).value();
+    can = *cfg.hal.can;
     bank =
         std::make_unique<SimMotorBank>(cfg, can, bus_index, bus.attach("sim").value(), clock, &bus);
     host = bus.attach("host").value();

@@ -169,7 +169,7 @@ TEST(DdsBadInput, CommanderAlreadyPresentFaultsFromTheStart) {
   // the executor refuses to activate instead of fighting the other commander.
   Spec s = spec("unitree_hg", 44);
   const auto cfg = test::makeConfig(s);
-  auto dds = parseDdsHalConfig(cfg);
+  auto dds = test::ddsSection(cfg);
   ASSERT_TRUE(dds.ok()) << dds.error();
   auto other = comms::dds::Participant::create(dds->participant);
   ASSERT_TRUE(other.ok()) << other.error();

@@ -20,7 +20,7 @@ Result<DdsHalConfig> parseWith(const char* profile, const std::string& extra) {
   s.extra = extra;
   auto cfg = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
   if (!cfg) return makeError(cfg.error());
-  return parseDdsHalConfig(cfg.value());
+  return test::ddsSection(cfg.value());
 }
 
 TEST(DdsHalConfig, DefaultsPerProfile) {
@@ -69,9 +69,7 @@ TEST(DdsHalConfig, RejectsBadValues) {
   ASSERT_FALSE(e.ok());
   Spec s;
   s.state_timeout_ms = 0;
-  auto cfg = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
-  ASSERT_TRUE(cfg.ok()) << cfg.error();
-  auto zero = parseDdsHalConfig(cfg.value());
+  auto zero = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
   ASSERT_FALSE(zero.ok());
   EXPECT_NE(zero.error().find("hal.dds.state_timeout_ms"), std::string::npos) << zero.error();
 }
@@ -82,9 +80,7 @@ TEST(DdsHalConfig, TooManyJointsForUnitreeGo) {
   s.names.clear();
   for (int i = 0; i < 21; ++i)
     s.names.push_back("j" + std::to_string(i));
-  auto cfg = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
-  ASSERT_TRUE(cfg.ok()) << cfg.error();
-  auto r = parseDdsHalConfig(cfg.value());
+  auto r = config::parseConfig(test::makeYaml(s), "/tmp/dds-test.yaml");
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.error().find("20 motor slots"), std::string::npos) << r.error();
 }
@@ -118,7 +114,7 @@ TEST(DdsExampleConfigs, LoadAndParse) {
   for (const auto& [file, kind] : files) {
     auto cfg = config::loadConfig(src + "/" + file);
     ASSERT_TRUE(cfg.ok()) << cfg.error();
-    auto d = parseDdsHalConfig(cfg.value());
+    auto d = test::ddsSection(cfg.value());
     ASSERT_TRUE(d.ok()) << d.error();
     EXPECT_EQ(d->profile, kind) << file;
     EXPECT_NE(d->participant.config_file.find("tests/dds/cyclonedds-loopback.xml"),

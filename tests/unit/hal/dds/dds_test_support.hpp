@@ -65,8 +65,14 @@ inline config::Config makeConfig(const Spec& s) {
   return c.value();
 }
 
+// The typed hal.dds of a parsed config (config::loadConfig() parsed and checked it).
+inline Result<DdsHalConfig> ddsSection(const config::Config& cfg) {
+  if (!cfg.hal.dds) return makeError(cfg.file + ": no hal.dds section");
+  return *cfg.hal.dds;
+}
+
 inline std::unique_ptr<DdsHal> makeHal(const config::Config& cfg) {
-  auto d = parseDdsHalConfig(cfg);
+  auto d = ddsSection(cfg);
   if (!d) throw std::runtime_error(d.error());
   return std::make_unique<DdsHal>(d.value(), cfg.robot);
 }

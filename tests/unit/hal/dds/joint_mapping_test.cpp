@@ -101,7 +101,7 @@ Command sampleCommand() {
 TEST(UnitreeEncoding, HgCommandUsesMotorSlotsAndValidCrc) {
   const auto cfg =
       cfgFor("unitree_hg", "    unitree:\n      motor_index: [12, 3, 30]\n      mode_pr: 1\n");
-  auto dds = parseDdsHalConfig(cfg);
+  auto dds = test::ddsSection(cfg);
   ASSERT_TRUE(dds.ok()) << dds.error();
   auto prof = makeWireProfile(dds.value(), cfg.robot);
   const auto* m = static_cast<const unitree_hg_msg_dds__LowCmd_*>(
@@ -123,7 +123,7 @@ TEST(UnitreeEncoding, HgCommandUsesMotorSlotsAndValidCrc) {
 
 TEST(UnitreeEncoding, GoCommandHeaderStopValuesAndCrc) {
   const auto cfg = cfgFor("unitree_go", "    unitree:\n      motor_index: [0, 1, 2]\n");
-  auto dds = parseDdsHalConfig(cfg);
+  auto dds = test::ddsSection(cfg);
   ASSERT_TRUE(dds.ok()) << dds.error();
   auto prof = makeWireProfile(dds.value(), cfg.robot);
   Command c = sampleCommand();
@@ -143,7 +143,7 @@ TEST(UnitreeEncoding, GoCommandHeaderStopValuesAndCrc) {
 
 TEST(UnitreeEncoding, StateDecodeRejectsFlippedBit) {
   const auto cfg = cfgFor("unitree_hg", "");
-  auto dds = parseDdsHalConfig(cfg);
+  auto dds = test::ddsSection(cfg);
   ASSERT_TRUE(dds.ok());
   auto robot_side = makeWireProfile(dds.value(), cfg.robot);
   auto daemon_side = makeWireProfile(dds.value(), cfg.robot);
@@ -167,7 +167,7 @@ TEST(Ros2Encoding, CommandFollowsControllerJointOrder) {
   const auto cfg =
       cfgFor("ros2_control",
              "    ros2:\n      controller: arm_ctrl\n      command_joints: [ankle, hip, knee]\n");
-  auto dds = parseDdsHalConfig(cfg);
+  auto dds = test::ddsSection(cfg);
   ASSERT_TRUE(dds.ok()) << dds.error();
   EXPECT_EQ(dds->command_topic, "rt/arm_ctrl/commands");
   EXPECT_EQ(dds->state_topic, "rt/joint_states");

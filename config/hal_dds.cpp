@@ -1,12 +1,42 @@
-#include "hal/dds/dds_hal_config.hpp"
+#include "config/hal_dds.hpp"
 
 #include <algorithm>
 #include <set>
 
-namespace drift::hal {
+#include "config/section_parsers.hpp"
 
-using comms::dds::QosProfile;
-using comms::dds::Reliability;
+namespace drift::config {
+
+using QosProfile = DdsQosProfile;
+using Reliability = DdsReliability;
+using Durability = DdsDurability;
+
+DdsQos defaultDdsQos(DdsQosProfile p) {
+  switch (p) {
+    case DdsQosProfile::kCommand:
+    case DdsQosProfile::kState:
+      return DdsQos{Reliability::kBestEffort, 1, Durability::kVolatile};
+    case DdsQosProfile::kTelemetry:
+      return DdsQos{Reliability::kReliable, 10, Durability::kVolatile};
+  }
+  return DdsQos{};
+}
+
+DdsQos parseDdsQos(YamlNode n, DdsQos base) {
+  if (n.isNull()) return base;
+  const auto rel =
+      n.getEnumOr("reliability", {"best_effort", "reliable"},
+                  base.reliability == Reliability::kReliable ? "reliable" : "best_effort");
+  base.reliability = rel == "reliable" ? Reliability::kReliable : Reliability::kBestEffort;
+  base.depth = n.getOr<uint32_t>("depth", base.depth);
+  require(base.depth >= 1 && base.depth <= 1000, n.childOr("depth"), "must be in [1, 1000]");
+  const auto dur =
+      n.getEnumOr("durability", {"volatile", "transient_local"},
+                  base.durability == Durability::kVolatile ? "volatile" : "transient_local");
+  base.durability = dur == "volatile" ? Durability::kVolatile : Durability::kTransientLocal;
+  n.finish();
+  return base;
+}
 
 uint32_t motorSlots(WireProfileKind k) {
   switch (k) {
@@ -15,7 +45,7 @@ uint32_t motorSlots(WireProfileKind k) {
     case WireProfileKind::kUnitreeGo:
       return 20;
     default:
-      return config::kMaxJoints;
+      return kMaxJoints;
   }
 }
 
@@ -33,10 +63,8 @@ const char* toString(WireProfileKind k) {
   return "?";
 }
 
-namespace {
-
-DdsHalConfig parse(const config::Config& cfg) {
-  config::YamlNode n = cfg.hal.dds.reader();
+DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg) {
+  if (!n.isMap()) n.fail("must be a map");
   DdsHalConfig c;
   const auto prof =
       n.getEnum("profile", {"unitree_hg", "unitree_go", "ros2_control", "drift_native"});
@@ -45,40 +73,40 @@ DdsHalConfig parse(const config::Config& cfg) {
               : prof == "ros2_control" ? WireProfileKind::kRos2Control
                                        : WireProfileKind::kDriftNative;
   c.participant.domain_id = n.getOr<uint32_t>("domain_id", 0);
-  config::require(c.participant.domain_id <= 230, n.childOr("domain_id"), "must be in [0, 230]");
+  require(c.participant.domain_id <= 230, n.childOr("domain_id"), "must be in [0, 230]");
   const auto xml = n.getOr<std::string>("cyclonedds_config", "");
   c.participant.config_file = cfg.resolvePath(xml);
 
   c.state_timeout_s = n.getOr<double>("state_timeout_ms", 100.0) / 1000.0;
-  config::require(c.state_timeout_s > 0.0 && c.state_timeout_s <= 10.0,
-                  n.childOr("state_timeout_ms"), "must be in (0, 10000]");
+  require(c.state_timeout_s > 0.0 && c.state_timeout_s <= 10.0, n.childOr("state_timeout_ms"),
+          "must be in (0, 10000]");
   c.activate_timeout_s = n.getOr<double>("activate_timeout_s", c.activate_timeout_s);
-  config::require(c.activate_timeout_s > 0.0, n.childOr("activate_timeout_s"), "must be > 0");
+  require(c.activate_timeout_s > 0.0, n.childOr("activate_timeout_s"), "must be > 0");
   c.command_ring = n.getOr<uint32_t>("command_ring", c.command_ring);
-  config::require(c.command_ring >= 2 && c.command_ring <= 1024, n.childOr("command_ring"),
-                  "must be in [2, 1024]");
+  require(c.command_ring >= 2 && c.command_ring <= 1024, n.childOr("command_ring"),
+          "must be in [2, 1024]");
   c.max_clock_jump_s = n.getOr<double>("max_clock_jump_ms", 100.0) / 1000.0;
-  config::require(c.max_clock_jump_s > 0.0, n.childOr("max_clock_jump_ms"), "must be > 0");
+  require(c.max_clock_jump_s > 0.0, n.childOr("max_clock_jump_ms"), "must be > 0");
   const auto fw = n.getEnumOr("foreign_command_writer", {"fault", "count"}, "fault");
   c.foreign_command_writer =
       fw == "fault" ? ForeignWriterPolicy::kFault : ForeignWriterPolicy::kCount;
 
   // QoS: the defaults; ros2_control commands default to reliable because a reliable
   // reader (the controller's subscription) never matches a best-effort writer.
-  c.command_qos = comms::dds::defaultQos(QosProfile::kCommand);
+  c.command_qos = defaultDdsQos(QosProfile::kCommand);
   if (c.profile == WireProfileKind::kRos2Control)
     c.command_qos.reliability = Reliability::kReliable;
-  c.state_qos = comms::dds::defaultQos(QosProfile::kState);
-  config::YamlNode qos = n.childOr("qos");
+  c.state_qos = defaultDdsQos(QosProfile::kState);
+  YamlNode qos = n.childOr("qos");
   if (!qos.isNull()) {
-    c.command_qos = comms::dds::parseQos(qos.childOr("command"), c.command_qos);
-    c.state_qos = comms::dds::parseQos(qos.childOr("state"), c.state_qos);
+    c.command_qos = parseDdsQos(qos.childOr("command"), c.command_qos);
+    c.state_qos = parseDdsQos(qos.childOr("state"), c.state_qos);
     qos.finish();
   }
 
   const size_t joints = cfg.robot.joints.size();
-  config::YamlNode unitree = n.childOr("unitree");
-  config::YamlNode ros2 = n.childOr("ros2");
+  YamlNode unitree = n.childOr("unitree");
+  YamlNode ros2 = n.childOr("ros2");
   const bool is_unitree =
       c.profile == WireProfileKind::kUnitreeHg || c.profile == WireProfileKind::kUnitreeGo;
   if (!unitree.isNull() && !is_unitree) unitree.fail("only valid with a unitree_* profile");
@@ -87,29 +115,27 @@ DdsHalConfig parse(const config::Config& cfg) {
   }
   if (is_unitree) {
     const uint32_t slots = motorSlots(c.profile);
-    config::require(joints <= slots, n.child("profile"),
-                    "the robot has " + std::to_string(joints) + " joints but " + prof + " has " +
-                        std::to_string(slots) + " motor slots");
+    require(joints <= slots, n.child("profile"),
+            "the robot has " + std::to_string(joints) + " joints but " + prof + " has " +
+                std::to_string(slots) + " motor slots");
     for (uint32_t i = 0; i < joints; ++i)
       c.motor_index.push_back(i);
     if (!unitree.isNull()) {
       if (unitree.has("motor_index")) {
         const auto raw = unitree.get<std::vector<int>>("motor_index");
-        config::YamlNode mi = unitree.child("motor_index");
+        YamlNode mi = unitree.child("motor_index");
         c.motor_index.clear();
         for (int m : raw) {
-          config::require(m >= 0, mi, "motor slots must be >= 0");
+          require(m >= 0, mi, "motor slots must be >= 0");
           c.motor_index.push_back(static_cast<uint32_t>(m));
         }
-        config::require(c.motor_index.size() == joints, mi,
-                        "needs one motor slot per robot joint (" + std::to_string(joints) + ")");
+        require(c.motor_index.size() == joints, mi,
+                "needs one motor slot per robot joint (" + std::to_string(joints) + ")");
         std::set<uint32_t> seen;
         for (uint32_t m : c.motor_index) {
-          config::require(
-              m < slots, mi,
-              "motor slot " + std::to_string(m) + " is not below " + std::to_string(slots));
-          config::require(seen.insert(m).second, mi,
-                          "motor slot " + std::to_string(m) + " is used twice");
+          require(m < slots, mi,
+                  "motor slot " + std::to_string(m) + " is not below " + std::to_string(slots));
+          require(seen.insert(m).second, mi, "motor slot " + std::to_string(m) + " is used twice");
         }
       }
       c.mode_pr = static_cast<uint8_t>(unitree.getOr<uint32_t>("mode_pr", 0));
@@ -121,23 +147,23 @@ DdsHalConfig parse(const config::Config& cfg) {
       c.command_joints.push_back(j.name);
     if (!ros2.isNull()) {
       c.controller = ros2.getOr<std::string>("controller", c.controller);
-      config::require(!c.controller.empty() && c.controller.find(' ') == std::string::npos,
-                      ros2.childOr("controller"), "must be a ROS 2 node name");
+      require(!c.controller.empty() && c.controller.find(' ') == std::string::npos,
+              ros2.childOr("controller"), "must be a ROS 2 node name");
       if (ros2.has("command_joints")) {
-        config::YamlNode cj = ros2.child("command_joints");
+        YamlNode cj = ros2.child("command_joints");
         c.command_joints = ros2.get<std::vector<std::string>>("command_joints");
         std::vector<std::string> a = c.command_joints, b;
         for (const auto& j : cfg.robot.joints)
           b.push_back(j.name);
         std::sort(a.begin(), a.end());
         std::sort(b.begin(), b.end());
-        config::require(a == b, cj, "must list every robot joint exactly once (by name)");
+        require(a == b, cj, "must list every robot joint exactly once (by name)");
       }
       ros2.finish();
     }
   }
 
-  config::YamlNode topics = n.childOr("topics");
+  YamlNode topics = n.childOr("topics");
   switch (c.profile) {
     case WireProfileKind::kUnitreeHg:
     case WireProfileKind::kUnitreeGo:
@@ -156,25 +182,11 @@ DdsHalConfig parse(const config::Config& cfg) {
   if (!topics.isNull()) {
     c.command_topic = topics.getOr<std::string>("command", c.command_topic);
     c.state_topic = topics.getOr<std::string>("state", c.state_topic);
-    config::require(c.command_topic != c.state_topic, topics,
-                    "command and state topics must differ");
+    require(c.command_topic != c.state_topic, topics, "command and state topics must differ");
     topics.finish();
   }
   n.finish();
   return c;
 }
 
-}  // namespace
-
-Result<DdsHalConfig> parseDdsHalConfig(const config::Config& cfg) {
-  if (!cfg.hal.dds.present()) return makeError(cfg.file + ": hal.dds section is missing");
-  try {
-    return parse(cfg);
-  } catch (const config::ConfigError& e) {
-    return makeError(e.what());
-  } catch (const YAML::Exception& e) {
-    return makeError(cfg.file + ": hal.dds: " + e.what());
-  }
-}
-
-}  // namespace drift::hal
+}  // namespace drift::config

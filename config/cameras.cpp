@@ -1,26 +1,23 @@
-#include "policy/sensors/camera_config.hpp"
+#include "config/cameras.hpp"
 
 #include <algorithm>
 #include <cctype>
 
-#include "config/yaml_node.hpp"
+#include "config/section_parsers.hpp"
 
-namespace drift::sensors {
+namespace drift::config {
 
-using config::require;
-using config::YamlNode;
-
-const char* toString(SourceType t) {
+const char* toString(CameraSourceType t) {
   switch (t) {
-    case SourceType::kV4l2:
+    case CameraSourceType::kV4l2:
       return "v4l2";
-    case SourceType::kFile:
+    case CameraSourceType::kFile:
       return "file";
-    case SourceType::kGstreamer:
+    case CameraSourceType::kGstreamer:
       return "gstreamer";
-    case SourceType::kRtsp:
+    case CameraSourceType::kRtsp:
       return "rtsp";
-    case SourceType::kPattern:
+    case CameraSourceType::kPattern:
       return "pattern";
   }
   return "?";
@@ -58,30 +55,30 @@ bool endsInAppsink(const std::string& pipeline) {
   return startsWith(last, "appsink");
 }
 
-void parseSource(YamlNode n, const config::Config& cfg, SourceConfig& s) {
+void parseSource(YamlNode n, const Config& cfg, CameraSourceConfig& s) {
   const auto type = n.getEnum("type", {"v4l2", "file", "gstreamer", "rtsp", "pattern"});
   if (type == "v4l2") {
-    s.type = SourceType::kV4l2;
+    s.type = CameraSourceType::kV4l2;
     s.device = n.get<std::string>("device");
     require(!s.device.empty(), n.child("device"), "must not be empty (e.g. /dev/video0)");
   } else if (type == "file") {
-    s.type = SourceType::kFile;
+    s.type = CameraSourceType::kFile;
     const auto p = n.get<std::string>("path");
     require(!p.empty(), n.child("path"), "must not be empty");
     s.path = cfg.resolvePath(p);
     s.loop = n.getOr<bool>("loop", true);
   } else if (type == "gstreamer") {
-    s.type = SourceType::kGstreamer;
+    s.type = CameraSourceType::kGstreamer;
     s.pipeline = n.get<std::string>("pipeline");
     require(endsInAppsink(s.pipeline), n.child("pipeline"),
             "a GStreamer pipeline for OpenCV must end in an appsink element ('... ! appsink')");
   } else if (type == "rtsp") {
-    s.type = SourceType::kRtsp;
+    s.type = CameraSourceType::kRtsp;
     s.url = n.get<std::string>("url");
     require(startsWith(s.url, "rtsp://") || startsWith(s.url, "rtsps://"), n.child("url"),
             "expected an rtsp:// or rtsps:// URL");
   } else {
-    s.type = SourceType::kPattern;
+    s.type = CameraSourceType::kPattern;
   }
   n.finish();
 }
@@ -99,7 +96,7 @@ std::array<float, 3> parseTriple(YamlNode& n, const std::string& key, std::array
   return v;
 }
 
-void parsePreprocess(YamlNode n, PreprocessConfig& p) {
+void parsePreprocess(YamlNode n, CameraPreprocessConfig& p) {
   if (n.isNull()) return;
   p.width = n.getOr<int>("width", p.width);
   require(p.width >= 1 && p.width <= 4096, n.childOr("width"), "must be in [1, 4096]");
@@ -118,7 +115,7 @@ void parsePreprocess(YamlNode n, PreprocessConfig& p) {
   n.finish();
 }
 
-void parseReopen(YamlNode n, ReopenConfig& r) {
+void parseReopen(YamlNode n, CameraReopenConfig& r) {
   if (n.isNull()) return;
   r.initial_backoff_s = n.getOr<double>("initial_backoff_s", r.initial_backoff_s);
   require(r.initial_backoff_s > 0 && r.initial_backoff_s <= 60, n.childOr("initial_backoff_s"),
@@ -138,7 +135,7 @@ bool validName(const std::string& name) {
          });
 }
 
-CameraConfig parseCamera(YamlNode n, const config::Config& cfg) {
+CameraConfig parseCamera(YamlNode n, const Config& cfg) {
   CameraConfig c;
   c.name = n.get<std::string>("name");
   require(validName(c.name), n.child("name"),
@@ -158,13 +155,14 @@ CameraConfig parseCamera(YamlNode n, const config::Config& cfg) {
   c.pixel_format = n.getOr<std::string>("pixel_format", "");
   if (!c.pixel_format.empty()) {
     YamlNode pf = n.child("pixel_format");
-    require(c.source.type == SourceType::kV4l2, pf, "pixel_format applies to v4l2 sources only");
+    require(c.source.type == CameraSourceType::kV4l2, pf,
+            "pixel_format applies to v4l2 sources only");
     require(c.pixel_format.size() == 4 &&
                 std::all_of(c.pixel_format.begin(), c.pixel_format.end(),
                             [](char ch) { return std::isprint(static_cast<unsigned char>(ch)); }),
             pf, "expected a four-character code such as MJPG or YUYV");
   }
-  if (c.source.type == SourceType::kPattern) {
+  if (c.source.type == CameraSourceType::kPattern) {
     if (c.width == 0) {
       c.width = 640;
       c.height = 480;
@@ -182,30 +180,25 @@ CameraConfig parseCamera(YamlNode n, const config::Config& cfg) {
 
 }  // namespace
 
-Result<std::vector<CameraConfig>> parseCameras(const config::Config& cfg) {
+std::vector<CameraConfig> parseCameras(YamlNode list, const Config& cfg) {
   std::vector<CameraConfig> out;
-  if (!cfg.cameras.present()) return out;
-  try {
-    YamlNode list = cfg.cameras.reader();
-    const auto elems = list.elements();
-    require(elems.size() <= kMaxCameras, list,
-            "at most " + std::to_string(kMaxCameras) + " cameras (got " +
-                std::to_string(elems.size()) + ")");
-    for (size_t i = 0; i < elems.size(); ++i) {
-      CameraConfig c = parseCamera(elems[i], cfg);
-      for (size_t j = 0; j < out.size(); ++j) {
-        if (out[j].name == c.name) {
-          YamlNode e = elems[i];
-          e.child("name").fail("camera name '" + c.name + "' is already used by " +
-                               cfg.cameras.path + "[" + std::to_string(j) + "]");
-        }
+  if (list.isNull()) return out;
+  const auto elems = list.elements();
+  require(elems.size() <= kMaxCameras, list,
+          "at most " + std::to_string(kMaxCameras) + " cameras (got " +
+              std::to_string(elems.size()) + ")");
+  for (size_t i = 0; i < elems.size(); ++i) {
+    CameraConfig c = parseCamera(elems[i], cfg);
+    for (size_t j = 0; j < out.size(); ++j) {
+      if (out[j].name == c.name) {
+        YamlNode e = elems[i];
+        e.child("name").fail("camera name '" + c.name + "' is already used by " + list.path() +
+                             "[" + std::to_string(j) + "]");
       }
-      out.push_back(std::move(c));
     }
-  } catch (const config::ConfigError& e) {
-    return makeError(e.what());
+    out.push_back(std::move(c));
   }
   return out;
 }
 
-}  // namespace drift::sensors
+}  // namespace drift::config

@@ -1,8 +1,8 @@
-#include "policy/worker/worker_config.hpp"
+#include "config/policy_builtin.hpp"
 
-namespace drift::policy {
+#include "config/section_parsers.hpp"
 
-using config::YamlNode;
+namespace drift::config {
 
 const char* toString(HandoffStrategy s) {
   switch (s) {
@@ -22,26 +22,26 @@ const char* toString(HandoffStrategy s) {
 
 namespace {
 
-void parseScene(YamlNode n, const config::Config& cfg, SceneConfig& s) {
+void parseScene(YamlNode n, const Config& cfg, SceneConfig& s) {
   if (n.isNull()) n.fail("policy.builtin.scene is required (the goals of the simulated task)");
   YamlNode goals = n.child("goals");
   for (YamlNode g : goals.elements()) {
     auto q = g.as<std::vector<double>>();
-    config::require(
+    require(
         q.size() == cfg.robot.joints.size(), g,
         "a goal needs one position per joint (" + std::to_string(cfg.robot.joints.size()) + ")");
     for (size_t j = 0; j < q.size(); ++j) {
       const auto& jc = cfg.robot.joints[j];
-      config::require(q[j] >= jc.position_min && q[j] <= jc.position_max, g,
-                      "goal position of joint '" + jc.name + "' is outside its limits");
+      require(q[j] >= jc.position_min && q[j] <= jc.position_max, g,
+              "goal position of joint '" + jc.name + "' is outside its limits");
     }
     s.goals.push_back(std::move(q));
   }
-  config::require(!s.goals.empty(), goals, "at least one goal is required");
+  require(!s.goals.empty(), goals, "at least one goal is required");
   s.goal_tolerance = n.getOr<double>("goal_tolerance", s.goal_tolerance);
-  config::require(s.goal_tolerance > 0, n.childOr("goal_tolerance"), "must be > 0");
+  require(s.goal_tolerance > 0, n.childOr("goal_tolerance"), "must be > 0");
   s.goal_hold_s = n.getOr<double>("goal_hold_s", s.goal_hold_s);
-  config::require(s.goal_hold_s >= 0, n.childOr("goal_hold_s"), "must be >= 0");
+  require(s.goal_hold_s >= 0, n.childOr("goal_hold_s"), "must be >= 0");
   s.task_id = n.getOr<int>("task_id", 0);
   n.finish();
 }
@@ -60,9 +60,9 @@ void parseLatency(YamlNode n, LatencyInjection& l) {
   l.sigma = n.getOr<double>("sigma", l.sigma);
   l.cap_steps = n.getOr<double>("cap_steps", l.cap_steps);
   l.seed = n.getOr<uint64_t>("seed", l.seed);
-  config::require(l.steps >= 0 && l.min_steps >= 0 && l.max_steps >= l.min_steps &&
-                      l.median_steps >= 0 && l.sigma >= 0 && l.cap_steps > 0,
-                  n, "latency values must be >= 0 and max_steps >= min_steps");
+  require(l.steps >= 0 && l.min_steps >= 0 && l.max_steps >= l.min_steps && l.median_steps >= 0 &&
+              l.sigma >= 0 && l.cap_steps > 0,
+          n, "latency values must be >= 0 and max_steps >= min_steps");
   n.finish();
 }
 
@@ -73,9 +73,9 @@ void parseDelay(YamlNode n, DelayEstimatorConfig& d) {
              : m == "quantile" ? DelayMethod::kQuantile
                                : DelayMethod::kJacobsonKarels;
   d.window = n.getOr<uint32_t>("window", d.window);
-  config::require(d.window >= 1 && d.window <= 4096, n.childOr("window"), "must be in [1, 4096]");
+  require(d.window >= 1 && d.window <= 4096, n.childOr("window"), "must be in [1, 4096]");
   d.quantile = n.getOr<double>("quantile", d.quantile);
-  config::require(d.quantile > 0 && d.quantile <= 1, n.childOr("quantile"), "must be in (0, 1]");
+  require(d.quantile > 0 && d.quantile <= 1, n.childOr("quantile"), "must be in (0, 1]");
   d.initial_steps = n.getOr<uint32_t>("initial_steps", d.initial_steps);
   d.warmup = n.getOr<uint32_t>("warmup", d.warmup);
   d.min_samples = n.getOr<uint32_t>("min_samples", d.min_samples);
@@ -85,24 +85,20 @@ void parseDelay(YamlNode n, DelayEstimatorConfig& d) {
 
 }  // namespace
 
-Result<WorkerConfig> parseWorkerConfig(const config::Config& cfg) {
+WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg,
+                                const FeatureSourceConfig& features) {
   WorkerConfig w;
-  if (!cfg.policy.builtin.present()) {
-    return makeError(cfg.file +
-                     ": policy.source is 'builtin' but there is no policy.builtin section");
-  }
-  try {
-    YamlNode n = cfg.policy.builtin.reader();
+  {
+    if (!n.isMap()) n.fail("must be a map");
     w.planner = n.getEnumOr("planner", {"head", "scripted"}, "head");
     YamlNode model = n.childOr("model");
     if (w.planner == "head") {
-      config::require(!model.isNull(), n, "planner 'head' needs a model section");
+      require(!model.isNull(), n, "planner 'head' needs a model section");
       w.weights = cfg.resolvePath(model.get<std::string>("weights"));
       w.stats = cfg.resolvePath(model.get<std::string>("stats"));
       w.embodiment = model.getOr<int>("embodiment", 0);
       w.threads = model.getOr<int>("threads", 1);
-      config::require(w.threads >= 1 && w.threads <= 64, model.childOr("threads"),
-                      "must be in [1, 64]");
+      require(w.threads >= 1 && w.threads <= 64, model.childOr("threads"), "must be in [1, 64]");
       w.head_cpus = model.getOr<std::vector<int>>("cpus", {});
       model.finish();
     }
@@ -117,14 +113,17 @@ Result<WorkerConfig> parseWorkerConfig(const config::Config& cfg) {
       w.scripted_gain = scripted.getOr<double>("gain", w.scripted_gain);
       w.scripted_damping = scripted.getOr<double>("damping", w.scripted_damping);
       w.observation_noise = scripted.getOr<double>("observation_noise", 0.0);
-      config::require(w.scripted_gain > 0 && w.scripted_gain < 1 && w.scripted_damping >= 0 &&
-                          w.scripted_damping < 1 && w.observation_noise >= 0,
-                      scripted, "gain in (0, 1), damping in [0, 1), observation_noise >= 0");
+      require(w.scripted_gain > 0 && w.scripted_gain < 1 && w.scripted_damping >= 0 &&
+                  w.scripted_damping < 1 && w.observation_noise >= 0,
+              scripted, "gain in (0, 1), damping in [0, 1), observation_noise >= 0");
       scripted.finish();
     }
-    auto fc = parseFeatureConfig(cfg);
-    if (!fc) return makeError(fc.error());
-    w.features = fc.value();
+    w.features = features;
+    if (features.usesBoards() && w.planner != "head") {
+      n.child("planner").fail("planner '" + w.planner +
+                              "' ignores features, but policy.features.source '" +
+                              toString(features.kind) + "' feeds the head (use source: sim)");
+    }
     // The scene is the simulated task: the sim features encode its goal and the scripted
     // planner drives toward it. With camera features it is optional (goals are then only
     // scored, not seen by the head).
@@ -140,7 +139,7 @@ Result<WorkerConfig> parseWorkerConfig(const config::Config& cfg) {
                  : st == "ensemble"  ? HandoffStrategy::kEnsemble
                                      : HandoffStrategy::kDropDelay;
     w.ensemble_m = n.getOr<double>("ensemble_m", w.ensemble_m);
-    config::require(w.ensemble_m >= 0, n.childOr("ensemble_m"), "must be >= 0");
+    require(w.ensemble_m >= 0, n.childOr("ensemble_m"), "must be >= 0");
     YamlNode prefix = n.childOr("prefix");
     if (!prefix.isNull()) {
       const auto p = prefix.getEnumOr("policy", {"remaining", "delay_margin"}, "delay_margin");
@@ -154,20 +153,24 @@ Result<WorkerConfig> parseWorkerConfig(const config::Config& cfg) {
       w.trigger = m == "adaptive" ? TriggerMode::kAdaptive : TriggerMode::kPeriod;
       w.trigger_margin = trig.getOr<uint32_t>("margin", w.trigger_margin);
       w.period_steps = trig.getOr<uint32_t>("period_steps", w.period_steps);
-      config::require(w.period_steps >= 1, trig.childOr("period_steps"), "must be >= 1");
+      require(w.period_steps >= 1, trig.childOr("period_steps"), "must be >= 1");
       trig.finish();
     }
     parseDelay(n.childOr("delay"), w.delay);
     parseLatency(n.childOr("inject_latency"), w.latency);
     w.priority = n.getOr<int>("priority", 0);
-    config::require(w.priority >= 0 && w.priority < cfg.rt.priority, n.childOr("priority"),
-                    "must be 0 (normal scheduling) or a SCHED_FIFO priority below rt.priority");
+    require(w.priority >= 0 && w.priority < cfg.rt.priority, n.childOr("priority"),
+            "must be 0 (normal scheduling) or a SCHED_FIFO priority below rt.priority");
     w.cpus = n.getOr<std::vector<int>>("cpus", {});
     n.finish();
-  } catch (const config::ConfigError& e) {
-    return makeError(e.what());
   }
   return w;
 }
 
-}  // namespace drift::policy
+ExternalSourceConfig parsePolicyExternal(YamlNode n) {
+  if (!n.isMap()) n.fail("must be a map (it has no keys today; see docs/queue.md)");
+  n.finish();
+  return {};
+}
+
+}  // namespace drift::config

@@ -1,0 +1,86 @@
+#pragma once
+// `policy.builtin`: the asynchronous inference worker (docs/inference.md), parsed by
+// config::loadConfig(); `features` is a copy of policy.features.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "config/features.hpp"
+
+namespace drift::config {
+
+enum class DelayMethod : uint8_t { kMax, kQuantile, kJacobsonKarels };
+
+struct DelayEstimatorConfig {
+  DelayMethod method = DelayMethod::kMax;
+  uint32_t window = 16;
+  double quantile = 0.95;
+  uint32_t initial_steps = 4;
+  uint32_t warmup = 1;
+  uint32_t min_samples = 3;
+  double jk_k = 4.0;  // rttvar multiplier
+};
+
+enum class HandoffStrategy : uint8_t { kPrefixCopy, kReplace, kBlend, kEnsemble, kDropDelay };
+enum class PrefixPolicy : uint8_t { kRemaining, kDelayMargin };
+enum class TriggerMode : uint8_t { kAdaptive, kPeriod };
+enum class LatencyMode : uint8_t { kNone, kFixed, kUniform, kLogNormal };
+
+const char* toString(HandoffStrategy s);
+
+struct LatencyInjection {
+  LatencyMode mode = LatencyMode::kNone;
+  double steps = 0.0;      // fixed
+  double min_steps = 0.0;  // uniform
+  double max_steps = 0.0;
+  double median_steps = 0;  // lognormal (heavy-tailed): median * exp(sigma * N(0,1))
+  double sigma = 0.5;
+  double cap_steps = 100.0;
+  uint64_t seed = 1;
+};
+
+struct SceneConfig {
+  // Empty with camera features and the head planner: there is no simulated task to score.
+  std::vector<std::vector<double>> goals;
+  double goal_tolerance = 0.05;
+  double goal_hold_s = 0.3;
+  int task_id = 0;
+};
+
+struct WorkerConfig {
+  std::string planner = "head";  // head | scripted
+  // head
+  std::string weights;
+  std::string stats;
+  int embodiment = 0;
+  int threads = 1;
+  std::vector<int> head_cpus;
+  FeatureSourceConfig features;  // policy.features
+  int maxVlTokens() const {
+    return features.kind == FeatureSourceKind::kSim ? features.image_tokens + features.text_tokens
+                                                    : static_cast<int>(features.max_tokens);
+  }
+  // scripted reference policy (evaluation): PD-like approach to the goal, in steps
+  double scripted_gain = 0.08;
+  double scripted_damping = 0.5;
+  double observation_noise = 0.0;
+  SceneConfig scene;
+  HandoffStrategy strategy = HandoffStrategy::kPrefixCopy;
+  double ensemble_m = 0.1;
+  PrefixPolicy prefix_policy = PrefixPolicy::kDelayMargin;
+  uint32_t prefix_margin = 2;
+  TriggerMode trigger = TriggerMode::kAdaptive;
+  uint32_t trigger_margin = 2;
+  uint32_t period_steps = 10;
+  DelayEstimatorConfig delay;
+  LatencyInjection latency;
+  int priority = 0;  // 0 = SCHED_OTHER; else SCHED_FIFO below rt.priority
+  std::vector<int> cpus;
+};
+
+// `policy.external`: another process holds the writer lease (docs/queue.md). The section has no
+// keys today; it is parsed so that a key in it is an error rather than silently ignored.
+struct ExternalSourceConfig {};
+
+}  // namespace drift::config
