@@ -1,6 +1,7 @@
 #include "daemon/config_check.hpp"
 
 #include "policy/source/trajectory_source.hpp"
+#include "policy/worker/planner.hpp"
 
 namespace drift::daemon {
 
@@ -10,6 +11,12 @@ Result<config::Config> validateAll(const std::string& path, const config::LoadOp
   if (cfg->policy.source == "trajectory") {
     auto t = policy::loadConfiguredTrajectory(cfg.value());
     if (!t) return makeError(t.error());
+  }
+  if (cfg->policy.source == "builtin") {
+    // The head's weights must load and fit the robot and the horizon; the planner is built and
+    // dropped (a start-up builds its own).
+    auto p = policy::makePlanner(*cfg->policy.builtin, cfg.value());
+    if (!p) return makeError(p.error());
   }
   return cfg;
 }

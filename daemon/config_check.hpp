@@ -3,7 +3,8 @@
 // moves, in one call used by `driftd --check-config`, by start-up (App::configure) and by the
 // SIGHUP reload alike, so that whatever start-up refuses --check-config refuses first, with the
 // same message. It is config::loadConfig() (every section, typed; see docs/config.md) plus the
-// checks that need a data file the config names (the trajectory waypoints).
+// checks that need a data file the config names: the trajectory waypoints, and the head's
+// weights (they must load and match the joint count and queue.horizon).
 
 #include <string>
 

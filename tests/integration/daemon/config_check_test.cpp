@@ -168,6 +168,26 @@ TEST(DriftdConfigCheck, TrajectoryOutsideTheLimitsIsRefusedByBoth) {
   EXPECT_NE(a.find("joint 'a' is outside its limits"), std::string::npos) << a;
 }
 
+TEST(DriftdConfigCheck, AHeadThatDoesNotFitTheQueueIsRefusedByBoth) {
+  std::string y = test::readFile(test::sourceDir() + "/config/sim.yaml");
+  replaceOnce(y, "horizon: 40 ", "horizon: 32 ");
+  replaceOnce(y, "../models/", test::sourceDir() + "/models/");
+  replaceOnce(y, "../models/", test::sourceDir() + "/models/");
+  const std::string path = tmp("head.yaml");
+  { std::ofstream(path) << y; }
+  test::Child check({driftd(), "--config", path, "--check-config"}, tmp("hcheck.log"));
+  ASSERT_EQ(check.wait(60), 1) << check.output();
+  test::Child start(
+      {driftd(), "--config", path, "--duration", "1", "--shm-name", test::uniqueShmName("cch")},
+      tmp("hstart.log"));
+  ASSERT_EQ(start.wait(60), 1) << start.output();
+  const std::string a = errorLine(check.output());
+  EXPECT_EQ(a, errorLine(start.output()));
+  EXPECT_NE(a.find("policy.builtin.model: the head's horizon (40) must equal queue.horizon (32)"),
+            std::string::npos)
+      << a;
+}
+
 TEST(DriftdConfigCheck, NonRegularFilesAreRefusedAtOnce) {
   const std::string fifo = tmp("fifo.yaml");
   ::unlink(fifo.c_str());

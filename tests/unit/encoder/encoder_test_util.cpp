@@ -1,5 +1,6 @@
 #include "encoder_test_util.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
