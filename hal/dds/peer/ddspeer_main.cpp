@@ -110,8 +110,7 @@ int main(int argc, char** argv) {
   drift::hal::RobotState at_resume{};
   double max_excursion = 0.0;
   std::fprintf(stderr, "drift-ddspeer: %s robot with %zu joints at %.0f Hz\n",
-               drift::hal::toString(cfg->hal.dds->profile),
-               cfg->robot.joints.size(), p.motorHz());
+               drift::hal::toString(cfg->hal.dds->profile), cfg->robot.joints.size(), p.motorHz());
   while (!g_stop.load(std::memory_order_relaxed)) {
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (duration > 0.0 && t >= duration) break;
