@@ -7,15 +7,13 @@ add_library(drift_policy
   features/feature_config.cpp
   features/board_features.cpp
   worker/delay_estimator.cpp
-  worker/worker_config.cpp
   worker/sim_scene.cpp
   worker/planner.cpp
   worker/worker_core.cpp
   worker/inference_worker.cpp)
 add_library(drift::policy ALIAS drift_policy)
 # board_features: the worker's FeatureProvider on the feature board that drift-vision or an
-# external backbone writes; drift::boards and drift::camera_config link no OpenCV.
-target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head drift::boards
-                      drift::camera_config)
+# external backbone writes; drift::boards and drift::config link no OpenCV.
+target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head drift::boards)
 drift_target_defaults(drift_policy)
 

@@ -41,20 +41,15 @@ void VisionApp::log(const std::string& line) const {
 }
 
 Result<void> VisionApp::configure(bool& nothing_to_do) {
-  auto cfg = config::loadConfig(opts_.config_path);
+  // The shm name override goes into the loader: policy.features' default board names follow it.
+  auto cfg = config::loadConfig(opts_.config_path, config::LoadOptions{opts_.shm_name});
   if (!cfg) return makeError(cfg.error());
   cfg_ = std::move(cfg.value());
-  // Before parsing policy.features: its default board names follow queue.shm_name.
-  if (!opts_.shm_name.empty()) cfg_.queue.shm_name = opts_.shm_name;
-  auto f = policy::parseFeatureConfig(cfg_);
-  if (!f) return makeError(f.error());
-  f_ = std::move(f.value());
+  f_ = cfg_.policy.features;
   nothing_to_do = !f_.usesBoards();
   if (nothing_to_do) return {};
-  auto cams = sensors::parseCameras(cfg_);
-  if (!cams) return makeError(cams.error());
-  if (cams->empty()) return makeError(cfg_.file + ": cameras: the list is empty");
-  cams_cfg_ = std::move(cams.value());
+  if (cfg_.cameras.empty()) return makeError(cfg_.file + ": cameras: the list is empty");
+  cams_cfg_ = cfg_.cameras;
   // The geometry driftd created the board with (policy/features/board_features.cpp): a board
   // of another config (other cameras, size or joints) is refused, not written.
   obs_spec_.width = static_cast<uint32_t>(cams_cfg_.front().preprocess.width);

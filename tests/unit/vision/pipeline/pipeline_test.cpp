@@ -44,13 +44,12 @@ class PipelineTest : public ::testing::Test {
     auto c = config::parseConfig(y, "vp.yaml");
     ASSERT_TRUE(c.ok()) << c.error();
     cfg_ = c.value();
-    auto f = parseFeatureConfig(cfg_);
-    ASSERT_TRUE(f.ok()) << f.error();
+    const FeatureSourceConfig* f = &cfg_.policy.features;
     auto seg = rt::ShmSegment::createAnonymous(rt::segmentSpecFor(cfg_));
     ASSERT_TRUE(seg.ok()) << seg.error();
     seg_.emplace(std::move(seg.value()));
     writeState(5);
-    auto p = BoardFeatures::create(cfg_, f.value(), kDim);
+    auto p = BoardFeatures::create(cfg_, *f, kDim);
     ASSERT_TRUE(p.ok()) << p.error();
     p_ = std::move(p.value());
     // drift-vision's side: the board by name, writable, the cameras' threads writing it.
@@ -59,10 +58,9 @@ class PipelineTest : public ::testing::Test {
     vision_obs_.emplace(std::move(o.value()));
     writer_ = std::make_unique<ObservationWriter>(*vision_obs_, seg_->state(),
                                                   static_cast<uint32_t>(cfg_.robot.joints.size()));
-    auto cams = sensors::parseCameras(cfg_);
-    ASSERT_TRUE(cams.ok()) << cams.error();
-    for (uint32_t i = 0; i < cams->size(); ++i) {
-      cams_.push_back(std::make_unique<sensors::CameraCapture>(i, cams->at(i), *writer_));
+    const std::vector<sensors::CameraConfig>& cams = cfg_.cameras;
+    for (uint32_t i = 0; i < cams.size(); ++i) {
+      cams_.push_back(std::make_unique<sensors::CameraCapture>(i, cams.at(i), *writer_));
       ASSERT_TRUE(cams_.back()->start().ok());
     }
     auto w = FeatureBoard::open(shm_ + ".feat", BoardAccess::kWrite);
