@@ -22,6 +22,7 @@ find_package(Threads REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
+add_subdirectory(base)
 add_subdirectory(config)
 add_subdirectory(comms)
 add_subdirectory(hal)

@@ -1,5 +1,5 @@
 add_library(drift_config config.cpp yaml_node.cpp)
 add_library(drift::config ALIAS drift_config)
 target_include_directories(drift_config PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(drift_config PUBLIC yaml-cpp)
+target_link_libraries(drift_config PUBLIC drift::base yaml-cpp)
 drift_target_defaults(drift_config)

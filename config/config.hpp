@@ -7,12 +7,13 @@
 #include <string>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/limits.hpp"
+#include "base/result.hpp"
 #include "config/yaml_node.hpp"
 
 namespace drift::config {
 
-inline constexpr uint32_t kMaxJoints = 64;  // fixed capacity of state/command arrays
+inline constexpr uint32_t kMaxJoints = base::kMaxJoints;  // fixed capacity of state/command arrays
 
 struct JointConfig {
   std::string name;

@@ -23,6 +23,6 @@ add_executable(driftctl
   driftctl_commands.cpp
   driftctl_plot.cpp)
 target_include_directories(driftctl SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(driftctl PRIVATE drift::rt drift::config opencv_core opencv_imgproc
+target_link_libraries(driftctl PRIVATE drift::base drift::rt drift::config opencv_core opencv_imgproc
                       opencv_imgcodecs)
 drift_target_defaults(driftctl)

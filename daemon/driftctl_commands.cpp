@@ -1,26 +1,19 @@
 #include "daemon/driftctl_commands.hpp"
 
-#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cinttypes>
 #include <cstring>
 #include <vector>
 
+#include "base/clock.hpp"
 #include "rt/state_board.hpp"
 #include "rt/telemetry.hpp"
 
 namespace drift::daemon {
 
 namespace {
-
-int64_t nowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 void sleepS(double s) {
   ::usleep(static_cast<useconds_t>(s * 1e6));
@@ -38,11 +31,11 @@ Rates measureRates(const rt::ShmSegment& seg) {
   // relaxed: monotonic counters, sampled for a rate only.
   const uint64_t t1 = t->ticks.load(std::memory_order_relaxed);
   const uint64_t hb1 = h->daemon_heartbeat.load(std::memory_order_relaxed);
-  const int64_t n1 = nowNs();
+  const int64_t n1 = base::monotonicNs();
   sleepS(0.2);
   const uint64_t t2 = t->ticks.load(std::memory_order_relaxed);
   const uint64_t hb2 = h->daemon_heartbeat.load(std::memory_order_relaxed);
-  const int64_t n2 = nowNs();
+  const int64_t n2 = base::monotonicNs();
   Rates r;
   r.tick_hz = static_cast<double>(t2 - t1) / (static_cast<double>(n2 - n1) / 1e9);
   r.supervisor_alive = hb2 != hb1;
@@ -123,11 +116,6 @@ void printScreen(const rt::ShmSegment& seg, const CtlOptions& o, const Rates& ra
 }
 
 }  // namespace
-
-bool processAlive(uint32_t pid) {
-  if (pid == 0) return false;
-  return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
-}
 
 std::string jointName(const CtlOptions& o, uint32_t j) {
   return j < o.joint_names.size() ? o.joint_names[j] : "j" + std::to_string(j);
@@ -262,14 +250,14 @@ int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o)
     return 3;
   }
   const rt::TelemetrySnapshot before = rt::snapshotTelemetry(seg);
-  const int64_t until = nowNs() + static_cast<int64_t>(o.timeout_s * 1e9);
+  const int64_t until = base::monotonicNs() + static_cast<int64_t>(o.timeout_s * 1e9);
   // One request at a time: take the mailbox by CAS'ing kNone -> cmd (acq_rel: pairs with the
   // daemon's release store of kNone after it handled the previous command).
   uint32_t expected = static_cast<uint32_t>(rt::MailboxCommand::kNone);
   while (!h->mailbox_cmd.compare_exchange_weak(expected, static_cast<uint32_t>(cmd),
                                                std::memory_order_acq_rel)) {
     expected = static_cast<uint32_t>(rt::MailboxCommand::kNone);
-    if (nowNs() > until) {
+    if (base::monotonicNs() > until) {
       std::fprintf(stderr, "driftctl: %s: the mailbox stayed busy for %.1f s\n", what, o.timeout_s);
       return 4;
     }
@@ -279,7 +267,7 @@ int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o)
   const uint64_t seq = h->mailbox_seq.fetch_add(1, std::memory_order_acq_rel) + 1;
   // acquire: pairs with the daemon's release of mailbox_ack after it handled the command.
   while (h->mailbox_ack.load(std::memory_order_acquire) < seq) {
-    if (nowNs() > until) {
+    if (base::monotonicNs() > until) {
       std::fprintf(stderr, "driftctl: %s: driftd (pid %u) did not acknowledge within %.1f s\n",
                    what, h->owner_pid, o.timeout_s);
       return 4;
@@ -308,7 +296,7 @@ int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o)
         return 0;
       }
     }
-    if (nowNs() > until) {
+    if (base::monotonicNs() > until) {
       std::fprintf(stderr, "driftctl: %s acknowledged but the executor is %s (fault %s)\n", what,
                    rt::toString(s.lifecycle), rt::toString(s.fault));
       return 5;

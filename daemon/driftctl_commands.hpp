@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "base/process.hpp"
 #include "config/result.hpp"
 #include "rt/shm_segment.hpp"
 
@@ -42,6 +43,6 @@ int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o)
 int cmdPlot(const rt::ShmSegment& seg, const CtlOptions& o);
 
 std::string jointName(const CtlOptions& o, uint32_t j);
-bool processAlive(uint32_t pid);
+using base::processAlive;  // the owner/writer pid of the segment
 
 }  // namespace drift::daemon

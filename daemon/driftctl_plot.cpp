@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
+#include "base/clock.hpp"
 #include "daemon/driftctl_commands.hpp"
 #include "rt/state_board.hpp"
 #include "rt/telemetry.hpp"
@@ -139,8 +140,7 @@ bool plotJoints(const rt::ShmSegment& seg, const CtlOptions& o, const std::strin
   std::vector<double> t;
   std::vector<std::vector<double>> q, c;
   uint32_t n = 0;
-  timespec t0{};
-  clock_gettime(CLOCK_MONOTONIC, &t0);
+  const int64_t t0 = base::monotonicNs();
   const auto samples = static_cast<int>(o.window_s * 200.0);
   for (int i = 0; i < samples; ++i) {
     rt::StateSnapshot s;
@@ -150,10 +150,7 @@ bool plotJoints(const rt::ShmSegment& seg, const CtlOptions& o, const std::strin
         q.assign(n, {});
         c.assign(n, {});
       }
-      timespec now{};
-      clock_gettime(CLOCK_MONOTONIC, &now);
-      t.push_back(static_cast<double>(now.tv_sec - t0.tv_sec) +
-                  static_cast<double>(now.tv_nsec - t0.tv_nsec) / 1e9);
+      t.push_back(static_cast<double>(base::monotonicNs() - t0) / 1e9);
       for (uint32_t j = 0; j < n && j < s.state.joints; ++j) {
         q[j].push_back(s.state.position[j]);
         c[j].push_back(s.command[j]);

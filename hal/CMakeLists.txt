@@ -2,19 +2,19 @@
 add_library(drift_hal_api robot_hal.cpp)
 add_library(drift::hal_api ALIAS drift_hal_api)
 target_include_directories(drift_hal_api PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(drift_hal_api PUBLIC drift::config)
+target_link_libraries(drift_hal_api PUBLIC drift::base drift::config)
 drift_target_defaults(drift_hal_api)
 
 # The simulated robot (mock HAL used by CI and by the other HALs' simulated peers).
 add_library(drift_hal_sim sim/sim_robot.cpp)
 add_library(drift::hal_sim ALIAS drift_hal_sim)
-target_link_libraries(drift_hal_sim PUBLIC drift::hal_api)
+target_link_libraries(drift_hal_sim PUBLIC drift::base drift::hal_api)
 drift_target_defaults(drift_hal_sim)
 
 # Motors on CAN buses (comms/can) and their simulated counterparts for the mock bus.
 add_library(drift_hal_can can/can_hal.cpp can/can_hal_rt.cpp can/can_hal_config.cpp can/sim_motors.cpp)
 add_library(drift::hal_can ALIAS drift_hal_can)
-target_link_libraries(drift_hal_can PUBLIC drift::hal_api drift::comms_can)
+target_link_libraries(drift_hal_can PUBLIC drift::base drift::hal_api drift::comms_can)
 drift_target_defaults(drift_hal_can)
 add_executable(drift-canmotors can/drift_canmotors.cpp)
 target_link_libraries(drift-canmotors PRIVATE drift::hal_can)

@@ -22,7 +22,7 @@ add_library(drift_policy
   worker/worker_core.cpp
   worker/inference_worker.cpp)
 add_library(drift::policy ALIAS drift_policy)
-target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head)
+target_link_libraries(drift_policy PUBLIC drift::base drift::rt drift::config drift::policy_head)
 drift_target_defaults(drift_policy)
 
 # drift::vision — the daemon's vision side (docs/vision.md): cameras → observation board →
@@ -32,6 +32,6 @@ add_library(drift_vision
   features/builtin_source.cpp
   features/vision_pipeline.cpp)
 add_library(drift::vision ALIAS drift_vision)
-target_link_libraries(drift_vision PUBLIC drift::policy drift::sensors drift::boards drift::encoder
+target_link_libraries(drift_vision PUBLIC drift::base drift::policy drift::sensors drift::boards drift::encoder
                       drift::rt)
 drift_target_defaults(drift_vision)

@@ -9,7 +9,7 @@ add_library(drift_rt
   telemetry.cpp
   log_ring.cpp)
 add_library(drift::rt ALIAS drift_rt)
-target_link_libraries(drift_rt PUBLIC drift::hal_api drift::config Threads::Threads rt)
+target_link_libraries(drift_rt PUBLIC drift::base drift::hal_api drift::config Threads::Threads rt)
 drift_target_defaults(drift_rt)
 # The RT-path loops (row copy + finiteness check, interpolation) are meant to vectorise.
 target_compile_options(drift_rt PRIVATE $<$<NOT:$<CONFIG:Debug>>:-O3>)

@@ -1,27 +1,20 @@
 #include "rt/chunk_queue.hpp"
 
-#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <ctime>
+
+#include "base/clock.hpp"
+#include "base/process.hpp"
 
 namespace drift::rt {
 
 namespace {
 
-int64_t monoNowNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
-
-bool processAlive(uint32_t pid) {
-  return pid != 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM);
-}
+using base::processAlive;
 
 void countReject(std::atomic<uint64_t>* counters, RejectReason r) {
   const auto i = static_cast<uint32_t>(r);
@@ -147,7 +140,7 @@ PublishResult ChunkWriter::publish(const ChunkMeta& meta, std::span<const float>
   s->dims = seg_->dims();
   s->prefix_len = meta.prefix_len;
   s->exec_offset = meta.exec_offset;
-  s->created_ns = monoNowNs();
+  s->created_ns = base::monotonicNs();
   s->source = meta.source;
   std::memcpy(seg_->slotRows(slot), rows.data(), rows.size_bytes());
   uint8_t* m = seg_->slotMask(slot);

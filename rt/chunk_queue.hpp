@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <span>
 
+#include "config/config.hpp"
 #include "config/result.hpp"
 #include "rt/shm_segment.hpp"
 

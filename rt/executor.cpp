@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 
+#include "base/clock.hpp"
 #include "rt/interpolation.hpp"
 
 namespace drift::rt {
@@ -24,7 +24,14 @@ void countReason(TelemetryBlock* t, RejectReason r) noexcept {
 }  // namespace
 
 Executor::Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& seg)
-    : cfg_(cfg),
+    : exec_cfg_(cfg.executor),
+      joint_names_([&cfg] {
+        std::vector<std::string> names;
+        for (const auto& j : cfg.robot.joints)
+          names.push_back(j.name);
+        return names;
+      }()),
+      motor_hz_(cfg.rates.motorHz()),
       hal_(hal),
       seg_(seg),
       tel_(seg.telemetry()),
@@ -37,9 +44,11 @@ Executor::Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& se
       step_hz_(cfg.rates.action_hz),
       hal_damp_(hal.capabilities().damp) {
   cmd_.joints = n_;
-  for (uint32_t i = 0; i < n_; ++i) {
-    cmd_.kp[i] = cfg.robot.joints[i].kp;
-    cmd_.kd[i] = cfg.robot.joints[i].kd;
+  for (uint32_t i = 0; i < n_ && i < kMaxJoints; ++i) {
+    kp_[i] = cfg.robot.joints[i].kp;
+    kd_[i] = cfg.robot.joints[i].kd;
+    cmd_.kp[i] = kp_[i];
+    cmd_.kd[i] = kd_[i];
   }
   tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kInactive), std::memory_order_relaxed);
 }
@@ -60,17 +69,15 @@ Result<void> Executor::activate() {
   }
   for (uint32_t i = 0; i < n_; ++i) {
     if (!std::isfinite(state_.position[i])) {
-      return makeError("executor: initial position of joint '" + cfg_.robot.joints[i].name +
+      return makeError("executor: initial position of joint '" + joint_names_[i] +
                        "' is not finite");
     }
   }
   filter_.reset(state_.position.data());
   hold();
   mode_ = Mode::kWaiting;
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  tel_->start_ns.store(ts.tv_sec * 1'000'000'000LL + ts.tv_nsec, std::memory_order_relaxed);
-  tel_->motor_hz.store(cfg_.rates.motorHz(), std::memory_order_relaxed);
+  tel_->start_ns.store(base::monotonicNs(), std::memory_order_relaxed);
+  tel_->motor_hz.store(motor_hz_, std::memory_order_relaxed);
   tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kActive), std::memory_order_relaxed);
   board_.writeFromRT(state_, cmd_.position.data(), 0, 0);
   return {};
@@ -215,7 +222,7 @@ bool Executor::trackRow(int64_t k, double u) noexcept {
   float* r0 = rows_.data() + d;
   float* r1 = rows_.data() + 2 * d;
   float* r2 = rows_.data() + 3 * d;
-  const auto mode = cfg_.executor.interpolation;
+  const auto mode = exec_cfg_.interpolation;
   bool bad = false;
   auto fetch = [&](int64_t step, float* out) -> const float* {
     const RowStatus s = reader_.readRowFromRT(step, out);
@@ -247,8 +254,8 @@ bool Executor::trackRow(int64_t k, double u) noexcept {
     cmd_.position[j] = valid ? pos_[j] : last[j];
     cmd_.velocity[j] = valid ? vel_[j] : 0.0;
     cmd_.effort[j] = 0.0;
-    cmd_.kp[j] = cfg_.robot.joints[j].kp;
-    cmd_.kd[j] = cfg_.robot.joints[j].kd;
+    cmd_.kp[j] = kp_[j];
+    cmd_.kd[j] = kd_[j];
   }
   tel_->current_seq.store(c.seq, std::memory_order_relaxed);
   return true;
@@ -261,14 +268,14 @@ void Executor::hold() noexcept {
     cmd_.position[j] = last[j];
     cmd_.velocity[j] = 0.0;
     cmd_.effort[j] = 0.0;
-    cmd_.kp[j] = cfg_.robot.joints[j].kp;
-    cmd_.kd[j] = cfg_.robot.joints[j].kd;
+    cmd_.kp[j] = kp_[j];
+    cmd_.kd[j] = kd_[j];
   }
 }
 
 void Executor::decelerate(bool damp) noexcept {
   decel_t_ += dt_;
-  const double scale = std::max(0.0, 1.0 - decel_t_ / cfg_.executor.decelerate_time_s);
+  const double scale = std::max(0.0, 1.0 - decel_t_ / exec_cfg_.decelerate_time_s);
   if (damp) {
     cmd_.mode = hal::CommandMode::kDamp;
     for (uint32_t j = 0; j < n_; ++j) {
@@ -276,7 +283,7 @@ void Executor::decelerate(bool damp) noexcept {
       cmd_.velocity[j] = 0.0;
       cmd_.effort[j] = 0.0;
       cmd_.kp[j] = 0.0;
-      cmd_.kd[j] = cfg_.executor.damp_kd;
+      cmd_.kd[j] = exec_cfg_.damp_kd;
     }
   } else {
     const auto& last = filter_.lastPosition();
@@ -286,8 +293,8 @@ void Executor::decelerate(bool damp) noexcept {
       cmd_.position[j] = last[j] + v * dt_;
       cmd_.velocity[j] = v;
       cmd_.effort[j] = 0.0;
-      cmd_.kp[j] = cfg_.robot.joints[j].kp;
-      cmd_.kd[j] = cfg_.robot.joints[j].kd;
+      cmd_.kp[j] = kp_[j];
+      cmd_.kd[j] = kd_[j];
     }
   }
   if (scale == 0.0 && safe_stop_req_.load(std::memory_order_relaxed) &&
@@ -334,7 +341,7 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
       }
       if (mode_ == Mode::kUnderrun) {
         bump(tel_->underrun_ticks);
-        switch (cfg_.executor.underrun) {
+        switch (exec_cfg_.underrun) {
           case config::UnderrunPolicy::kHold:
             hold();
             break;
@@ -350,7 +357,7 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
       }
     }
   } else {
-    decelerate(mode_ == Mode::kFault && cfg_.executor.fault_state == config::SafeState::kDamp &&
+    decelerate(mode_ == Mode::kFault && exec_cfg_.fault_state == config::SafeState::kDamp &&
                hal_damp_);
   }
 
@@ -361,7 +368,7 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
   if (err > tel_->max_tracking_error.load(std::memory_order_relaxed)) {
     tel_->max_tracking_error.store(err, std::memory_order_relaxed);
   }
-  if (cfg_.executor.max_tracking_error > 0.0 && err > cfg_.executor.max_tracking_error &&
+  if (exec_cfg_.max_tracking_error > 0.0 && err > exec_cfg_.max_tracking_error &&
       mode_ == Mode::kTracking) {
     latchFault(FaultCode::kTrackingError);
     decelerate(false);
@@ -393,7 +400,7 @@ void Executor::noteTimingFromRT(uint64_t missed) noexcept {
   if (consecutive_missed_ > tel_->max_consecutive_overruns.load(std::memory_order_relaxed)) {
     tel_->max_consecutive_overruns.store(consecutive_missed_, std::memory_order_relaxed);
   }
-  if (consecutive_missed_ >= cfg_.executor.overrun_limit) latchFault(FaultCode::kOverruns);
+  if (consecutive_missed_ >= exec_cfg_.overrun_limit) latchFault(FaultCode::kOverruns);
 }
 
 void Executor::publish(uint64_t tick, int64_t k) noexcept {

@@ -10,8 +10,11 @@
 // tickFromRT()/noteTimingFromRT() from the RT thread only; request*() and the getters from any
 // thread.
 
+#include <array>
 #include <atomic>
 #include <cstdint>
+#include <string>
+#include <vector>
 
 #include "config/config.hpp"
 #include "hal/robot_hal.hpp"
@@ -25,6 +28,8 @@ namespace drift::rt {
 
 class Executor {
  public:
+  // Copies the values it needs from `cfg`: a later config reload cannot change them under the
+  // running loop (those keys need a restart, daemon/config_reload.cpp).
   Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& seg);
   Executor(const Executor&) = delete;
   Executor& operator=(const Executor&) = delete;
@@ -65,7 +70,11 @@ class Executor {
   void publish(uint64_t tick, int64_t k) noexcept;
   void logFromRT(LogLevel level, LogEvent ev, int64_t a, int64_t b, int64_t c) noexcept;
 
-  const config::Config& cfg_;
+  const config::ExecutorConfig exec_cfg_;
+  const std::vector<std::string> joint_names_;  // for setup messages only
+  const double motor_hz_;
+  std::array<double, kMaxJoints> kp_{};  // per joint, from robot.joints[*].kp
+  std::array<double, kMaxJoints> kd_{};
   hal::RobotHal& hal_;
   ShmSegment& seg_;
   TelemetryBlock* tel_;

@@ -1,8 +1,9 @@
 #pragma once
 // LogRing: how the RT thread logs without a logger. The executor writes fixed-size binary
 // records (an event code and three integer arguments, no strings, no formatting, no I/O) into a
-// bounded single-producer/single-consumer ring; a non-RT thread (daemon/log_sink.hpp) drains it,
-// formats each record (formatLogRecord) and writes it to stderr/journald with a level.
+// bounded single-producer/single-consumer ring (base::SpscRing); a non-RT thread
+// (daemon/log_sink.hpp) drains it, formats each record (formatLogRecord) and writes it to
+// stderr/journald with a level.
 //
 // A full ring never blocks the producer: the record is dropped and counted in lost(), and the
 // drain thread reports the loss as its own log line, so nothing disappears silently.
@@ -10,11 +11,12 @@
 // Thread contract: pushFromRT() from one producer thread only (the executor); popFromNonRT()
 // from one consumer thread only. lost()/pushed() from any thread.
 
-#include <array>
 #include <atomic>
 #include <cstdint>
 #include <string>
 
+#include "base/cache_line.hpp"
+#include "base/spsc_ring.hpp"
 #include "rt/shm_layout.hpp"
 
 namespace drift::rt {
@@ -49,55 +51,33 @@ std::string formatLogRecord(const LogRecord& r);
 
 class LogRing {
  public:
-  static constexpr uint32_t kCapacity = 1024;  // power of two
+  static constexpr uint32_t kCapacity = 1024;  // power of two: the ring uses all of it
   static_assert((kCapacity & (kCapacity - 1)) == 0);
 
-  LogRing() = default;
+  LogRing() : ring_(kCapacity) {}  // allocates the ring (configure time)
   LogRing(const LogRing&) = delete;
   LogRing& operator=(const LogRing&) = delete;
 
   // RT-safe. Copies the record into the ring or counts it as lost; never blocks.
   bool pushFromRT(const LogRecord& r) noexcept {
-    const uint64_t head = head_.load(std::memory_order_relaxed);
-    // acquire: pairs with the consumer's release of tail_, so the slot is free to reuse.
-    const uint64_t tail = tail_.load(std::memory_order_acquire);
-    if (head - tail >= kCapacity) {
-      // relaxed: a statistics counter, read by the drain thread for reporting only.
-      lost_.fetch_add(1, std::memory_order_relaxed);
-      return false;
-    }
-    buf_[head & (kCapacity - 1)] = r;
-    // release: the record's bytes happen-before a consumer that acquires the new head.
-    head_.store(head + 1, std::memory_order_release);
-    return true;
+    if (ring_.tryPush(r)) return true;
+    // relaxed: a statistics counter, read by the drain thread for reporting only.
+    lost_.fetch_add(1, std::memory_order_relaxed);
+    return false;
   }
 
   // Non-RT consumer. Returns false when the ring is empty.
-  bool popFromNonRT(LogRecord& out) noexcept {
-    const uint64_t tail = tail_.load(std::memory_order_relaxed);
-    // acquire: pairs with the producer's release of head_ (the record is complete).
-    const uint64_t head = head_.load(std::memory_order_acquire);
-    if (tail == head) return false;
-    out = buf_[tail & (kCapacity - 1)];
-    // release: our read of the slot happens-before the producer reusing it.
-    tail_.store(tail + 1, std::memory_order_release);
-    return true;
-  }
+  bool popFromNonRT(LogRecord& out) noexcept { return ring_.tryPop(out); }
 
   uint64_t lost() const noexcept { return lost_.load(std::memory_order_relaxed); }
-  uint64_t pushed() const noexcept {
-    // relaxed: informational (the total number of records ever accepted).
-    return head_.load(std::memory_order_relaxed);
-  }
+  // Informational: the total number of records ever accepted.
+  uint64_t pushed() const noexcept { return ring_.pushedTotal(); }
 
  private:
-  // head_: next write index; written by the producer only (release), acquired by the consumer.
-  alignas(kCacheLine) std::atomic<uint64_t> head_{0};
-  // tail_: next read index; written by the consumer only (release), acquired by the producer.
-  alignas(kCacheLine) std::atomic<uint64_t> tail_{0};
-  // lost_: records dropped because the ring was full (relaxed statistics).
-  alignas(kCacheLine) std::atomic<uint64_t> lost_{0};
-  std::array<LogRecord, kCapacity> buf_{};
+  base::SpscRing<LogRecord> ring_;
+  // lost_: records dropped because the ring was full (relaxed statistics); on its own line so
+  // the producer's drops do not contend with the consumer's index.
+  alignas(base::kCacheLine) std::atomic<uint64_t> lost_{0};
 };
 
 }  // namespace drift::rt

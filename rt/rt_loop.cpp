@@ -14,12 +14,6 @@
 
 namespace drift::rt {
 
-int64_t monotonicNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
-
 namespace {
 
 std::string readFirstLine(const char* path) {
@@ -27,13 +21,6 @@ std::string readFirstLine(const char* path) {
   std::string s;
   if (in) std::getline(in, s);
   return s;
-}
-
-timespec toTimespec(int64_t ns) {
-  timespec ts{};
-  ts.tv_sec = ns / 1'000'000'000LL;
-  ts.tv_nsec = ns % 1'000'000'000LL;
-  return ts;
 }
 
 void prefaultStack(uint32_t kib) {
@@ -165,9 +152,7 @@ void RtLoop::run() {
   uint64_t tick = 0;
   int64_t deadline = monotonicNs() + period_ns_;
   while (!stop_.load(std::memory_order_acquire)) {
-    const timespec ts = toTimespec(deadline);
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-    }
+    base::sleepUntilMonotonicNs(deadline);
     if (hang_.load(std::memory_order_relaxed)) {
       deadline = monotonicNs() + period_ns_;
       continue;

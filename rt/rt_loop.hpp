@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "base/clock.hpp"
 #include "config/config.hpp"
 #include "config/result.hpp"
 #include "rt/executor.hpp"
@@ -78,6 +79,7 @@ class RtLoop {
   std::string setup_error_;
 };
 
-int64_t monotonicNs() noexcept;
+// Kept so that existing callers of rt::monotonicNs compile; new code uses base::monotonicNs.
+using base::monotonicNs;
 
 }  // namespace drift::rt

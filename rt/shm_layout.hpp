@@ -14,15 +14,21 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "config/config.hpp"
+#include "base/cache_line.hpp"
+#include "base/limits.hpp"
+
+namespace drift::config {
+struct Config;
+}  // namespace drift::config
 
 namespace drift::rt {
 
+using base::kCacheLine;
+using base::kMaxJoints;
+
 inline constexpr uint64_t kSegmentMagic = 0x3154524654464944ULL;  // "DIFTRFT1" little-endian
 inline constexpr uint32_t kLayoutVersion = 1;
-inline constexpr size_t kCacheLine = 64;
 inline constexpr uint32_t kNoSlot = 0xFFFFFFFFU;
-inline constexpr uint32_t kMaxJoints = config::kMaxJoints;
 inline constexpr uint32_t kLatencyBins = 1024;  // 1 us bins; the last bin counts >= 1023 us
 inline constexpr uint32_t kAdoptionLog = 256;   // ring of the last adoption events
 inline constexpr uint32_t kRejectReasons = 16;

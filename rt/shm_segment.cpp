@@ -1,35 +1,21 @@
 #include "rt/shm_segment.hpp"
 
-#include <fcntl.h>
-#include <grp.h>
-#include <signal.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
-#include <cerrno>
+#include <cstdio>
 #include <new>
+#include <utility>
+
+#include "base/hash.hpp"
+#include "base/process.hpp"
+#include "config/config.hpp"
 
 namespace drift::rt {
 
 namespace {
 
-uint64_t alignUp(uint64_t v, uint64_t a) {
-  return (v + a - 1) / a * a;
-}
-
-uint64_t fnv1a(uint64_t h, uint64_t v) {
-  for (int i = 0; i < 8; ++i) {
-    h ^= (v >> (8 * i)) & 0xFFU;
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
-
-bool processAlive(uint32_t pid) {
-  if (pid == 0) return false;
-  return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
-}
+using base::alignUp;
+using base::fnv1a;
 
 void initialise(void* base, const SegmentSpec& spec, const SegmentLayout& lay) {
   auto* h = new (base) SegmentHeader{};
@@ -85,7 +71,7 @@ SegmentLayout computeLayout(const SegmentSpec& spec) {
   l.slot_mask_offset = l.slot_rows_offset + rows_bytes;
   l.slot_stride = alignUp(l.slot_mask_offset + spec.dims, kCacheLine);
   l.total_bytes = alignUp(l.slots_offset + l.slot_stride * spec.capacity, 4096);
-  uint64_t h = 0xcbf29ce484222325ULL;
+  uint64_t h = base::kFnvBasis;
   for (uint64_t v :
        {uint64_t{kLayoutVersion}, uint64_t{spec.horizon}, uint64_t{spec.dims},
         uint64_t{spec.capacity}, uint64_t{spec.joints}, uint64_t{kMaxJoints},
@@ -134,80 +120,67 @@ Result<void> validateHeader(const SegmentHeader& h, size_t mapped, const std::st
   return {};
 }
 
+Result<void> checkExistingSegment(const std::string& name) {
+  const std::string file = "/dev/shm/" + (name.empty() || name[0] != '/' ? name : name.substr(1));
+  const std::string todo = "; if nothing uses it, remove it (rm " + file +
+                           "), or set another queue.shm_name (--shm-name)";
+  auto old = base::ShmMapping::open(name, base::ShmAccess::kRead, "shm name");
+  if (!old) {
+    return makeError("shm name '" + name + "' is taken and cannot be inspected (" + old.error() +
+                     ")" + todo);
+  }
+  const std::string what = "shm name '" + name + "' is taken by ";
+  if (old->size() < sizeof(SegmentHeader)) {
+    return makeError(what + "a " + std::to_string(old->size()) +
+                     "-byte file, not a drift-rt chunk-queue segment" + todo);
+  }
+  const auto* h = reinterpret_cast<const SegmentHeader*>(old->base());  // NOLINT
+  if (h->magic != kSegmentMagic) {
+    char magic[32];
+    std::snprintf(magic, sizeof(magic), "0x%016llx", static_cast<unsigned long long>(h->magic));
+    return makeError(what + "a file that is not a drift-rt chunk-queue segment (magic " + magic +
+                     ")" + todo);
+  }
+  if (h->layout_version != kLayoutVersion || h->header_bytes != sizeof(SegmentHeader)) {
+    return makeError(what + "a drift-rt segment of layout version " +
+                     std::to_string(h->layout_version) + " (this build speaks version " +
+                     std::to_string(kLayoutVersion) + ")" + todo);
+  }
+  if (h->total_bytes != old->size()) {
+    return makeError(what + "a drift-rt segment whose size (" + std::to_string(old->size()) +
+                     " bytes) disagrees with its header (" + std::to_string(h->total_bytes) +
+                     " bytes)" + todo);
+  }
+  const uint32_t pid = h->owner_pid;
+  if (pid == static_cast<uint32_t>(::getpid()) || !base::processAlive(pid)) return {};
+  const std::string comm = base::processName(pid);
+  if (comm == kDaemonProcessName || base::runsSameExecutable(pid)) {
+    return makeError("shm segment '" + name + "' belongs to a running driftd (pid " +
+                     std::to_string(pid) + "); stop it first or set another queue.shm_name");
+  }
+  // The pid lives on in another program: its driftd died and the kernel reused the pid.
+  return {};
+}
+
 Result<ShmSegment> ShmSegment::create(const std::string& name, const SegmentSpec& spec,
                                       const CreateOptions& opts) {
   if (auto r = checkSpec(spec); !r) return makeError(r.error());
-  if ((opts.mode & 0007U) != 0) return makeError("shm mode must not give world access");
   const SegmentLayout lay = computeLayout(spec);
-  int fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, opts.mode);
-  if (fd < 0 && errno == EEXIST) {
-    // A segment of that name exists: refuse if its driftd is alive, replace it otherwise.
-    auto old = open(name, false);
-    if (old && processAlive(old->header()->owner_pid) &&
-        old->header()->owner_pid != static_cast<uint32_t>(::getpid())) {
-      return makeError("shm segment '" + name + "' belongs to a running driftd (pid " +
-                       std::to_string(old->header()->owner_pid) + ")");
-    }
-    ::shm_unlink(name.c_str());
-    fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, opts.mode);
-  }
-  if (fd < 0) return errnoError("shm_open('" + name + "')");
-  // The umask must not widen or narrow what the config asked for.
-  if (::fchmod(fd, opts.mode) != 0) {
-    auto e = errnoError("fchmod('" + name + "')");
-    ::close(fd);
-    ::shm_unlink(name.c_str());
-    return e;
-  }
-  if (!opts.group.empty()) {
-    const group* g = ::getgrnam(opts.group.c_str());
-    if (g == nullptr || ::fchown(fd, static_cast<uid_t>(-1), g->gr_gid) != 0) {
-      auto e = g == nullptr ? makeError("shm group '" + opts.group + "' does not exist")
-                            : errnoError("fchown('" + name + "', group " + opts.group + ")");
-      ::close(fd);
-      ::shm_unlink(name.c_str());
-      return e;
-    }
-  }
-  if (::ftruncate(fd, static_cast<off_t>(lay.total_bytes)) != 0) {
-    auto e = errnoError("ftruncate('" + name + "')");
-    ::close(fd);
-    ::shm_unlink(name.c_str());
-    return e;
-  }
-  void* p = ::mmap(nullptr, lay.total_bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-  ::close(fd);
-  if (p == MAP_FAILED) {
-    auto e = errnoError("mmap('" + name + "')");
-    ::shm_unlink(name.c_str());
-    return e;
-  }
-  initialise(p, spec, lay);
-  return ShmSegment(p, lay.total_bytes, name, true);
+  auto map =
+      base::ShmMapping::create(name, lay.total_bytes, opts, "shm segment", checkExistingSegment);
+  if (!map) return makeError(map.error());
+  initialise(map->base(), spec, lay);
+  return ShmSegment(std::move(map.value()));
 }
 
 Result<ShmSegment> ShmSegment::open(const std::string& name, bool writable,
                                     const SegmentSpec* expected) {
-  const int fd = ::shm_open(name.c_str(), writable ? O_RDWR : O_RDONLY, 0);
-  if (fd < 0) return errnoError("shm_open('" + name + "')");
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    auto e = errnoError("fstat('" + name + "')");
-    ::close(fd);
-    return e;
-  }
-  const auto bytes = static_cast<size_t>(st.st_size);
-  if (bytes < sizeof(SegmentHeader)) {
-    ::close(fd);
-    return makeError("shm segment '" + name + "' is too small (" + std::to_string(bytes) +
-                     " bytes) to be a driftd segment");
-  }
-  // Read-only observers map read-only: they cannot corrupt the executor's state.
-  void* p =
-      ::mmap(nullptr, bytes, writable ? PROT_READ | PROT_WRITE : PROT_READ, MAP_SHARED, fd, 0);
-  ::close(fd);
-  if (p == MAP_FAILED) return errnoError("mmap('" + name + "')");
-  ShmSegment seg(p, bytes, name, false);
+  auto map =
+      base::ShmMapping::open(name, writable ? base::ShmAccess::kWrite : base::ShmAccess::kRead,
+                             "shm segment", sizeof(SegmentHeader));
+  if (!map) return makeError(map.error());
+  const size_t bytes = map->size();
+  ShmSegment seg(std::move(map.value()));
   const auto* h = seg.header();
   if (h->ready.load(std::memory_order_acquire) != 1) {
     return makeError("shm segment '" + name + "' is not initialised yet");
@@ -228,45 +201,10 @@ Result<ShmSegment> ShmSegment::open(const std::string& name, bool writable,
 Result<ShmSegment> ShmSegment::createAnonymous(const SegmentSpec& spec) {
   if (auto r = checkSpec(spec); !r) return makeError(r.error());
   const SegmentLayout lay = computeLayout(spec);
-  void* p =
-      ::mmap(nullptr, lay.total_bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
-  if (p == MAP_FAILED) return errnoError("mmap(anonymous segment)");
-  initialise(p, spec, lay);
-  return ShmSegment(p, lay.total_bytes, "<anonymous>", false);
-}
-
-ShmSegment::ShmSegment(ShmSegment&& o) noexcept
-    : base_(o.base_), size_(o.size_), name_(std::move(o.name_)), owner_(o.owner_) {
-  o.base_ = nullptr;
-  o.owner_ = false;
-}
-
-ShmSegment& ShmSegment::operator=(ShmSegment&& o) noexcept {
-  if (this != &o) {
-    release();
-    base_ = o.base_;
-    size_ = o.size_;
-    name_ = std::move(o.name_);
-    owner_ = o.owner_;
-    o.base_ = nullptr;
-    o.owner_ = false;
-  }
-  return *this;
-}
-
-ShmSegment::~ShmSegment() {
-  release();
-}
-
-void ShmSegment::release() noexcept {
-  if (base_ != nullptr) {
-    ::munmap(base_, size_);
-    base_ = nullptr;
-  }
-  if (owner_) {
-    ::shm_unlink(name_.c_str());
-    owner_ = false;
-  }
+  auto map = base::ShmMapping::anonymous(lay.total_bytes, "segment");
+  if (!map) return makeError(map.error());
+  initialise(map->base(), spec, lay);
+  return ShmSegment(std::move(map.value()));
 }
 
 const char* toString(RejectReason r) {

@@ -6,10 +6,10 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
 
-echo "== ThreadSanitizer: queue, state board, executor, vision boards, vision pipeline =="
+echo "== ThreadSanitizer: SPSC ring, queue, state board, executor, vision boards, vision pipeline =="
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDRIFT_SANITIZE=thread \
   -DDRIFT_BUILD_BENCH=OFF >/dev/null
-tsan_tests=(rt/chunk_queue_test rt/queue_stress_test rt/executor_test rt/rt_pieces_test
+tsan_tests=(base/base_spsc_ring_test rt/chunk_queue_test rt/queue_stress_test rt/executor_test rt/rt_pieces_test
   boards/observation_board_test boards/feature_board_test boards/boards_stress_test
   features/features_pipeline_test)
 cmake --build build-tsan -j"$(nproc)" --target "${tsan_tests[@]#*/}"

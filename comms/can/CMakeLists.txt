@@ -10,5 +10,5 @@ add_library(drift_comms_can
   mock_bus.cpp)
 add_library(drift::comms_can ALIAS drift_comms_can)
 target_include_directories(drift_comms_can PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(drift_comms_can PUBLIC drift::config Threads::Threads)
+target_link_libraries(drift_comms_can PUBLIC drift::base drift::config Threads::Threads)
 drift_target_defaults(drift_comms_can)

@@ -5,7 +5,8 @@
 
 #include <atomic>
 #include <cstdint>
-#include <ctime>
+
+#include "base/clock.hpp"
 
 namespace drift::comms::can {
 
@@ -18,9 +19,7 @@ class Clock {
 class MonotonicClock final : public Clock {
  public:
   int64_t nowNs() const noexcept override {  // RT-safe (vDSO)
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
+    return base::monotonicNs();
   }
 };
 

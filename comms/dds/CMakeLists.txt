@@ -20,7 +20,7 @@ add_library(drift_comms_dds crc32.cpp qos.cpp participant.cpp telemetry_publishe
   vision_topics.cpp)
 add_library(drift::comms_dds ALIAS drift_comms_dds)
 target_include_directories(drift_comms_dds PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(drift_comms_dds PUBLIC drift::config drift::dds_idl CycloneDDS::ddsc)
+target_link_libraries(drift_comms_dds PUBLIC drift::base drift::config drift::dds_idl CycloneDDS::ddsc)
 drift_target_defaults(drift_comms_dds)
 
 # drift-ddsbackbone: the example remote backbone for `policy.features.source: dds` (and the

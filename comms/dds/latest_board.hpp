@@ -5,14 +5,17 @@
 // Thread contract: writeFromNonRT() by one writer thread only (the DDS receive thread);
 // readFromRT() by any number of readers (the RT executor). The writer never waits for readers;
 // readers never block the writer and give up after a bounded number of attempts (a torn read
-// is never returned). The payload is stored as relaxed atomic words, so concurrent access is
-// race-free in the C++ memory model (and under TSan), and the sequence counter orders it.
+// is never returned). The payload is stored as atomic words (the word seqlock of
+// base/seqlock.hpp), so concurrent access is race-free in the C++ memory model (and under TSan).
 
 #include <array>
 #include <atomic>
 #include <cstdint>
 #include <cstring>
 #include <type_traits>
+
+#include "base/cache_line.hpp"
+#include "base/seqlock.hpp"
 
 namespace drift::comms::dds {
 
@@ -29,15 +32,11 @@ class LatestBoard {
 
   // Writer thread only. Bounded: one copy of T, no waiting.
   void writeFromNonRT(const T& value) noexcept {
-    std::array<uint64_t, kWords> tmp{};
-    std::memcpy(tmp.data(), &value, sizeof(T));
     const uint64_t s = seq_.load(std::memory_order_relaxed);  // own counter: no sync needed
-    seq_.store(s + 1, std::memory_order_relaxed);  // odd: write in progress
-    for (size_t i = 0; i < kWords; ++i) {
-      // release: a reader whose acquire load sees this new word also sees the odd count
-      // stored before it, so its re-check of seq_ fails (no fence needed; TSan-friendly).
-      words_[i].store(tmp[i], std::memory_order_release);
-    }
+    seq_.store(s + 1, std::memory_order_relaxed);             // odd: write in progress
+    // Release word stores: a reader that sees a new word also sees the odd count stored
+    // before it, so its re-check of seq_ fails (no fence needed; TSan-friendly).
+    base::storeWords(words_.data(), &value, sizeof(T));
     // release: publishes the payload words to the reader's acquire load of seq_.
     seq_.store(s + 2, std::memory_order_release);
   }
@@ -51,10 +50,8 @@ class LatestBoard {
       const uint64_t s1 = seq_.load(std::memory_order_acquire);
       if (s1 == 0) return false;
       if (s1 & 1U) continue;  // write in progress
-      for (size_t i = 0; i < kWords; ++i) {
-        // acquire: pairs with the writer's release store of the word (see writeFromNonRT).
-        tmp[i] = words_[i].load(std::memory_order_acquire);
-      }
+      // Acquire word loads: pair with the writer's release stores (see writeFromNonRT).
+      base::loadWords(tmp.data(), words_.data(), sizeof(T));
       // relaxed: ordered after the payload loads by their acquire semantics.
       const uint64_t s2 = seq_.load(std::memory_order_relaxed);
       if (s1 == s2) {
@@ -72,9 +69,9 @@ class LatestBoard {
   }
 
  private:
-  static constexpr size_t kWords = (sizeof(T) + sizeof(uint64_t) - 1) / sizeof(uint64_t);
-  alignas(64) std::atomic<uint64_t> seq_{0};  // even = stable, odd = write in progress
-  alignas(64) std::array<std::atomic<uint64_t>, kWords> words_{};
+  static constexpr size_t kWords = base::seqlockWords(sizeof(T));
+  alignas(base::kCacheLine) std::atomic<uint64_t> seq_{0};  // even = stable, odd = in progress
+  alignas(base::kCacheLine) std::array<std::atomic<uint64_t>, kWords> words_{};
 };
 
 }  // namespace drift::comms::dds

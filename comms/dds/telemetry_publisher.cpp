@@ -3,6 +3,7 @@
 #include <cstring>
 #include <ctime>
 
+#include "base/clock.hpp"
 #include "drift_msgs.h"
 #include "ros2_msgs.h"
 
@@ -89,11 +90,7 @@ Result<void> TelemetryPublisher::publish(const TelemetrySample& s) {
                      std::to_string(cfg_.joint_names.size()));
   }
   int64_t stamp = s.stamp_ns;
-  if (stamp == 0) {
-    timespec ts{};
-    clock_gettime(CLOCK_REALTIME, &ts);
-    stamp = ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-  }
+  if (stamp == 0) stamp = base::realtimeNs();
   sensor_msgs_msg_dds__JointState_ js;
   fillJointState(js, stamp, cfg_.frame_id.c_str(), name_ptrs_, s.joints, s.position.data(),
                  s.velocity.data(), s.effort.data());

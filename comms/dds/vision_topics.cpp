@@ -4,6 +4,7 @@
 #include <cstring>
 #include <ctime>
 
+#include "base/clock.hpp"
 #include "drift_vision.h"
 
 namespace drift::comms::dds {
@@ -17,12 +18,6 @@ static_assert(sizeof(drift_msg_ObservationFrame::robot) == kVisionMaxNameChars +
 static_assert(sizeof(drift_msg_ObservationFrame::instruction) == kVisionMaxInstructionChars + 1);
 
 namespace {
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 // Copies `s` into a bounded IDL string (char[N+1]); false when it does not fit.
 template <size_t N>
@@ -245,7 +240,7 @@ bool VisionFeatureSubscriber::poll(FeatureIn& out) {
     dds_sample_info_t info[kBatch];
     const dds_return_t n = dds_take(reader_.get(), buf, info, kBatch, kBatch);
     if (n <= 0) break;
-    const int64_t now = monotonicNs();
+    const int64_t now = base::monotonicNs();
     for (int i = 0; i < n; ++i) {
       if (!info[i].valid_data) continue;
       count(received_);

@@ -6,9 +6,10 @@
 // naming the motor and the cause. Single producer (RT thread) / single consumer (logger thread);
 // a full ring drops the event and the HAL counts it (CanHalCounters::log_dropped).
 
-#include <array>
-#include <atomic>
+#include <cstddef>
 #include <cstdint>
+
+#include "base/spsc_ring.hpp"
 
 namespace drift::hal {
 
@@ -32,37 +33,10 @@ struct CanEvent {
   uint32_t b = 0;
 };
 
-template <size_t N>
-class SpscEventRing {
-  static_assert((N & (N - 1)) == 0, "N must be a power of two");
-
- public:
-  // RT-safe (producer only).
-  bool push(const CanEvent& e) noexcept {
-    const uint64_t h = head_.load(std::memory_order_relaxed);  // relaxed: own index
-    // acquire: pairs with the consumer's release of tail_; the slot is free to overwrite.
-    if (h - tail_.load(std::memory_order_acquire) >= N) return false;
-    slots_[h & (N - 1)] = e;
-    // release: publishes the slot to the consumer's acquire load of head_.
-    head_.store(h + 1, std::memory_order_release);
-    return true;
-  }
-  // Consumer only.
-  bool pop(CanEvent& e) noexcept {
-    const uint64_t t = tail_.load(std::memory_order_relaxed);  // relaxed: own index
-    // acquire: pairs with the producer's release of head_; the slot contents are visible.
-    if (t == head_.load(std::memory_order_acquire)) return false;
-    e = slots_[t & (N - 1)];
-    // release: hands the slot back to the producer (pairs with its acquire of tail_).
-    tail_.store(t + 1, std::memory_order_release);
-    return true;
-  }
-
- private:
-  std::array<CanEvent, N> slots_{};
-  alignas(64) std::atomic<uint64_t> head_{0};
-  alignas(64) std::atomic<uint64_t> tail_{0};
-};
+// Single producer (RT thread) / single consumer (logger thread, or flushLog() under the HAL's
+// log mutex). Capacity fixed at construction.
+using CanEventRing = base::SpscRing<CanEvent>;
+inline constexpr size_t kCanEventRingCapacity = 256;
 
 // RT-safe: true for 1, 2, 4, 8, ... so repeated conditions log O(log n) lines.
 inline bool isPowerOfTwo(uint64_t n) noexcept {

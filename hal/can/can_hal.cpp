@@ -225,7 +225,7 @@ void CanHal::emit(const std::string& line) const {
 void CanHal::flushLog() {
   std::lock_guard<std::mutex> lk(log_mu_);
   CanEvent e;
-  while (events_.pop(e))
+  while (events_.tryPop(e))
     emit(formatEvent(e));
 }
 

@@ -136,7 +136,7 @@ class CanHal final : public RobotHal {
   std::vector<Motor> motors_;
   std::vector<Bus> buses_;
   CanHalCounters counters_;
-  SpscEventRing<256> events_;
+  CanEventRing events_{kCanEventRingCapacity};
   mutable std::mutex log_mu_;  // serialises the two consumers of events_ (logger, flushLog)
   std::unique_ptr<comms::can::FrameLog> frame_log_;
   std::function<void()> idle_;

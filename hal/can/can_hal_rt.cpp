@@ -22,7 +22,7 @@ inline void storeRelaxed(std::atomic<uint8_t>& a, uint8_t v) noexcept {
 
 void CanHal::event(CanEventKind kind, uint8_t bus, uint16_t motor, uint32_t a, uint32_t b,
                    int64_t now) noexcept {
-  if (!events_.push(CanEvent{now, kind, bus, motor, a, b})) bumpCounter(counters_.log_dropped);
+  if (!events_.tryPush(CanEvent{now, kind, bus, motor, a, b})) bumpCounter(counters_.log_dropped);
 }
 
 void CanHal::latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept {

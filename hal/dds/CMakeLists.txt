@@ -10,12 +10,12 @@ add_library(drift_hal_dds
   dds_hal.cpp
   dds_telemetry.cpp)
 add_library(drift::hal_dds ALIAS drift_hal_dds)
-target_link_libraries(drift_hal_dds PUBLIC drift::hal_api drift::comms_dds Threads::Threads)
+target_link_libraries(drift_hal_dds PUBLIC drift::base drift::hal_api drift::comms_dds Threads::Threads)
 drift_target_defaults(drift_hal_dds)
 
 add_library(drift_dds_peer peer/dds_peer.cpp)
 add_library(drift::dds_peer ALIAS drift_dds_peer)
-target_link_libraries(drift_dds_peer PUBLIC drift::hal_dds drift::hal_sim)
+target_link_libraries(drift_dds_peer PUBLIC drift::base drift::hal_dds drift::hal_sim)
 drift_target_defaults(drift_dds_peer)
 
 add_executable(drift-ddspeer peer/ddspeer_main.cpp)

@@ -4,17 +4,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <ctime>
+
+#include "base/clock.hpp"
 
 namespace drift::hal {
 
 namespace {
-
-int64_t monoNowNs() noexcept {  // RT-safe (vDSO clock read)
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 bool finiteState(const RobotState& s) noexcept {
   for (uint32_t i = 0; i < s.joints; ++i) {
@@ -130,7 +125,7 @@ Result<void> DdsHal::configure() {
   }
   const size_t words = (profile_->stateType()->m_size + sizeof(uint64_t) - 1) / sizeof(uint64_t);
   rx_buf_.assign(words, 0);
-  ring_ = std::make_unique<rt::SpscRing<TxEntry>>(cfg_.command_ring);
+  ring_ = std::make_unique<base::SpscRing<TxEntry>>(cfg_.command_ring);
   rtt_.reserve(cfg_.profile == WireProfileKind::kDriftNative ? kRttCapacity : 0);
   return {};
 }
@@ -165,7 +160,7 @@ Result<void> DdsHal::activate() {
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   last_version_ = 0;
-  last_fresh_ns_ = monoNowNs();
+  last_fresh_ns_ = base::monotonicNs();
   stale_ = false;
   active_ = true;
   return {};
@@ -218,7 +213,7 @@ void DdsHal::stopThreads() {
 
 // RT-safe
 HalStatus DdsHal::read(RobotState& state) noexcept {
-  const int64_t now = monoNowNs();
+  const int64_t now = base::monotonicNs();
   RxEntry e;
   uint64_t version = 0;
   bool fresh = false;
@@ -260,7 +255,7 @@ HalStatus DdsHal::write(const Command& cmd) noexcept {
   TxEntry e;
   e.cmd = cmd;
   e.seq = ++tx_seq_;
-  e.stamp_ns = monoNowNs();
+  e.stamp_ns = base::monotonicNs();
   if (!ring_->tryPush(e)) {
     ctr_->ring_full_drops.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
     return HalStatus::kError;
@@ -317,7 +312,7 @@ void DdsHal::receiveLoop() {
       const dds_return_t n = dds_take(reader_.get(), samples, &info, 1, 1);
       if (n <= 0) break;
       if (!info.valid_data) continue;
-      handleState(rx_buf_.data(), info, monoNowNs());
+      handleState(rx_buf_.data(), info, base::monotonicNs());
     }
   }
   if (!flat) dds_sample_free(rx_buf_.data(), desc, DDS_FREE_CONTENTS);

@@ -24,12 +24,12 @@
 #include <thread>
 #include <vector>
 
+#include "base/spsc_ring.hpp"
 #include "comms/dds/latest_board.hpp"
 #include "comms/dds/participant.hpp"
 #include "hal/dds/dds_hal_config.hpp"
 #include "hal/dds/wire_profile.hpp"
 #include "hal/robot_hal.hpp"
-#include "rt/spsc_ring.hpp"
 
 namespace drift::hal {
 
@@ -109,7 +109,7 @@ class DdsHal final : public RobotHal {
   comms::dds::Entity command_topic_, state_topic_, writer_, reader_, monitor_;
   comms::dds::Entity waitset_, read_cond_;
   std::vector<uint64_t> rx_buf_;  // zeroed deserialisation target (receive thread)
-  std::unique_ptr<rt::SpscRing<TxEntry>> ring_;
+  std::unique_ptr<base::SpscRing<TxEntry>> ring_;
   comms::dds::LatestBoard<RxEntry> board_;
   std::unique_ptr<Counters> ctr_;
   std::vector<int64_t> rtt_;  // receive thread while running; owner after deactivate()

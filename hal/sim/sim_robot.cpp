@@ -4,17 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
+
+#include "base/clock.hpp"
 
 namespace drift::hal {
-
-namespace {
-int64_t monoNowNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
-}  // namespace
 
 SimRobot::SimRobot(const config::RobotConfig& robot, const config::SimConfig& sim, double motor_hz)
     : robot_(robot),
@@ -65,7 +58,7 @@ Result<void> SimRobot::deactivate() {
 
 HalStatus SimRobot::read(RobotState& state) noexcept {
   state = truth_;
-  state.stamp_ns = monoNowNs();
+  state.stamp_ns = base::monotonicNs();
   if (sim_.position_noise > 0.0 || sim_.velocity_noise > 0.0) {
     for (uint32_t i = 0; i < n_; ++i) {
       state.position[i] += sim_.position_noise * gauss_(rng_);

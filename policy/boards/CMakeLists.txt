@@ -5,7 +5,7 @@ add_library(drift_boards
   observation_board.cpp
   feature_board.cpp)
 add_library(drift::boards ALIAS drift_boards)
-target_link_libraries(drift_boards PUBLIC drift::config Threads::Threads rt)
+target_link_libraries(drift_boards PUBLIC drift::base drift::config Threads::Threads rt)
 target_include_directories(drift_boards PUBLIC ${PROJECT_SOURCE_DIR})
 drift_target_defaults(drift_boards)
 # The word-wise payload copies are meant to run at memcpy speed.

@@ -1,45 +1,26 @@
 #include "policy/boards/board_common.hpp"
 
-#include <fcntl.h>
-#include <grp.h>
-#include <signal.h>
-#include <sys/mman.h>
-#include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
 
-#include <cerrno>
+#include <cstring>
+
+#include "base/process.hpp"
 
 namespace drift::policy {
 
 namespace {
-
-bool processAlive(uint32_t pid) {
-  if (pid == 0) return false;
-  return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM;
-}
 
 // Reads the owner of an existing segment named `name`: 0 if it is not a board (or cannot be
 // read); sets `foreign_drift` when it is another drift segment (the chunk queue) that must not
 // be replaced by a board.
 uint32_t existingOwner(const std::string& name, bool& foreign_drift) {
   foreign_drift = false;
-  const int fd = ::shm_open(name.c_str(), O_RDONLY, 0);
-  if (fd < 0) return 0;
-  struct stat st {};
-  uint32_t owner = 0;
-  if (::fstat(fd, &st) == 0 && st.st_size >= static_cast<off_t>(sizeof(BoardPrefix))) {
-    void* p = ::mmap(nullptr, sizeof(BoardPrefix), PROT_READ, MAP_SHARED, fd, 0);
-    if (p != MAP_FAILED) {
-      BoardPrefix pre;
-      std::memcpy(static_cast<void*>(&pre), p, sizeof(pre));
-      if (pre.magic == kObservationMagic || pre.magic == kFeatureMagic) owner = pre.owner_pid;
-      if (pre.magic == kQueueSegmentMagic) foreign_drift = true;
-      ::munmap(p, sizeof(BoardPrefix));
-    }
-  }
-  ::close(fd);
-  return owner;
+  auto m = base::ShmMapping::open(name, base::ShmAccess::kRead, "board", sizeof(BoardPrefix));
+  if (!m) return 0;
+  BoardPrefix pre;
+  std::memcpy(static_cast<void*>(&pre), m->base(), sizeof(pre));
+  if (pre.magic == kQueueSegmentMagic) foreign_drift = true;
+  return pre.magic == kObservationMagic || pre.magic == kFeatureMagic ? pre.owner_pid : 0;
 }
 
 }  // namespace
@@ -62,33 +43,13 @@ const char* toString(BoardStatus s) {
   return "unknown";
 }
 
-uint64_t boardAlignUp(uint64_t v, uint64_t a) {
-  return (v + a - 1) / a * a;
-}
-
-uint64_t boardFnv1a(uint64_t h, uint64_t v) {
-  for (int i = 0; i < 8; ++i) {
-    h ^= (v >> (8 * i)) & 0xFFU;
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
-
-int64_t monotonicNs() noexcept {
-  timespec ts{};
-  ::clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
 void initPrefix(BoardPrefix& p, uint64_t magic, uint32_t header_bytes, uint64_t hash,
                 uint64_t total_bytes) {
-  timespec ts{};
-  ::clock_gettime(CLOCK_REALTIME, &ts);
   p.magic = magic;
   p.version = kBoardLayoutVersion;
   p.header_bytes = header_bytes;
   p.owner_pid = static_cast<uint32_t>(::getpid());
-  p.created_ns = static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+  p.created_ns = base::realtimeNs();
   p.layout_hash = hash;
   p.total_bytes = total_bytes;
 }
@@ -123,109 +84,34 @@ Result<void> validatePrefix(const BoardPrefix& p, size_t mapped, uint64_t magic,
 Result<BoardMapping> BoardMapping::create(const std::string& name, size_t bytes,
                                           const BoardCreateOptions& opts, const char* what) {
   const std::string where = std::string(what) + " '" + name + "': ";
-  if ((opts.mode & 0007U) != 0) return makeError(where + "mode must not give world access");
-  if ((opts.mode & ~0777U) != 0) return makeError(where + "mode has bits outside 0777");
-  int fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, opts.mode);
-  if (fd < 0 && errno == EEXIST) {
-    // Same rule as rt/shm_segment.cpp: refuse a live owner, replace a dead one.
+  // Same owner rule as the chunk queue's first version: refuse a live owner, replace a dead
+  // one or a file that is not a drift board; never replace the chunk-queue segment.
+  auto on_existing = [&where](const std::string& n) -> Result<void> {
     bool foreign = false;
-    const uint32_t owner = existingOwner(name, foreign);
+    const uint32_t owner = existingOwner(n, foreign);
     if (foreign) return makeError(where + "the name is taken by a driftd chunk-queue segment");
-    if (processAlive(owner) && owner != static_cast<uint32_t>(::getpid())) {
+    if (base::processAlive(owner) && owner != static_cast<uint32_t>(::getpid())) {
       return makeError(where + "belongs to a running process (pid " + std::to_string(owner) + ")");
     }
-    ::shm_unlink(name.c_str());
-    fd = ::shm_open(name.c_str(), O_CREAT | O_EXCL | O_RDWR, opts.mode);
-  }
-  if (fd < 0) return errnoError(where + "shm_open");
-  auto fail = [&](Error e) -> Result<BoardMapping> {
-    ::close(fd);
-    ::shm_unlink(name.c_str());
-    return e;
+    return {};
   };
-  // The umask must not widen or narrow what the config asked for.
-  if (::fchmod(fd, opts.mode) != 0) return fail(errnoError(where + "fchmod"));
-  if (!opts.group.empty()) {
-    const group* g = ::getgrnam(opts.group.c_str());
-    if (g == nullptr) return fail(makeError(where + "group '" + opts.group + "' does not exist"));
-    if (::fchown(fd, static_cast<uid_t>(-1), g->gr_gid) != 0) {
-      return fail(errnoError(where + "fchown to group " + opts.group));
-    }
-  }
-  if (::ftruncate(fd, static_cast<off_t>(bytes)) != 0) return fail(errnoError(where + "ftruncate"));
-  void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
-  if (p == MAP_FAILED) return fail(errnoError(where + "mmap"));
-  ::close(fd);
-  return BoardMapping(p, bytes, name, true, true);
+  auto m = base::ShmMapping::create(name, bytes, opts, what, on_existing);
+  if (!m) return makeError(m.error());
+  return BoardMapping(std::move(m.value()));
 }
 
 Result<BoardMapping> BoardMapping::open(const std::string& name, bool writable, const char* what) {
-  const std::string where = std::string(what) + " '" + name + "': ";
-  const int fd = ::shm_open(name.c_str(), writable ? O_RDWR : O_RDONLY, 0);
-  if (fd < 0) return errnoError(where + "shm_open");
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    auto e = errnoError(where + "fstat");
-    ::close(fd);
-    return e;
-  }
-  const auto bytes = static_cast<size_t>(st.st_size);
-  if (bytes < sizeof(BoardPrefix)) {
-    ::close(fd);
-    return makeError(where + "segment is " + std::to_string(bytes) +
-                     " bytes, too small for a board header (truncated)");
-  }
   // Readers map read-only: they cannot corrupt the writer's board.
-  void* p =
-      ::mmap(nullptr, bytes, writable ? PROT_READ | PROT_WRITE : PROT_READ, MAP_SHARED, fd, 0);
-  ::close(fd);
-  if (p == MAP_FAILED) return errnoError(where + "mmap");
-  return BoardMapping(p, bytes, name, false, writable);
+  auto m = base::ShmMapping::open(name, writable ? base::ShmAccess::kWrite : base::ShmAccess::kRead,
+                                  what, sizeof(BoardPrefix));
+  if (!m) return makeError(m.error());
+  return BoardMapping(std::move(m.value()));
 }
 
 Result<BoardMapping> BoardMapping::anonymous(size_t bytes, const char* what) {
-  void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
-  if (p == MAP_FAILED) return errnoError(std::string("mmap(anonymous ") + what + ")");
-  return BoardMapping(p, bytes, "<anonymous>", false, true);
-}
-
-BoardMapping::BoardMapping(BoardMapping&& o) noexcept
-    : base_(o.base_),
-      size_(o.size_),
-      name_(std::move(o.name_)),
-      owner_(o.owner_),
-      writable_(o.writable_) {
-  o.base_ = nullptr;
-  o.owner_ = false;
-}
-
-BoardMapping& BoardMapping::operator=(BoardMapping&& o) noexcept {
-  if (this != &o) {
-    release();
-    base_ = o.base_;
-    size_ = o.size_;
-    name_ = std::move(o.name_);
-    owner_ = o.owner_;
-    writable_ = o.writable_;
-    o.base_ = nullptr;
-    o.owner_ = false;
-  }
-  return *this;
-}
-
-BoardMapping::~BoardMapping() {
-  release();
-}
-
-void BoardMapping::release() noexcept {
-  if (base_ != nullptr) {
-    ::munmap(base_, size_);
-    base_ = nullptr;
-  }
-  if (owner_) {
-    ::shm_unlink(name_.c_str());
-    owner_ = false;
-  }
+  auto m = base::ShmMapping::anonymous(bytes, what);
+  if (!m) return makeError(m.error());
+  return BoardMapping(std::move(m.value()));
 }
 
 }  // namespace drift::policy

@@ -56,19 +56,19 @@ FeatureMeta featureMetaFrom(std::span<const ObservationMeta> frames) {
 
 FeatLayout computeFeatLayout(uint32_t max_tokens, uint32_t dim) {
   FeatLayout l{};
-  l.buffers_offset = boardAlignUp(sizeof(FeatHeader), 4096);
+  l.buffers_offset = base::alignUp(sizeof(FeatHeader), 4096);
   l.tokens_offset = sizeof(FeatBufferHeader);
   const uint64_t token_bytes = uint64_t{max_tokens} * dim * sizeof(float);
-  l.is_image_offset = l.tokens_offset + boardAlignUp(token_bytes, 8);
-  l.valid_offset = l.is_image_offset + boardAlignUp(max_tokens, 8);
-  l.buffer_stride = boardAlignUp(l.valid_offset + max_tokens, kBoardCacheLine);
-  l.total_bytes = boardAlignUp(l.buffers_offset + 2 * l.buffer_stride, 4096);
+  l.is_image_offset = l.tokens_offset + base::alignUp(token_bytes, 8);
+  l.valid_offset = l.is_image_offset + base::alignUp(max_tokens, 8);
+  l.buffer_stride = base::alignUp(l.valid_offset + max_tokens, kBoardCacheLine);
+  l.total_bytes = base::alignUp(l.buffers_offset + 2 * l.buffer_stride, 4096);
   uint64_t h = kFnvBasis;
   for (uint64_t v : {uint64_t{kBoardLayoutVersion}, uint64_t{max_tokens}, uint64_t{dim},
                      uint64_t{kFeatureMaxCameras}, uint64_t{sizeof(FeatHeader)},
                      uint64_t{sizeof(FeatBufferHeader)}, l.buffers_offset, l.buffer_stride,
                      l.tokens_offset, l.is_image_offset, l.valid_offset, l.total_bytes}) {
-    h = boardFnv1a(h, v);
+    h = base::fnv1a(h, v);
   }
   l.hash = h;
   return l;

@@ -28,11 +28,11 @@ ObsLayout computeObsLayout(uint32_t cameras, uint32_t width, uint32_t height, ui
   ObsLayout l{};
   l.pixel_bytes = uint64_t{width} * height * kObsChannels;
   l.instruction_offset = sizeof(ObsHeader);
-  l.cameras_offset = boardAlignUp(l.instruction_offset + sizeof(ObsInstructionBlock), 4096);
+  l.cameras_offset = base::alignUp(l.instruction_offset + sizeof(ObsInstructionBlock), 4096);
   l.buffer_offset = sizeof(ObsCameraControl);
   l.pixels_offset = sizeof(ObsBufferHeader);
-  l.buffer_stride = boardAlignUp(l.pixels_offset + l.pixel_bytes, kBoardCacheLine);
-  l.camera_stride = boardAlignUp(l.buffer_offset + 2 * l.buffer_stride, 4096);
+  l.buffer_stride = base::alignUp(l.pixels_offset + l.pixel_bytes, kBoardCacheLine);
+  l.camera_stride = base::alignUp(l.buffer_offset + 2 * l.buffer_stride, 4096);
   l.total_bytes = l.cameras_offset + uint64_t{cameras} * l.camera_stride;
   uint64_t h = kFnvBasis;
   for (uint64_t v :
@@ -42,7 +42,7 @@ ObsLayout computeObsLayout(uint32_t cameras, uint32_t width, uint32_t height, ui
         uint64_t{sizeof(ObsInstructionBlock)}, l.pixel_bytes, l.instruction_offset,
         l.cameras_offset, l.camera_stride, l.buffer_offset, l.buffer_stride, l.pixels_offset,
         l.total_bytes}) {
-    h = boardFnv1a(h, v);
+    h = base::fnv1a(h, v);
   }
   l.hash = h;
   return l;

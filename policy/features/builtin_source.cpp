@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <ctime>
 
-#include "rt/rt_loop.hpp"
+#include "base/clock.hpp"
 
 namespace drift::policy {
 
@@ -115,9 +115,9 @@ bool BuiltinFeatureSource::step(int64_t now_ns) {
       return false;
     }
   }
-  const int64_t t0 = rt::monotonicNs();
+  const int64_t t0 = base::monotonicNs();
   const EncoderStatus es = enc_.encode(views_, text_ids_, tokens_, is_image_, valid_);
-  const int64_t dt = rt::monotonicNs() - t0;
+  const int64_t dt = base::monotonicNs() - t0;
   if (es != EncoderStatus::kOk) {
     errors_.fetch_add(1, std::memory_order_relaxed);
     std::fprintf(stderr, "driftd: builtin encoder: %s\n", encoderStatusMessage(es));
@@ -142,16 +142,16 @@ bool BuiltinFeatureSource::step(int64_t now_ns) {
 
 void BuiltinFeatureSource::run() {
   pthread_setname_np(pthread_self(), "drift-encoder");
-  int64_t next = rt::monotonicNs();
+  int64_t next = base::monotonicNs();
   std::unique_lock<std::mutex> l(mu_);
   while (!stop_) {
     l.unlock();
-    const int64_t now = rt::monotonicNs();
+    const int64_t now = base::monotonicNs();
     const bool wrote = step(now);
     l.lock();
     // After an encoding wait a full period; otherwise poll for the next frame at 2 ms.
     next = wrote ? std::max(next + period_ns_, now) : now + 2'000'000;
-    cv_.wait_for(l, std::chrono::nanoseconds(next - rt::monotonicNs()), [this] { return stop_; });
+    cv_.wait_for(l, std::chrono::nanoseconds(next - base::monotonicNs()), [this] { return stop_; });
   }
 }
 

@@ -11,6 +11,6 @@ add_library(drift::sensors ALIAS drift_sensors)
 target_include_directories(drift_sensors PUBLIC ${PROJECT_SOURCE_DIR})
 # OpenCV's headers are SYSTEM: their C++20 deprecation warnings are not ours.
 target_include_directories(drift_sensors SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(drift_sensors PUBLIC drift::config opencv_core opencv_imgproc opencv_videoio
+target_link_libraries(drift_sensors PUBLIC drift::base drift::config opencv_core opencv_imgproc opencv_videoio
                       Threads::Threads)
 drift_target_defaults(drift_sensors)

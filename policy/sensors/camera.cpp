@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <system_error>
 
+#include "base/clock.hpp"
+
 namespace drift::sensors {
 
 const char* toString(CaptureState s) {
@@ -24,11 +26,7 @@ const char* toString(CaptureState s) {
 
 namespace {
 
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
-}
+using base::monotonicNs;
 
 std::string jsonEscape(const std::string& s) {
   std::string out;

@@ -10,11 +10,11 @@
 #include <cstring>
 #include <ctime>
 
-#include "rt/rt_loop.hpp"
+#include "base/clock.hpp"
 
 namespace drift::policy {
 
-using rt::monotonicNs;
+using base::monotonicNs;
 
 double LatencyInjector::sampleSteps() {
   switch (l_.mode) {

@@ -1,3 +1,4 @@
+add_subdirectory(base)
 add_subdirectory(config)
 add_subdirectory(rt)
 add_subdirectory(hal)

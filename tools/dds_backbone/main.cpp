@@ -31,6 +31,7 @@
 #include <thread>
 #include <vector>
 
+#include "base/clock.hpp"
 #include "comms/dds/participant.hpp"
 #include "comms/dds/vision_topics.hpp"
 #include "drift_vision.h"
@@ -40,16 +41,12 @@ namespace {
 
 namespace dds = drift::comms::dds;
 
+using drift::base::monotonicNs;
+
 std::atomic<bool> g_stop{false};  // relaxed: set by a signal handler, polled by the loops
 
 void onSignal(int) {
   g_stop.store(true, std::memory_order_relaxed);
-}
-
-int64_t monotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
 }
 
 struct Options {

@@ -2,24 +2,13 @@
 
 #include <cmath>
 #include <cstring>
-#include <ctime>
 #include <limits>
+
+#include "base/clock.hpp"
 
 namespace drift::hal {
 
 namespace {
-
-int64_t monoNowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
-
-int64_t realNowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 bool finiteCommand(const Command& c) {
   for (uint32_t i = 0; i < c.joints; ++i) {
@@ -165,8 +154,8 @@ void DdsPeer::publishState() {
     Command other{};
     other.joints = n_;
     other.mode = CommandMode::kDisabled;
-    if (dds_write(second_writer_.get(), second_profile_->encodeCommand(other, {1, monoNowNs()})) ==
-        DDS_RETCODE_OK) {
+    if (dds_write(second_writer_.get(), second_profile_->encodeCommand(
+                                            other, {1, base::monotonicNs()})) == DDS_RETCODE_OK) {
       std::lock_guard lock(mutex_);
       ++counters_.second_publisher_writes;
     }
@@ -205,7 +194,7 @@ void DdsPeer::publishState() {
   }
   // ROS 2 stamps are wall-clock time; the others count the robot's monotonic time.
   meta.source_stamp_ns =
-      (dds_.profile == WireProfileKind::kRos2Control ? realNowNs() : monoNowNs()) +
+      (dds_.profile == WireProfileKind::kRos2Control ? base::realtimeNs() : base::monotonicNs()) +
       clock_offset_ns_;
   const void* sample = profile_->encodeState(s, meta, inj);
   if (dds_write(state_writer_.get(), sample) == DDS_RETCODE_OK) {
@@ -217,8 +206,7 @@ void DdsPeer::publishState() {
 
 void DdsPeer::run(const std::atomic<bool>& stop) {
   const auto period_ns = static_cast<int64_t>(std::llround(1e9 / motor_hz_));
-  timespec next{};
-  clock_gettime(CLOCK_MONOTONIC, &next);
+  int64_t next = base::monotonicNs();
   // relaxed: a stop request; the loop only needs to see it eventually.
   while (!stop.load(std::memory_order_relaxed)) {
     if (opt_.echo) {
@@ -235,19 +223,11 @@ void DdsPeer::run(const std::atomic<bool>& stop) {
     takeCommands();
     step();
     publishState();
-    next.tv_nsec += period_ns;
-    while (next.tv_nsec >= 1'000'000'000L) {
-      next.tv_nsec -= 1'000'000'000L;
-      ++next.tv_sec;
-    }
-    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr);
-    timespec now{};
-    clock_gettime(CLOCK_MONOTONIC, &now);
+    next += period_ns;
+    base::sleepUntilMonotonicNs(next);
+    const int64_t now = base::monotonicNs();
     // Far behind (a paused process, a loaded machine): resynchronise instead of bursting.
-    if ((now.tv_sec - next.tv_sec) * 1'000'000'000LL + (now.tv_nsec - next.tv_nsec) >
-        100 * period_ns) {
-      next = now;
-    }
+    if (now - next > 100 * period_ns) next = now;
   }
 }
 

@@ -1,31 +1,31 @@
 #pragma once
-// SpscRing<T>: a bounded, lock-free single-producer / single-consumer ring of trivially
-// copyable values (rigtorp/SPSCQueue layout: cache-line separated indices, each side keeps a
-// cached copy of the other side's index so the common case touches only its own line).
+// SpscRing<T>: the one bounded, lock-free single-producer / single-consumer ring of drift-rt
+// (rigtorp/SPSCQueue layout: cache-line separated indices, each side keeps a cached copy of the
+// other side's index so the common case touches only its own line). rt::LogRing, the CAN HAL's
+// event ring and the DDS HAL's command ring are uses of it.
 //
-// Thread contract: tryPush() is called by one producer thread only (the RT executor when the
-// DDS HAL uses it), tryPop() by one consumer thread only. The storage is allocated once in the
-// constructor (configure time); push and pop never allocate, lock or make system calls.
-// A full ring rejects the push (the caller counts the drop): the producer never waits.
+// Thread contract: tryPush() is called by one producer thread only, tryPop() by one consumer
+// thread only; capacity()/sizeApprox()/pushedTotal() from any thread. The storage is allocated
+// once in the constructor (configure time); push and pop never allocate, lock or make system
+// calls. A full ring rejects the push (the caller counts the drop): the producer never waits.
 
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
-#include <new>
 #include <type_traits>
 
-namespace drift::rt {
+#include "base/cache_line.hpp"
 
-inline constexpr size_t kCacheLine = 64;
+namespace drift::base {
 
 template <typename T>
 class SpscRing {
   static_assert(std::is_trivially_copyable_v<T>, "SpscRing copies values with plain assignment");
 
  public:
-  // Capacity is rounded up to a power of two (at least 2).
-  explicit SpscRing(size_t capacity) : mask_(roundUp(capacity) - 1), slots_(new T[mask_ + 1]) {}
+  // Capacity is rounded up to a power of two (at least 2). Allocates (configure time).
+  explicit SpscRing(size_t capacity) : mask_(roundUp(capacity) - 1), slots_(new T[mask_ + 1]{}) {}
   SpscRing(const SpscRing&) = delete;
   SpscRing& operator=(const SpscRing&) = delete;
 
@@ -46,7 +46,7 @@ class SpscRing {
     return true;
   }
 
-  // RT-safe. Consumer thread only. False when the ring is empty.
+  // RT-safe. Consumer thread only. False when the ring is empty (`out` is left unchanged).
   bool tryPop(T& out) noexcept {
     const uint64_t tail = tail_.load(std::memory_order_relaxed);  // own index: no sync needed
     if (tail == head_cache_) {
@@ -68,6 +68,11 @@ class SpscRing {
     return h >= t ? static_cast<size_t>(h - t) : 0;
   }
 
+  // Number of values ever accepted by tryPush(), for telemetry from any thread.
+  uint64_t pushedTotal() const noexcept {
+    return head_.load(std::memory_order_relaxed);  // relaxed: a statistic only
+  }
+
  private:
   static size_t roundUp(size_t n) {
     size_t c = 2;
@@ -87,4 +92,4 @@ class SpscRing {
   char pad_[kCacheLine - sizeof(std::atomic<uint64_t>) - sizeof(uint64_t)]{};
 };
 
-}  // namespace drift::rt
+}  // namespace drift::base

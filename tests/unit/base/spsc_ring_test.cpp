@@ -1,20 +1,38 @@
-#include "rt/spsc_ring.hpp"
+// base::SpscRing: capacity, FIFO order, full/empty, wrap-around, and a two-thread stress test
+// (also run under ThreadSanitizer, scripts/test.sh).
+#include "base/spsc_ring.hpp"
 
 #include <gtest/gtest.h>
 
 #include <array>
 #include <thread>
 
-namespace drift::rt {
+namespace drift::base {
 namespace {
 
-TEST(SpscRing, CapacityRoundsUpToPowerOfTwo) {
+TEST(BaseSpscRing, CapacityRoundsUpToPowerOfTwo) {
   EXPECT_EQ(SpscRing<int>(1).capacity(), 2U);
   EXPECT_EQ(SpscRing<int>(5).capacity(), 8U);
   EXPECT_EQ(SpscRing<int>(8).capacity(), 8U);
+  EXPECT_EQ(SpscRing<int>(0).capacity(), 2U);
+  EXPECT_EQ(SpscRing<int>(1025).capacity(), 2048U);
 }
 
-TEST(SpscRing, FifoOrderAndFullEmpty) {
+TEST(BaseSpscRing, HoldsExactlyItsCapacityAndCountsPushes) {
+  SpscRing<uint32_t> r(1024);
+  for (uint32_t i = 0; i < 1024; ++i)
+    ASSERT_TRUE(r.tryPush(i)) << i;
+  EXPECT_FALSE(r.tryPush(7));
+  EXPECT_EQ(r.pushedTotal(), 1024U) << "a rejected push is not counted";
+  uint32_t v = 0;
+  ASSERT_TRUE(r.tryPop(v));
+  EXPECT_EQ(v, 0U);
+  EXPECT_TRUE(r.tryPush(1024)) << "one pop frees exactly one slot";
+  EXPECT_FALSE(r.tryPush(1025));
+  EXPECT_EQ(r.sizeApprox(), 1024U);
+}
+
+TEST(BaseSpscRing, FifoOrderAndFullEmpty) {
   SpscRing<int> r(4);
   int v = -1;
   EXPECT_FALSE(r.tryPop(v));
@@ -30,7 +48,7 @@ TEST(SpscRing, FifoOrderAndFullEmpty) {
   EXPECT_EQ(v, 3);
 }
 
-TEST(SpscRing, WrapsAroundManyTimes) {
+TEST(BaseSpscRing, WrapsAroundManyTimes) {
   SpscRing<uint64_t> r(2);
   uint64_t v = 0;
   for (uint64_t i = 0; i < 1000; ++i) {
@@ -38,6 +56,16 @@ TEST(SpscRing, WrapsAroundManyTimes) {
     ASSERT_TRUE(r.tryPop(v));
     ASSERT_EQ(v, i);
   }
+  // Full and empty stay exact across the wrap of the slot index.
+  ASSERT_TRUE(r.tryPush(1));
+  ASSERT_TRUE(r.tryPush(2));
+  EXPECT_FALSE(r.tryPush(3));
+  ASSERT_TRUE(r.tryPop(v));
+  EXPECT_EQ(v, 1U);
+  ASSERT_TRUE(r.tryPop(v));
+  EXPECT_EQ(v, 2U);
+  EXPECT_FALSE(r.tryPop(v));
+  EXPECT_EQ(r.sizeApprox(), 0U);
 }
 
 struct Payload {
@@ -45,7 +73,7 @@ struct Payload {
   std::array<uint64_t, 31> body;  // every word = seq: a torn copy is detectable
 };
 
-TEST(SpscRingStress, TwoThreadsNoLossNoTearNoReorder) {
+TEST(BaseSpscRingStress, TwoThreadsNoLossNoTearNoReorder) {
   SpscRing<Payload> r(8);
   constexpr uint64_t kCount = 200'000;
   uint64_t rejected = 0;
@@ -82,4 +110,4 @@ TEST(SpscRingStress, TwoThreadsNoLossNoTearNoReorder) {
 }
 
 }  // namespace
-}  // namespace drift::rt
+}  // namespace drift::base
