@@ -75,7 +75,7 @@ Result<ShmMapping> ShmMapping::open(const std::string& name, ShmAccess access,
   const auto bytes = static_cast<size_t>(st.st_size);
   if (bytes == 0 || bytes < min_bytes) {
     ::close(fd);
-    return makeError(where + "is " + std::to_string(bytes) + " bytes, smaller than the " +
+    return makeError(where + "is " + std::to_string(bytes) + " bytes, too small for its " +
                      std::to_string(min_bytes) +
                      "-byte header (truncated or not a drift-rt object)");
   }

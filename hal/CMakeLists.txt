@@ -26,5 +26,5 @@ add_subdirectory(dds)
 # drift::hal — every HAL plus the factory that picks one from the config.
 add_library(drift_hal hal_factory.cpp)
 add_library(drift::hal ALIAS drift_hal)
-target_link_libraries(drift_hal PUBLIC drift::hal_api drift::hal_sim drift::hal_dds drift::hal_can drift::rt)
+target_link_libraries(drift_hal PUBLIC drift::hal_api drift::hal_sim drift::hal_dds drift::hal_can)
 drift_target_defaults(drift_hal)

@@ -1,10 +1,15 @@
 // driftd as a real process: the default job on the simulated robot, an external writer
-// process, bad configs, and a second instance on the same segment.
+// process, bad configs, a second instance on the same segment, and a foreign file at the
+// segment's name.
+#include <fcntl.h>
+#include <sys/mman.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <string>
 
 #include "rt/chunk_queue.hpp"
 #include "rt/telemetry.hpp"
@@ -157,6 +162,26 @@ TEST(Driftd, SecondInstanceOnTheSameSegmentIsRefused) {
       << second.output();
   first.signal(SIGINT);
   EXPECT_EQ(first.wait(30), 0) << first.output();
+}
+
+// A file at the shm name that is not a drift-rt segment: driftd refuses to start, names the
+// file, and leaves it exactly as it was (it may be another program's).
+TEST(Driftd, ForeignFileAtTheShmNameIsRefusedAndKept) {
+  const std::string cfg_path = tmp("foreign.yaml");
+  std::ofstream(cfg_path) << test::smallConfigYaml();
+  const std::string shm = test::uniqueShmName("foreign");
+  const std::string text = "not a drift segment, another program's data\n";
+  const int fd = ::shm_open(shm.c_str(), O_CREAT | O_EXCL | O_RDWR, 0600);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::write(fd, text.data(), text.size()), static_cast<ssize_t>(text.size()));
+  ::close(fd);
+  test::Child d({driftd(), "--config", cfg_path, "--shm-name", shm}, tmp("foreign.log"));
+  EXPECT_EQ(d.wait(30), 1) << d.output();
+  EXPECT_NE(d.output().find("shm name '" + shm + "' is taken by"), std::string::npos) << d.output();
+  EXPECT_NE(d.output().find("rm /dev/shm" + shm), std::string::npos) << d.output();
+  const std::string after = test::readFile("/dev/shm" + shm);
+  EXPECT_EQ(after, text) << "the foreign file must not be deleted or changed";
+  ::shm_unlink(shm.c_str());
 }
 
 }  // namespace

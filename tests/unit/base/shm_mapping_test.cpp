@@ -126,7 +126,7 @@ TEST(BaseShmMapping, OpenRefusesMissingEmptyAndTooSmallObjects) {
   ::close(fd);
   auto tiny = ShmMapping::open(small, ShmAccess::kRead, "test object", 64);
   ASSERT_FALSE(tiny.ok());
-  EXPECT_NE(tiny.error().find("is 10 bytes, smaller than the 64-byte header"), std::string::npos)
+  EXPECT_NE(tiny.error().find("is 10 bytes, too small for its 64-byte header"), std::string::npos)
       << tiny.error();
   auto fine = ShmMapping::open(small, ShmAccess::kWrite, "test object", 10);
   ASSERT_TRUE(fine.ok()) << fine.error();
