@@ -264,6 +264,21 @@ TEST_F(ExecutorTest, ConsecutiveOverrunsLatchAFault) {
   EXPECT_EQ(tel().max_consecutive_overruns.load(), 3U);
 }
 
+// The executor copies the config values it uses: a later change of the Config object (a
+// SIGHUP reload replaces it) cannot reach the running loop.
+TEST_F(ExecutorTest, ConfigChangedAfterConstructionDoesNotReachTheLoop) {
+  build();                  // kp 100 / kd 4 on joint 0, overrun_limit 3
+  cfg_ = config::Config{};  // the object the executor was built from is gone
+  ticks(5);
+  EXPECT_EQ(hal_->last_.kp[0], 100.0);
+  EXPECT_EQ(hal_->last_.kd[0], 4.0);
+  for (int i = 0; i < 2; ++i)
+    exec_->noteTimingFromRT(1);
+  EXPECT_EQ(exec_->lifecycle(), Lifecycle::kActive);
+  exec_->noteTimingFromRT(1);
+  EXPECT_EQ(exec_->fault(), FaultCode::kOverruns) << "the copied overrun_limit (3) still applies";
+}
+
 TEST_F(ExecutorTest, SafeStopReachesStandstill) {
   build([](config::Config& c) { c.executor.decelerate_time_s = 0.05; });
   ASSERT_TRUE(publishRamp(0, 0.0, 0.01).ok());
