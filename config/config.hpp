@@ -8,16 +8,17 @@
 #include <string>
 #include <vector>
 
+#include "base/limits.hpp"
+#include "base/result.hpp"
 #include "config/cameras.hpp"
 #include "config/features.hpp"
 #include "config/hal_can.hpp"
 #include "config/hal_dds.hpp"
 #include "config/policy_builtin.hpp"
-#include "config/result.hpp"
 
 namespace drift::config {
 
-inline constexpr uint32_t kMaxJoints = 64;  // fixed capacity of state/command arrays
+inline constexpr uint32_t kMaxJoints = base::kMaxJoints;  // fixed capacity of state/command arrays
 
 struct JointConfig {
   std::string name;

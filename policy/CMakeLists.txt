@@ -14,6 +14,6 @@ add_library(drift_policy
 add_library(drift::policy ALIAS drift_policy)
 # board_features: the worker's FeatureProvider on the feature board that drift-vision or an
 # external backbone writes; drift::boards and drift::config link no OpenCV.
-target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head drift::boards)
+target_link_libraries(drift_policy PUBLIC drift::base drift::rt drift::config drift::policy_head drift::boards)
 drift_target_defaults(drift_policy)
 
