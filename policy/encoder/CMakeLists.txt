@@ -8,7 +8,8 @@ add_library(drift_encoder STATIC
 add_library(drift::encoder ALIAS drift_encoder)
 target_include_directories(drift_encoder PUBLIC ${PROJECT_SOURCE_DIR})
 # Eigen stays PRIVATE behind the pimpl, compiled with the head's settings (stack allocation
-# limit, no OpenMP, -march) so that every instantiation of Eigen's templates agrees.
+# limit, no OpenMP, one ISA for all Eigen code) so that every instantiation of Eigen's
+# templates agrees. Its linear layers take the head's run-time dispatched packed GEMM.
 target_link_libraries(drift_encoder PUBLIC drift::config drift::policy_head Threads::Threads)
 drift_head_eigen_settings(drift_encoder)
 drift_target_defaults(drift_encoder)

@@ -25,9 +25,9 @@ struct LinearWeights {
   Eigen::Index in() const { return packed.rows > 0 ? packed.cols : w.cols(); }
   Eigen::Index out() const { return packed.rows > 0 ? packed.rows : w.rows(); }
   // Packs w for packedGemm() and frees it (the weights are not kept twice); a no-op
-  // without AVX-512. Setup only.
+  // on the baseline ISA path. Setup only.
   void pack() {
-    if (!kPackedGemm) return;
+    if (!packedGemmEnabled()) return;
     packed.pack(w);
     w = Mat();
   }

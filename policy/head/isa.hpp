@@ -1,0 +1,42 @@
+#pragma once
+// Which instruction set the head's (and encoder's) GEMM kernels use, chosen at run time.
+//
+// The release build is baseline x86-64 so that one binary runs on any x86-64 CPU; only the
+// packed GEMM kernels (packed_gemm_avx2.cpp, packed_gemm_avx512.cpp) are compiled for wider
+// ISAs, as functions with target attributes that use no Eigen or other inline template code
+// (an Eigen template instantiated with AVX-512 in one TU and SSE2 in another would be one
+// symbol with two bodies: the linker keeps either, and a baseline CPU could run the AVX-512
+// one). The rest of the head's Eigen code is baseline.
+//
+// DRIFT_ISA=baseline|avx2|avx512 forces a path (tests run the parity cases on each); a path
+// the CPU lacks falls back to the best it has, and the choice says so.
+
+#include <string>
+
+namespace drift::policy {
+
+enum class Isa { kBaseline, kAvx2, kAvx512 };
+
+const char* isaName(Isa isa) noexcept;
+
+// The widest kernel ISA this CPU supports (cpuid through __builtin_cpu_supports).
+Isa detectedIsa() noexcept;
+
+struct IsaChoice {
+  Isa isa;           // the path the kernels take
+  Isa detected;      // what the CPU supports
+  bool forced;       // DRIFT_ISA was set to a known value
+  std::string note;  // why isa differs from the request, empty when it does not
+};
+
+// Decided once, on first call (thread-safe), from the CPU and DRIFT_ISA.
+const IsaChoice& isaChoice();
+
+inline Isa activeIsa() {
+  return isaChoice().isa;
+}
+
+// One line for the start-up log, e.g. "avx512 (cpu: avx512, DRIFT_ISA unset)".
+std::string describeIsa();
+
+}  // namespace drift::policy
