@@ -1,22 +1,19 @@
 #!/usr/bin/env bash
-# Sets up, builds and runs every test: the concurrency tests under ThreadSanitizer, then the
+# Sets up, builds and runs every test: the tests labelled tsan under ThreadSanitizer, then the
 # whole suite (unit, stress, integration) with CTest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh
 
-echo "== ThreadSanitizer: queue, state board, executor, vision boards, vision pipeline =="
+# The TSan job builds exactly the targets whose tests carry CTest label "tsan" (target
+# tsan_tests, list in build-tsan/tsan_targets.txt; tests/CMakeLists.txt) and runs them.
+echo "== ThreadSanitizer: every test labelled tsan (lock-free and concurrent types) =="
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDRIFT_SANITIZE=thread \
   -DDRIFT_BUILD_BENCH=OFF >/dev/null
-tsan_tests=(rt/chunk_queue_test rt/queue_stress_test rt/executor_test rt/rt_pieces_test
-  boards/observation_board_test boards/feature_board_test boards/boards_stress_test
-  features/features_pipeline_test)
-cmake --build build-tsan -j"$(nproc)" --target "${tsan_tests[@]#*/}"
-for t in "${tsan_tests[@]}"; do
-  TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
-    DRIFT_SOURCE_DIR="$PWD" "build-tsan/tests/unit/$t" --gtest_brief=1
-done
+cmake --build build-tsan -j"$(nproc)" --target tsan_tests
+TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
+  ctest --test-dir build-tsan -L tsan --output-on-failure -j2 --timeout 600
 
 echo "== CTest: all tests =="
 ctest --test-dir build --output-on-failure -j2 --timeout 600

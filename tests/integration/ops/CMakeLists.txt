@@ -13,8 +13,6 @@ foreach(t notify driftctl signals shm_permissions install)
                   LABELS integration)
   add_dependencies(ops_${t}_test driftd driftctl)
 endforeach()
-# The RT-safe log ring of the executor (in-process, no daemon needed).
-drift_add_gtest(ops_log_ring_test SOURCES log_ring_test.cpp LIBS drift::rt LABELS unit)
 
 target_compile_definitions(ops_install_test PRIVATE DRIFT_OPS_CMAKE="${CMAKE_COMMAND}"
                                                    DRIFT_OPS_CPACK="${CMAKE_CPACK_COMMAND}")

@@ -1,10 +1,10 @@
-# Observation and feature boards (issue 8). The stress binary is meant for the TSan job.
+# Observation and feature boards (issue 8): concurrent types, label tsan.
 drift_add_gtest(observation_board_test SOURCES observation_board_test.cpp board_malformed_test.cpp
-                LIBS drift::boards LABELS "unit;tsan")
+                LIBS drift::boards LABELS unit tsan)
 drift_add_gtest(feature_board_test SOURCES feature_board_test.cpp LIBS drift::boards drift_test_alloc
-                LABELS "unit;tsan")
+                LABELS unit tsan)
 drift_add_gtest(boards_stress_test SOURCES boards_stress_test.cpp LIBS drift::boards
-                LABELS "stress;tsan")
+                LABELS stress tsan)
 
 # C++ <-> Python (tools/drift_vision.py) round trip: the helper plays the daemon.
 add_executable(boards_py_helper boards_py_helper.cpp)

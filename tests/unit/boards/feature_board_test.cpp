@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "tests/support/alloc_counter.hpp"
+#include "tests/support/alloc_guard.hpp"
 #include "tests/support/test_config.hpp"
 #include "tests/unit/boards/board_fixture.hpp"
 

@@ -9,7 +9,7 @@ drift_add_gtest(encoder_tokenizer_test
 drift_add_gtest(encoder_parity_test
   SOURCES encoder_parity_test.cpp encoder_test_util.cpp
   LIBS ${_enc_test_libs}
-  LABELS unit)
+  LABELS unit ISA_PATHS)
 drift_add_gtest(encoder_load_test
   SOURCES encoder_load_test.cpp encoder_test_util.cpp
   LIBS ${_enc_test_libs}
@@ -19,9 +19,9 @@ drift_add_gtest(encoder_input_test
   LIBS ${_enc_test_libs}
   LABELS unit)
 drift_add_gtest(encoder_alloc_test
-  SOURCES encoder_alloc_test.cpp encoder_test_util.cpp ${PROJECT_SOURCE_DIR}/tests/support/any_thread_alloc.cpp
-  LIBS ${_enc_test_libs}
-  LABELS unit)
+  SOURCES encoder_alloc_test.cpp encoder_test_util.cpp
+  LIBS ${_enc_test_libs} drift_test_alloc
+  LABELS unit ISA_PATHS)
 drift_add_gtest(encoder_head_test
   SOURCES encoder_head_test.cpp encoder_test_util.cpp
   LIBS ${_enc_test_libs}

@@ -1,3 +1,4 @@
 # hal unit tests
+add_subdirectory(sim)
 add_subdirectory(can)
 add_subdirectory(dds)

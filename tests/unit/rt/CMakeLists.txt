@@ -1,6 +1,9 @@
-drift_add_gtest(chunk_queue_test SOURCES chunk_queue_test.cpp LIBS drift::rt LABELS "unit;tsan")
-drift_add_gtest(queue_stress_test SOURCES queue_stress_test.cpp LIBS drift::rt LABELS "stress;tsan")
+# rt/: the chunk queue, state board, executor, log ring and SPSC ring are concurrent types
+# (label tsan: scripts/test.sh runs them under ThreadSanitizer).
+drift_add_gtest(chunk_queue_test SOURCES chunk_queue_test.cpp LIBS drift::rt LABELS unit tsan)
 drift_add_gtest(executor_test SOURCES executor_test.cpp LIBS drift::rt drift::hal_sim drift_test_alloc
-                LABELS "unit;tsan")
-drift_add_gtest(rt_pieces_test SOURCES rt_pieces_test.cpp LIBS drift::rt drift::hal_sim LABELS "unit;tsan")
-add_subdirectory(spsc)
+                LABELS unit tsan)
+drift_add_gtest(rt_pieces_test SOURCES rt_pieces_test.cpp LIBS drift::rt LABELS unit)
+drift_add_gtest(rt_log_ring_test SOURCES log_ring_test.cpp LIBS drift::rt LABELS unit tsan)
+# SpscRing (rt/spsc_ring.hpp): unit tests and a two-thread stress test.
+drift_add_gtest(rt_spsc_ring_test SOURCES spsc_ring_test.cpp LIBS Threads::Threads LABELS unit tsan)

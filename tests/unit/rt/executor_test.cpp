@@ -7,7 +7,7 @@
 #include <functional>
 
 #include "hal/sim/sim_robot.hpp"
-#include "tests/support/alloc_counter.hpp"
+#include "tests/support/alloc_guard.hpp"
 #include "tests/support/test_config.hpp"
 
 namespace drift::rt {

@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "policy/sensors/preprocess.hpp"
-#include "tests/support/alloc_counter.hpp"
+#include "tests/support/alloc_guard.hpp"
 
 namespace drift::sensors {
 namespace {

@@ -1,6 +1,6 @@
 """Writes <model>/check.json: requests for the shipped head and the chunks the PyTorch
 reference returns for them (normalize -> head -> unnormalize -> hard prefix copy, as the
-C++ head does). tests/unit/train/trained_head_test.cpp computes the same requests' tokens in
+C++ head does). tests/unit/policy/head/trained_head_test.cpp computes the same requests' tokens in
 C++ from docs/sim_features.md and compares the C++ head's output with these chunks.
 
     /usr/bin/python3 tools/reference/train/make_check.py --model models/sim-demo \

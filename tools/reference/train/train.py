@@ -379,7 +379,7 @@ def main():
             w.writerow([r["step"]] + [f"{r[k]:.6g}" if k in r else "" for k in keys])
     plot_curve(rows, os.path.join(args.out, "loss_curve.png"),
                f"{os.path.basename(os.path.normpath(args.out))}: {cfg['train']['objective']}")
-    from make_check import make_check  # C++ parity requests (tests/unit/train)
+    from make_check import make_check  # C++ parity requests (tests/unit/policy/head)
     make_check(args.out, cfg)
     print(f"train: wrote {args.out}; data {t_data:.1f} s, training {t_train:.1f} s, "
           f"total {time.time() - t0:.1f} s", flush=True)

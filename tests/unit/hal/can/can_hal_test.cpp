@@ -10,7 +10,7 @@
 #include <limits>
 
 #include "can_harness.hpp"
-#include "tests/support/alloc_counter.hpp"
+#include "tests/support/alloc_guard.hpp"
 
 namespace drift::hal {
 namespace {

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "hal/dds/dds_hal.hpp"
-#include "tests/support/alloc_counter.hpp"
+#include "tests/support/alloc_guard.hpp"
 #include "tests/unit/hal/dds/dds_test_support.hpp"
 
 namespace drift::hal {

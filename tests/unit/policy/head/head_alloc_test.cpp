@@ -1,25 +1,28 @@
 // A forward pass after warm-up allocates nothing, on the calling thread or the head's workers
-// (tests/support/any_thread_alloc.cpp counts new/delete and the malloc family on every
-// thread).
+// (tests/support/alloc_guard.hpp in its any-thread scope counts new/delete and the malloc
+// family on every thread).
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <new>
 
-#include "tests/support/any_thread_alloc.hpp"
+#include "tests/support/alloc_guard.hpp"
 
 #include "golden_case.hpp"
 #include "policy/head/drifov_head.hpp"
 
-using AllocationCounter = drift::test::AnyThreadAllocCounter;
+struct AllocationCounter : drift::test::AllocGuard {
+  AllocationCounter() : AllocGuard(drift::test::AllocScope::kAnyThread) {}
+};
 
 namespace drift::policy {
 namespace {
 
 TEST(HeadAllocations, CounterSeesNewAndMalloc) {
   DRIFT_SKIP_UNDER_SANITIZERS();
-  EXPECT_GE(drift::test::countedSelfTestAllocations(), 3);  // the counter catches new and malloc
+  EXPECT_GE(drift::test::countedSelfTestAllocations(drift::test::AllocScope::kAnyThread),
+            3U);  // the counter catches new and malloc
 }
 
 class HeadAllocationsThreads : public ::testing::TestWithParam<int> {};

@@ -5,10 +5,13 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 
 #include "golden_case.hpp"
 #include "policy/head/drifov_head.hpp"
+#include "policy/head/isa.hpp"
+#include "policy/head/packed_gemm.hpp"
 
 namespace drift::policy {
 namespace {
@@ -38,6 +41,18 @@ float maxAbsErr(const std::vector<float>& a, const std::vector<float>& b) {
   for (std::size_t i = 0; i < a.size(); ++i)
     m = std::max(m, std::fabs(a[i] - b[i]));
   return m;
+}
+
+// CTest runs this binary once per kernel path (isa_<path>.*, DRIFT_ISA set): the path must
+// be the one asked for, or the parity cases below would test another path twice.
+TEST(IsaPath, DriftIsaSelectsTheKernelPath) {
+  const char* env = std::getenv("DRIFT_ISA");
+  if (env == nullptr) GTEST_SKIP() << "DRIFT_ISA unset; the detected path is " << describeIsa();
+  const IsaChoice& c = isaChoice();
+  ASSERT_TRUE(c.forced) << describeIsa();
+  if (!c.note.empty()) GTEST_SKIP() << describeIsa();  // this CPU lacks the asked-for ISA
+  EXPECT_STREQ(isaName(c.isa), env);
+  EXPECT_EQ(packedGemmEnabled(), c.isa != Isa::kBaseline);
 }
 
 class HeadParity : public ::testing::TestWithParam<std::tuple<std::string, int>> {};

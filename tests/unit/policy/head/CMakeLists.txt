@@ -1,4 +1,4 @@
-# Unit tests of policy/head. The parity goldens are generated here, during the build, by the
+# Unit tests of policy/head, and of the trained demo head it ships (models/sim-demo/). The parity goldens are generated here, during the build, by the
 # PyTorch reference (tools/reference/make_goldens.py): nothing large is committed.
 set(DRIFT_REFERENCE_PYTHON /usr/bin/python3 CACHE FILEPATH
     "Python with torch and numpy for the DrifOv reference (Debian: python3-torch)")
@@ -12,11 +12,17 @@ drift_add_gtest(policy_safetensors_test
 drift_add_gtest(policy_head_thread_pool_test
   SOURCES thread_pool_test.cpp
   LIBS drift::policy_head
-  LABELS unit)
+  LABELS unit tsan)
 drift_add_gtest(policy_normalizer_test
   SOURCES normalizer_test.cpp
   LIBS drift::policy_head
   LABELS unit)
+
+# The shipped head against the expected chunks the trainer recorded (no torch needed).
+drift_add_gtest(train_trained_head_test
+  SOURCES trained_head_test.cpp
+  LIBS drift::policy_head
+  LABELS unit ISA_PATHS)
 
 if(NOT _drift_torch_rc EQUAL 0)
   message(WARNING "${DRIFT_REFERENCE_PYTHON} cannot import torch/numpy: the DrifOv parity and "
@@ -36,14 +42,16 @@ add_custom_command(
   VERBATIM)
 add_custom_target(policy_head_goldens DEPENDS ${_gold_dir}/cases.txt)
 
+# The parity and allocation tests run on every kernel path (ISA_PATHS: isa_baseline.*,
+# isa_avx2.*, isa_avx512.*), so that a CPU of any kind is covered by one of them.
 drift_add_gtest(policy_head_parity_test
   SOURCES head_parity_test.cpp golden_case.cpp
   LIBS drift::policy_head
-  LABELS unit)
+  LABELS unit ISA_PATHS)
 drift_add_gtest(policy_head_alloc_test
-  SOURCES head_alloc_test.cpp golden_case.cpp ${PROJECT_SOURCE_DIR}/tests/support/any_thread_alloc.cpp
-  LIBS drift::policy_head
-  LABELS unit)
+  SOURCES head_alloc_test.cpp golden_case.cpp
+  LIBS drift::policy_head drift_test_alloc
+  LABELS unit ISA_PATHS)
 foreach(t policy_head_parity_test policy_head_alloc_test)
   add_dependencies(${t} policy_head_goldens)
   target_compile_definitions(${t} PRIVATE DRIFT_HEAD_GOLDEN_DIR="${_gold_dir}")

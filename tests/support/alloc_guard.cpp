@@ -1,10 +1,8 @@
-// Allocation counting on every thread, for the tests whose code under test runs on worker
-// threads (the head's and the encoder's intra-op pools): global operator new/delete are
-// replaced and the malloc family (Eigen allocates with malloc, not new) is interposed, both
-// counting while a counter is alive. Compiled into each such test binary (not a library, so
-// the replacements are always linked). tests/support/alloc_counter.hpp counts the calling
-// thread only. Off under sanitizers (they interpose the allocator themselves).
-#include "tests/support/any_thread_alloc.hpp"
+// The one allocation counter of the tests (alloc_guard.hpp). Global operator new/delete are
+// replaced and the malloc family is interposed, forwarding to glibc's implementation, so
+// allocation behaviour is unchanged; each entry point notes the allocation for a
+// calling-thread guard (thread_local) and for an any-thread guard (a global atomic).
+#include "tests/support/alloc_guard.hpp"
 
 #include <atomic>
 #include <cerrno>
@@ -13,8 +11,12 @@
 #include <vector>
 
 namespace {
+thread_local bool t_counting = false;
+thread_local std::uint64_t t_allocs = 0;
+// relaxed: the counter and its flag synchronise with nothing; the guard's owner reads the
+// count after joining (or being handed results by) the threads it counts.
 std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocs{0};
+std::atomic<std::uint64_t> g_allocs{0};
 
 // Out of line so that a debugger can break on a counted allocation (gdb: b allocationSeen).
 __attribute__((noinline)) void allocationSeen() noexcept {
@@ -22,30 +24,50 @@ __attribute__((noinline)) void allocationSeen() noexcept {
 }
 
 void noteAlloc() noexcept {
+  if (t_counting) ++t_allocs;
   if (g_counting.load(std::memory_order_relaxed)) allocationSeen();
 }
 }  // namespace
 
 namespace drift::test {
 
-AnyThreadAllocCounter::AnyThreadAllocCounter() {
-  g_allocs.store(0);
-  g_counting.store(true);
-}
-AnyThreadAllocCounter::~AnyThreadAllocCounter() {
-  g_counting.store(false);
-}
-long AnyThreadAllocCounter::count() const {
-  return g_allocs.load();
+bool allocCountingAvailable() {
+#ifdef DRIFT_SANITIZER_BUILD
+  return false;
+#else
+  return true;
+#endif
 }
 
-long countedSelfTestAllocations() {
-  AnyThreadAllocCounter c;
+AllocGuard::AllocGuard(AllocScope scope) : scope_(scope) {
+  if (scope_ == AllocScope::kCallingThread) {
+    t_allocs = 0;
+    t_counting = true;
+  } else {
+    g_allocs.store(0, std::memory_order_relaxed);
+    g_counting.store(true, std::memory_order_relaxed);
+  }
+}
+
+AllocGuard::~AllocGuard() {
+  if (scope_ == AllocScope::kCallingThread) {
+    t_counting = false;
+  } else {
+    g_counting.store(false, std::memory_order_relaxed);
+  }
+}
+
+std::uint64_t AllocGuard::count() const {
+  return scope_ == AllocScope::kCallingThread ? t_allocs : g_allocs.load(std::memory_order_relaxed);
+}
+
+std::uint64_t countedSelfTestAllocations(AllocScope scope) {
+  AllocGuard g(scope);
   // volatile: the compiler may elide an allocation whose result is unused (it knows the
   // semantics of new and malloc), which would leave nothing to count.
   std::vector<int>* volatile v = new std::vector<int>(100);
   void* volatile m = std::malloc(64);
-  const long n = c.count();
+  const std::uint64_t n = g.count();
   std::free(m);
   delete v;
   return n;
@@ -73,6 +95,9 @@ void* calloc(std::size_t a, std::size_t b) {
 void* realloc(void* p, std::size_t n) {
   noteAlloc();
   return __libc_realloc(p, n);
+}
+void free(void* p) {
+  __libc_free(p);
 }
 int posix_memalign(void** out, std::size_t align, std::size_t n) {
   noteAlloc();
