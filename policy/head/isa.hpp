@@ -36,6 +36,11 @@ inline Isa activeIsa() {
   return isaChoice().isa;
 }
 
+// Whether linear layers take the packed kernels (packed_gemm.hpp): avx2 or avx512.
+inline bool packedGemmEnabled() {
+  return activeIsa() != Isa::kBaseline;
+}
+
 // One line for the start-up log, e.g. "avx512 (cpu: avx512, DRIFT_ISA unset)".
 std::string describeIsa();
 

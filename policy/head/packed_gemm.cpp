@@ -3,15 +3,10 @@
 #include <algorithm>
 #include <new>
 
-#include "policy/head/isa.hpp"
 
 namespace drift::policy {
 
 using Index = Eigen::Index;
-
-bool packedGemmEnabled() {
-  return activeIsa() != Isa::kBaseline;
-}
 
 void AlignedFree::operator()(float* p) const noexcept {
   ::operator delete[](p, std::align_val_t{64});

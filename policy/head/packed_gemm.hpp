@@ -17,6 +17,7 @@
 #include <cstddef>
 #include <memory>
 
+#include "policy/head/isa.hpp"
 #include "policy/head/packed_kernels.hpp"
 
 namespace drift::policy {
@@ -24,9 +25,6 @@ namespace drift::policy {
 inline constexpr Eigen::Index kPanelRows = kernels::kPanelRows;    // two zmm of output rows
 inline constexpr Eigen::Index kTileTokens = kernels::kTileTokens;  // 28 accumulators of 32 zmm
 inline constexpr Eigen::Index kBlockK = kernels::kBlockK;
-
-// Whether linear layers take the packed kernels (activeIsa() is avx2 or avx512).
-bool packedGemmEnabled();
 
 struct AlignedFree {
   void operator()(float* p) const noexcept;

@@ -30,9 +30,13 @@ import torch
 import vision_encoder as ve
 from export_safetensors import round_like_export, write_safetensors
 from export_vision_encoder import export_encoder
+from tolerance import close_scaled
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
+# Cross-CPU tolerance of the committed case outputs (see check()).
+GOLDEN_RTOL = 1e-5
+GOLDEN_REDUCTION = 3 * 16 * 16
 
 DEMO_VOCAB = [ve.PAD, ve.UNK] + """
 a an the to of on in at and then
@@ -161,8 +165,12 @@ def read_st(path):
 
 
 def check(model_dir, gold_dir):
-    """Weights and inputs must be byte-identical; reference outputs may differ by a few ULP
-    across CPUs (torch kernels), so they are compared to 1e-6."""
+    """Weights and inputs must be byte-identical; reference outputs are float32 torch results
+    whose rounding differs across CPUs (Intel vs AMD kernels, SIMD width), so the tensors of a
+    case are compared scaled to their values (tolerance.py): rtol 1e-5 of max|ref| (~84 eps;
+    torch-vs-torch differences are a few eps) plus eps * 768, the demo encoder's longest dot
+    product (patch embedding 3 * 16 * 16). A changed input, weight or op moves tokens by
+    more than 1e-3 of their scale and still fails."""
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
         tm, tg = os.path.join(tmp, "model"), os.path.join(tmp, "gold")
@@ -179,11 +187,15 @@ def check(model_dir, gold_dir):
             elif name.startswith("case_"):
                 mn, tn = read_st(new)
                 mo, to = read_st(old)
-                same = mn == mo and tn.keys() == to.keys() and all(
-                    tn[k].shape == to[k].shape and np.allclose(tn[k], to[k], rtol=0, atol=1e-6)
-                    for k in tn)
+                same = mn == mo and tn.keys() == to.keys()
+                for k in sorted(tn) if same else []:
+                    good, err, bound = close_scaled(tn[k], to[k], GOLDEN_RTOL, GOLDEN_REDUCTION)
+                    if not good:
+                        print(f"{old}: {k} differs from the regenerated file by {err:.3g} "
+                              f"(> {GOLDEN_RTOL} * max|ref| + eps * {GOLDEN_REDUCTION} = {bound:.3g})")
+                        same = False
                 if not same:
-                    print(f"{old} differs from the regenerated file by more than 1e-6")
+                    print(f"{old} differs from the regenerated file")
                     ok = False
             else:
                 print(f"{old} is not byte-identical to the regenerated file")

@@ -14,6 +14,7 @@ import torch.nn.functional as F
 import vision_encoder as ve
 from export_vision_encoder import export_encoder
 from make_demo_encoder import DEMO_VOCAB, SMALL, build, read_st
+from tolerance import close_scaled
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 GOLD = os.path.join(HERE, "goldens", "vision_encoder")
@@ -63,7 +64,9 @@ class Module(unittest.TestCase):
         w = self.model.patch_embed.weight.view(d, 3, p, p)
         conv = F.conv2d(img[None], w, self.model.patch_embed.bias, stride=p)  # [1, d, g, g]
         lin = self.model.patch_embed(self.model.patches(img))  # [P, d]
-        torch.testing.assert_close(lin, conv[0].reshape(d, -1).t(), rtol=1e-5, atol=1e-5)
+        # Two kernels (GEMM vs convolution) sum 3 * p * p products in different orders.
+        ok, err, bound = close_scaled(lin, conv[0].reshape(d, -1).t(), 1e-5, 3 * p * p)
+        self.assertTrue(ok, f"max err {err:.3g} > {bound:.3g}")
 
     def test_output_layout(self):
         imgs = torch.randn(2, 3, 32, 32)

@@ -9,11 +9,16 @@
 
 #include "encoder_test_util.hpp"
 #include "policy/encoder/vision_encoder.hpp"
+#include "tests/support/float_compare.hpp"
 
 namespace drift::policy {
 namespace {
 
-constexpr float kTolerance = 1e-4f;
+// The committed goldens were written by PyTorch on another machine; this runs on any CPU and
+// kernel path. Longest dot product: the demo encoder's patch embedding, 3 * 16 * 16 = 768;
+// 2e-5 of the token scale (~170 eps) is well above the float32 rounding seen on every path
+// and far below a wrong patch, position or LayerNorm parameter (>1e-2 of the scale).
+constexpr drift::test::ScaledTolerance kTolerance{2e-5f, 768};
 
 struct Inputs {
   std::vector<std::vector<float>> frames;
@@ -34,13 +39,6 @@ Inputs goldenInputs(const VisionEncoder& enc, const test::EncoderCase& c) {
   return in;
 }
 
-float maxAbsDiff(std::span<const float> a, std::span<const float> b) {
-  float m = 0.0f;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    m = std::max(m, std::abs(a[i] - b[i]));
-  return m;
-}
-
 class EncoderParity : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(EncoderParity, MatchesReference) {
@@ -58,10 +56,13 @@ TEST_P(EncoderParity, MatchesReference) {
   std::vector<float> tokens(c->tokens.size(), -7.0f);
   std::vector<std::uint8_t> is_image(static_cast<std::size_t>(S), 9), valid(is_image);
   ASSERT_EQ(enc->encode(in.views, c->text_ids, tokens, is_image, valid), EncoderStatus::kOk);
-  const float err = maxAbsDiff(tokens, c->tokens);
-  std::printf("[ parity   ] %-22s max |C++ - PyTorch| = %.3g over %zu values\n", GetParam().c_str(),
-              static_cast<double>(err), tokens.size());
-  EXPECT_LE(err, kTolerance);
+  const drift::test::Closeness cl = drift::test::closeness(tokens, c->tokens, kTolerance);
+  std::printf(
+      "[ parity   ] %-22s max |C++ - PyTorch| = %.3g over %zu values, max|ref| %.3g, "
+      "bound %.3g\n",
+      GetParam().c_str(), static_cast<double>(cl.max_err), tokens.size(),
+      static_cast<double>(cl.scale), static_cast<double>(cl.bound));
+  EXPECT_TRUE(drift::test::allCloseScaled(tokens, c->tokens, kTolerance));
   EXPECT_EQ(is_image, c->is_image);
   EXPECT_EQ(valid, c->valid);
 

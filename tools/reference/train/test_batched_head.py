@@ -14,6 +14,7 @@ import batched_head as bh  # noqa: E402
 from drifov_reference import DrifOvConfig, DrifOvHead  # noqa: E402
 from export_safetensors import export_head  # noqa: E402
 from load_head import load_head  # noqa: E402
+from tolerance import close_scaled  # noqa: E402
 
 CFG = dict(n_blocks=2, d_model=32, n_heads=4, ffn_dim=64, horizon=8, max_state_dim=6,
            max_action_dim=6, vl_dim=16, n_embodiments=2, state_hidden=16, decoder_hidden=16)
@@ -47,7 +48,10 @@ class BatchedHeadTest(unittest.TestCase):
             for i in range(3):
                 ref = model(vl[i], is_image[i], valid[i], state[i], e, prefix[i], mask[i],
                             int(L[i]), int(offset[i]), action_seed=seed[i], t=float(t[i]))
-                self.assertLess(float((ref - y[i]).abs().max()), 1e-5)
+                # Batched vs per-sample route: same ops, other GEMM shapes and summation orders
+                # (longest dot product ffn_dim); scaled to the chunk (tolerance.py).
+                ok, err, bound = close_scaled(y[i], ref, 1e-5, cfg["ffn_dim"])
+                self.assertTrue(ok, f"max err {err:.3g} > {bound:.3g}")
         return model
 
     def test_matches_reference(self):

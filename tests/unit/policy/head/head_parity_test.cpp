@@ -5,13 +5,14 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
 #include "golden_case.hpp"
 #include "policy/head/drifov_head.hpp"
 #include "policy/head/isa.hpp"
-#include "policy/head/packed_gemm.hpp"
+#include "tests/support/float_compare.hpp"
 
 namespace drift::policy {
 namespace {
@@ -19,7 +20,11 @@ namespace {
 using test::GoldenCase;
 using test::loadGoldenCase;
 
-constexpr float kTolerance = 1e-4f;
+// PyTorch (goldens made at build time, any CPU) vs our kernels on any path: float32 rounding
+// differs per dot product (longest: ffn_dim = 256 of make_goldens.py's SMALL head) and grows
+// over 2 blocks; 2e-5 of the output scale (~170 eps) is 10x what the baseline and AVX paths
+// show, and 100x below a one-row bias or mask error.
+constexpr drift::test::ScaledTolerance kTolerance{2e-5f, 256};
 
 GoldenCase mustLoadCase(const std::string& name) {
   auto c = loadGoldenCase(name);
@@ -65,8 +70,12 @@ TEST_P(HeadParity, MatchesReference) {
             static_cast<std::size_t>(head.dims().horizon * head.dims().action_dim));
   std::vector<float> out(c.expected.size(), std::nanf(""));
   ASSERT_EQ(head.predict(c.request(1), out), HeadStatus::kOk);
-  const float err = maxAbsErr(out, c.expected);
-  EXPECT_LE(err, kTolerance) << name << " with " << threads << " threads";
+  const drift::test::Closeness cl = drift::test::closeness(out, c.expected, kTolerance);
+  std::printf("[ parity   ] %-20s t%d max |C++ - PyTorch| = %.3g, max|ref| = %.3g, bound %.3g\n",
+              name.c_str(), threads, static_cast<double>(cl.max_err), static_cast<double>(cl.scale),
+              static_cast<double>(cl.bound));
+  EXPECT_TRUE(drift::test::allCloseScaled(out, c.expected, kTolerance))
+      << name << " with " << threads << " threads";
   // A second call reuses the cached memory K/V and must give the same chunk bit for bit.
   std::vector<float> again(out.size());
   ASSERT_EQ(head.predict(c.request(1), again), HeadStatus::kOk);
@@ -184,7 +193,7 @@ TEST(HeadFeatureCache, ReusedWhileSeqUnchangedAndRecomputedWhenItChanges) {
   DrifOvHead head = mustLoadHead(a, 2);
   std::vector<float> out_a(a.expected.size()), out(a.expected.size());
   ASSERT_EQ(head.predict(a.request(10), out_a), HeadStatus::kOk);
-  EXPECT_LE(maxAbsErr(out_a, a.expected), kTolerance);
+  EXPECT_TRUE(drift::test::allCloseScaled(out_a, a.expected, kTolerance));
 
   // Same seq, other features: the cache is (by contract) reused, so features are not read.
   HeadRequest stale = a.request(10);
@@ -194,14 +203,14 @@ TEST(HeadFeatureCache, ReusedWhileSeqUnchangedAndRecomputedWhenItChanges) {
 
   // New seq: recomputed from b's features.
   ASSERT_EQ(head.predict(b.request(11), out), HeadStatus::kOk);
-  EXPECT_LE(maxAbsErr(out, b.expected), kTolerance);
+  EXPECT_TRUE(drift::test::allCloseScaled(out, b.expected, kTolerance));
   // Back to a's features under a new seq, and after an explicit invalidation.
   ASSERT_EQ(head.predict(a.request(12), out), HeadStatus::kOk);
-  EXPECT_LE(maxAbsErr(out, a.expected), kTolerance);
+  EXPECT_TRUE(drift::test::allCloseScaled(out, a.expected, kTolerance));
   head.invalidateFeatureCache();
   HeadRequest again = b.request(12);  // seq unchanged, but the cache was invalidated
   ASSERT_EQ(head.predict(again, out), HeadStatus::kOk);
-  EXPECT_LE(maxAbsErr(out, b.expected), kTolerance);
+  EXPECT_TRUE(drift::test::allCloseScaled(out, b.expected, kTolerance));
 }
 
 TEST(HeadLoad, ReportsDimensionsFromMetadataAndRejectsBadEmbodiment) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -13,10 +14,17 @@
 
 #include "policy/head/drifov_head.hpp"
 #include "policy/head/json_value.hpp"
+#include "tests/support/float_compare.hpp"
 #include "tests/support/test_config.hpp"
 
 namespace drift::policy {
 namespace {
+
+// check.json was written by PyTorch on the training machine; this runs on any CPU and
+// kernel path. Longest dot product: ffn_dim = 256 (train_config.json), 4 blocks; 2e-5 of
+// the chunk's scale (~170 eps) is well above the float32 rounding seen on every path and
+// far below what a wrong weight, token or mask does to a chunk (>1e-2 rad).
+constexpr drift::test::ScaledTolerance kTolerance{2e-5f, 256};
 
 // docs/sim_features.md, in double precision, stored as float.
 std::vector<float> simTokens(const std::vector<double>& goal, int vl_dim, int task_id,
@@ -36,8 +44,8 @@ std::vector<float> simTokens(const std::vector<double>& goal, int vl_dim, int ta
   }
   for (int t = 0; t < text_tokens; ++t) {
     for (int i = 0; i < vl_dim; ++i) {
-      tok[static_cast<std::size_t>((image_tokens + t) * vl_dim + i)] = static_cast<float>(
-          std::sin(0.5 * (task_id + 1) * (i + 1) + 1.3 * (t + 1)));
+      tok[static_cast<std::size_t>((image_tokens + t) * vl_dim + i)] =
+          static_cast<float>(std::sin(0.5 * (task_id + 1) * (i + 1) + 1.3 * (t + 1)));
     }
   }
   return tok;
@@ -47,7 +55,8 @@ std::vector<double> numbers(const JsonValue& v) {
   std::vector<double> out;
   for (const auto& x : v.array()) {
     if (x.isArray()) {
-      for (const auto& y : x.array()) out.push_back(y.number());
+      for (const auto& y : x.array())
+        out.push_back(y.number());
     } else {
       out.push_back(x.number());
     }
@@ -104,7 +113,8 @@ TEST_F(TrainedHead, MatchesTheReferenceOnSimTokens) {
     const int L = static_cast<int>(c.find("prefix_len")->number());
     const auto tokens = simTokens(goal, d.vl_dim, task, img, txt);
     std::vector<std::uint8_t> is_image(static_cast<std::size_t>(img + txt), 0);
-    for (int t = 0; t < img; ++t) is_image[static_cast<std::size_t>(t)] = 1;
+    for (int t = 0; t < img; ++t)
+      is_image[static_cast<std::size_t>(t)] = 1;
     std::vector<std::uint8_t> valid(is_image.size(), 1);
     std::vector<float> state(state_d.begin(), state_d.end());
     std::vector<float> prefix(prefix_d.begin(), prefix_d.end());
@@ -120,11 +130,16 @@ TEST_F(TrainedHead, MatchesTheReferenceOnSimTokens) {
     req.offset = static_cast<int>(c.find("offset")->number());
     ASSERT_EQ(head_->predict(req, out), HeadStatus::kOk) << name;
     ASSERT_EQ(expected.size(), out.size()) << name;
-    for (std::size_t k = 0; k < out.size(); ++k) {
+    for (std::size_t k = 0; k < out.size(); ++k)
       ASSERT_TRUE(std::isfinite(out[k])) << name << " " << k;
-      EXPECT_NEAR(out[k], expected[k], 2e-4) << name << " element " << k;
-    }
-    for (std::size_t k = 0; k < prefix.size(); ++k) EXPECT_EQ(out[k], prefix[k]) << name;
+    const std::vector<float> ref(expected.begin(), expected.end());
+    const drift::test::Closeness cl = drift::test::closeness(out, ref, kTolerance);
+    std::printf("[ parity   ] %-14s max |C++ - PyTorch| = %.3g, max|ref| = %.3g, bound %.3g\n",
+                name.c_str(), static_cast<double>(cl.max_err), static_cast<double>(cl.scale),
+                static_cast<double>(cl.bound));
+    EXPECT_TRUE(drift::test::allCloseScaled(out, ref, kTolerance)) << name;
+    for (std::size_t k = 0; k < prefix.size(); ++k)
+      EXPECT_EQ(out[k], prefix[k]) << name;
   }
 }
 
