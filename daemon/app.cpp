@@ -9,6 +9,7 @@
 
 #include "daemon/config_reload.hpp"
 #include "hal/hal_factory.hpp"
+#include "policy/head/isa.hpp"
 #include "rt/telemetry.hpp"
 
 namespace drift::daemon {
@@ -60,6 +61,9 @@ Result<void> App::configure() {
 
   env_ = rt::probeRtEnvironment();
   log_.info(env_.describe());
+  // The release binary is baseline x86-64; which GEMM kernels the head and encoder run on
+  // this CPU is decided at run time (policy/head/isa.hpp, DRIFT_ISA overrides).
+  log_.info("policy head kernels: " + policy::describeIsa());
   if (cfg_.rt.enforce && !env_.preempt_rt) {
     log_.warning("rt.enforce is set but the kernel is not PREEMPT_RT; latency is best effort");
   }
