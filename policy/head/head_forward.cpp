@@ -27,7 +27,7 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   base_query = w.pos_emb;
   base_query.colwise() += a_enc;
   // After the last direct use of the unpacked matrices above.
-  const Index max_in = packHeadWeights(w);
+  const Index scratch_floats = packHeadWeights(w, T, S);
 
   vl_packed.setZero(cfg.vl_dim, S);
   vl_normed.setZero(cfg.vl_dim, S);
@@ -49,7 +49,7 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   xn_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
   ctx_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
   gemm_scratch.assign(static_cast<std::size_t>(pool->size()),
-                      Vec::Zero(std::max<Index>(1, packedScratchSize(max_in, T))));
+                      Vec::Zero(std::max<Index>(1, scratch_floats)));
   cache_valid = false;
 }
 

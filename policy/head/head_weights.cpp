@@ -111,24 +111,28 @@ Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfi
   return w;
 }
 
-Eigen::Index packHeadWeights(HeadWeights& w) {
-  Eigen::Index max_in = 0;
-  const auto pack = [&](LinearWeights& l) {
+Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols,
+                             Eigen::Index memory_cols) {
+  Eigen::Index scratch = 0;
+  const auto pack = [&](LinearWeights& l, Eigen::Index cols) {
     if (l.w.size() == 0) return;  // absent module (unconditioned head)
-    max_in = std::max(max_in, l.in());
+    scratch = std::max(scratch, packedScratchSize(l.in(), cols));
     l.pack();
   };
   for (LinearWeights* l :
        {&w.state1, &w.state2, &w.prefix1, &w.prefix2, &w.prefix_mask, &w.dec1, &w.dec2}) {
-    pack(*l);
+    pack(*l, request_cols);
   }
+  // The memory-token layers (once per feature frame, up to max_vl_tokens columns).
+  pack(w.vl_proj, memory_cols);
   for (BlockWeights& b : w.blocks) {
     for (LinearWeights* l :
          {&b.self_qkv, &b.self_out, &b.cross_q, &b.cross_out, &b.ffn1, &b.ffn2}) {
-      pack(*l);
+      pack(*l, request_cols);
     }
+    pack(b.cross_kv, memory_cols);
   }
-  return max_in;
+  return scratch;
 }
 
 }  // namespace drift::policy

@@ -44,10 +44,11 @@ struct HeadWeights {
 Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfig& cfg,
                                     int embodiment);
 
-// Packs the per-request linear layers for packedGemm() (see packed_gemm.hpp); the layers
-// applied to the memory tokens (vl_proj, cross_attn.kv: up to max_vl_tokens columns, once
-// per feature frame) stay on Eigen's GEMM. Returns the largest input width packed, which
-// sizes the per-worker scratch. Setup only.
-Eigen::Index packHeadWeights(HeadWeights& w);
+// Packs every linear layer for packedGemm() (see packed_gemm.hpp; a no-op on the baseline
+// ISA path): the per-request layers multiply `request_cols` token columns, the layers
+// applied to the memory tokens (vl_proj, cross_attn.kv, once per feature frame)
+// `memory_cols`. Returns the per-worker scratch, in floats, the largest of them needs.
+// Setup only.
+Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::Index memory_cols);
 
 }  // namespace drift::policy
