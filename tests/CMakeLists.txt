@@ -60,5 +60,7 @@ endif()
 # Everything the ThreadSanitizer job builds: the targets whose tests carry label "tsan".
 get_property(_tsan_targets GLOBAL PROPERTY DRIFT_TSAN_TARGETS)
 add_custom_target(tsan_tests)
-add_dependencies(tsan_tests ${_tsan_targets})
+if(_tsan_targets)
+  add_dependencies(tsan_tests ${_tsan_targets})
+endif()
 file(WRITE ${PROJECT_BINARY_DIR}/tsan_targets.txt "${_tsan_targets}\n")
