@@ -111,8 +111,7 @@ Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfi
   return w;
 }
 
-Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols,
-                             Eigen::Index memory_cols) {
+Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::Index memory_cols) {
   Eigen::Index scratch = 0;
   const auto pack = [&](LinearWeights& l, Eigen::Index cols) {
     if (l.w.size() == 0) return;  // absent module (unconditioned head)
