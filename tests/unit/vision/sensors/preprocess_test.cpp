@@ -7,8 +7,8 @@
 
 #include <vector>
 
+#include "tests/support/alloc_guard.hpp"
 #include "vision/sensors/preprocess.hpp"
-#include "tests/support/alloc_counter.hpp"
 
 namespace drift::sensors {
 namespace {
