@@ -150,6 +150,12 @@ ExecutorConfig parseExecutor(YamlNode n) {
   require(e.damp_kd >= 0.0, n.childOr("damp_kd"), "must be >= 0");
   e.overrun_limit = n.getOr<uint32_t>("overrun_limit", e.overrun_limit);
   require(e.overrun_limit >= 1, n.childOr("overrun_limit"), "must be >= 1");
+  e.reject_margin = n.getOr<double>("reject_margin", e.reject_margin);
+  require(std::isfinite(e.reject_margin) && e.reject_margin >= 0.0, n.childOr("reject_margin"),
+          "must be a finite value >= 0");
+  e.reject_velocity_factor = n.getOr<double>("reject_velocity_factor", e.reject_velocity_factor);
+  require(std::isfinite(e.reject_velocity_factor) && e.reject_velocity_factor >= 1.0,
+          n.childOr("reject_velocity_factor"), "must be a finite value >= 1");
   const auto late = n.getEnumOr("late_chunk", {"accept", "reject"}, "accept");
   e.late_chunk = late == "accept" ? LateChunkPolicy::kAccept : LateChunkPolicy::kReject;
   const auto safe = n.getEnumOr("fault_state", {"hold", "damp"}, "hold");

@@ -70,6 +70,11 @@ struct ExecutorConfig {
   LateChunkPolicy late_chunk = LateChunkPolicy::kAccept;
   SafeState fault_state = SafeState::kHold;
   double max_tracking_error = 0.0;  // rad; |q - q_cmd| beyond this latches a fault; 0 = off
+  // A chunk with a row outside [position_min - m, position_max + m] of a joint is rejected whole
+  // (out_of_limits); the safety filter only smooths what passes.
+  double reject_margin = 0.05;
+  // ... and one whose consecutive rows move a joint faster than this x velocity_max.
+  double reject_velocity_factor = 2.0;
 };
 
 struct SimConfig {

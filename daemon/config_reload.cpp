@@ -66,6 +66,8 @@ void diffRefused(const config::Config& a, const config::Config& b, Differ& d) {
   d.cmp("executor.damp_kd", ea.damp_kd, eb.damp_kd);
   d.cmp("executor.overrun_limit", ea.overrun_limit, eb.overrun_limit);
   d.cmp("executor.late_chunk", ea.late_chunk, eb.late_chunk);
+  d.cmp("executor.reject_margin", ea.reject_margin, eb.reject_margin);
+  d.cmp("executor.reject_velocity_factor", ea.reject_velocity_factor, eb.reject_velocity_factor);
   d.cmp("executor.fault_state", ea.fault_state, eb.fault_state);
   d.cmp("executor.max_tracking_error", ea.max_tracking_error, eb.max_tracking_error);
   d.cmp("hal.type", a.hal.type, b.hal.type);

@@ -101,12 +101,17 @@ void printScreen(const rt::ShmSegment& seg, const CtlOptions& o, const Rates& ra
   std::fprintf(out, "  rejected   at adoption: %s\n", reasonsLine(s.rejected).c_str());
   std::fprintf(out, "             at publish:  %s\n", reasonsLine(s.publish_rejected).c_str());
   std::fprintf(out,
-               "  writer     pid %" PRIu64 " (%s)  leases %" PRIu64 "  heartbeat %" PRIu64 "\n",
-               s.writer_pid,
-               s.writer_pid == 0                                   ? "none"
-               : processAlive(static_cast<uint32_t>(s.writer_pid)) ? "alive"
-                                                                   : "dead",
-               s.lease_count, s.writer_heartbeat);
+               "  writer     pid %" PRIu64 "  token %" PRIu64 " (%s)  leases %" PRIu64
+               "  heartbeat %.0f ms ago (timeout %.0f ms)\n",
+               s.writer_pid, s.lease_token,
+               s.lease_token == 0 ? "free"
+               : s.writer_heartbeat_age_ns >= 0 &&
+                       s.writer_heartbeat_age_ns <=
+                           (s.lease_timeout_ns > 0 ? s.lease_timeout_ns : 1'000'000'000)
+                   ? "held"
+                   : "expired",
+               s.lease_count, static_cast<double>(s.writer_heartbeat_age_ns) / 1e6,
+               static_cast<double>(s.lease_timeout_ns) / 1e6);
   std::fprintf(out,
                "  safety     clamps %" PRIu64 "  non-finite blocked %" PRIu64
                "  max tracking error %.4f rad  HAL errors read %" PRIu64 " write %" PRIu64 "\n",

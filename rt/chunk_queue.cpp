@@ -19,8 +19,9 @@ int64_t monoNowNs() noexcept {
   return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
 }
 
-bool processAlive(uint32_t pid) {
-  return pid != 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM);
+int64_t leaseTimeoutNs(const SegmentHeader* h) noexcept {
+  const int64_t t = h->lease_timeout_ns.load(std::memory_order_relaxed);
+  return t > 0 ? t : kDefaultLeaseTimeoutNs;
 }
 
 void countReject(std::atomic<uint64_t>* counters, RejectReason r) {
@@ -34,20 +35,29 @@ void countReject(std::atomic<uint64_t>* counters, RejectReason r) {
 
 Result<ChunkWriter> ChunkWriter::attach(ShmSegment& seg) {
   SegmentHeader* h = seg.header();
-  const auto me = static_cast<uint32_t>(::getpid());
-  uint32_t holder = h->writer_pid.load(std::memory_order_acquire);
+  const int64_t timeout = leaseTimeoutNs(h);
+  // acquire: pairs with the release half of the holder's CAS (its publishes happen-before ours).
+  uint64_t held = h->lease_token.load(std::memory_order_acquire);
   for (int attempt = 0; attempt < 8; ++attempt) {
-    if (holder != 0 && processAlive(holder)) {
-      return makeError("chunk queue '" + seg.name() + "': writer lease is held by pid " +
-                       std::to_string(holder) +
-                       (holder == me ? " (this process already has a writer)" : ""));
+    const int64_t now = monoNowNs();
+    const int64_t age = now - h->writer_heartbeat_ns.load(std::memory_order_relaxed);
+    if (held != 0 && age < timeout) {
+      const uint32_t pid = h->writer_pid.load(std::memory_order_relaxed);
+      return makeError(
+          "chunk queue '" + seg.name() + "': writer lease is held by pid " + std::to_string(pid) +
+          " (token " + std::to_string(held) + ", heartbeat " + std::to_string(age / 1'000'000) +
+          " ms ago, timeout " + std::to_string(timeout / 1'000'000) + " ms)" +
+          (pid == static_cast<uint32_t>(::getpid()) ? "; this process may already have a writer"
+                                                    : ""));
     }
-    // Free, or left by a dead process: take it over. acq_rel pairs with other attach() calls.
-    if (h->writer_pid.compare_exchange_strong(holder, me, std::memory_order_acq_rel)) {
-      h->lease_count.fetch_add(1, std::memory_order_relaxed);
-      h->writer_heartbeat.fetch_add(1, std::memory_order_relaxed);
+    const uint64_t token = h->lease_count.fetch_add(1, std::memory_order_relaxed) + 1;
+    // Fresh before the token changes, so the executor never sees our token with a stale stamp.
+    h->writer_heartbeat_ns.store(now, std::memory_order_relaxed);
+    // acq_rel: pairs with other contenders and with the previous holder's release.
+    if (h->lease_token.compare_exchange_strong(held, token, std::memory_order_acq_rel)) {
+      h->writer_pid.store(static_cast<uint32_t>(::getpid()), std::memory_order_relaxed);
       ChunkWriter w(seg);
-      w.pid_ = me;
+      w.token_ = token;
       return w;
     }
   }
@@ -55,15 +65,21 @@ Result<ChunkWriter> ChunkWriter::attach(ShmSegment& seg) {
 }
 
 ChunkWriter::ChunkWriter(ChunkWriter&& o) noexcept
-    : seg_(o.seg_), pid_(o.pid_), next_slot_(o.next_slot_) {
-  o.pid_ = 0;
+    : seg_(o.seg_), token_(o.token_), next_slot_(o.next_slot_) {
+  o.token_ = 0;
 }
 
 ChunkWriter::~ChunkWriter() {
-  if (pid_ == 0) return;
-  uint32_t expect = pid_;
+  if (token_ == 0) return;
+  uint64_t expect = token_;
   // release: everything this writer published happens-before the next writer's attach.
-  seg_->header()->writer_pid.compare_exchange_strong(expect, 0, std::memory_order_release);
+  seg_->header()->lease_token.compare_exchange_strong(expect, 0, std::memory_order_release,
+                                                      std::memory_order_relaxed);
+}
+
+bool ChunkWriter::holdsLease() const {
+  // acquire: pairs with a contender's CAS (we then see that the lease moved on).
+  return token_ != 0 && seg_->header()->lease_token.load(std::memory_order_acquire) == token_;
 }
 
 uint64_t ChunkWriter::currentEpoch() const {
@@ -74,8 +90,10 @@ int64_t ChunkWriter::currentStep() const {
   return seg_->telemetry()->current_step.load(std::memory_order_relaxed);
 }
 
-void ChunkWriter::heartbeat() {
-  seg_->header()->writer_heartbeat.fetch_add(1, std::memory_order_relaxed);
+bool ChunkWriter::heartbeat() {
+  if (!holdsLease()) return false;
+  seg_->header()->writer_heartbeat_ns.store(monoNowNs(), std::memory_order_relaxed);
+  return true;
 }
 
 uint32_t ChunkWriter::pickFreeSlot() const {
@@ -120,7 +138,10 @@ PublishResult ChunkWriter::publish(const ChunkMeta& meta, std::span<const float>
   SegmentHeader* h = seg_->header();
   TelemetryBlock* t = seg_->telemetry();
   PublishResult res;
-  if (pid_ == 0 || h->writer_pid.load(std::memory_order_acquire) != pid_) {
+  // The stamp goes first: a holder resuming after a stop is fresh again before its chunk is
+  // inspected; one whose lease was taken meanwhile is refused here and, if it raced past this
+  // check, by the executor (the slot carries the old token).
+  if (!heartbeat()) {
     res.reason = RejectReason::kNoLease;
     countReject(t->publish_rejected, res.reason);
     return res;
@@ -149,6 +170,7 @@ PublishResult ChunkWriter::publish(const ChunkMeta& meta, std::span<const float>
   s->exec_offset = meta.exec_offset;
   s->created_ns = monoNowNs();
   s->source = meta.source;
+  s->lease_token = token_;
   std::memcpy(seg_->slotRows(slot), rows.data(), rows.size_bytes());
   uint8_t* m = seg_->slotMask(slot);
   if (mask.empty()) {
@@ -160,7 +182,6 @@ PublishResult ChunkWriter::publish(const ChunkMeta& meta, std::span<const float>
   s->generation.store(odd + 1, std::memory_order_release);
   // seq_cst: pairs with the reader's hazard store + re-load (see header comment).
   h->latest.store((seq << 8) | slot, std::memory_order_seq_cst);
-  h->writer_heartbeat.fetch_add(1, std::memory_order_relaxed);
   t->published.fetch_add(1, std::memory_order_relaxed);
   res.seq = seq;
   res.slot = slot;
@@ -169,15 +190,73 @@ PublishResult ChunkWriter::publish(const ChunkMeta& meta, std::span<const float>
 
 // ---------------------------------------------------------------- reader (RT)
 
-ChunkReader::ChunkReader(ShmSegment& seg, config::LateChunkPolicy late_policy)
+ChunkLimits chunkLimitsFor(const config::Config& cfg) {
+  ChunkLimits l;
+  l.enabled = true;
+  const double margin = cfg.executor.reject_margin;
+  for (size_t j = 0; j < cfg.robot.joints.size() && j < kMaxJoints; ++j) {
+    const auto& jc = cfg.robot.joints[j];
+    l.lower[j] = static_cast<float>(jc.position_min - margin);
+    l.upper[j] = static_cast<float>(jc.position_max + margin);
+    l.max_step[j] = static_cast<float>(cfg.executor.reject_velocity_factor * jc.velocity_max /
+                                       cfg.rates.action_hz);
+  }
+  return l;
+}
+
+ChunkReader::ChunkReader(ShmSegment& seg, const ReaderOptions& opt)
     : hdr_(seg.header()),
       seg_(&seg),
       dims_(seg.dims()),
       horizon_(seg.horizon()),
       capacity_(seg.capacity()),
-      late_policy_(late_policy) {
+      late_policy_(opt.late_policy),
+      lease_timeout_ns_(opt.lease_timeout_ns),
+      limits_(opt.limits) {
   hdr_->hazard[0].store(kNoSlot, std::memory_order_seq_cst);
   hdr_->hazard[1].store(kNoSlot, std::memory_order_seq_cst);
+  // relaxed: writers read it at attach only; nothing is published through it.
+  hdr_->lease_timeout_ns.store(lease_timeout_ns_, std::memory_order_relaxed);
+}
+
+ChunkReader::ChunkReader(ShmSegment& seg, config::LateChunkPolicy late_policy)
+    : ChunkReader(seg, ReaderOptions{late_policy, kDefaultLeaseTimeoutNs, ChunkLimits{}}) {}
+
+bool ChunkReader::leaseValid(uint64_t slot_token, int64_t now_ns) const noexcept {
+  // acquire: pairs with the contender's CAS, so a token we compare against is the current one.
+  const uint64_t token = hdr_->lease_token.load(std::memory_order_acquire);
+  if (token == 0 || slot_token != token) return false;
+  const int64_t age = now_ns - hdr_->writer_heartbeat_ns.load(std::memory_order_relaxed);
+  return age <= lease_timeout_ns_;
+}
+
+RejectReason ChunkReader::checkRows(const ChunkView& v) const noexcept {
+  // O(rows * dims), once per published chunk: bounded by H * D.
+  for (uint32_t j = 0; j < dims_; ++j) {
+    if (v.mask[j] > 1) return RejectReason::kBadMask;
+  }
+  uint32_t nonfinite = 0;
+  const size_t n = static_cast<size_t>(v.rows) * dims_;
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t bits = 0;
+    std::memcpy(&bits, &v.data[i], sizeof bits);
+    nonfinite |= static_cast<uint32_t>((bits & 0x7F800000U) == 0x7F800000U);
+  }
+  if (nonfinite != 0) return RejectReason::kNonFinite;
+  if (!limits_.enabled) return RejectReason::kNone;
+  const uint32_t d = std::min(dims_, kMaxJoints);
+  for (uint32_t i = 0; i < v.rows; ++i) {
+    const float* row = v.data + static_cast<size_t>(i) * dims_;
+    const float* prev = row - dims_;  // only read when i > 0
+    for (uint32_t j = 0; j < d; ++j) {
+      if (v.mask[j] == 0) continue;
+      if (row[j] < limits_.lower[j] || row[j] > limits_.upper[j]) return RejectReason::kOutOfLimits;
+      if (i > 0 && std::abs(row[j] - prev[j]) > limits_.max_step[j]) {
+        return RejectReason::kOutOfLimits;
+      }
+    }
+  }
+  return RejectReason::kNone;
 }
 
 void ChunkReader::setCandidateHazard(uint32_t slot) noexcept {
@@ -203,7 +282,7 @@ PollResult ChunkReader::reject(uint64_t latest, RejectReason why) noexcept {
   return r;
 }
 
-PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch) noexcept {
+PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch, int64_t now_ns) noexcept {
   if (current_.valid() && current_.epoch != epoch) dropFromRT();
 
   const uint64_t l = hdr_->latest.load(std::memory_order_seq_cst);
@@ -239,6 +318,7 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch) noexcept {
     v.rows = s->rows;
     v.prefix_len = s->prefix_len;
     v.exec_offset = s->exec_offset;
+    v.lease_token = s->lease_token;
     const uint32_t dims = s->dims;
     v.data = seg_->slotRows(slot);
     v.mask = seg_->slotMask(slot);
@@ -254,6 +334,16 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch) noexcept {
       return reject(l, RejectReason::kBadPrefix);
     }
     if (v.epoch != epoch) return reject(l, RejectReason::kStaleEpoch);
+    if (!leaseValid(v.lease_token, now_ns >= 0 ? now_ns : monoNowNs())) {
+      return reject(l, RejectReason::kNoLease);
+    }
+    const RejectReason rows_ok = checkRows(v);
+    // Seqlock check: the rows we judged are the rows the writer released.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if (s->generation.load(std::memory_order_relaxed) != v.generation) {
+      return reject(l, RejectReason::kTorn);
+    }
+    if (rows_ok != RejectReason::kNone) return reject(l, rows_ok);
     candidate_ = v;
     pending_ = true;
     seen_latest_ = l;
@@ -261,6 +351,10 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch) noexcept {
 
   // A validated candidate (new, or waiting): adopt it once it covers k.
   if (candidate_.epoch != epoch) return reject(l, RejectReason::kStaleEpoch);
+  // acquire: pairs with a contender's CAS; a lease that changed hands since inspection voids it.
+  if (hdr_->lease_token.load(std::memory_order_acquire) != candidate_.lease_token) {
+    return reject(l, RejectReason::kNoLease);
+  }
   if (k >= candidate_.start_step + static_cast<int64_t>(candidate_.rows)) {
     return reject(l, RejectReason::kInPast);
   }

@@ -14,6 +14,7 @@
 //    a partial chunk is never executed. The reader also re-checks the generation after each row
 //    copy, so even a writer that breaks the protocol cannot make it execute a torn row.
 
+#include <array>
 #include <cstdint>
 #include <span>
 
@@ -38,12 +39,16 @@ struct PublishResult {
   bool ok() const { return reason == RejectReason::kNone; }
 };
 
+// Heartbeat age after which a lease counts as expired when the executor has not set one yet.
+inline constexpr int64_t kDefaultLeaseTimeoutNs = 1'000'000'000;
+
 // Thread contract: one thread of one process at a time (enforced by the writer lease).
 // Non-RT: may take microseconds (validation is O(rows * dims)).
 class ChunkWriter {
  public:
-  // Takes the writer lease. Fails if a live process holds it. A lease left by a dead process
-  // is taken over.
+  // Takes the writer lease: free, or held by a writer whose heartbeat is older than the
+  // segment's lease timeout (dead, stopped, or in another PID namespace and gone quiet). Fails
+  // while the holder's heartbeat is fresh. Each acquisition gets a new token (docs/queue.md).
   static Result<ChunkWriter> attach(ShmSegment& seg);
   ChunkWriter(ChunkWriter&& o) noexcept;
   ChunkWriter& operator=(ChunkWriter&&) = delete;
@@ -58,7 +63,11 @@ class ChunkWriter {
 
   uint64_t currentEpoch() const;
   int64_t currentStep() const;
-  void heartbeat();
+  // Stamps the heartbeat; false (and no stamp) once the lease has passed to another writer.
+  bool heartbeat();
+  // True while the segment's lease token is still ours.
+  bool holdsLease() const;
+  uint64_t token() const { return token_; }
   const ShmSegment& segment() const { return *seg_; }
 
  private:
@@ -68,8 +77,27 @@ class ChunkWriter {
                         std::span<const uint8_t> mask, uint64_t epoch) const;
 
   ShmSegment* seg_;
-  uint32_t pid_ = 0;
+  uint64_t token_ = 0;  // 0 = moved from
   mutable uint32_t next_slot_ = 0;
+};
+
+// What the executor refuses beyond the wire checks: rows outside the joint limits by more than
+// `margin`, or a step between consecutive rows larger than `max_step` (from the velocity limit).
+// Coordinates with mask 0 are not executed and not checked (finiteness is checked for all).
+struct ChunkLimits {
+  bool enabled = false;
+  std::array<float, kMaxJoints> lower{};
+  std::array<float, kMaxJoints> upper{};
+  std::array<float, kMaxJoints> max_step{};
+};
+// From the robot's joints: [min - margin, max + margin], max_step = velocity_factor *
+// velocity_max / action_hz.
+ChunkLimits chunkLimitsFor(const config::Config& cfg);
+
+struct ReaderOptions {
+  config::LateChunkPolicy late_policy = config::LateChunkPolicy::kAccept;
+  int64_t lease_timeout_ns = kDefaultLeaseTimeoutNs;
+  ChunkLimits limits{};
 };
 
 // A chunk as the executor holds it: points into its shm slot (protected by hazard[0]).
@@ -83,6 +111,7 @@ struct ChunkView {
   uint32_t rows = 0;
   uint32_t prefix_len = 0;
   uint32_t exec_offset = 0;
+  uint64_t lease_token = 0;
   const float* data = nullptr;
   const uint8_t* mask = nullptr;
   bool valid() const { return slot != kNoSlot; }
@@ -110,11 +139,14 @@ enum class RowStatus : uint8_t { kOk, kOutOfRange, kTorn, kNonFinite };
 // no locks, no syscalls, no allocation.
 class ChunkReader {
  public:
+  // Non-RT (before the loop): also stores the lease timeout into the segment for writers.
+  ChunkReader(ShmSegment& seg, const ReaderOptions& opt);
   ChunkReader(ShmSegment& seg, config::LateChunkPolicy late_policy);
 
   // RT-safe. Looks for a newer chunk and adopts it if it covers step k (see the adoption
-  // rule in docs/queue.md). Drops the held chunk if the epoch moved on.
-  PollResult pollFromRT(int64_t k, uint64_t epoch) noexcept;
+  // rule in docs/queue.md). Drops the held chunk if the epoch moved on. A refused newest
+  // chunk never evicts the held one. now_ns: CLOCK_MONOTONIC (heartbeat age), -1 = read it.
+  PollResult pollFromRT(int64_t k, uint64_t epoch, int64_t now_ns = -1) noexcept;
   // RT-safe. Copies the D coordinates of the row for absolute step `step` into out[0..D).
   RowStatus readRowFromRT(int64_t step, float* out) const noexcept;
   // RT-safe. Forgets the held chunk (after a bad row, a reset or a fault).
@@ -125,6 +157,8 @@ class ChunkReader {
 
  private:
   PollResult reject(uint64_t latest, RejectReason why) noexcept;
+  bool leaseValid(uint64_t slot_token, int64_t now_ns) const noexcept;
+  RejectReason checkRows(const ChunkView& v) const noexcept;
   void setCandidateHazard(uint32_t slot) noexcept;
   void measureSeam(int64_t k, PollResult& r) const noexcept;
 
@@ -134,6 +168,8 @@ class ChunkReader {
   uint32_t horizon_;
   uint32_t capacity_;
   config::LateChunkPolicy late_policy_;
+  int64_t lease_timeout_ns_;
+  ChunkLimits limits_;
   ChunkView current_{};
   ChunkView candidate_{};     // validated, waiting for its start step (or rejected as late)
   uint64_t seen_latest_ = 0;  // last `latest` value fully handled

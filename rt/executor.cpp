@@ -28,7 +28,9 @@ Executor::Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& se
       hal_(hal),
       seg_(seg),
       tel_(seg.telemetry()),
-      reader_(seg, cfg.executor.late_chunk),
+      reader_(seg, ReaderOptions{cfg.executor.late_chunk,
+                                 static_cast<int64_t>(cfg.queue.writer_lease_timeout_s * 1e9),
+                                 chunkLimitsFor(cfg)}),
       board_(seg.state()),
       filter_(cfg.robot, 1.0 / cfg.rates.motorHz()),
       n_(static_cast<uint32_t>(cfg.robot.joints.size())),
@@ -163,6 +165,16 @@ void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
     if (p.reason == RejectReason::kLate) {
       bump(tel_->late_rejected);
       logFromRT(LogLevel::kWarning, LogEvent::kLateChunk, static_cast<int64_t>(p.seq), k, 0);
+    } else {
+      // Rate-limited: the 1st, 2nd, 4th, 8th ... rejection gets a line naming how many were
+      // suppressed since the previous one; the counters count all of them.
+      ++rejections_;
+      if ((rejections_ & (rejections_ - 1)) == 0) {
+        logFromRT(LogLevel::kWarning, LogEvent::kChunkRejected, static_cast<int64_t>(p.reason),
+                  static_cast<int64_t>(p.seq),
+                  static_cast<int64_t>(rejections_ - rejections_logged_ - 1));
+        rejections_logged_ = rejections_;
+      }
     }
     return;
   }

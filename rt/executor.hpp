@@ -45,8 +45,9 @@ class Executor {
   void requestSafeStop() noexcept { safe_stop_req_.store(true, std::memory_order_release); }
   bool safeStopped() const noexcept { return safe_stopped_.load(std::memory_order_acquire); }
 
-  // Non-RT, before the loop starts. Fault latches, resets, underrun starts, late chunks and
-  // the safe stop are then written to `ring` as fixed-size records (never formatted here).
+  // Non-RT, before the loop starts. Fault latches, resets, underrun starts, late and refused
+  // chunks (rate-limited) and the safe stop are then written to `ring` as fixed-size records (never
+  // formatted here).
   void attachLog(LogRing* ring) noexcept { log_ = ring; }
 
   Lifecycle lifecycle() const noexcept;
@@ -90,10 +91,12 @@ class Executor {
   bool damp_now_ = false;
   uint64_t consecutive_missed_ = 0;
   uint32_t consecutive_write_errors_ = 0;
-  LogRing* log_ = nullptr;  // optional; set before the loop starts
-  uint64_t tick_ = 0;       // tick being executed (for log records)
-  int64_t wake_ns_ = 0;     // its wake-up time
-  int64_t k_ = 0;           // its action step
+  uint64_t rejections_ = 0;         // chunks refused at adoption (late ones apart)
+  uint64_t rejections_logged_ = 0;  // value of rejections_ at the last log line
+  LogRing* log_ = nullptr;          // optional; set before the loop starts
+  uint64_t tick_ = 0;               // tick being executed (for log records)
+  int64_t wake_ns_ = 0;             // its wake-up time
+  int64_t k_ = 0;                   // its action step
 
   // Requests from other threads: exchange()d (acq_rel) by the RT thread once per tick.
   std::atomic<bool> estop_req_{false};

@@ -61,6 +61,11 @@ std::string formatLogRecord(const LogRecord& r) {
              std::to_string(r.b) + " (past its committed prefix; the current chunk continues)" + at;
     case LogEvent::kSafeStop:
       return "executor: safe stop reached (standstill) at step " + std::to_string(r.a) + at;
+    case LogEvent::kChunkRejected:
+      return std::string("executor: chunk seq ") + std::to_string(r.b) +
+             " rejected: " + toString(static_cast<RejectReason>(r.a)) +
+             " (the current chunk continues; " + std::to_string(r.c) + " more rejection" +
+             (r.c == 1 ? "" : "s") + " since the last such line)" + at;
     case LogEvent::kNone:
       break;
   }

@@ -33,6 +33,9 @@ enum class LogEvent : uint16_t {
   kUnderrunStart = 4,  // a = step k, b = seq of the chunk that ran out, c = underruns so far
   kLateChunk = 5,      // a = seq; c = 1: accepted, b = measured delay; c = 0: rejected, b = k
   kSafeStop = 6,       // a = step k at standstill
+  // a = RejectReason, b = seq; c = refusals not logged since the previous such line (the
+  // executor logs the 1st, 2nd, 4th, 8th ... refusal).
+  kChunkRejected = 7,
 };
 
 struct LogRecord {

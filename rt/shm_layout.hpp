@@ -19,7 +19,7 @@
 namespace drift::rt {
 
 inline constexpr uint64_t kSegmentMagic = 0x3154524654464944ULL;  // "DIFTRFT1" little-endian
-inline constexpr uint32_t kLayoutVersion = 1;
+inline constexpr uint32_t kLayoutVersion = 2;
 inline constexpr size_t kCacheLine = 64;
 inline constexpr uint32_t kNoSlot = 0xFFFFFFFFU;
 inline constexpr uint32_t kMaxJoints = config::kMaxJoints;
@@ -30,19 +30,20 @@ inline constexpr uint32_t kRejectReasons = 16;
 // Why a chunk was refused, at publish (writer side) or at adoption (executor side).
 enum class RejectReason : uint32_t {
   kNone = 0,
-  kNonFinite = 1,    // a NaN/Inf value in the rows
-  kBadDims = 2,      // dims != D of the segment
-  kTooManyRows = 3,  // rows > H
-  kEmpty = 4,        // rows == 0
-  kInPast = 5,       // start_step + rows <= current step: nothing of it can still execute
-  kStaleEpoch = 6,   // epoch != current epoch (a reset happened since its snapshot)
-  kBadPrefix = 7,    // prefix_len > rows, or exec_offset > prefix_len
-  kNoLease = 8,      // the publisher does not hold the writer lease
-  kTorn = 9,         // slot generation changed under the reader (protocol violation)
-  kBadSlot = 10,     // `latest` names a slot that does not exist
-  kLate = 11,        // adopted after its committed prefix (late_chunk: reject)
-  kSuperseded = 12,  // a newer chunk was published before this one could be adopted
-  kBadMask = 13,     // mask bytes other than 0/1
+  kNonFinite = 1,     // a NaN/Inf value in the rows
+  kBadDims = 2,       // dims != D of the segment
+  kTooManyRows = 3,   // rows > H
+  kEmpty = 4,         // rows == 0
+  kInPast = 5,        // start_step + rows <= current step: nothing of it can still execute
+  kStaleEpoch = 6,    // epoch != current epoch (a reset happened since its snapshot)
+  kBadPrefix = 7,     // prefix_len > rows, or exec_offset > prefix_len
+  kNoLease = 8,       // the publisher does not hold the writer lease
+  kTorn = 9,          // slot generation changed under the reader (protocol violation)
+  kBadSlot = 10,      // `latest` names a slot that does not exist
+  kLate = 11,         // adopted after its committed prefix (late_chunk: reject)
+  kSuperseded = 12,   // a newer chunk was published before this one could be adopted
+  kBadMask = 13,      // mask bytes other than 0/1
+  kOutOfLimits = 14,  // a row outside the joint limits (+ margin) or faster than they allow
 };
 const char* toString(RejectReason r);
 
@@ -94,17 +95,29 @@ struct alignas(kCacheLine) SegmentHeader {
   // daemon_heartbeat: relaxed counter bumped by driftd once per status period (liveness only).
   std::atomic<uint64_t> daemon_heartbeat;
 
-  // --- writer lease (single writer at a time) ---
-  // writer_pid: CAS'd (acq_rel) by a writer taking the lease; 0 = free.
+  // --- writer lease (single writer at a time; docs/queue.md "Lease and token") ---
+  // writer_pid: relaxed store by the holder after it took the lease; informational only (a pid
+  // means nothing across PID namespaces; liveness is the heartbeat's age).
   alignas(kCacheLine) std::atomic<uint32_t> writer_pid;
   uint32_t reserved1;
-  // writer_heartbeat: relaxed counter bumped by the writer on every publish/heartbeat.
-  std::atomic<uint64_t> writer_heartbeat;
+  // writer_heartbeat_ns: CLOCK_MONOTONIC of the holder's last heartbeat; relaxed stores by the
+  // holder (at least every timeout / 4 and at every publish), relaxed loads by the executor and
+  // by contenders (a stale value only makes a lease look older, never younger than it is).
+  std::atomic<int64_t> writer_heartbeat_ns;
   // writer_seq: last chunk seq handed out; fetch_add (relaxed) by the lease holder only,
   // kept in shm so that seq stays monotonic across writer restarts.
   std::atomic<uint64_t> writer_seq;
-  // lease_count: relaxed count of lease acquisitions (observers see writer restarts).
+  // lease_count: acquisitions so far; fetch_add (relaxed) by a contender, whose result + 1 is
+  // its token, so tokens are unique and never reused.
   std::atomic<uint64_t> lease_count;
+  // lease_token: token of the current holder, 0 = free. CAS'd (acq_rel) by a contender from a
+  // free or expired value, by the holder back to 0 on release; acquire-loaded by the executor
+  // at adoption (a slot must carry this token) and by the holder before each publish.
+  std::atomic<uint64_t> lease_token;
+  // lease_timeout_ns: heartbeat age after which the lease is expired (queue.
+  // writer_lease_timeout_s); relaxed store by the executor before its loop starts, relaxed
+  // loads by contenders; 0 = not yet set (writers assume 1 s).
+  std::atomic<int64_t> lease_timeout_ns;
 
   // --- publication ---
   // latest = (seq << 8) | slot, 0 = nothing published yet. seq_cst store by the writer after
@@ -141,6 +154,7 @@ struct alignas(kCacheLine) SlotHeader {
   int64_t created_ns;    // CLOCK_MONOTONIC at publish
   uint32_t source;       // writer-defined tag (strategy / source id), informational
   uint32_t reserved;
+  uint64_t lease_token;  // the writer's lease token when it filled the slot
 };
 
 // One adoption as the executor measured it (the delay estimator's input).
@@ -228,7 +242,25 @@ static_assert(offsetof(SegmentHeader, writer_pid) == 192);
 static_assert(offsetof(SegmentHeader, latest) == 256);
 static_assert(offsetof(SegmentHeader, hazard) == 320);
 static_assert(offsetof(SegmentHeader, mailbox_cmd) == 384);
+static_assert(offsetof(SegmentHeader, writer_heartbeat_ns) == 200);
+static_assert(offsetof(SegmentHeader, writer_seq) == 208);
+static_assert(offsetof(SegmentHeader, lease_count) == 216);
+static_assert(offsetof(SegmentHeader, lease_token) == 224);
+static_assert(offsetof(SegmentHeader, lease_timeout_ns) == 232);
+static_assert(offsetof(SegmentHeader, daemon_heartbeat) == 136);
+static_assert(offsetof(SegmentHeader, mailbox_seq) == 392);
+static_assert(offsetof(SegmentHeader, mailbox_ack) == 400);
+static_assert(offsetof(SlotHeader, seq) == 8);
+static_assert(offsetof(SlotHeader, epoch) == 16);
 static_assert(offsetof(SlotHeader, start_step) == 24);
+static_assert(offsetof(SlotHeader, obs_step) == 32);
+static_assert(offsetof(SlotHeader, rows) == 40);
+static_assert(offsetof(SlotHeader, dims) == 44);
+static_assert(offsetof(SlotHeader, prefix_len) == 48);
+static_assert(offsetof(SlotHeader, exec_offset) == 52);
+static_assert(offsetof(SlotHeader, created_ns) == 56);
+static_assert(offsetof(SlotHeader, source) == 64);
+static_assert(offsetof(SlotHeader, lease_token) == 72);
 static_assert(sizeof(AdoptionRecord) == 64);
 // Offsets external clients rely on (tools/drift_shm.py, docs/queue.md).
 static_assert(offsetof(TelemetryBlock, adopted) == 40);

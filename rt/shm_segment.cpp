@@ -299,6 +299,8 @@ const char* toString(RejectReason r) {
       return "superseded";
     case RejectReason::kBadMask:
       return "bad_mask";
+    case RejectReason::kOutOfLimits:
+      return "out_of_limits";
   }
   return "unknown";
 }

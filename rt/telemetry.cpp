@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <time.h>
+
 namespace drift::rt {
 
 LatencySummary summarizeHistogram(const uint64_t* bins, uint32_t n_bins, double max_us) {
@@ -99,7 +101,14 @@ TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg) {
                                   static_cast<double>(t.max_lateness_ns.load(r)) / 1000.0);
   s.writer_pid = h.writer_pid.load(r);
   s.lease_count = h.lease_count.load(r);
-  s.writer_heartbeat = h.writer_heartbeat.load(r);
+  s.lease_token = h.lease_token.load(r);
+  s.lease_timeout_ns = h.lease_timeout_ns.load(r);
+  {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    const int64_t hb = h.writer_heartbeat_ns.load(r);
+    s.writer_heartbeat_age_ns = hb == 0 ? -1 : ts.tv_sec * 1'000'000'000LL + ts.tv_nsec - hb;
+  }
   return s;
 }
 
@@ -136,7 +145,8 @@ std::string toJson(const TelemetrySnapshot& s, const std::vector<AdoptionEvent>&
      << ",\"current_seq\":" << s.current_seq << ",\"epoch\":" << s.current_epoch
      << ",\"last_delay_steps\":" << s.last_delay
      << ",\"max_tracking_error_rad\":" << s.max_tracking_error << ",\"writer_pid\":" << s.writer_pid
-     << ",\"writer_leases\":" << s.lease_count << ",";
+     << ",\"writer_leases\":" << s.lease_count << ",\"lease_token\":" << s.lease_token
+     << ",\"writer_heartbeat_age_ns\":" << s.writer_heartbeat_age_ns << ",";
   reasons(os, "rejected_at_adoption", s.rejected);
   os << ",";
   reasons(os, "rejected_at_publish", s.publish_rejected);

@@ -49,7 +49,9 @@ struct TelemetrySnapshot {
   std::array<uint64_t, kRejectReasons> publish_rejected{};
   std::array<uint64_t, kLatencyBins> lateness_hist{};
   LatencySummary lateness;
-  uint64_t writer_pid = 0, lease_count = 0, writer_heartbeat = 0;
+  uint64_t writer_pid = 0, lease_count = 0, lease_token = 0;
+  int64_t writer_heartbeat_age_ns = -1;  // -1 = never stamped
+  int64_t lease_timeout_ns = 0;
 };
 
 TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg);

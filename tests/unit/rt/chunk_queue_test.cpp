@@ -270,44 +270,34 @@ TEST_F(ChunkQueue, GenerationChangeUnderTheReaderIsDetected) {
 }
 
 TEST_F(ChunkQueue, SecondLiveWriterIsRefusedAndLeaseIsReleased) {
+  const uint64_t first = writer_->token();
   auto second = ChunkWriter::attach(*seg_);
   ASSERT_FALSE(second.ok());
   EXPECT_NE(second.error().find("writer lease is held by pid " + std::to_string(getpid())),
             std::string::npos)
       << second.error();
+  EXPECT_EQ(seg_->header()->lease_token.load(), first);  // a refused attach changes nothing
   writer_.reset();
-  EXPECT_EQ(seg_->header()->writer_pid.load(), 0U);
+  EXPECT_EQ(seg_->header()->lease_token.load(), 0U);
   auto third = ChunkWriter::attach(*seg_);
-  EXPECT_TRUE(third.ok()) << third.error();
+  ASSERT_TRUE(third.ok()) << third.error();
+  // The failed attempt drew no token either: tokens are acquisitions.
   EXPECT_EQ(seg_->header()->lease_count.load(), 2U);
-}
-
-TEST_F(ChunkQueue, LeaseOfDeadProcessIsTakenOver) {
-  writer_.reset();
-  const pid_t child = fork();
-  if (child == 0) {
-    auto w = ChunkWriter::attach(*seg_);
-    _exit(w.ok() ? 0 : 1);  // exits without releasing: the lease stays with a dead pid
-  }
-  int status = 0;
-  ASSERT_EQ(waitpid(child, &status, 0), child);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-  // _exit skips destructors, so the dead child's pid still holds the lease.
-  EXPECT_EQ(seg_->header()->writer_pid.load(), static_cast<uint32_t>(child));
-  auto w = ChunkWriter::attach(*seg_);
-  ASSERT_TRUE(w.ok()) << w.error();
-  EXPECT_EQ(seg_->header()->writer_pid.load(), static_cast<uint32_t>(getpid()));
+  EXPECT_EQ(third.value().token(), 2U);
+  EXPECT_NE(third.value().token(), first);
 }
 
 TEST_F(ChunkQueue, PublishWithoutLeaseIsRejected) {
-  // Another process stole the lease word (e.g. after we were considered dead).
-  seg_->header()->writer_pid.store(1);
+  // Another writer took the lease (e.g. after our heartbeat went stale).
+  const uint64_t mine = writer_->token();
+  seg_->header()->lease_token.store(mine + 7);
   const PublishResult r = pub(1, meta(0));
   EXPECT_EQ(r.reason, RejectReason::kNoLease);
+  EXPECT_FALSE(writer_->heartbeat());
   EXPECT_EQ(
       seg_->telemetry()->publish_rejected[static_cast<uint32_t>(RejectReason::kNoLease)].load(),
       1U);
-  seg_->header()->writer_pid.store(static_cast<uint32_t>(getpid()));
+  seg_->header()->lease_token.store(mine);
 }
 
 TEST(ShmSegmentTest, NamedSegmentRoundTripAndLayoutChecks) {

@@ -175,14 +175,16 @@ TEST_F(ExecutorTest, DecelerateUnderrunRampsVelocityToZero) {
 
 TEST_F(ExecutorTest, SafetyFilterEnforcesLimits) {
   build();
-  // Joint c: limits [-1, 1], velocity limit 1 rad/s -> at most 0.002 rad per 500 Hz tick.
-  for (int c = 0; c < 250; ++c) {  // 5 s of chunks far outside every limit
-    ASSERT_TRUE(publishRamp(step(), 5.0, 0.0).ok());
+  // Joint c: limits [-1, 1], velocity limit 1 rad/s -> at most 0.002 rad per 500 Hz tick. 1.04
+  // is inside the rejection margin (0.05), so the chunk runs and the filter clamps it.
+  for (int c = 0; c < 250; ++c) {  // 5 s of chunks just past joint c's limit
+    ASSERT_TRUE(publishRamp(step(), 1.04, 0.0).ok());
     ticks(10);
   }
   EXPECT_NEAR(hal_->last_.position[2], 1.0, 1e-12);
-  EXPECT_NEAR(hal_->last_.position[0], 2.0, 1e-12);
+  EXPECT_NEAR(hal_->last_.position[0], 1.04, 1e-6);  // float row, inside a's limits
   EXPECT_GT(tel().safety_clamps.load(), 0U);
+  EXPECT_EQ(tel().rejected[static_cast<uint32_t>(RejectReason::kOutOfLimits)].load(), 0U);
   EXPECT_LE(sim_->trueState().position[2], 1.0);
 }
 
