@@ -1,13 +1,12 @@
 #include "rt/chunk_queue.hpp"
 
-#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <ctime>
+#include <limits>
 
 namespace drift::rt {
 
@@ -231,10 +230,12 @@ bool ChunkReader::leaseValid(uint64_t slot_token, int64_t now_ns) const noexcept
 }
 
 RejectReason ChunkReader::checkRows(const ChunkView& v) const noexcept {
-  // O(rows * dims), once per published chunk: bounded by H * D.
-  for (uint32_t j = 0; j < dims_; ++j) {
-    if (v.mask[j] > 1) return RejectReason::kBadMask;
-  }
+  // O(rows * dims), once per published chunk, bounded by H * D; branch-free inner loops (they
+  // vectorise), one verdict at the end.
+  uint32_t bad_mask = 0;
+  for (uint32_t j = 0; j < dims_; ++j)
+    bad_mask |= static_cast<uint32_t>(v.mask[j] > 1);
+  if (bad_mask != 0) return RejectReason::kBadMask;
   uint32_t nonfinite = 0;
   const size_t n = static_cast<size_t>(v.rows) * dims_;
   for (size_t i = 0; i < n; ++i) {
@@ -244,19 +245,31 @@ RejectReason ChunkReader::checkRows(const ChunkView& v) const noexcept {
   }
   if (nonfinite != 0) return RejectReason::kNonFinite;
   if (!limits_.enabled) return RejectReason::kNone;
+  // Coordinates that are not executed (mask 0) get unbounded limits for this chunk.
+  std::array<float, kMaxJoints> lo;
+  std::array<float, kMaxJoints> hi;
+  std::array<float, kMaxJoints> step;
   const uint32_t d = std::min(dims_, kMaxJoints);
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  for (uint32_t j = 0; j < d; ++j) {
+    const bool on = v.mask[j] != 0;
+    lo[j] = on ? limits_.lower[j] : -kInf;
+    hi[j] = on ? limits_.upper[j] : kInf;
+    step[j] = on ? limits_.max_step[j] : kInf;
+  }
+  uint32_t out = 0;
   for (uint32_t i = 0; i < v.rows; ++i) {
     const float* row = v.data + static_cast<size_t>(i) * dims_;
-    const float* prev = row - dims_;  // only read when i > 0
-    for (uint32_t j = 0; j < d; ++j) {
-      if (v.mask[j] == 0) continue;
-      if (row[j] < limits_.lower[j] || row[j] > limits_.upper[j]) return RejectReason::kOutOfLimits;
-      if (i > 0 && std::abs(row[j] - prev[j]) > limits_.max_step[j]) {
-        return RejectReason::kOutOfLimits;
-      }
-    }
+    for (uint32_t j = 0; j < d; ++j)
+      out |= static_cast<uint32_t>(row[j] < lo[j]) | static_cast<uint32_t>(row[j] > hi[j]);
   }
-  return RejectReason::kNone;
+  for (uint32_t i = 1; i < v.rows; ++i) {
+    const float* row = v.data + static_cast<size_t>(i) * dims_;
+    const float* prev = row - dims_;
+    for (uint32_t j = 0; j < d; ++j)
+      out |= static_cast<uint32_t>(std::abs(row[j] - prev[j]) > step[j]);
+  }
+  return out != 0 ? RejectReason::kOutOfLimits : RejectReason::kNone;
 }
 
 void ChunkReader::setCandidateHazard(uint32_t slot) noexcept {

@@ -61,22 +61,35 @@ void BM_PollNothingNew(benchmark::State& st) {
 }
 BENCHMARK(BM_PollNothingNew);
 
-// Poll + adopt + read one row, as the executor does on the tick a new chunk arrives. The
-// "publication" is a flip of `latest` between two complete slots the reader does not hold
-// (a few ns of writer work inside the timing), so that the reader's adoption path is timed
-// without the writer's O(H*D) copy.
-void BM_AdoptAndReadRow(benchmark::State& st) {
-  auto seg = ShmSegment::createAnonymous(spec());
+// Poll + adopt + read one row, as the executor does on the tick a new chunk arrives: the lease
+// token and heartbeat check and the whole-chunk validation (mask, finiteness, and with limits
+// the joint-limit and row-step checks) included. The "publication" is a flip of `latest`
+// between two complete slots the reader does not hold (a few ns of writer work inside the
+// timing), so that the reader's adoption path is timed without the writer's O(H*D) copy.
+void adoptAndReadRow(benchmark::State& st, uint32_t h, uint32_t d, bool limits) {
+  SegmentSpec sp = spec();
+  sp.horizon = h;
+  sp.dims = d;
+  auto seg = ShmSegment::createAnonymous(sp);
   auto w = ChunkWriter::attach(*seg);
   ChunkMeta m;
-  const auto v = rows();
-  const PublishResult a = w->publish(m, v, kH, {});
-  const PublishResult b = w->publish(m, v, kH, {});
-  ChunkReader r(*seg, config::LateChunkPolicy::kAccept);
+  std::vector<float> v(static_cast<size_t>(h) * d);
+  for (size_t i = 0; i < v.size(); ++i)
+    v[i] = static_cast<float>(i % 977) * 1e-4f;
+  const PublishResult a = w->publish(m, v, h, {});
+  const PublishResult b = w->publish(m, v, h, {});
+  ReaderOptions opt;
+  opt.limits.enabled = limits;
+  for (uint32_t j = 0; j < kMaxJoints; ++j) {
+    opt.limits.lower[j] = -10.0f;
+    opt.limits.upper[j] = 10.0f;
+    opt.limits.max_step[j] = 1.0f;
+  }
+  ChunkReader r(*seg, opt);
   const uint64_t e = seg->header()->epoch.load();
   uint64_t seq = b.seq;
   uint32_t slots[2] = {a.slot, b.slot};
-  float out[kD];
+  std::vector<float> out(d);
   int flip = 0;
   for (auto _ : st) {
     ++seq;
@@ -84,13 +97,27 @@ void BM_AdoptAndReadRow(benchmark::State& st) {
     flip ^= 1;
     seg->slot(s)->seq = seq;
     seg->header()->latest.store((seq << 8) | s, std::memory_order_seq_cst);
+    if ((seq & 0xFFFF) == 0) (void)w->heartbeat();  // the lease stays fresh
     const PollResult p = r.pollFromRT(0, e);
     benchmark::DoNotOptimize(p);
-    benchmark::DoNotOptimize(r.readRowFromRT(0, out));
+    benchmark::DoNotOptimize(r.readRowFromRT(0, out.data()));
   }
   if (r.current().seq != seq) st.SkipWithError("did not adopt every chunk");
 }
+void BM_AdoptAndReadRow(benchmark::State& st) {
+  adoptAndReadRow(st, kH, kD, false);
+}
 BENCHMARK(BM_AdoptAndReadRow);
+// A 7-joint arm, H = 40, with the joint-limit checks: the executor's case on a real robot.
+void BM_AdoptAndReadRow_7Joints(benchmark::State& st) {
+  adoptAndReadRow(st, kH, 7, true);
+}
+BENCHMARK(BM_AdoptAndReadRow_7Joints);
+// 40 x 64 with limits (kMaxJoints, a humanoid).
+void BM_AdoptAndReadRow_64Joints(benchmark::State& st) {
+  adoptAndReadRow(st, kH, 64, true);
+}
+BENCHMARK(BM_AdoptAndReadRow_64Joints);
 
 void BM_Publish40x132(benchmark::State& st) {
   auto seg = ShmSegment::createAnonymous(spec());
