@@ -28,6 +28,7 @@ add_subdirectory(hal)
 add_subdirectory(rt)
 add_subdirectory(policy)
 add_subdirectory(daemon)
+add_subdirectory(tools/shm_atomics)
 
 if(DRIFT_BUILD_TESTS)
   enable_testing()

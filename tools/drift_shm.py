@@ -11,14 +11,18 @@ layout and the protocol are in docs/queue.md; the C++ side is rt/chunk_queue.hpp
     q = seg.state()["position"]
     w.publish(rows, start_step=k + 1, obs_step=k)   # rows: (n, D) float32, physical units
 
-Python cannot issue the CPU fences the C++ writer uses. On x86-64 (total store order) plain
-aligned 4/8-byte stores are atomic and stay in program order, which is what the protocol needs
-on the writer side; the one reordering x86 allows (a later load passing an earlier store) only
-matters between publishing `latest` and reading the hazards for the *next* publish, which this
-client separates by the Python interpreter's own latency (microseconds). The lease is taken
-with a read-check-write-verify sequence, not a compare-and-swap: start only one writer. Use the
-C++ ChunkWriter where these caveats matter.
+The atomic operations the protocol needs (compare-and-swap on the lease token, fetch-add on
+the seq and token counters, seq_cst stores of `latest`, release stores of a slot's generation)
+come from the small C helper libdrift_shm_atomics.so (tools/shm_atomics, built by CMake and
+installed next to driftd), loaded with ctypes: Python's mmap alone cannot do them. The helper
+is found through $DRIFT_SHM_ATOMICS, the build tree next to this file, or the loader path.
+
+The writer owns the lease only while it heartbeats: call heartbeat() at least every
+lease_timeout / 4 while not publishing (publish() stamps it too). A writer whose heartbeat is
+older than the timeout loses the lease to the next one that asks, and driftd refuses its chunks.
 """
+import ctypes
+import ctypes.util
 import mmap
 import os
 import struct
@@ -27,13 +31,16 @@ import time
 import numpy as np
 
 MAGIC = 0x3154524654464944
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 HEADER_BYTES = 448
 NO_SLOT = 0xFFFFFFFF
 
 # SegmentHeader offsets (docs/queue.md).
 _GEOM = struct.Struct("<QIIIIIIQQQQQQQQdII I")
-_EPOCH, _WRITER_PID, _WRITER_HB, _WRITER_SEQ, _LEASES = 128, 192, 200, 208, 216
+_EPOCH, _WRITER_PID, _WRITER_HB_NS, _WRITER_SEQ, _LEASES = 128, 192, 200, 208, 216
+_LEASE_TOKEN, _LEASE_TIMEOUT = 224, 232
+_SLOT_TOKEN = 72  # SlotHeader.lease_token
+DEFAULT_LEASE_TIMEOUT_NS = 1_000_000_000
 _LATEST, _HAZARD0, _HAZARD1 = 256, 320, 324
 _MAILBOX_CMD, _MAILBOX_SEQ = 384, 392
 # TelemetryBlock offsets (static_asserted in rt/shm_layout.hpp).
@@ -129,45 +136,83 @@ class Segment:
         self._put_u64(_MAILBOX_SEQ, self._u64(_MAILBOX_SEQ) + 1)
 
 
-def _alive(pid):
-    try:
-        os.kill(pid, 0)
-        return True
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
+def load_atomics():
+    """The ctypes handle of libdrift_shm_atomics.so (see the module docstring)."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    candidates = [os.environ.get("DRIFT_SHM_ATOMICS"),
+                  os.path.join(here, "..", "build", "tools", "shm_atomics",
+                               "libdrift_shm_atomics.so"),
+                  ctypes.util.find_library("drift_shm_atomics"), "libdrift_shm_atomics.so"]
+    errors = []
+    for c in candidates:
+        if not c:
+            continue
+        try:
+            lib = ctypes.CDLL(c)
+        except OSError as e:
+            errors.append(f"{c}: {e}")
+            continue
+        u64, u32, vp = ctypes.c_uint64, ctypes.c_uint32, ctypes.c_void_p
+        for name, res, args in (("drift_load_u64", u64, [vp]), ("drift_store_u64", None, [vp, u64]),
+                                ("drift_load_u32", u32, [vp]), ("drift_store_u32", None, [vp, u32]),
+                                ("drift_store_release_u64", None, [vp, u64]),
+                                ("drift_cas_u64", ctypes.c_int, [vp, u64, u64]),
+                                ("drift_fetch_add_u64", u64, [vp, u64]),
+                                ("drift_fence_release", None, []), ("drift_fence_acquire", None, []),
+                                ("drift_monotonic_ns", ctypes.c_int64, [])):
+            f = getattr(lib, name)
+            f.restype, f.argtypes = res, args
+        return lib
+    raise OSError("libdrift_shm_atomics.so not found (set DRIFT_SHM_ATOMICS): " + "; ".join(errors))
 
 
 class Writer:
-    """The queue's single writer (see the module docstring for the lease caveat)."""
+    """The queue's single writer: takes the lease (docs/queue.md, "Lease and token")."""
 
     def __init__(self, seg):
         self.seg = seg
-        me = os.getpid()
-        holder = seg._u32(_WRITER_PID)
-        if holder != 0 and _alive(holder):
-            mine = " (this process already has a writer)" if holder == me else ""
-            raise RuntimeError(f"{seg.name}: writer lease is held by pid {holder}{mine}")
-        seg._put_u32(_WRITER_PID, me)
-        time.sleep(0.001)
-        if seg._u32(_WRITER_PID) != me:
-            raise RuntimeError(f"{seg.name}: lost the writer lease to pid {seg._u32(_WRITER_PID)}")
-        seg._put_u64(_LEASES, seg._u64(_LEASES) + 1)
-        self.pid = me
-        self.next_slot = 0
+        self.a = load_atomics()
+        self.base = ctypes.addressof(ctypes.c_char.from_buffer(seg.mm))
+        a, b = self.a, self.base
+        timeout = struct.unpack_from("<q", seg.mm, _LEASE_TIMEOUT)[0] or DEFAULT_LEASE_TIMEOUT_NS
+        held = a.drift_load_u64(b + _LEASE_TOKEN)
+        for _ in range(8):
+            now = a.drift_monotonic_ns()
+            age = now - struct.unpack_from("<q", seg.mm, _WRITER_HB_NS)[0]
+            if held != 0 and age < timeout:
+                pid = a.drift_load_u32(b + _WRITER_PID)
+                mine = " (this process already has a writer)" if pid == os.getpid() else ""
+                raise RuntimeError(f"{seg.name}: writer lease is held by pid {pid} (token {held}, "
+                                   f"heartbeat {age / 1e6:.0f} ms ago){mine}")
+            token = a.drift_fetch_add_u64(b + _LEASES, 1) + 1
+            a.drift_store_u64(b + _WRITER_HB_NS, now)
+            if a.drift_cas_u64(b + _LEASE_TOKEN, held, token):
+                a.drift_store_u32(b + _WRITER_PID, os.getpid())
+                self.token = token
+                self.next_slot = 0
+                return
+            held = a.drift_load_u64(b + _LEASE_TOKEN)
+        raise RuntimeError(f"{seg.name}: writer lease is contended")
+
+    def holds_lease(self):
+        return self.token != 0 and self.a.drift_load_u64(self.base + _LEASE_TOKEN) == self.token
 
     def close(self):
-        if self.seg._u32(_WRITER_PID) == self.pid:
-            self.seg._put_u32(_WRITER_PID, 0)
+        if self.token != 0:
+            self.a.drift_cas_u64(self.base + _LEASE_TOKEN, self.token, 0)
+            self.token = 0
 
     def heartbeat(self):
-        self.seg._put_u64(_WRITER_HB, self.seg._u64(_WRITER_HB) + 1)
+        """Stamps the heartbeat; False once the lease has passed to another writer."""
+        if not self.holds_lease():
+            return False
+        self.a.drift_store_u64(self.base + _WRITER_HB_NS, self.a.drift_monotonic_ns())
+        return True
 
     def _free_slot(self):
-        s = self.seg
-        latest = s._u64(_LATEST)
-        busy = {s._u32(_HAZARD0), s._u32(_HAZARD1)}
+        s, a, b = self.seg, self.a, self.base
+        latest = a.drift_load_u64(b + _LATEST)  # seq_cst, after our previous `latest` store
+        busy = {a.drift_load_u32(b + _HAZARD0), a.drift_load_u32(b + _HAZARD1)}
         if latest != 0:
             busy.add(latest & 0xFF)
         for n in range(s.capacity):
@@ -199,20 +244,20 @@ class Writer:
         m = np.ones(s.D, np.uint8) if mask is None else np.asarray(mask, np.uint8)
         if m.shape != (s.D,) or m.max() > 1:
             raise ValueError("mask must be D bytes of 0/1")
-        if s._u32(_WRITER_PID) != self.pid:
-            raise RuntimeError("the writer lease was lost")
+        if not self.heartbeat():
+            raise RuntimeError("the writer lease was lost (another writer took it)")
+        a, b = self.a, self.base
         slot = self._free_slot()
         base = s.slots_off + slot * s.stride
-        gen = s._u64(base)
+        gen = a.drift_load_u64(b + base)
         odd = gen + 1 if gen % 2 == 0 else gen + 2
-        s._put_u64(base, odd)  # the slot is being written
-        seq = s._u64(_WRITER_SEQ) + 1
-        s._put_u64(_WRITER_SEQ, seq)
-        struct.pack_into("<QQqqIIIIqI", s.mm, base + 8, seq, epoch, start_step, obs_step, n, s.D,
-                         prefix_len, exec_offset, time.monotonic_ns(), 9)
+        a.drift_store_u64(b + base, odd)  # the slot is being written
+        a.drift_fence_release()
+        seq = a.drift_fetch_add_u64(b + _WRITER_SEQ, 1) + 1
+        struct.pack_into("<QQqqIIIIqIIQ", s.mm, base + 8, seq, epoch, start_step, obs_step, n,
+                         s.D, prefix_len, exec_offset, time.monotonic_ns(), 9, 0, self.token)
         s.mm[base + s.rows_off: base + s.rows_off + rows.nbytes] = rows.tobytes()
         s.mm[base + s.mask_off: base + s.mask_off + s.D] = m.tobytes()
-        s._put_u64(base, odd + 1)  # complete
-        s._put_u64(_LATEST, (seq << 8) | slot)
-        self.heartbeat()
+        a.drift_store_release_u64(b + base, odd + 1)  # complete
+        a.drift_store_u64(b + _LATEST, (seq << 8) | slot)
         return seq
