@@ -73,8 +73,9 @@ struct ExecutorConfig {
   // A chunk with a row outside [position_min - m, position_max + m] of a joint is rejected whole
   // (out_of_limits); the safety filter only smooths what passes.
   double reject_margin = 0.05;
-  // ... and one whose consecutive rows move a joint faster than this x velocity_max.
-  double reject_velocity_factor = 2.0;
+  // ... and one whose consecutive rows move a joint faster than this x velocity_max (a jump no
+  // policy means; moderate overspeed is the safety filter's to smooth).
+  double reject_velocity_factor = 10.0;
 };
 
 struct SimConfig {

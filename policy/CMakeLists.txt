@@ -20,6 +20,7 @@ add_library(drift_policy
   worker/sim_scene.cpp
   worker/planner.cpp
   worker/worker_core.cpp
+  worker/queue_view.cpp
   worker/inference_worker.cpp)
 add_library(drift::policy ALIAS drift_policy)
 target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head)

@@ -31,6 +31,8 @@ const char* headStatusMessage(HeadStatus s) noexcept {
       return "output span does not hold H * action_dim floats";
     case HeadStatus::kNonFiniteInput:
       return "state or committed prefix contains NaN or infinity";
+    case HeadStatus::kNonFiniteTokens:
+      return "a VL token contains NaN or infinity";
   }
   return "unknown head status";
 }
@@ -129,6 +131,8 @@ HeadStatus validate(const HeadDims& d, const HeadRequest& r, std::size_t out_siz
     return HeadStatus::kBadOutputShape;
   }
   if (!allFinite(r.state)) return HeadStatus::kNonFiniteInput;
+  // Padding tokens too: a NaN key survives an additive attention mask (NaN + -inf = NaN).
+  if (!allFinite(r.vl_tokens)) return HeadStatus::kNonFiniteTokens;
   for (std::size_t i = 0; i < r.prefix.size(); ++i) {
     const bool committed = r.prefix_mask.empty() || r.prefix_mask[i] != 0;
     if (committed && !std::isfinite(r.prefix[i])) return HeadStatus::kNonFiniteInput;

@@ -65,8 +65,9 @@ enum class HeadStatus {
   kOffsetExceedsPrefix,  // offset > L: the prefix would expire before the chunk starts
   kNegativeOffset,
   kBadPrefixShape,
-  kBadOutputShape,  // out must hold H * action_dim floats
-  kNonFiniteInput,  // NaN/inf in state or committed prefix values
+  kBadOutputShape,   // out must hold H * action_dim floats
+  kNonFiniteInput,   // NaN/inf in state or committed prefix values
+  kNonFiniteTokens,  // NaN/inf in a VL token (padding included)
 };
 
 // A static, human-readable explanation of a status (no allocation).

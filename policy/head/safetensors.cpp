@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <limits>
 
@@ -79,6 +80,26 @@ Result<void> checkTensorSet(const SafetensorsFile& file,
     if (!expected.count(entry.first)) {
       return makeError(path + ": unexpected tensor '" + entry.first + "' (not part of " + what +
                        ")");
+    }
+  }
+  return checkFinite(file);
+}
+
+Result<void> checkFinite(const SafetensorsFile& file) {
+  // A NaN/Inf weight makes every output non-finite: refused here rather than at every publish.
+  std::vector<float> buf(4096);
+  for (const auto& [name, t] : file.tensors()) {
+    for (std::size_t first = 0; first < t.numel; first += buf.size()) {
+      const std::size_t n = std::min(buf.size(), t.numel - first);
+      auto r = file.readF32(t, first, n, buf.data());
+      if (!r) return r;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!std::isfinite(buf[i])) {
+          return makeError(file.path() + ": tensor '" + name + "' holds a non-finite value (" +
+                           (std::isnan(buf[i]) ? "NaN" : "Inf") + ") at element " +
+                           std::to_string(first + i) + "; refusing to load it");
+        }
+      }
     }
   }
   return {};

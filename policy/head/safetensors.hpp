@@ -77,6 +77,10 @@ Result<void> checkTensorSet(const SafetensorsFile& file,
                             const std::map<std::string, std::vector<std::size_t>>& expected,
                             const std::string& what);
 
+// Every value of every tensor is finite; else an error naming the file, the tensor and the
+// element. checkTensorSet() ends with it.
+Result<void> checkFinite(const SafetensorsFile& file);
+
 // Bit-exact conversions used by readF32 (exposed for tests).
 float bf16ToF32(std::uint16_t bits);
 float f16ToF32(std::uint16_t bits);

@@ -16,6 +16,31 @@ namespace drift::policy {
 
 using rt::monotonicNs;
 
+namespace {
+
+// The worker thread's side of FailureBackoff: counts, logs (rate-limited) and waits.
+class Failures {
+ public:
+  explicit Failures(uint32_t base_us) : b_(base_us) {}
+  void fail(int64_t k, const char* what, const std::string& why, WorkerCore& core) {
+    const uint32_t wait_us = b_.fail();
+    if (b_.logThisOne()) {
+      std::fprintf(stderr,
+                   "driftd: %s at step %lld failed: %s (%llu in a row; next attempt in %u ms)\n",
+                   what, static_cast<long long>(k), why.c_str(),
+                   static_cast<unsigned long long>(b_.consecutive()), wait_us / 1000);
+    }
+    if (b_.consecutive() > 1) core.noteBackoff();
+    usleep(wait_us);
+  }
+  void succeed() { b_.succeed(); }
+
+ private:
+  FailureBackoff b_;
+};
+
+}  // namespace
+
 double LatencyInjector::sampleSteps() {
   switch (l_.mode) {
     case LatencyMode::kNone:
@@ -98,6 +123,8 @@ std::string InferenceWorker::statsJson() const {
   add("prefix_short", s.prefix_short.load(r));
   add("prefix_mismatch", s.prefix_mismatch.load(r));
   add("plan_errors", s.plan_errors.load(r));
+  add("nonfinite_input", s.nonfinite_input.load(r));
+  add("backoffs", s.backoffs.load(r));
   add("adoptions_seen", s.adoptions_seen.load(r));
   add("d_est", s.d_est.load(r));
   add("last_prefix_len", s.last_prefix_len.load(r));
@@ -168,6 +195,7 @@ void InferenceWorker::run() {
   const double step_s = 1.0 / cfg_.rates.action_hz;
   const auto idle_us = static_cast<useconds_t>(std::max(200.0, step_s * 0.25e6));
   WorkerRequest req;
+  Failures failures(idle_us);
   std::vector<double> q(seg_.dims());
   rt::StateSnapshot snap;
   while (!stop_.load(std::memory_order_acquire)) {
@@ -205,15 +233,18 @@ void InferenceWorker::run() {
     const std::string err = planner_->plan(in, scene_, req.out);
     cache_hits_.store(planner_->cacheHits(), std::memory_order_relaxed);
     if (!err.empty()) {
-      core_->notePlanError();
-      std::fprintf(stderr, "driftd: inference request at step %lld failed: %s\n",
-                   static_cast<long long>(k), err.c_str());
-      usleep(idle_us);
+      core_->notePlanError(planner_->lastErrorNonFinite());
+      failures.fail(k, "inference request", err, *core_);
       continue;
     }
     const double extra = latency_.sampleSteps();
     if (extra > 0) usleep(static_cast<useconds_t>(extra * step_s * 1e6));
     const CompleteResult cr = core_->complete(req);
+    if (cr.published) {
+      failures.succeed();
+    } else if (!cr.discarded) {
+      failures.fail(k, "publish", rt::toString(cr.reason), *core_);
+    }
     if (features_ != nullptr && cr.published) {
       noteProvenance({core_->lastPublishedSeq(), req.k0, view.obs_step, view.feature_seq,
                       view.obs_frame_seq0, view.obs_capture_ns, view.obs_state_ns, request_ns,

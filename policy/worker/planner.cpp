@@ -7,16 +7,25 @@ namespace drift::policy {
 Result<std::unique_ptr<ChunkPlanner>> makePlanner(const WorkerConfig& w,
                                                   const config::Config& cfg) {
   if (w.planner == "scripted") {
-    return std::unique_ptr<ChunkPlanner>(
-        std::make_unique<ScriptedPlanner>(w, cfg.queue.horizon, cfg.queue.dims));
+    return std::unique_ptr<ChunkPlanner>(std::make_unique<ScriptedPlanner>(
+        w, cfg.queue.horizon, cfg.queue.dims, scriptedMaxStep(cfg)));
   }
   auto h = HeadPlanner::create(w, cfg);
   if (!h) return makeError(h.error());
   return std::unique_ptr<ChunkPlanner>(std::move(h.value()));
 }
 
-ScriptedPlanner::ScriptedPlanner(const WorkerConfig& w, uint32_t horizon, uint32_t dims)
-    : gain_(w.scripted_gain),
+std::vector<double> scriptedMaxStep(const config::Config& cfg) {
+  std::vector<double> s;
+  for (const auto& j : cfg.robot.joints)
+    s.push_back(j.velocity_max / cfg.rates.action_hz);
+  return s;
+}
+
+ScriptedPlanner::ScriptedPlanner(const WorkerConfig& w, uint32_t horizon, uint32_t dims,
+                                 std::vector<double> max_step)
+    : max_step_(std::move(max_step)),
+      gain_(w.scripted_gain),
       damping_(w.scripted_damping),
       noise_(w.observation_noise),
       h_(horizon),
@@ -36,6 +45,9 @@ std::string ScriptedPlanner::plan(const PlanInput& in, SimScene& scene, std::spa
     const double goal = g[j] + (noise_ > 0 ? noise(rng_) : 0.0);
     for (uint32_t i = L; i < h_; ++i) {
       v = (1.0 - damping_) * v + gain_ * (goal - x);
+      // A reference policy moves no faster than the joint can: the executor refuses rows that
+      // step beyond the velocity limit (executor.reject_velocity_factor).
+      if (j < max_step_.size()) v = std::clamp(v, -max_step_[j], max_step_[j]);
       x += v;
       out[static_cast<size_t>(i) * d_ + j] = static_cast<float>(x);
     }
@@ -107,6 +119,7 @@ std::string HeadPlanner::plan(const PlanInput& in, SimScene& scene, std::span<fl
   r.prefix_len = static_cast<int>(in.prefix_len);
   r.offset = static_cast<int>(in.offset);
   const HeadStatus s = head_.predict(r, out);
+  last_nonfinite_ = s == HeadStatus::kNonFiniteInput || s == HeadStatus::kNonFiniteTokens;
   if (s != HeadStatus::kOk) return headStatusMessage(s);
   return {};
 }

@@ -40,19 +40,27 @@ class ChunkPlanner {
   // Whether the planner conditions on the prefix (DrifOv) or ignores it.
   virtual bool conditioned() const = 0;
   virtual uint64_t cacheHits() const { return 0; }
+  // Whether the last failed plan() was refused for a non-finite input (state, VL tokens).
+  virtual bool lastErrorNonFinite() const { return false; }
   virtual int vlDim() const { return 0; }
 };
+
+// The scripted planner's per-joint row-step bound for a config's robot and action rate.
+std::vector<double> scriptedMaxStep(const config::Config& cfg);
 
 Result<std::unique_ptr<ChunkPlanner>> makePlanner(const WorkerConfig& w, const config::Config& cfg);
 
 class ScriptedPlanner final : public ChunkPlanner {
  public:
-  ScriptedPlanner(const WorkerConfig& w, uint32_t horizon, uint32_t dims);
+  // max_step: per joint, the largest step between rows (velocity_max / action_hz); empty = none.
+  ScriptedPlanner(const WorkerConfig& w, uint32_t horizon, uint32_t dims,
+                  std::vector<double> max_step = {});
   std::string name() const override { return "scripted"; }
   std::string plan(const PlanInput& in, SimScene& scene, std::span<float> out) override;
   bool conditioned() const override { return true; }
 
  private:
+  std::vector<double> max_step_;
   double gain_;
   double damping_;
   double noise_;
@@ -70,6 +78,7 @@ class HeadPlanner final : public ChunkPlanner {
   bool conditioned() const override { return head_.dims().prefix_conditioning; }
   // The head's own count of requests that reused its memory K/V (same feature_seq).
   uint64_t cacheHits() const override { return head_.cacheStats().hits; }
+  bool lastErrorNonFinite() const override { return last_nonfinite_; }
   const HeadDims& dims() const { return head_.dims(); }
   int vlDim() const override { return head_.dims().vl_dim; }
 
@@ -84,6 +93,7 @@ class HeadPlanner final : public ChunkPlanner {
   std::vector<uint8_t> valid_;
   std::vector<float> state_;
   uint64_t last_feature_seq_ = 0;
+  bool last_nonfinite_ = false;
 };
 
 }  // namespace drift::policy

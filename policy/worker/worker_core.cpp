@@ -25,8 +25,8 @@ WorkerCore::WorkerCore(const WorkerConfig& w, uint32_t horizon, uint32_t dims,
       writer_(writer),
       conditioned_(planner_conditioned),
       est_(w.delay),
+      view_(writer.segment(), horizon, dims),
       stitched_(static_cast<size_t>(horizon) * dims) {
-  last_.data.resize(static_cast<size_t>(horizon) * dims);
   stats_.d_est.store(est_.estimate(), std::memory_order_relaxed);
 }
 
@@ -39,38 +39,45 @@ void WorkerCore::noteAdoption(int64_t delay_steps) {
 void WorkerCore::ingestAdoptions(const rt::TelemetryBlock& t) {
   for (const rt::AdoptionEvent& e : rt::readAdoptions(t, adoption_index_)) {
     adoption_index_ = e.index;
-    const ObsLag& l = obs_lag_[e.seq % obs_lag_.size()];
-    noteAdoption(l.seq == e.seq ? e.delay - l.lag : e.delay);
+    adopted_seen_ = std::max(adopted_seen_, e.seq);
+    // The execution offset d_est estimates is k_adopt - k0, from the executor's own record:
+    // k0 is the chunk's start_step, except for drop_delay, which starts d rows later and is
+    // measured from its observation (k0 with simulated features).
+    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay ? e.delay : e.step - e.start_step);
   }
+  view_.refresh(adopted_seen_);
 }
 
 void WorkerCore::syncEpoch(uint64_t epoch) {
   if (epoch == epoch_) return;
   // A reset / e-stop: nothing published before it will run again.
   epoch_ = epoch;
-  last_.valid = false;
+  view_.clear();
   history_.clear();
   last_request_k_ = -1;
 }
 
 bool WorkerCore::wantsRequest(int64_t k) const {
-  if (writer_.currentEpoch() != epoch_ || !last_.valid) return true;
+  if (writer_.currentEpoch() != epoch_) return true;
+  // Our newest chunk is still undecided: what will run is not known yet.
+  if (view_.pending()) return false;
+  if (!view_.adopted().valid && !view_.candidate().valid) return true;
   if (w_.trigger == TriggerMode::kPeriod) {
     return last_request_k_ < 0 || k - last_request_k_ >= static_cast<int64_t>(w_.period_steps);
   }
-  const int64_t rows_left = last_.start + static_cast<int64_t>(last_.rows) - k;
+  const int64_t rows_left = view_.end() - k;
   return rows_left <= static_cast<int64_t>(est_.estimate() + w_.trigger_margin);
 }
 
 float WorkerCore::oldRow(int64_t step, uint32_t j) const {
-  // The committed row for `step`: inside the last chunk, or its last row held (never zeros).
-  const int64_t i =
-      std::clamp<int64_t>(step - last_.start, 0, static_cast<int64_t>(last_.rows) - 1);
-  return last_.data[static_cast<size_t>(i) * d_ + j];
+  // The row that will execute at `step`, or the last one that will, held (never zeros).
+  const float* row = nullptr;
+  return view_.willRun(step, &row) ? row[j] : 0.0f;
 }
 
 void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req) {
   syncEpoch(writer_.currentEpoch());
+  view_.refresh(adopted_seen_);
   stats_.requests.fetch_add(1, std::memory_order_relaxed);
   last_request_k_ = k;
   req.k0 = k;
@@ -81,10 +88,9 @@ void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req)
   req.out.assign(static_cast<size_t>(h_) * d_, 0.0f);
   req.prefix_len = 0;
   req.offset = 0;
-  const bool covered =
-      last_.valid && k >= last_.start && k < last_.start + static_cast<int64_t>(last_.rows);
+  const bool covered = view_.adopted().covers(k) || view_.candidate().covers(k);
   if (w_.strategy == HandoffStrategy::kPrefixCopy && conditioned_ && covered) {
-    const int64_t rows_left = last_.start + static_cast<int64_t>(last_.rows) - k;
+    const int64_t rows_left = view_.end() - k;
     const int64_t want = w_.prefix_policy == PrefixPolicy::kRemaining
                              ? rows_left
                              : static_cast<int64_t>(req.d_est + w_.prefix_margin);
@@ -122,8 +128,9 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
   std::copy(req.out.begin(), req.out.end(), stitched_.begin());
   uint32_t n_rows = h_;
   const float* rows = stitched_.data();
-  const bool have_old = last_.valid;
-  const int64_t old_end = last_.start + static_cast<int64_t>(last_.rows);
+  view_.refresh(adopted_seen_);
+  const bool have_old = view_.adopted().valid || view_.candidate().valid;
+  const int64_t old_end = view_.end();
   switch (w_.strategy) {
     case HandoffStrategy::kPrefixCopy: {
       const size_t bytes = static_cast<size_t>(req.prefix_len) * d_ * sizeof(float);
@@ -194,12 +201,8 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
     stats_.publish_rejected.fetch_add(1, std::memory_order_relaxed);
     return res;
   }
-  obs_lag_[pr.seq % obs_lag_.size()] = {pr.seq, req.k0 - m.obs_step};
   last_seq_ = pr.seq;
-  last_.valid = true;
-  last_.start = m.start_step;
-  last_.rows = n_rows;
-  std::copy(rows, rows + static_cast<size_t>(n_rows) * d_, last_.data.begin());
+  view_.notePublished(pr.seq, m.start_step, n_rows);
   stats_.published.fetch_add(1, std::memory_order_relaxed);
   res.published = true;
   return res;

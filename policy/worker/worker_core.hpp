@@ -3,14 +3,16 @@
 // worker thread and the evaluation tool (simulated time) run the very same code.
 //
 //   wantsRequest(k)  trigger: no chunk yet, rows left <= d_est + margin (adaptive), or period
-//   begin(k, q)      snapshot at k0 = k: committed prefix of L rows from the last published
-//                    chunk (held last row as padding, never zeros), offset = d_est
+//   begin(k, q)      snapshot at k0 = k: committed prefix of L rows from what the executor will
+//                    run (QueueView: the adopted chunk, then a late candidate; last row held,
+//                    never zeros), offset = d_est
 //   [planner.plan(request.input(), ...) — and, in the daemon, the inference latency]
 //   complete(req)    stitch by strategy, copy committed rows bit-identically, publish at k0;
 //                    discarded if the epoch moved on (reset / e-stop while in flight)
 //
 // Thread contract: one thread.
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <deque>
@@ -19,6 +21,7 @@
 
 #include "policy/worker/delay_estimator.hpp"
 #include "policy/worker/planner.hpp"
+#include "policy/worker/queue_view.hpp"
 #include "policy/worker/worker_config.hpp"
 #include "rt/chunk_queue.hpp"
 #include "rt/telemetry.hpp"
@@ -36,6 +39,8 @@ struct WorkerStats {
   std::atomic<uint64_t> prefix_short{0};     // d_est > L: offset clamped to L (see docs)
   std::atomic<uint64_t> prefix_mismatch{0};  // planner output differed on committed rows
   std::atomic<uint64_t> plan_errors{0};
+  std::atomic<uint64_t> nonfinite_input{0};  // requests refused: NaN/Inf in state or VL tokens
+  std::atomic<uint64_t> backoffs{0};         // waits after consecutive failures (see docs)
   std::atomic<uint64_t> adoptions_seen{0};
   std::atomic<uint32_t> d_est{0};
   std::atomic<uint32_t> last_prefix_len{0};
@@ -64,6 +69,30 @@ struct CompleteResult {
   int64_t start_step = 0;
 };
 
+// How long the worker waits after consecutive failed requests (plan error or a refused
+// publish): base, 2 x base, 4 x base ... up to max_us, back to base after a success, so a
+// worker whose every plan fails (non-finite weights that slipped through, a broken feature
+// source) waits instead of spinning. The 1st, 2nd, 4th, 8th ... failure in a row is logged.
+class FailureBackoff {
+ public:
+  explicit FailureBackoff(uint32_t base_us, uint32_t max_us = 500'000)
+      : base_us_(base_us), max_us_(max_us) {}
+  // One more failure in a row: the wait before the next attempt.
+  uint32_t fail() {
+    ++consecutive_;
+    const auto shift = static_cast<uint32_t>(std::min<uint64_t>(consecutive_ - 1, 20));
+    return static_cast<uint32_t>(std::min<uint64_t>(uint64_t{base_us_} << shift, max_us_));
+  }
+  void succeed() { consecutive_ = 0; }
+  uint64_t consecutive() const { return consecutive_; }
+  bool logThisOne() const { return (consecutive_ & (consecutive_ - 1)) == 0; }
+
+ private:
+  uint32_t base_us_;
+  uint32_t max_us_;
+  uint64_t consecutive_ = 0;
+};
+
 class WorkerCore {
  public:
   WorkerCore(const WorkerConfig& w, uint32_t horizon, uint32_t dims, rt::ChunkWriter& writer,
@@ -75,18 +104,16 @@ class WorkerCore {
   void begin(int64_t k, std::span<const double> q, WorkerRequest& req);
   CompleteResult complete(WorkerRequest& req);
 
-  void notePlanError() { stats_.plan_errors.fetch_add(1, std::memory_order_relaxed); }
+  void notePlanError(bool nonfinite = false) {
+    stats_.plan_errors.fetch_add(1, std::memory_order_relaxed);
+    if (nonfinite) stats_.nonfinite_input.fetch_add(1, std::memory_order_relaxed);
+  }
+  void noteBackoff() { stats_.backoffs.fetch_add(1, std::memory_order_relaxed); }
   const WorkerStats& stats() const { return stats_; }
   const DelayEstimator& estimator() const { return est_; }
   uint64_t lastPublishedSeq() const { return last_seq_; }
 
  private:
-  struct Published {
-    bool valid = false;
-    int64_t start = 0;
-    uint32_t rows = 0;
-    std::vector<float> data;
-  };
   struct Prediction {
     int64_t start;
     std::vector<float> rows;
@@ -100,16 +127,10 @@ class WorkerCore {
   rt::ChunkWriter& writer_;
   bool conditioned_;
   DelayEstimator est_;
-  Published last_;
+  QueueView view_;
   std::deque<Prediction> history_;  // ensemble strategy
-  // k0 - obs_step of recently published chunks by seq: an adoption's measured delay minus
-  // this is the execution offset (what d_est estimates), the observation's age excluded.
-  struct ObsLag {
-    uint64_t seq = 0;
-    int64_t lag = 0;
-  };
-  std::array<ObsLag, 32> obs_lag_{};
   uint64_t last_seq_ = 0;
+  uint64_t adopted_seen_ = 0;  // highest seq in the adoption log
   uint64_t epoch_ = 0;
   int64_t last_request_k_ = -1;
   uint64_t adoption_index_ = 0;

@@ -161,6 +161,31 @@ TEST(HeadRequestChecks, RejectsOffsetBeyondPrefixAndBadShapes) {
   r = c.request(1);
   r.state = state;
   EXPECT_EQ(head.predict(r, out), HeadStatus::kNonFiniteInput);
+  EXPECT_TRUE(std::all_of(out.begin(), out.end(), [](float v) { return v == 42.0f; }));
+}
+
+TEST(HeadRequestChecks, NonFiniteTokenIsRefusedPaddingIncluded) {
+  GoldenCase c = mustLoadCase("partial_prefix");
+  DrifOvHead head = mustLoadHead(c, 1);
+  std::vector<float> out(c.expected.size(), 42.0f);
+  const auto dim = static_cast<size_t>(head.dims().vl_dim);
+  HeadRequest r = c.request(1);
+  std::vector<float> tokens(r.vl_tokens.begin(), r.vl_tokens.end());
+  std::vector<uint8_t> valid(r.token_valid.begin(), r.token_valid.end());
+  ASSERT_GE(valid.size(), 2U);
+  for (const uint8_t v : {uint8_t{1}, uint8_t{0}}) {  // a valid token, then a padding one
+    for (const float bad : {std::nanf(""), INFINITY}) {
+      tokens[dim + 3] = bad;  // token 1
+      valid[1] = v;
+      r.vl_tokens = tokens;
+      r.token_valid = valid;
+      EXPECT_EQ(head.predict(r, out), HeadStatus::kNonFiniteTokens);
+      EXPECT_TRUE(std::all_of(out.begin(), out.end(), [](float x) { return x == 42.0f; }))
+          << "a refused request must not write the output";
+    }
+  }
+  EXPECT_NE(std::string(headStatusMessage(HeadStatus::kNonFiniteTokens)).find("VL token"),
+            std::string::npos);
 }
 
 TEST(HeadFeatureCache, ReusedWhileSeqUnchangedAndRecomputedWhenItChanges) {

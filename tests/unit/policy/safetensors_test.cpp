@@ -230,6 +230,32 @@ TEST(HeadWeightsFile, MissingExtraAndMisShapedTensorsAreNamed) {
   EXPECT_NE(r.error().find("unexpected tensor"), std::string::npos) << r.error();
 }
 
+TEST(HeadWeightsFile, NonFiniteWeightsAreRefusedNamingTheTensor) {
+  auto md = tinyMetadata(true);
+  const HeadConfig cfg = parseHeadConfig(md, "x").value();
+  const auto t = expectedTensors(cfg);
+  // weightImage lays the tensors out in name order after the header.
+  const std::string target = "blocks.0.ffn.fc2.weight";
+  std::size_t data_bytes = 0, at = 0;
+  for (const auto& [name, shape] : t) {
+    std::size_t n = 1;
+    for (std::size_t d : shape)
+      n *= d;
+    if (name == target) at = data_bytes;
+    data_bytes += n * 4;
+  }
+  for (const float bad : {std::nanf(""), INFINITY, -INFINITY}) {
+    auto img = weightImage(t, md);
+    const std::size_t data_start = img.size() - data_bytes;
+    std::memcpy(img.data() + data_start + at + 3 * 4, &bad, 4);  // element 3
+    auto r = checkTiny(img);
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.error().find("tensor '" + target + "' holds a non-finite value"), std::string::npos)
+        << r.error();
+    EXPECT_NE(r.error().find("at element 3"), std::string::npos) << r.error();
+  }
+}
+
 TEST(HeadWeightsFile, BadMetadataIsNamed) {
   auto md = tinyMetadata(true);
   md["d_model"] = "9";  // not divisible by 2 heads

@@ -110,16 +110,16 @@ TEST_F(ChunkValidation, AbsurdTargetsAreRejectedWholeAndTheHeldChunkContinues) {
 }
 
 TEST_F(ChunkValidation, RowsFasterThanTheVelocityLimitAllowsAreRejected) {
-  // Joint c: velocity_max 1 rad/s, factor 2, 50 Hz -> at most 0.04 rad between rows.
+  // Joint c: velocity_max 1 rad/s, factor 10, 50 Hz -> at most 0.2 rad between rows.
   std::vector<float> fast = flat(0.0, 8);
   for (uint32_t i = 0; i < 8; ++i)
-    fast[i * 3 + 2] = 0.05f * static_cast<float>(i) - 0.2f;
+    fast[i * 3 + 2] = 0.25f * static_cast<float>(i) - 0.9f;
   publishFromChild(fast, 0);
   ticks(5);
   EXPECT_EQ(rejected(RejectReason::kOutOfLimits), 1U);
   std::vector<float> ok = fast;
   for (uint32_t i = 0; i < 8; ++i)
-    ok[i * 3 + 2] = 0.03f * static_cast<float>(i) - 0.1f;
+    ok[i * 3 + 2] = 0.15f * static_cast<float>(i) - 0.5f;
   publishFromChild(ok, step());
   ticks(5);
   EXPECT_EQ(seg_->telemetry()->adopted.load(), 1U);

@@ -2,8 +2,12 @@
 // and a closed loop in simulated time (executor + simulated robot + worker + scripted planner).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
+#include <map>
+#include <random>
 
 #include "hal/sim/sim_robot.hpp"
 #include "policy/worker/delay_estimator.hpp"
@@ -96,6 +100,7 @@ class WorkerCoreTest : public ::testing::Test {
     auto w = rt::ChunkWriter::attach(*seg_);
     ASSERT_TRUE(w.ok());
     writer_.emplace(std::move(w.value()));
+    reader_.emplace(*seg_, config::LateChunkPolicy::kAccept);
     wc_.delay = est(DelayMethod::kMax);
     wc_.prefix_margin = 2;
     wc_.trigger_margin = 2;
@@ -109,6 +114,14 @@ class WorkerCoreTest : public ::testing::Test {
     }
   }
   void setStep(int64_t k) { seg_->telemetry()->current_step.store(k); }
+  // Plays the executor at step k: adopts what covers k and shows it in the telemetry, then
+  // lets the worker look (as its loop does every iteration).
+  void adopt(int64_t k) {
+    setStep(k);
+    (void)reader_->pollFromRT(k, seg_->header()->epoch.load());
+    seg_->telemetry()->current_seq.store(reader_->current().valid() ? reader_->current().seq : 0);
+    core_->ingestAdoptions(*seg_->telemetry());
+  }
   const rt::SlotHeader& latestSlot() const {
     return *seg_->slot(static_cast<uint32_t>(seg_->header()->latest.load() & 0xFF));
   }
@@ -117,6 +130,7 @@ class WorkerCoreTest : public ::testing::Test {
   }
   std::optional<rt::ShmSegment> seg_;
   std::optional<rt::ChunkWriter> writer_;
+  std::optional<rt::ChunkReader> reader_;
   WorkerConfig wc_;
   std::unique_ptr<WorkerCore> core_;
   std::vector<double> q_ = {0.0, 0.0, 0.0};
@@ -131,6 +145,8 @@ TEST_F(WorkerCoreTest, AdaptiveTriggerAndCommittedPrefixIsCopiedBitForBit) {
   EXPECT_EQ(core_->stats().zero_prefix.load(), 1U);
   plan(r, 0.1f);
   ASSERT_TRUE(core_->complete(r).published);
+  EXPECT_FALSE(core_->wantsRequest(10));  // not adopted yet: what will run is unknown
+  adopt(0);
   // d_est = 4 (cold start), margin 2: request when <= 6 rows are left, i.e. from step 10.
   EXPECT_FALSE(core_->wantsRequest(9));
   EXPECT_TRUE(core_->wantsRequest(10));
@@ -161,6 +177,7 @@ TEST_F(WorkerCoreTest, PrefixPastTheOldChunkHoldsItsLastRowNeverZeros) {
   core_->begin(0, q_, r);
   plan(r, 1.0f);
   ASSERT_TRUE(core_->complete(r).published);
+  adopt(0);
   setStep(13);
   for (int i = 0; i < 5; ++i)
     core_->noteAdoption(7);  // d_est becomes 7
@@ -179,6 +196,7 @@ TEST_F(WorkerCoreTest, OffsetBeyondPrefixIsClampedAndCounted) {
   core_->begin(0, q_, r);
   plan(r, 0.0f);
   ASSERT_TRUE(core_->complete(r).published);
+  adopt(0);
   for (int i = 0; i < 5; ++i)
     core_->noteAdoption(8);
   setStep(12);
@@ -212,6 +230,7 @@ TEST_F(WorkerCoreTest, PeriodTrigger) {
   core_->begin(3, q_, r);
   plan(r, 0.0f);
   ASSERT_TRUE(core_->complete(r).published);
+  adopt(3);
   EXPECT_FALSE(core_->wantsRequest(7));
   EXPECT_TRUE(core_->wantsRequest(8));
 }
@@ -223,6 +242,7 @@ TEST_F(WorkerCoreTest, BlendEnsembleAndDropDelayStrategies) {
   core_->begin(0, q_, r);
   plan(r, 0.0f);  // old row i = i
   ASSERT_TRUE(core_->complete(r).published);
+  adopt(0);
   setStep(13);
   core_->begin(13, q_, r);  // overlap with the old chunk: steps 13, 14, 15
   EXPECT_EQ(r.prefix_len, 0U);
@@ -295,7 +315,7 @@ TEST(SimScene, AdvancesAfterHoldingTheGoal) {
 }
 
 // Executor + simulated robot + worker (scripted planner) in simulated time: each request takes
-// an injected latency of 3..8 steps. DrifOv prefix copy gives several hundred adoptions with no
+// an injected latency of 3..7 steps. DrifOv prefix copy gives several hundred adoptions with no
 // underrun, and every adoption inside its committed prefix has a seam of exactly zero.
 TEST(ClosedLoop, PrefixCopyHasZeroSeamsInsideThePrefixAndNoUnderruns) {
   config::Config cfg = test::smallConfig();
@@ -320,11 +340,15 @@ TEST(ClosedLoop, PrefixCopyHasZeroSeamsInsideThePrefixAndNoUnderruns) {
   wc.scene.goal_tolerance = 0.05;
   wc.scene.goal_hold_s = 0.1;
   wc.delay.initial_steps = 8;
-  ScriptedPlanner planner(wc, 16, 3);
+  ScriptedPlanner planner(wc, 16, 3, scriptedMaxStep(cfg));
   SimScene scene(wc.scene, cfg.rates.action_hz);
   WorkerCore core(wc, 16, 3, *writer, true);
   std::mt19937_64 rng(11);
-  std::uniform_int_distribution<int> lat(3, 8);
+  // The worker waits for the executor's decision on its newest chunk before the next request
+  // (what will run must be known): one step in this step-granular loop (a fraction of one in
+  // driftd, whose worker polls 4x per step), so two back-to-back requests of 1 + latency steps
+  // each must fit one 16-row chunk: latency <= 7.
+  std::uniform_int_distribution<int> lat(3, 7);
   WorkerRequest req;
   bool in_flight = false;
   int64_t done_at = 0;
@@ -373,6 +397,116 @@ TEST(ClosedLoop, PrefixCopyHasZeroSeamsInsideThePrefixAndNoUnderruns) {
   EXPECT_GE(scene.goalsReached(), 3U);  // the scripted policy does reach its goals
   EXPECT_GE(core.stats().d_est.load(), 3U);
   EXPECT_LE(core.stats().d_est.load(), 9U);
+}
+
+// late_chunk: reject with a heavy-tailed inference latency: chunks arrive past their committed
+// prefix and are refused while the old chunk lasts (or run later, when it ends). The committed
+// prefix of every request is what the executor will run: each published chunk's prefix rows
+// are bit-identical to the rows the executor ran at those steps before adopting it, and no
+// adoption inside a committed prefix has a seam.
+TEST(ClosedLoop, LateRejectPrefixIsWhatRuns) {
+  config::Config cfg = test::smallConfig();
+  cfg.queue.horizon = 16;
+  cfg.executor.late_chunk = config::LateChunkPolicy::kReject;
+  rt::SegmentSpec spec;
+  spec.horizon = 16;
+  spec.dims = 3;
+  spec.joints = 3;
+  spec.capacity = 4;
+  auto seg = rt::ShmSegment::createAnonymous(spec);
+  ASSERT_TRUE(seg.ok());
+  hal::SimRobot sim(cfg.robot, cfg.hal.sim, cfg.rates.motorHz());
+  ASSERT_TRUE(sim.configure().ok());
+  ASSERT_TRUE(sim.activate().ok());
+  rt::Executor exec(cfg, sim, *seg);
+  ASSERT_TRUE(exec.activate().ok());
+  auto writer = rt::ChunkWriter::attach(*seg);
+  ASSERT_TRUE(writer.ok());
+  WorkerConfig wc;
+  wc.planner = "scripted";
+  wc.scene.goals = {{0.5, -0.5, 0.3}, {-0.4, 0.6, -0.2}, {0.0, 0.0, 0.0}};
+  wc.scene.goal_tolerance = 0.05;
+  wc.scene.goal_hold_s = 0.1;
+  wc.delay.initial_steps = 3;
+  wc.delay.method = DelayMethod::kQuantile;  // the median: rare spikes outrun the prefix
+  wc.delay.quantile = 0.5;
+  wc.trigger_margin = 3;
+  ScriptedPlanner planner(wc, 16, 3, scriptedMaxStep(cfg));
+  SimScene scene(wc.scene, cfg.rates.action_hz);
+  WorkerCore core(wc, 16, 3, *writer, true);
+  std::mt19937_64 rng(5);
+  // Heavy tail: log-normal, median 3 steps, sigma 0.9, capped at 14 (one chunk is 16 rows).
+  std::lognormal_distribution<double> lat(std::log(3.0), 0.9);
+  WorkerRequest req;
+  bool in_flight = false;
+  int64_t done_at = 0;
+  uint64_t tick = 0;
+  std::vector<double> q(3);
+  std::map<int64_t, std::array<float, 3>> ran;  // step -> row the executor ran
+  struct Check {
+    uint64_t seq;
+    int64_t k0;
+    uint32_t len;
+    std::vector<float> prefix;
+  };
+  std::vector<Check> published;
+  std::map<uint64_t, int64_t> adopted_at;
+  uint64_t seen = 0;
+  const rt::SegmentHeader* h = seg->header();
+  for (int64_t k = 0; k < 4000; ++k) {
+    for (uint32_t t = 0; t < cfg.rates.ticks_per_step; ++t) {
+      exec.tickFromRT(tick, 0, 0);
+      exec.noteTimingFromRT(0);
+      ++tick;
+    }
+    const uint64_t cur = seg->telemetry()->current_seq.load();
+    const uint32_t slot = h->hazard[0].load();
+    if (cur != 0 && slot != rt::kNoSlot && seg->slot(slot)->seq == cur) {
+      const int64_t i = k - seg->slot(slot)->start_step;
+      std::array<float, 3> row{};
+      std::memcpy(row.data(), seg->slotRows(slot) + i * 3, sizeof row);
+      ran[k] = row;
+    }
+    for (const auto& a : rt::readAdoptions(*seg->telemetry(), seen)) {
+      seen = a.index;
+      adopted_at[a.seq] = a.step;
+    }
+    core.ingestAdoptions(*seg->telemetry());
+    for (uint32_t j = 0; j < 3; ++j)
+      q[j] = sim.trueState().position[j];
+    scene.update(q, k);
+    if (in_flight && k >= done_at) {
+      if (core.complete(req).published && req.prefix_len > 0) {
+        published.push_back({core.lastPublishedSeq(), req.k0, req.prefix_len, req.prefix});
+      }
+      in_flight = false;
+    }
+    if (!in_flight && core.wantsRequest(k + 1)) {
+      core.begin(k + 1, q, req);
+      ASSERT_EQ(planner.plan(req.input(), scene, req.out), "");
+      in_flight = true;
+      done_at = k + std::clamp<int64_t>(std::llround(lat(rng)), 1, 14);
+    }
+  }
+  const rt::TelemetrySnapshot s = rt::snapshotTelemetry(*seg);
+  EXPECT_GE(s.late_rejected, 10U) << "the latency never outran a prefix: nothing was tested";
+  EXPECT_GE(s.adopted, 200U);
+  EXPECT_EQ(s.seams_inside_nonzero, 0U);
+  EXPECT_GE(s.seams_inside_prefix, 100U);
+  size_t compared = 0;
+  for (const Check& c : published) {
+    const auto it = adopted_at.find(c.seq);
+    const int64_t until =
+        it == adopted_at.end() ? c.k0 + c.len : std::min<int64_t>(it->second, c.k0 + c.len);
+    for (int64_t st = c.k0; st < until; ++st) {
+      const auto r = ran.find(st);
+      if (r == ran.end()) continue;  // nothing ran (should not happen here)
+      ASSERT_EQ(std::memcmp(r->second.data(), &c.prefix[static_cast<size_t>(st - c.k0) * 3], 12), 0)
+          << "chunk seq " << c.seq << " committed a row at step " << st << " that did not run";
+      ++compared;
+    }
+  }
+  EXPECT_GE(compared, 500U);
 }
 
 }  // namespace
