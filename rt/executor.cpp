@@ -158,7 +158,9 @@ void Executor::handleRequests() noexcept {
 }
 
 void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
-  const PollResult p = reader_.pollFromRT(k, epoch);
+  // The tick's wake-up time (CLOCK_MONOTONIC) dates the lease heartbeat; 0 (tick-by-tick
+  // tests) makes the reader read the clock itself.
+  const PollResult p = reader_.pollFromRT(k, epoch, wake_ns_ > 0 ? wake_ns_ : -1);
   if (p.superseded_seq != 0) countReason(tel_, RejectReason::kSuperseded);
   if (p.event == PollResult::Event::kRejected) {
     countReason(tel_, p.reason);
