@@ -2,6 +2,9 @@
 // injected inference latency of 3..8 steps, on the simulated robot, as a real process.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 
@@ -80,6 +83,44 @@ TEST(DriftdWorker, MissingModelFailsAtStartWithThePath) {
                 tmp("nomodel.log"));
   EXPECT_EQ(d.wait(60), 1);
   EXPECT_NE(d.output().find("nope.safetensors"), std::string::npos) << d.output();
+}
+
+// A head whose weights hold a NaN (a broken export): driftd refuses to start and names the
+// tensor, instead of saying "ready" and rejecting every chunk it plans.
+TEST(DriftdWorker, NonFiniteWeightsFailAtStartNamingTheTensor) {
+  const std::string model = DRIFT_DEMO_MODEL_DIR;
+  std::string bytes = test::readFile(model + "/head.safetensors");
+  ASSERT_GT(bytes.size(), 8U);
+  uint64_t header_len = 0;
+  std::memcpy(&header_len, bytes.data(), 8);  // little-endian u64 (safetensors)
+  const std::string header = bytes.substr(8, header_len);
+  const std::string name = "\"final_norm.weight\"";
+  const auto at = header.find(name);
+  ASSERT_NE(at, std::string::npos) << "the demo head has no final_norm";
+  const auto offs = header.find("\"data_offsets\":[", at);
+  ASSERT_NE(offs, std::string::npos);
+  const size_t begin = std::stoul(header.substr(offs + 16));
+  ASSERT_NE(header.find("\"dtype\":\"F32\"", at), std::string::npos);
+  const float nan = std::nanf("");
+  std::memcpy(bytes.data() + 8 + header_len + begin + 4 * 2, &nan, 4);  // element 2
+  const std::string dir = tmp("nanmodel");
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/head.safetensors", std::ios::binary) << bytes;
+  std::filesystem::copy_file(model + "/stats.json", dir + "/stats.json",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::string yaml = workerConfig("prefix_copy", "{mode: none}");
+  yaml = std::regex_replace(yaml, std::regex(model), dir);
+  const std::string cfg = tmp("nanmodel.yaml");
+  std::ofstream(cfg) << yaml;
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg, "--shm-name",
+                 test::uniqueShmName("nanmodel")},
+                tmp("nanmodel.log"));
+  EXPECT_EQ(d.wait(60), 1);
+  EXPECT_NE(
+      d.output().find("tensor 'final_norm.weight' holds a non-finite value (NaN) at element 2"),
+      std::string::npos)
+      << d.output();
+  EXPECT_EQ(d.output().find("driftd: ready"), std::string::npos) << d.output();
 }
 
 }  // namespace

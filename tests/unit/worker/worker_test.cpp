@@ -280,6 +280,24 @@ TEST_F(WorkerCoreTest, BlendEnsembleAndDropDelayStrategies) {
   EXPECT_EQ(latestRows()[0], 4.0f);
 }
 
+TEST(FailureBackoff, DoublesUpToTheBoundLogsPowersOfTwoAndResetsOnSuccess) {
+  FailureBackoff b(5000, 100'000);
+  std::vector<uint32_t> waits;
+  std::vector<uint64_t> logged;
+  for (int i = 0; i < 9; ++i) {
+    waits.push_back(b.fail());
+    if (b.logThisOne()) logged.push_back(b.consecutive());
+  }
+  EXPECT_EQ(waits, (std::vector<uint32_t>{5000, 10000, 20000, 40000, 80000, 100000, 100000, 100000,
+                                          100000}));
+  EXPECT_EQ(logged, (std::vector<uint64_t>{1, 2, 4, 8}));
+  b.succeed();
+  EXPECT_EQ(b.consecutive(), 0U);
+  EXPECT_EQ(b.fail(), 5000U);
+  for (int i = 0; i < 100; ++i)
+    EXPECT_LE(b.fail(), 100'000U);  // no overflow however long it fails
+}
+
 TEST(SimFeatures, MatchTheDocumentedFormula) {
   const std::vector<double> goal = {0.5, -0.25};
   std::vector<float> tok(3 * 5);
