@@ -131,11 +131,22 @@ TEST(QueueStress, StateBoardReadsAreNeverTorn) {
 
 // Cross-process: a forked writer publishes into a MAP_SHARED segment and is SIGKILLed at random
 // points, many times. The parent (reader) must never obtain a row that does not belong to the
-// chunk it adopted, and a fresh writer must be able to take over the dead writer's lease.
+// chunk it adopted, and a fresh writer must be able to take over the dead writer's lease once
+// its heartbeat is older than the lease timeout (50 ms here).
+ChunkWriter attachOnceExpired(ShmSegment& seg) {
+  for (;;) {
+    auto w = ChunkWriter::attach(seg);
+    if (w.ok()) return std::move(w.value());
+    usleep(2000);
+  }
+}
+
 TEST(QueueStress, WriterKilledMidPublishNeverYieldsPartialChunk) {
   auto seg = ShmSegment::createAnonymous(smallSpec(kH, kD, 4));
   ASSERT_TRUE(seg.ok());
-  ChunkReader reader(*seg, config::LateChunkPolicy::kAccept);
+  ReaderOptions opt;
+  opt.lease_timeout_ns = 50'000'000;
+  ChunkReader reader(*seg, opt);
   float row[kD];
   uint64_t adoptions = 0;
   int64_t k = 0;
@@ -143,8 +154,7 @@ TEST(QueueStress, WriterKilledMidPublishNeverYieldsPartialChunk) {
     const pid_t child = fork();
     ASSERT_GE(child, 0);
     if (child == 0) {
-      auto w = ChunkWriter::attach(*seg);
-      if (!w.ok()) _exit(3);
+      ChunkWriter w = attachOnceExpired(*seg);  // the previous, killed writer's lease
       for (;;) {
         const int64_t now = seg->telemetry()->current_step.load();
         const uint64_t seq = seg->header()->writer_seq.load() + 1;
@@ -152,7 +162,7 @@ TEST(QueueStress, WriterKilledMidPublishNeverYieldsPartialChunk) {
         m.start_step = now;
         m.obs_step = now;
         const auto rows = patternRows(seq, kH, kD);
-        (void)w->publish(m, rows, kH, {});
+        (void)w.publish(m, rows, kH, {});
       }
     }
     // Read while it writes, then kill it at an arbitrary point of its loop.
@@ -185,13 +195,12 @@ TEST(QueueStress, WriterKilledMidPublishNeverYieldsPartialChunk) {
     }
   }
   EXPECT_GT(adoptions, 12U);
-  auto w = ChunkWriter::attach(*seg);  // the last dead writer's lease is taken over
-  ASSERT_TRUE(w.ok()) << w.error();
+  ChunkWriter w = attachOnceExpired(*seg);  // the last dead writer's lease is taken over
   const uint64_t seq = seg->header()->writer_seq.load() + 1;
   ChunkMeta m;
   m.start_step = k + 1;
   m.obs_step = k;
-  ASSERT_TRUE(w->publish(m, patternRows(seq, kH, kD), kH, {}).ok());
+  ASSERT_TRUE(w.publish(m, patternRows(seq, kH, kD), kH, {}).ok());
   const PollResult p = reader.pollFromRT(k + 1, seg->header()->epoch.load());
   ASSERT_EQ(p.event, PollResult::Event::kAdopted);
   ASSERT_EQ(reader.readRowFromRT(k + 1, row), RowStatus::kOk);
