@@ -12,11 +12,15 @@
 DRIFT_API uint64_t drift_load_u64(const void* p) {
   return atomic_load((const _Atomic uint64_t*)p);
 }
-DRIFT_API void drift_store_u64(void* p, uint64_t v) { atomic_store((_Atomic uint64_t*)p, v); }
+DRIFT_API void drift_store_u64(void* p, uint64_t v) {
+  atomic_store((_Atomic uint64_t*)p, v);
+}
 DRIFT_API uint32_t drift_load_u32(const void* p) {
   return atomic_load((const _Atomic uint32_t*)p);
 }
-DRIFT_API void drift_store_u32(void* p, uint32_t v) { atomic_store((_Atomic uint32_t*)p, v); }
+DRIFT_API void drift_store_u32(void* p, uint32_t v) {
+  atomic_store((_Atomic uint32_t*)p, v);
+}
 /* Release store (the slot's even generation). */
 DRIFT_API void drift_store_release_u64(void* p, uint64_t v) {
   atomic_store_explicit((_Atomic uint64_t*)p, v, memory_order_release);
@@ -29,8 +33,12 @@ DRIFT_API int drift_cas_u64(void* p, uint64_t expected, uint64_t desired) {
 DRIFT_API uint64_t drift_fetch_add_u64(void* p, uint64_t v) {
   return atomic_fetch_add((_Atomic uint64_t*)p, v);
 }
-DRIFT_API void drift_fence_release(void) { atomic_thread_fence(memory_order_release); }
-DRIFT_API void drift_fence_acquire(void) { atomic_thread_fence(memory_order_acquire); }
+DRIFT_API void drift_fence_release(void) {
+  atomic_thread_fence(memory_order_release);
+}
+DRIFT_API void drift_fence_acquire(void) {
+  atomic_thread_fence(memory_order_acquire);
+}
 /* CLOCK_MONOTONIC in ns: the clock of writer_heartbeat_ns. */
 DRIFT_API int64_t drift_monotonic_ns(void) {
   struct timespec ts;
