@@ -30,6 +30,7 @@ add_subdirectory(rt)
 add_subdirectory(policy)
 add_subdirectory(vision)
 add_subdirectory(daemon)
+add_subdirectory(tools/shm_atomics)
 
 if(DRIFT_BUILD_TESTS)
   enable_testing()

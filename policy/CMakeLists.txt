@@ -10,6 +10,7 @@ add_library(drift_policy
   worker/sim_scene.cpp
   worker/planner.cpp
   worker/worker_core.cpp
+  worker/queue_view.cpp
   worker/inference_worker.cpp)
 add_library(drift::policy ALIAS drift_policy)
 # board_features: the worker's FeatureProvider on the feature board that drift-vision or an

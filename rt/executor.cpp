@@ -35,7 +35,9 @@ Executor::Executor(const config::Config& cfg, hal::RobotHal& hal, ShmSegment& se
       hal_(hal),
       seg_(seg),
       tel_(seg.telemetry()),
-      reader_(seg, cfg.executor.late_chunk),
+      reader_(seg, ReaderOptions{cfg.executor.late_chunk,
+                                 static_cast<int64_t>(cfg.queue.writer_lease_timeout_s * 1e9),
+                                 chunkLimitsFor(cfg)}),
       board_(seg.state()),
       filter_(cfg.robot, 1.0 / cfg.rates.motorHz()),
       n_(static_cast<uint32_t>(cfg.robot.joints.size())),
@@ -163,13 +165,25 @@ void Executor::handleRequests() noexcept {
 }
 
 void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
-  const PollResult p = reader_.pollFromRT(k, epoch);
+  // The tick's wake-up time (CLOCK_MONOTONIC) dates the lease heartbeat; 0 (tick-by-tick
+  // tests) makes the reader read the clock itself.
+  const PollResult p = reader_.pollFromRT(k, epoch, wake_ns_ > 0 ? wake_ns_ : -1);
   if (p.superseded_seq != 0) countReason(tel_, RejectReason::kSuperseded);
   if (p.event == PollResult::Event::kRejected) {
     countReason(tel_, p.reason);
     if (p.reason == RejectReason::kLate) {
       bump(tel_->late_rejected);
       logFromRT(LogLevel::kWarning, LogEvent::kLateChunk, static_cast<int64_t>(p.seq), k, 0);
+    } else {
+      // Rate-limited: the 1st, 2nd, 4th, 8th ... rejection gets a line naming how many were
+      // suppressed since the previous one; the counters count all of them.
+      ++rejections_;
+      if ((rejections_ & (rejections_ - 1)) == 0) {
+        logFromRT(LogLevel::kWarning, LogEvent::kChunkRejected, static_cast<int64_t>(p.reason),
+                  static_cast<int64_t>(p.seq),
+                  static_cast<int64_t>(rejections_ - rejections_logged_ - 1));
+        rejections_logged_ = rejections_;
+      }
     }
     return;
   }
