@@ -21,6 +21,8 @@ include(cmake/DriftSanitizers.cmake)
 find_package(Threads REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 2.1 REQUIRED)
 
 add_subdirectory(config)
 add_subdirectory(comms)

@@ -4,17 +4,21 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(drift_daemon
   app.cpp
+  wiring.cpp
+  supervisor.cpp
+  report_writer.cpp
+  signal_guard.cpp
   config_reload.cpp
   dds_telemetry_bridge.cpp
   dds_vision_bridge.cpp
   log_sink.cpp
   notifier.cpp)
 target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::vision drift::rt
-                      PRIVATE PkgConfig::SYSTEMD)
+                      nlohmann_json::nlohmann_json PRIVATE PkgConfig::SYSTEMD)
 drift_target_defaults(drift_daemon)
 
 add_executable(driftd driftd_main.cpp)
-target_link_libraries(driftd PRIVATE drift_daemon)
+target_link_libraries(driftd PRIVATE drift_daemon CLI11::CLI11)
 drift_target_defaults(driftd)
 
 # driftctl: observer and operator tool; reads the shm segment (read-only except estop/reset).
@@ -23,6 +27,6 @@ add_executable(driftctl
   driftctl_commands.cpp
   driftctl_plot.cpp)
 target_include_directories(driftctl SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(driftctl PRIVATE drift::rt drift::config opencv_core opencv_imgproc
+target_link_libraries(driftctl PRIVATE drift::rt drift::config CLI11::CLI11 opencv_core opencv_imgproc
                       opencv_imgcodecs)
 drift_target_defaults(driftctl)

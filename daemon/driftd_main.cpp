@@ -1,29 +1,89 @@
 // driftd: real-time control daemon for one-step drifting robot policies.
-#include <signal.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <string>
 
 #include "daemon/app.hpp"
+#include "daemon/cli.hpp"
+#include "daemon/signal_guard.hpp"
 #include "policy/sensors/camera_config.hpp"
 #include "policy/worker/worker_config.hpp"
 
 namespace {
 
-void usage(FILE* f) {
-  std::fprintf(f,
-               "usage: driftd --config FILE [--duration SECONDS] [--report-json FILE]\n"
-               "              [--shm-name /NAME] [--status | --no-status] [--check-config]\n"
-               "  --config FILE       instance configuration (YAML), e.g. config/sim.yaml\n"
-               "  --duration SECONDS  run this long, then stop safely (default: until SIGTERM)\n"
-               "  --report-json FILE  write the final telemetry as JSON\n"
-               "  --shm-name /NAME    override queue.shm_name\n"
-               "  --status            one-line status each second (default on a terminal)\n"
-               "  --check-config      validate the configuration and exit\n");
+// Blocks SIGINT/SIGTERM/SIGHUP before main() and before any thread of driftd's own code, and
+// installs the forwarding handler (signal_guard.hpp). Priority 101 is the earliest a program
+// may ask for, but it only orders the constructors of this executable: the dynamic loader runs
+// the constructors of every shared library first (libblas.so.3's OpenBLAS starts its thread
+// pool there), and those threads inherit the mask of that moment, with nothing blocked. Hence
+// the forwarder, and the check of every thread's mask in main().
+__attribute__((constructor(101))) void guardSignalsBeforeMain() {
+  drift::daemon::blockSupervisorSignals();
+  (void)drift::daemon::installSignalForwarder();  // an error is reported again from main()
 }
+
+// --check-config: the start-up checks without starting anything.
+int checkConfig(const std::string& path) {
+  auto cfg = drift::config::loadConfig(path);
+  if (!cfg) {
+    std::fprintf(stderr, "driftd: %s\n", cfg.error().c_str());
+    return 1;
+  }
+  // The sections parsed by their owners: the worker (with policy.features) and the cameras.
+  if (cfg->policy.source == "builtin") {
+    auto w = drift::policy::parseWorkerConfig(cfg.value());
+    if (!w) {
+      std::fprintf(stderr, "driftd: %s\n", w.error().c_str());
+      return 1;
+    }
+  }
+  if (cfg->cameras.present()) {
+    auto c = drift::sensors::parseCameras(cfg.value());
+    if (!c) {
+      std::fprintf(stderr, "driftd: %s\n", c.error().c_str());
+      return 1;
+    }
+  }
+  std::printf("driftd: %s is valid\n", cfg->file.c_str());
+  return 0;
+}
+
+// Every thread must block the supervisor signals (the main thread does since the
+// constructor). A thread that does not is survivable thanks to the forwarder, but it is a
+// library starting threads behind our back: say which one.
+int checkSignalSetup() {
+  if (auto r = drift::daemon::installSignalForwarder(); !r) {
+    std::fprintf(stderr, "driftd: error: %s\n", r.error().c_str());
+    return 1;
+  }
+  auto threads = drift::daemon::checkSignalMasks();
+  if (!threads) {
+    std::fprintf(stderr, "driftd: error: %s\n", threads.error().c_str());
+    return 1;
+  }
+  if (!threads->empty()) {
+    std::fprintf(stderr,
+                 "driftd: error: thread(s) started before main() leave supervisor signals "
+                 "unblocked (%s); they are forwarded to the main thread, so the safe stop "
+                 "still runs\n",
+                 drift::daemon::describe(threads.value()).c_str());
+  }
+  return 0;
+}
+
+// "needs a positive number of seconds, got '-1'" (CLI::PositiveNumber prints its whole range).
+const CLI::Validator kPositiveSeconds(
+    [](std::string& v) -> std::string {
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(x > 0.0)) {
+        return "needs a positive number of seconds, got '" + v + "'";
+      }
+      return {};
+    },
+    "SECONDS > 0");
 
 }  // namespace
 
@@ -31,91 +91,44 @@ int main(int argc, char** argv) {
   drift::daemon::AppOptions opts;
   opts.status_line = isatty(STDERR_FILENO) != 0;
   bool check_only = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&](const char* name) -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "driftd: %s needs a value\n", name);
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (a == "--config") {
-      opts.config_path = value("--config");
-    } else if (a == "--duration") {
-      const std::string v = value("--duration");
-      char* end = nullptr;
-      opts.duration_s = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(opts.duration_s > 0.0)) {
-        std::fprintf(stderr, "driftd: --duration needs a positive number of seconds, got '%s'\n",
-                     v.c_str());
-        return 2;
-      }
-    } else if (a == "--report-json") {
-      opts.report_json = value("--report-json");
-    } else if (a == "--shm-name") {
-      opts.shm_name = value("--shm-name");
-    } else if (a == "--status") {
-      opts.status_line = true;
-    } else if (a == "--no-status") {
-      opts.status_line = false;
-    } else if (a == "--test-hang-executor-after") {
-      // TEST ONLY, deliberately not in usage(): freezes the executor loop after SECONDS so
-      // that tests can prove the systemd watchdog pings stop (docs/operations.md).
-      const std::string v = value("--test-hang-executor-after");
-      char* end = nullptr;
-      opts.test_hang_after_s = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(opts.test_hang_after_s > 0.0)) {
-        std::fprintf(stderr, "driftd: --test-hang-executor-after needs seconds > 0, got '%s'\n",
-                     v.c_str());
-        return 2;
-      }
-    } else if (a == "--check-config") {
-      check_only = true;
-    } else if (a == "--help" || a == "-h") {
-      usage(stdout);
-      return 0;
-    } else {
-      std::fprintf(stderr, "driftd: unknown argument '%s'\n", a.c_str());
-      usage(stderr);
-      return 2;
-    }
-  }
-  if (opts.config_path.empty()) {
-    usage(stderr);
+
+  CLI::App cli("driftd: real-time control daemon for one-step drifting robot policies", "driftd");
+  cli.option_defaults()->always_capture_default(false);
+  cli.add_option("--config", opts.config_path,
+                 "instance configuration (YAML), e.g. config/sim.yaml")
+      ->required()
+      ->option_text("FILE");
+  cli.add_option("--duration", opts.duration_s,
+                 "run this long, then stop safely (default: until SIGTERM)")
+      ->check(kPositiveSeconds)
+      ->option_text("SECONDS");
+  cli.add_option("--report-json", opts.report_json, "write the final telemetry as JSON")
+      ->option_text("FILE");
+  cli.add_option("--shm-name", opts.shm_name, "override queue.shm_name")->option_text("/NAME");
+  // The last of --status / --no-status wins.
+  cli.add_flag_callback(
+      "--status", [&] { opts.status_line = true; },
+      "one-line status each second (default on a terminal)");
+  cli.add_flag_callback(
+      "--no-status", [&] { opts.status_line = false; }, "no status line");
+  cli.add_flag("--check-config", check_only, "validate the configuration and exit");
+  // TEST ONLY, deliberately hidden (empty group): freezes the executor loop after SECONDS so
+  // that tests can prove the systemd watchdog pings stop (docs/operations.md).
+  cli.add_option("--test-hang-executor-after", opts.test_hang_after_s)
+      ->check(kPositiveSeconds)
+      ->group("");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(cli.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "driftd: %s\nrun 'driftd --help' for the options\n", e.what());
     return 2;
   }
-  if (check_only) {
-    auto cfg = drift::config::loadConfig(opts.config_path);
-    if (!cfg) {
-      std::fprintf(stderr, "driftd: %s\n", cfg.error().c_str());
-      return 1;
-    }
-    // The sections parsed by their owners: the worker (with policy.features) and the cameras.
-    if (cfg->policy.source == "builtin") {
-      auto w = drift::policy::parseWorkerConfig(cfg.value());
-      if (!w) {
-        std::fprintf(stderr, "driftd: %s\n", w.error().c_str());
-        return 1;
-      }
-    }
-    if (cfg->cameras.present()) {
-      auto c = drift::sensors::parseCameras(cfg.value());
-      if (!c) {
-        std::fprintf(stderr, "driftd: %s\n", c.error().c_str());
-        return 1;
-      }
-    }
-    std::printf("driftd: %s is valid\n", cfg->file.c_str());
-    return 0;
-  }
-  // Block the shutdown signals in every thread; the supervisor waits for them synchronously.
-  sigset_t set;
-  sigemptyset(&set);
-  sigaddset(&set, SIGINT);
-  sigaddset(&set, SIGTERM);
-  sigaddset(&set, SIGHUP);
-  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+
+  if (check_only) return checkConfig(opts.config_path);
+  if (int rc = checkSignalSetup(); rc != 0) return rc;
 
   drift::daemon::App app(opts);
   if (auto r = app.configure(); !r) {

@@ -12,6 +12,8 @@ endif()
 # drift::policy — chunk sources that write the queue through rt's writer API: the trajectory
 # player and the asynchronous inference worker (DrifOv head or scripted reference planner).
 add_library(drift_policy
+  source/chunk_source.cpp
+  source/external_source.cpp
   source/trajectory_file.cpp
   source/trajectory_source.cpp
   features/feature_config.cpp
@@ -22,7 +24,8 @@ add_library(drift_policy
   worker/worker_core.cpp
   worker/inference_worker.cpp)
 add_library(drift::policy ALIAS drift_policy)
-target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head)
+target_link_libraries(drift_policy PUBLIC drift::rt drift::config drift::policy_head
+                      nlohmann_json::nlohmann_json)
 drift_target_defaults(drift_policy)
 
 # drift::vision — the daemon's vision side (docs/vision.md): cameras → observation board →

@@ -6,7 +6,7 @@ set -euo pipefail
 pkgs=(
   build-essential cmake ninja-build pkg-config git
   clang clang-format clang-tidy libclang-rt-14-dev
-  libeigen3-dev libyaml-cpp-dev
+  libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   cyclonedds-dev cyclonedds-tools
   libopencv-dev gstreamer1.0-plugins-base
   libsystemd-dev systemd

@@ -64,6 +64,11 @@ void TrajectorySource::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
+void TrajectorySource::addToReport(nlohmann::ordered_json& driftd) const {
+  driftd["trajectory_chunks_published"] = published();
+  driftd["trajectory_chunks_rejected"] = rejected();
+}
+
 void TrajectorySource::run() {
   pthread_setname_np(pthread_self(), "drift-traj");
   // Wake four times per action step: late enough to be cheap, early enough to never underrun.

@@ -16,22 +16,25 @@
 #include <vector>
 
 #include "config/config.hpp"
+#include "policy/source/chunk_source.hpp"
 #include "policy/source/trajectory_file.hpp"
 #include "rt/chunk_queue.hpp"
 #include "rt/state_board.hpp"
 
 namespace drift::policy {
 
-class TrajectorySource {
+class TrajectorySource final : public ChunkSource {
  public:
   static Result<std::unique_ptr<TrajectorySource>> create(const config::Config& cfg,
                                                           rt::ShmSegment& seg);
-  ~TrajectorySource();
+  ~TrajectorySource() override;
   TrajectorySource(const TrajectorySource&) = delete;
   TrajectorySource& operator=(const TrajectorySource&) = delete;
 
-  Result<void> start();
-  void stop();
+  const char* name() const override { return "trajectory"; }
+  Result<void> start() override;
+  void stop() override;
+  void addToReport(nlohmann::ordered_json& driftd) const override;
 
   // One planning step (what the thread does each wake-up); public for deterministic tests.
   // Returns true if a chunk was published.

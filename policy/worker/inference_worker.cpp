@@ -82,52 +82,51 @@ void InferenceWorker::stop() {
   if (thread_.joinable()) thread_.join();
 }
 
-std::string InferenceWorker::statsJson() const {
+nlohmann::ordered_json InferenceWorker::statsJson() const {
   const WorkerStats& s = core_->stats();
   constexpr auto r = std::memory_order_relaxed;
-  std::string o =
-      "{\"planner\":\"" + planner_->name() + "\",\"strategy\":\"" + toString(w_.strategy) + "\"";
-  auto add = [&o](const char* k, uint64_t v) {
-    o += ",\"" + std::string(k) + "\":" + std::to_string(v);
-  };
-  add("requests", s.requests.load(r));
-  add("published", s.published.load(r));
-  add("publish_rejected", s.publish_rejected.load(r));
-  add("discarded_epoch", s.discarded_epoch.load(r));
-  add("zero_prefix", s.zero_prefix.load(r));
-  add("prefix_short", s.prefix_short.load(r));
-  add("prefix_mismatch", s.prefix_mismatch.load(r));
-  add("plan_errors", s.plan_errors.load(r));
-  add("adoptions_seen", s.adoptions_seen.load(r));
-  add("d_est", s.d_est.load(r));
-  add("last_prefix_len", s.last_prefix_len.load(r));
-  add("goals_reached", goals_reached_.load(r));
-  add("feature_cache_hits", cache_hits_.load(r));
-  o += ",\"features\":{\"source\":\"" + std::string(toString(w_.features.kind)) + "\"";
-  add("used", gate_.ok.load(r));
-  add("skipped_no_features", gate_.no_features.load(r));
-  add("skipped_stale_frames", gate_.stale_frames.load(r));
-  add("skipped_stale_features", gate_.stale_features.load(r));
-  add("skipped_rejected", gate_.rejected.load(r));
-  o += "}";
+  nlohmann::ordered_json o;
+  o["planner"] = planner_->name();
+  o["strategy"] = toString(w_.strategy);
+  o["requests"] = s.requests.load(r);
+  o["published"] = s.published.load(r);
+  o["publish_rejected"] = s.publish_rejected.load(r);
+  o["discarded_epoch"] = s.discarded_epoch.load(r);
+  o["zero_prefix"] = s.zero_prefix.load(r);
+  o["prefix_short"] = s.prefix_short.load(r);
+  o["prefix_mismatch"] = s.prefix_mismatch.load(r);
+  o["plan_errors"] = s.plan_errors.load(r);
+  o["adoptions_seen"] = s.adoptions_seen.load(r);
+  o["d_est"] = s.d_est.load(r);
+  o["last_prefix_len"] = s.last_prefix_len.load(r);
+  o["goals_reached"] = goals_reached_.load(r);
+  o["feature_cache_hits"] = cache_hits_.load(r);
+  o["features"] = {{"source", toString(w_.features.kind)},
+                   {"used", gate_.ok.load(r)},
+                   {"skipped_no_features", gate_.no_features.load(r)},
+                   {"skipped_stale_frames", gate_.stale_frames.load(r)},
+                   {"skipped_stale_features", gate_.stale_features.load(r)},
+                   {"skipped_rejected", gate_.rejected.load(r)}};
   if (features_ != nullptr) {
-    o += ",\"recent_chunks\":[";
-    bool first = true;
+    nlohmann::ordered_json chunks = nlohmann::ordered_json::array();
     for (const Provenance& p : recentChunks()) {
-      o += first ? "" : ",";
-      first = false;
-      o += "{\"chunk_seq\":" + std::to_string(p.chunk_seq) + ",\"k0\":" + std::to_string(p.k0) +
-           ",\"obs_step\":" + std::to_string(p.obs_step) +
-           ",\"feature_seq\":" + std::to_string(p.feature_seq) +
-           ",\"frame_seq0\":" + std::to_string(p.frame_seq0) +
-           ",\"obs_capture_ns\":" + std::to_string(p.obs_capture_ns) +
-           ",\"obs_state_ns\":" + std::to_string(p.obs_state_ns) +
-           ",\"request_ns\":" + std::to_string(p.request_ns) +
-           ",\"publish_ns\":" + std::to_string(p.publish_ns) + "}";
+      chunks.push_back({{"chunk_seq", p.chunk_seq},
+                        {"k0", p.k0},
+                        {"obs_step", p.obs_step},
+                        {"feature_seq", p.feature_seq},
+                        {"frame_seq0", p.frame_seq0},
+                        {"obs_capture_ns", p.obs_capture_ns},
+                        {"obs_state_ns", p.obs_state_ns},
+                        {"request_ns", p.request_ns},
+                        {"publish_ns", p.publish_ns}});
     }
-    o += "]";
+    o["recent_chunks"] = std::move(chunks);
   }
-  return o + "}";
+  return o;
+}
+
+void InferenceWorker::addToReport(nlohmann::ordered_json& driftd) const {
+  driftd["worker"] = statsJson();
 }
 
 void InferenceWorker::noteProvenance(const Provenance& p) {

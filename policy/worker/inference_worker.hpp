@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "policy/features/feature_provider.hpp"
+#include "policy/source/chunk_source.hpp"
 #include "policy/worker/planner.hpp"
 #include "policy/worker/sim_scene.hpp"
 #include "policy/worker/worker_core.hpp"
@@ -33,7 +34,7 @@ class LatencyInjector {
   std::mt19937_64 rng_;
 };
 
-class InferenceWorker {
+class InferenceWorker final : public ChunkSource {
  public:
   static Result<std::unique_ptr<InferenceWorker>> create(const config::Config& cfg,
                                                          rt::ShmSegment& seg);
@@ -42,12 +43,15 @@ class InferenceWorker {
   void attachFeatures(FeatureProvider* features) { features_ = features; }
   // The head's token width (what a feature board must hold); 0 for the scripted planner.
   int vlDim() const { return planner_->vlDim(); }
-  ~InferenceWorker();
+  ~InferenceWorker() override;
   InferenceWorker(const InferenceWorker&) = delete;
   InferenceWorker& operator=(const InferenceWorker&) = delete;
 
-  Result<void> start();
-  void stop();
+  const char* name() const override { return "builtin"; }
+  Result<void> start() override;
+  void stop() override;
+  // Adds "worker": statsJson().
+  void addToReport(nlohmann::ordered_json& driftd) const override;
   const WorkerStats& stats() const { return core_->stats(); }
   const WorkerConfig& config() const { return w_; }
   uint64_t goalsReached() const { return goals_reached_.load(std::memory_order_relaxed); }
@@ -67,8 +71,8 @@ class InferenceWorker {
   };
   std::vector<Provenance> recentChunks() const;
   std::string plannerName() const { return planner_->name(); }
-  // The worker's counters as a JSON object (for the daemon's report).
-  std::string statsJson() const;
+  // The worker's counters (requests, stitching, feature gate, recent chunk provenance).
+  nlohmann::ordered_json statsJson() const;
 
  private:
   InferenceWorker(const config::Config& cfg, rt::ShmSegment& seg, WorkerConfig w,

@@ -1,0 +1,71 @@
+#pragma once
+// Supervisor: the main thread's loop over a running Wiring. Takes SIGINT/SIGTERM/SIGHUP
+// synchronously (sigtimedwait; they are blocked in every thread, see signal_guard.hpp), serves
+// the shm mailbox (estop/reset), watches the executor's progress for the systemd watchdog,
+// exports the lifecycle and a summary to systemd (STATUS=), prints the terminal status line,
+// ends the run after --duration, reloads the live keys on SIGHUP, and runs the bounded safe
+// stop that no further SIGTERM can cut short.
+//
+// Thread contract: every member from the main thread, which blocks the supervisor signals.
+
+#include <cstdint>
+#include <string>
+
+#include "daemon/log_sink.hpp"
+#include "daemon/notifier.hpp"
+#include "daemon/wiring.hpp"
+
+namespace drift::daemon {
+
+struct SupervisorOptions {
+  std::string config_path;   // re-read on SIGHUP
+  std::string shm_name;      // the --shm-name override, re-applied on reload
+  double duration_s = 0.0;   // 0 = until SIGINT/SIGTERM
+  bool status_line = false;  // one-line status each status period
+  // TEST ONLY (hidden --test-hang-executor-after): freeze the executor's loop after this many
+  // seconds (RtLoop::setHangForTest) to prove the watchdog stops pinging. 0 = never.
+  double test_hang_after_s = 0.0;
+};
+
+// What the run did, for the report and the exit code.
+struct SupervisorOutcome {
+  double elapsed_s = 0.0;
+  bool safe_stop_reached = false;
+  uint32_t reloads = 0;
+  uint32_t signals_during_shutdown = 0;  // SIGTERM/SIGINT received while the safe stop ran
+};
+
+class Supervisor {
+ public:
+  Supervisor(SupervisorOptions opts, Wiring& w, LogSink& log, Notifier& notify)
+      : opts_(std::move(opts)), w_(w), log_(log), notify_(notify) {}
+
+  // READY=1, then supervises until the duration ends, SIGINT/SIGTERM arrives or the executor
+  // thread ends; then the safe stop and the HAL deactivation.
+  SupervisorOutcome run();
+  // The one-line summary also sent to systemd as STATUS=.
+  std::string summary() const;
+
+ private:
+  void pollMailbox();
+  void pollWatchdog(int64_t now);
+  void reload();
+  void printStatus(double elapsed_s);
+  void safeStop();
+
+  SupervisorOptions opts_;
+  Wiring& w_;
+  LogSink& log_;
+  Notifier& notify_;
+  SupervisorOutcome out_;
+  uint64_t last_ticks_ = 0;
+  int64_t wd_period_ns_ = 0;  // how often progress is checked (and systemd pinged)
+  int64_t next_wd_ns_ = 0;
+  uint64_t wd_last_ticks_ = 0;     // tick counter at the last check
+  int64_t wd_stuck_since_ns_ = 0;  // 0 = the executor is making progress
+  bool hang_injected_ = false;
+  int64_t mailbox_taken_ns_ = 0;  // when a mailbox_cmd without a request was first seen
+  rt::Lifecycle seen_lifecycle_ = rt::Lifecycle::kInactive;
+};
+
+}  // namespace drift::daemon

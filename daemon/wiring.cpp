@@ -1,0 +1,174 @@
+#include "daemon/wiring.hpp"
+
+#include <sched.h>
+#include <unistd.h>
+
+#include "hal/hal_factory.hpp"
+#include "policy/worker/inference_worker.hpp"
+
+namespace drift::daemon {
+
+Wiring::~Wiring() {
+  // Reverse of build(): the writers stop before the loop, the loop before the HAL.
+  stopSources();
+  loop_.reset();
+  deactivateHal();
+}
+
+Result<void> Wiring::applyRtSettings() {
+  env_ = rt::probeRtEnvironment();
+  log_.info(env_.describe());
+  if (cfg_.rt.enforce && !env_.preempt_rt) {
+    log_.warning("rt.enforce is set but the kernel is not PREEMPT_RT; latency is best effort");
+  }
+  if (cfg_.rt.lock_memory) {
+    auto r = rt::lockMemory();
+    memory_locked_ = r.ok();
+    if (!r) {
+      if (cfg_.rt.enforce) return makeError(r.error());
+      log_.warning(r.error());
+    }
+  }
+  if (!cfg_.rt.nonrt_cpus.empty()) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (int c : cfg_.rt.nonrt_cpus)
+      CPU_SET(c, &set);
+    if (sched_setaffinity(0, sizeof set, &set) != 0) {
+      auto e = errnoError("cannot pin non-RT threads to rt.nonrt_cpus");
+      if (cfg_.rt.enforce) return e;
+      log_.warning(e.message);
+    }
+  }
+  return {};
+}
+
+Result<void> Wiring::build(config::Config cfg) {
+  cfg_ = std::move(cfg);
+  if (auto r = applyRtSettings(); !r) return r;
+
+  auto seg = rt::ShmSegment::create(cfg_.queue.shm_name, rt::segmentSpecFor(cfg_),
+                                    rt::CreateOptions{cfg_.queue.mode, cfg_.queue.group});
+  if (!seg) return makeError(seg.error());
+  seg_.emplace(std::move(seg.value()));
+
+  auto hal = hal::makeHal(cfg_);
+  if (!hal) return makeError(hal.error());
+  hal_ = std::move(hal.value());
+  if (auto r = hal_->configure(); !r) return makeError("HAL '" + hal_->name() + "': " + r.error());
+
+  auto source = policy::makeChunkSource(cfg_, *seg_);
+  if (!source) return makeError(source.error());
+  source_ = std::move(source.value());
+  if (auto r = buildVision(); !r) return r;
+
+  auto bridge = DdsTelemetryBridge::create(cfg_);
+  if (!bridge) return makeError(bridge.error());
+  dds_telemetry_ = std::move(bridge.value());
+  exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
+  exec_->attachLog(&ring_);
+  loop_ = std::make_unique<rt::RtLoop>(*exec_, cfg_.rt, cfg_.rates);
+  log_.info("lifecycle: unconfigured -> inactive (config " + cfg_.file + ", shm " +
+            cfg_.queue.shm_name + ")");
+  return {};
+}
+
+Result<void> Wiring::buildVision() {
+  auto* worker = dynamic_cast<policy::InferenceWorker*>(source_.get());
+  if (worker == nullptr) {
+    if (cfg_.cameras.present()) {
+      log_.warning("cameras: ignored: cameras feed policy.features of the builtin source");
+    }
+    return {};
+  }
+  const policy::FeatureSourceConfig& f = worker->config().features;
+  if (!f.usesBoards()) return {};
+  auto v = policy::VisionPipeline::create(cfg_, f, *seg_, worker->vlDim());
+  if (!v) return makeError(v.error());
+  vision_ = std::move(v.value());
+  worker->attachFeatures(vision_.get());
+  if (f.kind == policy::FeatureSourceKind::kDds) {
+    auto b = DdsVisionBridge::create(f, *vision_);
+    if (!b) return makeError(b.error());
+    dds_vision_ = std::move(b.value());
+  }
+  log_.info(std::string("vision: ") + std::to_string(vision_->cameras().size()) +
+            " camera(s), features from '" + policy::toString(f.kind) + "', boards " +
+            f.observation_board + " and " + f.feature_board);
+  return {};
+}
+
+Result<void> Wiring::startVision() {
+  if (vision_) {
+    if (auto r = vision_->start(); !r) return makeError(r.error());
+  }
+  if (dds_vision_) {
+    if (auto r = dds_vision_->start(); !r) return makeError(r.error());
+  }
+  return {};
+}
+
+void Wiring::stopVision() {
+  if (dds_vision_) dds_vision_->stop();
+  if (vision_) vision_->stop();
+}
+
+Result<void> Wiring::activate() {
+  if (auto r = hal_->activate(); !r) return makeError("HAL '" + hal_->name() + "': " + r.error());
+  hal_active_ = true;
+  if (auto r = exec_->activate(); !r) return makeError(r.error());
+  log_.startDrain(ring_);
+  auto rep = loop_->start(memory_locked_);
+  if (!rep) return makeError(rep.error());
+  rt_report_ = rep.value();
+  for (const auto& w : rt_report_.warnings)
+    log_.warning(w);
+  // "Active" must mean "the executor is ticking on real state": wait for its first tick.
+  const int64_t until = rt::monotonicNs() + 5'000'000'000LL;
+  // relaxed: a progress counter; the StateBoard read below has its own ordering.
+  while (seg_->telemetry()->ticks.load(std::memory_order_relaxed) == 0) {
+    if (rt::monotonicNs() > until || !loop_->running()) {
+      return makeError("executor: no tick within 5 s of starting the RT loop");
+    }
+    ::usleep(1000);
+  }
+  rt::StateSnapshot first;
+  if (!rt::StateBoard(seg_->state()).read(first)) {
+    return makeError("executor: the StateBoard holds no state after the first tick");
+  }
+  // The features must flow before the worker asks for them.
+  if (auto r = startVision(); !r) return r;
+  if (auto r = source_->start(); !r) return makeError(r.error());
+  log_.info(std::string("lifecycle: inactive -> ") + rt::toString(exec_->lifecycle()) + " (" +
+            std::to_string(cfg_.robot.joints.size()) + " joints, " +
+            std::to_string(static_cast<int>(cfg_.rates.motorHz())) + " Hz motor rate, hal " +
+            hal_->name() + ", source " + source_->name() + ", shm " + cfg_.queue.shm_name + ")");
+  return {};
+}
+
+void Wiring::stopSources() {
+  if (source_) source_->stop();
+  stopVision();
+}
+
+void Wiring::deactivateHal() {
+  if (!hal_ || !hal_active_) return;
+  if (auto r = hal_->deactivate(); !r) log_.error("HAL deactivate: " + r.error());
+  hal_active_ = false;
+  log_.info(std::string("lifecycle: ") +
+            rt::toString(exec_ ? exec_->lifecycle() : rt::Lifecycle::kInactive) +
+            " -> inactive (HAL '" + hal_->name() + "' deactivated)");
+}
+
+void Wiring::beat(int64_t now_ns) {
+  if (vision_) vision_->beat(now_ns);
+  if (dds_telemetry_) {
+    if (auto r = dds_telemetry_->maybePublish(*seg_, now_ns); !r) log_.warning(r.error());
+  }
+}
+
+std::string Wiring::visionRefusal() const {
+  return vision_ ? vision_->lastRefusal() : std::string();
+}
+
+}  // namespace drift::daemon

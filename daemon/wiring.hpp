@@ -1,0 +1,92 @@
+#pragma once
+// Wiring: the objects of one driftd instance, built in dependency order and torn down in
+// reverse: config -> shm segment -> HAL -> chunk source (+ vision) -> executor -> RT loop.
+// It knows nothing of signals, systemd or the report; the Supervisor drives it.
+//
+// Thread contract: every member from the thread that owns it (the supervisor thread).
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "config/config.hpp"
+#include "daemon/dds_telemetry_bridge.hpp"
+#include "daemon/dds_vision_bridge.hpp"
+#include "daemon/log_sink.hpp"
+#include "hal/robot_hal.hpp"
+#include "policy/features/vision_pipeline.hpp"
+#include "policy/source/chunk_source.hpp"
+#include "rt/executor.hpp"
+#include "rt/log_ring.hpp"
+#include "rt/rt_loop.hpp"
+#include "rt/shm_segment.hpp"
+
+namespace drift::daemon {
+
+class Wiring {
+ public:
+  // `log` and `ring` outlive the Wiring (the executor writes `ring`, `log` drains it).
+  Wiring(LogSink& log, rt::LogRing& ring) : log_(log), ring_(ring) {}
+  ~Wiring();
+  Wiring(const Wiring&) = delete;
+  Wiring& operator=(const Wiring&) = delete;
+
+  // Builds everything for `cfg` (already loaded, overrides applied); nothing moves yet.
+  Result<void> build(config::Config cfg);
+  // Activates the HAL, starts the executor's loop, waits for its first tick (the first state
+  // from the HAL is on the StateBoard), then starts the vision parts and the chunk source.
+  Result<void> activate();
+  // Stops the chunk source and the vision parts (their threads joined).
+  void stopSources();
+  // Deactivates the HAL after the loop stopped; logs the lifecycle transition.
+  void deactivateHal();
+  // Drops the RT loop (after it stopped).
+  void releaseLoop() { loop_.reset(); }
+
+  // Once per supervisor wake-up: observation board heartbeat, DDS telemetry.
+  void beat(int64_t now_ns);
+  // Why the vision parts refused the last feature request ("" if none or no vision).
+  std::string visionRefusal() const;
+
+  config::Config& cfg() { return cfg_; }
+  const config::Config& cfg() const { return cfg_; }
+  rt::ShmSegment& seg() { return *seg_; }
+  const rt::ShmSegment& seg() const { return *seg_; }
+  rt::Executor& exec() { return *exec_; }
+  const rt::Executor* execOrNull() const { return exec_.get(); }
+  rt::RtLoop* loop() { return loop_.get(); }
+  const hal::RobotHal& hal() const { return *hal_; }
+  const policy::ChunkSource& source() const { return *source_; }
+  const policy::VisionPipeline* vision() const { return vision_.get(); }
+  const DdsVisionBridge* ddsVision() const { return dds_vision_.get(); }
+  const rt::RtEnvironment& env() const { return env_; }
+  const rt::RtLoopReport& rtReport() const { return rt_report_; }
+  bool memoryLocked() const { return memory_locked_; }
+
+ private:
+  // Cameras -> observation board -> encoder/DDS bridge -> feature board -> the worker.
+  // Everything of the vision side is wired here and only here (it leaves driftd for its own
+  // process; this function then shrinks to attaching the feature board's provider).
+  Result<void> buildVision();
+  Result<void> startVision();
+  void stopVision();
+  Result<void> applyRtSettings();
+
+  LogSink& log_;
+  rt::LogRing& ring_;
+  config::Config cfg_;
+  std::optional<rt::ShmSegment> seg_;
+  std::unique_ptr<hal::RobotHal> hal_;
+  std::unique_ptr<policy::ChunkSource> source_;
+  std::unique_ptr<policy::VisionPipeline> vision_;     // camera feature sources only
+  std::unique_ptr<DdsVisionBridge> dds_vision_;        // policy.features.source dds only
+  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
+  std::unique_ptr<rt::Executor> exec_;
+  std::unique_ptr<rt::RtLoop> loop_;
+  rt::RtEnvironment env_;
+  rt::RtLoopReport rt_report_;
+  bool memory_locked_ = false;
+  bool hal_active_ = false;
+};
+
+}  // namespace drift::daemon

@@ -1,0 +1,27 @@
+#include "policy/source/chunk_source.hpp"
+
+#include "policy/source/external_source.hpp"
+#include "policy/source/trajectory_source.hpp"
+#include "policy/worker/inference_worker.hpp"
+
+namespace drift::policy {
+
+template <typename T>
+static Result<std::unique_ptr<ChunkSource>> upcast(Result<std::unique_ptr<T>> r) {
+  if (!r) return makeError(r.error());
+  return std::unique_ptr<ChunkSource>(std::move(r.value()));
+}
+
+Result<std::unique_ptr<ChunkSource>> makeChunkSource(const config::Config& cfg,
+                                                     rt::ShmSegment& seg) {
+  // The one place that maps policy.source to a type; config validation already limited the
+  // value to these three.
+  const std::string& s = cfg.policy.source;
+  if (s == "trajectory") return upcast(TrajectorySource::create(cfg, seg));
+  if (s == "builtin") return upcast(InferenceWorker::create(cfg, seg));
+  if (s == "external") return std::unique_ptr<ChunkSource>(std::make_unique<ExternalSource>(seg));
+  return makeError(cfg.file + ": policy.source: unknown source '" + s +
+                   "' (trajectory, builtin or external)");
+}
+
+}  // namespace drift::policy
