@@ -4,34 +4,35 @@
 #include <string>
 
 #include "config/config.hpp"
+#include "daemon/cli.hpp"
 #include "daemon/driftctl_commands.hpp"
 
 namespace {
 
-void usage(FILE* f) {
-  std::fprintf(
-      f,
-      "usage: driftctl [--shm-name /NAME | --instance NAME | --config FILE] COMMAND [OPTIONS]\n"
-      "commands:\n"
-      "  status                 one screen: state, rates, lateness, delays, chunks, faults\n"
-      "  watch [--interval S] [--count N]   the status screen, refreshed live\n"
-      "  stats [--json]         every counter (JSON with --json)\n"
-      "  estop                  latch the safe state (through the shm mailbox)\n"
-      "  reset                  clear a latched fault (driftd refuses it when not in fault)\n"
-      "  dump-chunk             the chunk being executed, as CSV\n"
-      "  plot [--out DIR] [--window S]  PNGs: lateness histogram, measured delays,\n"
-      "                         commanded vs measured joint positions over S seconds\n"
-      "segment: --shm-name /NAME, --instance NAME (= /driftd-NAME, for driftd@NAME),\n"
-      "  --config FILE (its queue.shm_name and joint names), else $DRIFTCTL_SHM or /driftd\n"
-      "  --timeout S            estop/reset: wait this long for driftd (default 5)\n"
-      "exit codes: 0 ok, 1 error, 2 usage, 3 driftd not running, 4 no answer, 5 refused\n");
-}
+constexpr const char* kFooter =
+    "commands:\n"
+    "  status                 one screen: state, rates, lateness, delays, chunks, faults\n"
+    "  watch [--interval S] [--count N]   the status screen, refreshed live\n"
+    "  stats [--json]         every counter (JSON with --json)\n"
+    "  estop                  latch the safe state (through the shm mailbox)\n"
+    "  reset                  clear a latched fault (driftd refuses it when not in fault)\n"
+    "  dump-chunk             the chunk being executed, as CSV\n"
+    "  plot [--out DIR] [--window S]  PNGs: lateness histogram, measured delays,\n"
+    "                         commanded vs measured joint positions over S seconds\n"
+    "segment: --shm-name /NAME, --instance NAME (= /driftd-NAME, for driftd@NAME),\n"
+    "  --config FILE (its queue.shm_name and joint names), else $DRIFTCTL_SHM or /driftd\n"
+    "exit codes: 0 ok, 1 error, 2 usage, 3 driftd not running, 4 no answer, 5 refused\n";
 
-bool parseSeconds(const std::string& v, double& out) {
-  char* end = nullptr;
-  out = std::strtod(v.c_str(), &end);
-  return end != v.c_str() && *end == '\0' && out > 0.0;
-}
+const CLI::Validator kPositive(
+    [](std::string& v) -> std::string {
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(x > 0.0)) {
+        return "needs a positive number, got '" + v + "'";
+      }
+      return {};
+    },
+    "> 0");
 
 }  // namespace
 
@@ -40,59 +41,56 @@ int main(int argc, char** argv) {
   CtlOptions o;
   const char* env = std::getenv("DRIFTCTL_SHM");
   o.shm_name = env != nullptr && *env != '\0' ? env : "/driftd";
-  std::string command, config_path, shm_flag;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "driftctl: %s needs a value\n", a.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    auto seconds = [&](double& out) {
-      const std::string v = value();
-      if (!parseSeconds(v, out)) {
-        std::fprintf(stderr, "driftctl: %s needs a positive number, got '%s'\n", a.c_str(),
-                     v.c_str());
-        std::exit(2);
-      }
-    };
-    if (a == "--shm-name") {
-      shm_flag = value();
-    } else if (a == "--instance" || a == "-i") {
-      shm_flag = "/driftd-" + value();
-    } else if (a == "--config") {
-      config_path = value();
-    } else if (a == "--json") {
-      o.json = true;
-    } else if (a == "--interval") {
-      seconds(o.interval_s);
-    } else if (a == "--count") {
-      double c = 0;
-      seconds(c);
-      o.count = static_cast<int>(c);
-    } else if (a == "--timeout") {
-      seconds(o.timeout_s);
-    } else if (a == "--window") {
-      seconds(o.window_s);
-    } else if (a == "--out") {
-      o.out_dir = value();
-    } else if (a == "--help" || a == "-h" || a == "help") {
-      usage(stdout);
-      return 0;
-    } else if (!a.empty() && a[0] != '-' && command.empty()) {
-      command = a;
-    } else {
-      std::fprintf(stderr, "driftctl: unknown argument '%s'\n", a.c_str());
-      usage(stderr);
-      return 2;
-    }
-  }
-  if (command.empty()) {
-    usage(stderr);
+  std::string command, config_path, shm_flag, instance;
+  double count = 0.0;
+
+  CLI::App cli(
+      "driftctl: status, statistics, e-stop/reset and plots of a running driftd "
+      "(through its shm)",
+      "driftctl");
+  cli.footer(kFooter);
+  cli.add_option("command", command, "status | watch | stats | estop | reset | dump-chunk | plot")
+      ->option_text("COMMAND");
+  auto* shm_opt =
+      cli.add_option("--shm-name", shm_flag, "the segment's shm name")->option_text("/NAME");
+  cli.add_option("-i,--instance", instance, "the segment of driftd@NAME (= /driftd-NAME)")
+      ->option_text("NAME")
+      ->excludes(shm_opt);
+  cli.add_option("--config", config_path, "the instance's config (shm name, joint names)")
+      ->option_text("FILE");
+  cli.add_flag("--json", o.json, "stats: as JSON");
+  cli.add_option("--interval", o.interval_s, "watch: refresh period")
+      ->check(kPositive)
+      ->option_text("S");
+  cli.add_option("--count", count, "watch: refreshes, then exit")
+      ->check(kPositive)
+      ->option_text("N");
+  cli.add_option("--timeout", o.timeout_s, "estop/reset: wait this long for driftd (default 5)")
+      ->check(kPositive)
+      ->option_text("S");
+  cli.add_option("--window", o.window_s, "plot: seconds of history")
+      ->check(kPositive)
+      ->option_text("S");
+  cli.add_option("--out", o.out_dir, "plot: output directory")->option_text("DIR");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(cli.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "driftctl: %s\nrun 'driftctl --help' for the commands\n", e.what());
     return 2;
   }
+  if (command == "help") {
+    std::fputs(cli.help().c_str(), stdout);
+    return 0;
+  }
+  if (command.empty()) {
+    std::fputs(cli.help().c_str(), stderr);
+    return 2;
+  }
+  if (cli.count("--count") != 0) o.count = static_cast<int>(count);
+  if (!instance.empty()) shm_flag = "/driftd-" + instance;
   if (!config_path.empty()) {
     auto cfg = drift::config::loadConfig(config_path);
     if (!cfg) {
@@ -108,8 +106,8 @@ int main(int argc, char** argv) {
   const bool mailbox = command == "estop" || command == "reset";
   if (!mailbox && command != "status" && command != "watch" && command != "stats" &&
       command != "dump-chunk" && command != "plot") {
-    std::fprintf(stderr, "driftctl: unknown command '%s'\n", command.c_str());
-    usage(stderr);
+    std::fprintf(stderr, "driftctl: unknown command '%s'\nrun 'driftctl --help' for the commands\n",
+                 command.c_str());
     return 2;
   }
   // Observers map read-only; only the mailbox commands ask for a writable mapping.

@@ -8,7 +8,7 @@ target_compile_definitions(drift_ops_test_support PRIVATE
   DRIFT_OPS_BINARY_DIR="${PROJECT_BINARY_DIR}" DRIFT_OPS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 drift_target_defaults(drift_ops_test_support)
 
-foreach(t notify driftctl signals shm_permissions install)
+foreach(t notify driftctl signals signal_burst shm_permissions install)
   drift_add_gtest(ops_${t}_test SOURCES ${t}_test.cpp LIBS drift_ops_test_support
                   LABELS integration)
   add_dependencies(ops_${t}_test driftd driftctl)
