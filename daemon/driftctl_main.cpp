@@ -49,13 +49,15 @@ int main(int argc, char** argv) {
       "(through its shm)",
       "driftctl");
   cli.footer(kFooter);
+  // As before CLI11: an option given twice takes its last value.
+  cli.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cli.add_option("command", command, "status | watch | stats | estop | reset | dump-chunk | plot")
       ->option_text("COMMAND");
   auto* shm_opt =
       cli.add_option("--shm-name", shm_flag, "the segment's shm name")->option_text("/NAME");
-  cli.add_option("-i,--instance", instance, "the segment of driftd@NAME (= /driftd-NAME)")
-      ->option_text("NAME")
-      ->excludes(shm_opt);
+  auto* instance_opt =
+      cli.add_option("-i,--instance", instance, "the segment of driftd@NAME (= /driftd-NAME)")
+          ->option_text("NAME");
   cli.add_option("--config", config_path, "the instance's config (shm name, joint names)")
       ->option_text("FILE");
   cli.add_flag("--json", o.json, "stats: as JSON");
@@ -90,7 +92,11 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (cli.count("--count") != 0) o.count = static_cast<int>(count);
-  if (!instance.empty()) shm_flag = "/driftd-" + instance;
+  // Of --shm-name and --instance, the one given last on the command line wins.
+  for (const CLI::Option* opt : cli.parse_order()) {
+    if (opt == instance_opt) shm_flag = "/driftd-" + instance;
+    if (opt == shm_opt) shm_flag = shm_opt->as<std::string>();
+  }
   if (!config_path.empty()) {
     auto cfg = drift::config::loadConfig(config_path);
     if (!cfg) {

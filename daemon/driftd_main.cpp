@@ -93,7 +93,8 @@ int main(int argc, char** argv) {
   bool check_only = false;
 
   CLI::App cli("driftd: real-time control daemon for one-step drifting robot policies", "driftd");
-  cli.option_defaults()->always_capture_default(false);
+  // As before CLI11: an option given twice takes its last value.
+  cli.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cli.add_option("--config", opts.config_path,
                  "instance configuration (YAML), e.g. config/sim.yaml")
       ->required()

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <set>
 
-#include "policy/head/json_value.hpp"
 #include "policy/head/safetensors.hpp"
+#include "policy/head/strict_json.hpp"
 
 namespace drift::policy {
 
@@ -15,23 +15,25 @@ constexpr double kMaxDim = 1 << 16;
 
 class Fields {
  public:
-  Fields(const JsonValue& obj, std::string what) : obj_(obj), what_(std::move(what)) {}
+  Fields(const Json& obj, std::string what) : obj_(obj), what_(std::move(what)) {}
 
-  Result<const JsonValue*> get(const std::string& key, JsonValue::Kind kind) {
+  enum class Kind { kNumber, kArray };
+
+  Result<const Json*> get(const std::string& key, Kind kind) {
     seen_.insert(key);
-    const JsonValue* v = obj_.find(key);
+    const Json* v = findMember(obj_, key);
     if (!v) return makeError(what_ + ": config lacks \"" + key + "\"");
-    if (v->kind() != kind) {
-      return makeError(what_ + ": config \"" + key + "\" must be a " + JsonValue::kindName(kind) +
-                       ", not a " + JsonValue::kindName(v->kind()));
+    if (kind == Kind::kNumber ? !v->is_number() : !v->is_array()) {
+      return makeError(what_ + ": config \"" + key + "\" must be a " +
+                       (kind == Kind::kNumber ? "number" : "array") + ", not a " + kindName(*v));
     }
     return v;
   }
 
   Result<void> integer(const std::string& key, int& dst, double lo, double hi = kMaxDim) {
-    auto v = get(key, JsonValue::Kind::kNumber);
+    auto v = get(key, Fields::Kind::kNumber);
     if (!v) return makeError(v.error());
-    const double x = (*v)->number();
+    const double x = (*v)->get<double>();
     if (!(x >= lo && x <= hi) || std::floor(x) != x) {
       return makeError(what_ + ": config \"" + key + "\" must be an integer in [" +
                        std::to_string(static_cast<long>(lo)) + ", " +
@@ -42,13 +44,14 @@ class Fields {
   }
 
   Result<void> triple(const std::string& key, std::array<float, 3>& dst, bool positive) {
-    auto v = get(key, JsonValue::Kind::kArray);
+    auto v = get(key, Fields::Kind::kArray);
     if (!v) return makeError(v.error());
-    const auto& a = (*v)->array();
+    const Json& a = **v;
     bool ok = a.size() == 3;
     for (std::size_t i = 0; ok && i < 3; ++i) {
-      ok = a[i].isNumber() && std::isfinite(a[i].number()) && (!positive || a[i].number() > 0);
-      if (ok) dst[i] = static_cast<float>(a[i].number());
+      ok = a[i].is_number() && std::isfinite(a[i].get<double>()) &&
+           (!positive || a[i].get<double>() > 0);
+      if (ok) dst[i] = static_cast<float>(a[i].get<double>());
     }
     if (!ok) {
       return makeError(what_ + ": config \"" + key + "\" must be 3 finite numbers" +
@@ -59,7 +62,7 @@ class Fields {
 
   // Keys not read by anyone are errors: a newer or misspelled config must not load silently.
   Result<void> noOthers() const {
-    for (const auto& [k, v] : obj_.object()) {
+    for (const auto& [k, v] : obj_.items()) {
       (void)v;
       if (!seen_.count(k)) return makeError(what_ + ": config has unknown key \"" + k + "\"");
     }
@@ -67,7 +70,7 @@ class Fields {
   }
 
  private:
-  const JsonValue& obj_;
+  const Json& obj_;
   std::string what_;
   std::set<std::string> seen_;
 };
@@ -90,9 +93,9 @@ Result<EncoderDims> parseEncoderConfig(const std::map<std::string, std::string>&
   }
   auto cfg_it = md.find("config");
   if (cfg_it == md.end()) return makeError(what + ": __metadata__ lacks \"config\"");
-  auto json = parseJson(cfg_it->second, what + " __metadata__ config");
+  auto json = parseStrictJson(cfg_it->second, what + " __metadata__ config");
   if (!json) return makeError(json.error());
-  if (!json->isObject()) return makeError(what + ": __metadata__ config is not a JSON object");
+  if (!json->is_object()) return makeError(what + ": __metadata__ config is not a JSON object");
 
   EncoderDims d;
   Fields f(*json, what);
@@ -119,9 +122,9 @@ Result<EncoderDims> parseEncoderConfig(const std::map<std::string, std::string>&
     if (!r) return makeError(r.error());
   }
   {
-    auto eps = f.get("ln_eps", JsonValue::Kind::kNumber);
+    auto eps = f.get("ln_eps", Fields::Kind::kNumber);
     if (!eps) return makeError(eps.error());
-    const double e = (*eps)->number();
+    const double e = (*eps)->get<double>();
     if (!(e > 0.0 && e <= 1.0)) return makeError(what + ": config \"ln_eps\" must be in (0, 1]");
     d.ln_eps = static_cast<float>(e);
   }
@@ -129,11 +132,11 @@ Result<EncoderDims> parseEncoderConfig(const std::map<std::string, std::string>&
     if (!r) return makeError(r.error());
   }
   {
-    auto vocab = f.get("vocab", JsonValue::Kind::kArray);
+    auto vocab = f.get("vocab", Fields::Kind::kArray);
     if (!vocab) return makeError(vocab.error());
-    for (const JsonValue& w : (*vocab)->array()) {
-      if (!w.isString()) return makeError(what + ": config \"vocab\" must hold strings only");
-      d.vocab.push_back(w.string());
+    for (const Json& w : **vocab) {
+      if (!w.is_string()) return makeError(what + ": config \"vocab\" must hold strings only");
+      d.vocab.push_back(w.get_ref<const std::string&>());
     }
   }
   if (auto r = f.noOthers(); !r) return makeError(r.error());

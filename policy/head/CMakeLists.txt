@@ -1,6 +1,6 @@
 # drift::policy_head: safetensors reader, Eigen layers, the DrifOv head and the normalizer.
 add_library(drift_policy_head STATIC
-  json_value.cpp
+  strict_json.cpp
   safetensors.cpp
   head_config.cpp
   head_weights.cpp
@@ -14,7 +14,7 @@ add_library(drift::policy_head ALIAS drift_policy_head)
 target_include_directories(drift_policy_head PUBLIC ${PROJECT_SOURCE_DIR})
 # Eigen stays PRIVATE: the public header (drifov_head.hpp) hides it behind a pimpl, so no
 # dependent compiles Eigen code with other flags (-march, allocation limit) than ours.
-target_link_libraries(drift_policy_head PUBLIC drift::config Threads::Threads)
+target_link_libraries(drift_policy_head PUBLIC drift::config Threads::Threads nlohmann_json::nlohmann_json)
 # Eigen settings shared by every target that compiles Eigen code of the head (the library
 # and tests/bench/head), so that all instantiations of Eigen templates agree:
 # - Eigen's GEMM packs its operand blocks with alloca below EIGEN_STACK_ALLOCATION_LIMIT

@@ -6,7 +6,7 @@
 #include <limits>
 #include <sstream>
 
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 
 namespace drift::policy {
 
@@ -21,76 +21,76 @@ bool degenerate(NormMode m, float lo, float hi) {
 }  // namespace
 
 struct NormalizerBuilder {
-  static Result<Normalizer> build(const JsonValue& groups, const std::string& where) {
-    if (!groups.isArray()) return makeError(where + " must be an array of groups");
+  static Result<Normalizer> build(const Json& groups, const std::string& where) {
+    if (!groups.is_array()) return makeError(where + " must be an array of groups");
     Normalizer n;
-    for (std::size_t gi = 0; gi < groups.array().size(); ++gi) {
-      const JsonValue& g = groups.array()[gi];
+    for (std::size_t gi = 0; gi < groups.size(); ++gi) {
+      const Json& g = groups[gi];
       std::string gw = where + "[" + std::to_string(gi) + "]";
-      if (!g.isObject()) return makeError(gw + " is not an object");
-      if (const JsonValue* name = g.find("name"); name && name->isString()) {
-        gw += " (\"" + name->string() + "\")";
+      if (!g.is_object()) return makeError(gw + " is not an object");
+      if (const Json* name = findMember(g, "name"); name && name->is_string()) {
+        gw += " (\"" + name->get_ref<const std::string&>() + "\")";
       }
-      const JsonValue* mode = g.find("mode");
-      if (!mode || !mode->isString()) return makeError(gw + ": missing string \"mode\"");
+      const Json* mode = findMember(g, "mode");
+      if (!mode || !mode->is_string()) return makeError(gw + ": missing string \"mode\"");
       NormMode m{};
       const char* lo_key = "min";
       const char* hi_key = "max";
-      if (mode->string() == "min_max") {
+      if (mode->get_ref<const std::string&>() == "min_max") {
         m = NormMode::kMinMax;
-      } else if (mode->string() == "percentile") {
+      } else if (mode->get_ref<const std::string&>() == "percentile") {
         m = NormMode::kPercentile;
         lo_key = "q01";
         hi_key = "q99";
-      } else if (mode->string() == "mean_std") {
+      } else if (mode->get_ref<const std::string&>() == "mean_std") {
         m = NormMode::kMeanStd;
         lo_key = "mean";
         hi_key = "std";
-      } else if (mode->string() == "identity") {
+      } else if (mode->get_ref<const std::string&>() == "identity") {
         m = NormMode::kIdentity;
       } else {
-        return makeError(gw + ": unknown mode \"" + mode->string() +
+        return makeError(gw + ": unknown mode \"" + mode->get_ref<const std::string&>() +
                          "\" (min_max, percentile, mean_std, identity)");
       }
       // The group's dim is the length of the first array present; all must agree.
       std::size_t dim = 0;
       bool have_dim = false;
       for (const char* key : {"min", "max", "mean", "std", "q01", "q99"}) {
-        const JsonValue* a = g.find(key);
+        const Json* a = findMember(g, key);
         if (!a) continue;
-        if (!a->isArray()) return makeError(gw + ": \"" + key + "\" is not an array");
-        for (const auto& x : a->array()) {
-          if (!x.isNumber() || !std::isfinite(x.number())) {
+        if (!a->is_array()) return makeError(gw + ": \"" + key + "\" is not an array");
+        for (const auto& x : *a) {
+          if (!x.is_number() || !std::isfinite(x.get<double>())) {
             return makeError(gw + ": \"" + key + "\" holds a non-finite or non-number value");
           }
         }
         if (!have_dim) {
-          dim = a->array().size();
+          dim = a->size();
           have_dim = true;
-        } else if (a->array().size() != dim) {
-          return makeError(gw + ": \"" + key + "\" has " + std::to_string(a->array().size()) +
+        } else if (a->size() != dim) {
+          return makeError(gw + ": \"" + key + "\" has " + std::to_string(a->size()) +
                            " entries, expected " + std::to_string(dim));
         }
       }
       if (!have_dim || dim == 0) return makeError(gw + ": no statistics arrays");
-      const JsonValue* lo = g.find(lo_key);
-      const JsonValue* hi = g.find(hi_key);
+      const Json* lo = findMember(g, lo_key);
+      const Json* hi = findMember(g, hi_key);
       if (m != NormMode::kIdentity && (!lo || !hi)) {
-        return makeError(gw + ": mode \"" + mode->string() + "\" needs \"" + lo_key + "\" and \"" +
-                         hi_key + "\"");
+        return makeError(gw + ": mode \"" + mode->get_ref<const std::string&>() + "\" needs \"" +
+                         lo_key + "\" and \"" + hi_key + "\"");
       }
       float clip = std::numeric_limits<float>::infinity();
-      if (const JsonValue* c = g.find("clip")) {
-        if (!c->isNumber() || !(c->number() > 0.0)) {
+      if (const Json* c = findMember(g, "clip")) {
+        if (!c->is_number() || !(c->get<double>() > 0.0)) {
           return makeError(gw + ": \"clip\" must be a positive number");
         }
-        clip = static_cast<float>(c->number());
+        clip = static_cast<float>(c->get<double>());
       }
       for (std::size_t j = 0; j < dim; ++j) {
         n.mode_.push_back(m);
-        n.lo_.push_back(lo && m != NormMode::kIdentity ? static_cast<float>(lo->array()[j].number())
+        n.lo_.push_back(lo && m != NormMode::kIdentity ? static_cast<float>((*lo)[j].get<double>())
                                                        : 0.0f);
-        n.hi_.push_back(hi && m != NormMode::kIdentity ? static_cast<float>(hi->array()[j].number())
+        n.hi_.push_back(hi && m != NormMode::kIdentity ? static_cast<float>((*hi)[j].get<double>())
                                                        : 1.0f);
         n.clip_.push_back(clip);
       }
@@ -140,12 +140,12 @@ void Normalizer::unnormalize(std::span<const float> in, std::span<float> out) co
 
 Result<NormalizationStats> NormalizationStats::fromJson(const std::string& text,
                                                         const std::string& what) {
-  auto doc = parseJson(text, what);
+  auto doc = parseStrictJson(text, what);
   if (!doc) return makeError(doc.error());
-  if (!doc->isObject()) return makeError(what + ": top level is not an object");
+  if (!doc->is_object()) return makeError(what + ": top level is not an object");
   NormalizationStats s;
   for (const char* key : {"state", "action"}) {
-    const JsonValue* g = doc->find(key);
+    const Json* g = findMember(*doc, key);
     if (!g) return makeError(what + ": missing \"" + key + "\"");
     auto n = NormalizerBuilder::build(*g, what + ": \"" + key + "\"");
     if (!n) return makeError(n.error());

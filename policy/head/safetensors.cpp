@@ -10,7 +10,7 @@
 #include <cstring>
 #include <limits>
 
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 
 namespace drift::policy {
 
@@ -178,54 +178,55 @@ Result<void> SafetensorsFile::parseHeader() {
   }
   const auto hlen = static_cast<std::size_t>(header_len);
   const std::string_view text(reinterpret_cast<const char*>(storage_->bytes + 8), hlen);
-  auto doc = parseJson(text, where + " header");
+  auto doc = parseStrictJson(text, where + " header");
   if (!doc) return makeError(doc.error());
-  if (!doc->isObject()) return makeError(where + ": header is not a JSON object");
+  if (!doc->is_object()) return makeError(where + ": header is not a JSON object");
   data_ = storage_->bytes + 8 + hlen;
   data_size_ = size - 8 - hlen;
 
-  for (const auto& [name, v] : doc->object()) {
+  for (const auto& [name, v] : doc->items()) {
     if (name == "__metadata__") {
-      if (!v.isObject()) return makeError(where + ": __metadata__ is not an object");
-      for (const auto& [k, mv] : v.object()) {
-        if (!mv.isString()) {
+      if (!v.is_object()) return makeError(where + ": __metadata__ is not an object");
+      for (const auto& [k, mv] : v.items()) {
+        if (!mv.is_string()) {
           return makeError(where + ": __metadata__ value for \"" + k + "\" is not a string");
         }
-        metadata_[k] = mv.string();
+        metadata_[k] = mv.get_ref<const std::string&>();
       }
       continue;
     }
     const std::string tw = where + ": tensor '" + name + "'";
-    if (!v.isObject()) return makeError(tw + ": entry is not an object");
-    for (const auto& [k, unused] : v.object()) {
+    if (!v.is_object()) return makeError(tw + ": entry is not an object");
+    for (const auto& [k, unused] : v.items()) {
       (void)unused;
       if (k != "dtype" && k != "shape" && k != "data_offsets") {
         return makeError(tw + ": unknown field \"" + k + "\"");
       }
     }
-    const JsonValue* dt = v.find("dtype");
-    const JsonValue* shape = v.find("shape");
-    const JsonValue* offs = v.find("data_offsets");
-    if (!dt || !dt->isString()) return makeError(tw + ": missing string field \"dtype\"");
-    if (!shape || !shape->isArray()) return makeError(tw + ": missing array field \"shape\"");
-    if (!offs || !offs->isArray() || offs->array().size() != 2) {
+    const Json* dt = findMember(v, "dtype");
+    const Json* shape = findMember(v, "shape");
+    const Json* offs = findMember(v, "data_offsets");
+    if (!dt || !dt->is_string()) return makeError(tw + ": missing string field \"dtype\"");
+    if (!shape || !shape->is_array()) return makeError(tw + ": missing array field \"shape\"");
+    if (!offs || !offs->is_array() || offs->size() != 2) {
       return makeError(tw + ": \"data_offsets\" must be an array [begin, end]");
     }
     TensorInfo t;
     t.name = name;
-    if (dt->string() == "F32") {
+    if (dt->get_ref<const std::string&>() == "F32") {
       t.dtype = TensorDtype::kF32;
-    } else if (dt->string() == "BF16") {
+    } else if (dt->get_ref<const std::string&>() == "BF16") {
       t.dtype = TensorDtype::kBF16;
-    } else if (dt->string() == "F16") {
+    } else if (dt->get_ref<const std::string&>() == "F16") {
       t.dtype = TensorDtype::kF16;
     } else {
-      return makeError(tw + ": unsupported dtype " + dt->string() + " (expected F32, BF16 or F16)");
+      return makeError(tw + ": unsupported dtype " + dt->get_ref<const std::string&>() +
+                       " (expected F32, BF16 or F16)");
     }
     std::size_t numel = 1;
-    for (const auto& d : shape->array()) {
-      if (!d.isUnsignedInteger()) return makeError(tw + ": shape entries must be integers >= 0");
-      const std::uint64_t n = d.unsignedValue();
+    for (const auto& d : *shape) {
+      if (!isUnsignedInteger(d)) return makeError(tw + ": shape entries must be integers >= 0");
+      const std::uint64_t n = d.get<std::uint64_t>();
       if (n != 0 && numel > std::numeric_limits<std::size_t>::max() / 8 / n) {
         return makeError(tw + ": shape product overflows");
       }
@@ -233,22 +234,22 @@ Result<void> SafetensorsFile::parseHeader() {
       t.shape.push_back(static_cast<std::size_t>(n));
     }
     t.numel = numel;
-    const JsonValue& b = offs->array()[0];
-    const JsonValue& e = offs->array()[1];
-    if (!b.isUnsignedInteger() || !e.isUnsignedInteger()) {
+    const Json& b = (*offs)[0];
+    const Json& e = (*offs)[1];
+    if (!isUnsignedInteger(b) || !isUnsignedInteger(e)) {
       return makeError(tw + ": data_offsets must be integers >= 0");
     }
-    if (b.unsignedValue() > e.unsignedValue()) {
-      return makeError(tw + ": data_offsets begin " + std::to_string(b.unsignedValue()) +
-                       " > end " + std::to_string(e.unsignedValue()));
+    if (b.get<std::uint64_t>() > e.get<std::uint64_t>()) {
+      return makeError(tw + ": data_offsets begin " + std::to_string(b.get<std::uint64_t>()) +
+                       " > end " + std::to_string(e.get<std::uint64_t>()));
     }
-    if (e.unsignedValue() > data_size_) {
-      return makeError(tw + ": data_offsets end " + std::to_string(e.unsignedValue()) +
+    if (e.get<std::uint64_t>() > data_size_) {
+      return makeError(tw + ": data_offsets end " + std::to_string(e.get<std::uint64_t>()) +
                        " is past the end of the data (" + std::to_string(data_size_) +
                        " bytes): file truncated or corrupt");
     }
-    t.begin = static_cast<std::size_t>(b.unsignedValue());
-    t.end = static_cast<std::size_t>(e.unsignedValue());
+    t.begin = static_cast<std::size_t>(b.get<std::uint64_t>());
+    t.end = static_cast<std::size_t>(e.get<std::uint64_t>());
     if (t.end - t.begin != numel * dtypeSize(t.dtype)) {
       return makeError(tw + ": " + std::to_string(t.end - t.begin) + " bytes for shape " +
                        shapeString(t.shape) + " of " + dtypeName(t.dtype) + " (needs " +

@@ -8,6 +8,8 @@ Result<void> ExternalSource::start() {
   const rt::TelemetrySnapshot s = rt::snapshotTelemetry(seg_);
   leases_at_start_ = s.lease_count;
   heartbeats_at_start_ = s.writer_heartbeat;
+  // relaxed: a counter read for the report; no data is read through it.
+  seq_at_start_ = seg_.header()->writer_seq.load(std::memory_order_relaxed);
   return {};
 }
 
@@ -18,12 +20,15 @@ void ExternalSource::addToReport(nlohmann::ordered_json& driftd) const {
   o["lease_holder_pid"] = s.writer_pid;
   o["leases_taken"] = s.lease_count - leases_at_start_;
   o["writer_heartbeats"] = s.writer_heartbeat - heartbeats_at_start_;
-  o["chunks_published"] = s.published;
-  o["chunks_adopted"] = s.adopted;
+  // Sequence numbers handed out since start: every writer (C++ ChunkWriter, tools/drift_shm.py)
+  // takes one per publish, while the telemetry's chunks_published counts C++ writers only.
+  // relaxed: as in start().
+  o["writer_chunks_published"] = seg_.header()->writer_seq.load(std::memory_order_relaxed) - seq_at_start_;
+  o["writer_chunks_adopted"] = s.adopted;
   uint64_t rejected = 0;
   for (uint64_t r : s.publish_rejected)
     rejected += r;
-  o["publish_rejected"] = rejected;
+  o["writer_publish_rejected"] = rejected;  // refused at publish by the queue (C++ writers)
   driftd["external"] = std::move(o);
 }
 

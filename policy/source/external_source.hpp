@@ -23,6 +23,7 @@ class ExternalSource final : public ChunkSource {
   const rt::ShmSegment& seg_;
   uint64_t leases_at_start_ = 0;
   uint64_t heartbeats_at_start_ = 0;
+  uint64_t seq_at_start_ = 0;
 };
 
 }  // namespace drift::policy

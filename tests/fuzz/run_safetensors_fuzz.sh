@@ -12,7 +12,7 @@ mkdir -p "$OUT/corpus"
 "$CXX" -std=c++20 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
   -I"$ROOT" \
   "$ROOT/tests/fuzz/safetensors_fuzz.cpp" \
-  "$ROOT/policy/head/json_value.cpp" \
+  "$ROOT/policy/head/strict_json.cpp" \
   "$ROOT/policy/head/safetensors.cpp" \
   "$ROOT/policy/head/head_config.cpp" \
   -o "$OUT/safetensors_fuzz"

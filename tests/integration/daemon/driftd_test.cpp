@@ -114,6 +114,26 @@ TEST(Driftd, CheckConfigAndUsageErrors) {
   EXPECT_NE(bad.output().find("--duration"), std::string::npos);
 }
 
+TEST(Driftd, AnUnwritableReportPathFailsAtStartUpNamingIt) {
+  // Checked before anything starts: no shm segment, no motion, exit 1 within the start-up.
+  const std::string shm = test::uniqueShmName("report");
+  const std::string missing = tmp("no-such-dir") + "/r.json";
+  test::Child d({driftd(), "--config", test::sourceDir() + "/config/sim-trajectory.yaml",
+                 "--duration", "30", "--shm-name", shm, "--report-json", missing},
+                tmp("report.log"));
+  EXPECT_EQ(d.wait(30), 1) << d.output();
+  EXPECT_NE(d.output().find("--report-json '" + missing + "'"), std::string::npos) << d.output();
+  EXPECT_NE(d.output().find("No such file or directory"), std::string::npos) << d.output();
+  EXPECT_EQ(d.output().find("lifecycle:"), std::string::npos) << d.output();
+  // A directory as the path.
+  test::Child dir({driftd(), "--config", test::sourceDir() + "/config/sim-trajectory.yaml",
+                   "--duration", "30", "--shm-name", shm, "--report-json", "/tmp"},
+                  tmp("report-dir.log"));
+  EXPECT_EQ(dir.wait(30), 1) << dir.output();
+  EXPECT_NE(dir.output().find("--report-json '/tmp' is a directory"), std::string::npos)
+      << dir.output();
+}
+
 TEST(Driftd, EveryShippedConfigIsValid) {
   int checked = 0;
   for (const auto& e : std::filesystem::directory_iterator(test::sourceDir() + "/config")) {

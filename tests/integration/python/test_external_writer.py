@@ -102,6 +102,17 @@ class ExternalWriter(unittest.TestCase):
         self.assertGreaterEqual(report["telemetry"]["chunks_adopted"], n_pub - 2)
         self.assertEqual(report["telemetry"]["fault"], "estop")
         self.assertTrue(report["driftd"]["safe_stop"])
+        # The external source reports what the writer did: one lease, released by close(),
+        # every publish counted (the refused ones never reached the queue), and no trajectory
+        # or worker keys filled.
+        ext = report["driftd"]["external"]
+        self.assertEqual(report["driftd"]["source"], "external")
+        self.assertEqual(ext["leases_taken"], 1)
+        self.assertEqual(ext["lease_holder_pid"], 0)
+        self.assertEqual(ext["writer_chunks_published"], n_pub)
+        self.assertEqual(ext["writer_chunks_adopted"], report["telemetry"]["chunks_adopted"])
+        self.assertIsNone(report["driftd"]["worker"])
+        self.assertEqual(report["driftd"]["trajectory_chunks_published"], 0)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@
 
 #include "policy/boards/feature_board.hpp"
 #include "policy/boards/observation_board.hpp"
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/test_config.hpp"
 
@@ -27,7 +27,7 @@ namespace drift {
 namespace {
 
 using policy::BoardStatus;
-using policy::JsonValue;
+using policy::Json;
 
 constexpr int kFrames = 50;
 constexpr int kBits = 8;
@@ -95,23 +95,23 @@ std::string fileCamera(const std::string& path, bool loop) {
          "    max_staleness_s: 1.0\n";
 }
 
-JsonValue report(const std::string& path) {
-  auto j = policy::parseJson(test::readFile(path), path);
+Json report(const std::string& path) {
+  auto j = policy::parseStrictJson(test::readFile(path), path);
   EXPECT_TRUE(j.ok()) << j.error();
-  return j.ok() ? j.value() : JsonValue{};
+  return j.ok() ? j.value() : Json{};
 }
-const JsonValue& at(const JsonValue& v, std::initializer_list<const char*> keys) {
-  static const JsonValue kNull;
-  const JsonValue* p = &v;
+const Json& at(const Json& v, std::initializer_list<const char*> keys) {
+  static const Json kNull;
+  const Json* p = &v;
   for (const char* k : keys) {
-    p = p->find(k);
+    p = policy::findMember(*p, k);
     if (p == nullptr) return kNull;
   }
   return *p;
 }
-double num(const JsonValue& v, std::initializer_list<const char*> keys) {
-  const JsonValue& x = at(v, keys);
-  return x.isNumber() ? x.number() : std::nan("");
+double num(const Json& v, std::initializer_list<const char*> keys) {
+  const Json& x = at(v, keys);
+  return x.is_number() ? x.get<double>() : std::nan("");
 }
 
 void writeFile(const std::string& path, const std::string& text) {
@@ -167,27 +167,27 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
   EXPECT_GE(checked, 10);
   ASSERT_EQ(d.wait(90), 0) << d.output();
 
-  const JsonValue r = report(rep);
-  const JsonValue& w = at(r, {"driftd", "worker"});
-  EXPECT_EQ(at(w, {"planner"}).string(), "drifov-head");
+  const Json r = report(rep);
+  const Json& w = at(r, {"driftd", "worker"});
+  EXPECT_EQ(at(w, {"planner"}).get<std::string>(), "drifov-head");
   EXPECT_GE(num(w, {"published"}), 3);
   EXPECT_GE(num(w, {"features", "used"}), 3);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
-  const JsonValue& v = at(r, {"driftd", "vision"});
-  EXPECT_EQ(at(v, {"source"}).string(), "builtin");
+  const Json& v = at(r, {"driftd", "vision"});
+  EXPECT_EQ(at(v, {"source"}).get<std::string>(), "builtin");
   EXPECT_GE(num(v, {"encoder", "encodings"}), 3);
   EXPECT_EQ(num(v, {"encoder", "errors"}), 0);
-  ASSERT_TRUE(at(v, {"cameras"}).isArray());
-  EXPECT_GE(num(at(v, {"cameras"}).array().at(0), {"frames"}), 25);
+  ASSERT_TRUE(at(v, {"cameras"}).is_array());
+  EXPECT_GE(num(at(v, {"cameras"}).at(0), {"frames"}), 25);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
 
   // Every published chunk came from a captured frame whose paired state is of its time, was
   // requested after that frame (within max_observation_age_s) and is aligned after it.
-  const JsonValue& chunks = at(w, {"recent_chunks"});
-  ASSERT_TRUE(chunks.isArray());
-  ASSERT_GE(chunks.array().size(), 3U);
+  const Json& chunks = at(w, {"recent_chunks"});
+  ASSERT_TRUE(chunks.is_array());
+  ASSERT_GE(chunks.size(), 3U);
   double prev_fseq = 0;
-  for (const JsonValue& c : chunks.array()) {
+  for (const Json& c : chunks) {
     const double cap = num(c, {"obs_capture_ns"}), st = num(c, {"obs_state_ns"});
     EXPECT_GE(num(c, {"frame_seq0"}), 1);
     EXPECT_LT(std::abs(cap - st), 250e6);
@@ -224,18 +224,18 @@ TEST(DriftdVision, CameraFileVanishesAndReturnsAndEnds) {
   std::filesystem::rename(away, video);  // and comes back
   ASSERT_EQ(d.wait(90), 0) << d.output();
 
-  const JsonValue r = report(rep);
-  const JsonValue& cam = at(r, {"driftd", "vision", "cameras"}).array().at(0);
+  const Json r = report(rep);
+  const Json& cam = at(r, {"driftd", "vision", "cameras"}).at(0);
   EXPECT_GE(num(cam, {"file_ends"}), 1);
   EXPECT_GE(num(cam, {"open_failures"}), 1) << "the vanished file is retried";
   EXPECT_GE(num(cam, {"reopens"}), 2) << "after each end and after it came back";
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "skipped_stale_frames"}), 1)
       << "while the camera was gone, no request started";
   EXPECT_GE(num(w, {"published"}), 2);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
   // No chunk was computed from a frame older than max_observation_age_s at request time.
-  for (const JsonValue& c : at(w, {"recent_chunks"}).array())
+  for (const Json& c : at(w, {"recent_chunks"}))
     EXPECT_LE(num(c, {"request_ns"}) - num(c, {"obs_capture_ns"}), 1.5e9);
   std::filesystem::remove(video);
 }
@@ -304,15 +304,15 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   ASSERT_EQ(d.wait(90), 0) << d.output();
-  const JsonValue r = report(rep);
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json r = report(rep);
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "skipped_rejected"}), 1);
   EXPECT_GE(num(w, {"features", "skipped_stale_features"}), 1);
   EXPECT_GE(num(at(r, {"driftd", "vision"}), {"board_corrupt"}), 1);
   EXPECT_GE(num(w, {"published"}), 3);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
   // Every chunk came from the good features (sequence 3 onwards: 1 was corrupted, 2 was old).
-  for (const JsonValue& c : at(w, {"recent_chunks"}).array())
+  for (const Json& c : at(w, {"recent_chunks"}))
     EXPECT_GE(num(c, {"feature_seq"}), 3);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
 }
@@ -345,16 +345,16 @@ TEST(DriftdVision, RemoteBackboneOverDds) {
   bb.signal(SIGTERM);
   bb.wait(20);
 
-  const JsonValue r = report(rep);
-  const JsonValue& b = at(r, {"driftd", "dds_vision"});
+  const Json r = report(rep);
+  const Json& b = at(r, {"driftd", "dds_vision"});
   EXPECT_GE(num(b, {"frames_published"}), 30) << bb.output();
   EXPECT_GE(num(b, {"features_written"}), 10) << bb.output();
   EXPECT_EQ(num(b, {"board_refused"}), 0);
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "used"}), 5);
   EXPECT_GE(num(w, {"published"}), 5);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
-  for (const JsonValue& c : at(w, {"recent_chunks"}).array()) {
+  for (const Json& c : at(w, {"recent_chunks"})) {
     EXPECT_GE(num(c, {"frame_seq0"}), 1);
     EXPECT_LT(std::abs(num(c, {"obs_capture_ns"}) - num(c, {"obs_state_ns"})), 250e6);
     EXPECT_LE(num(c, {"request_ns"}) - num(c, {"obs_capture_ns"}), 1.0e9);

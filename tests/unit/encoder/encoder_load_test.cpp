@@ -7,7 +7,7 @@
 
 #include "encoder_test_util.hpp"
 #include "policy/encoder/vision_encoder.hpp"
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 
 namespace drift::policy {
 namespace {
@@ -34,11 +34,11 @@ class EncoderLoad : public ::testing::Test {
   }
   // The metadata with one config key replaced (value is raw JSON) or removed (empty value).
   std::map<std::string, std::string> withConfig(const std::string& key, const std::string& value) {
-    auto j = parseJson(md_.at("config"), "config");
+    auto j = parseStrictJson(md_.at("config"), "config");
     EXPECT_TRUE(j.ok());
     std::string out = "{";
     bool replaced = false;
-    for (const auto& [k, v] : j->object()) {
+    for (const auto& [k, v] : j->items()) {
       (void)v;
       std::string raw;
       if (k == key) {

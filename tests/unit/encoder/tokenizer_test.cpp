@@ -8,7 +8,7 @@
 #include <sstream>
 
 #include "encoder_test_util.hpp"
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 
 namespace drift::policy {
 namespace {
@@ -24,18 +24,18 @@ Cases loadCases() {
   std::ifstream f(path);
   std::stringstream ss;
   ss << f.rdbuf();
-  auto j = parseJson(ss.str(), path);
+  auto j = parseStrictJson(ss.str(), path);
   EXPECT_TRUE(j.ok()) << j.error();
   Cases c;
   if (!j) return c;
-  c.max_tokens = static_cast<int>(j->find("max_text_tokens")->number());
-  for (const auto& w : j->find("vocab")->array())
-    c.vocab.push_back(w.string());
-  for (const auto& e : j->find("cases")->array()) {
+  c.max_tokens = static_cast<int>((*j)["max_text_tokens"].get<double>());
+  for (const auto& w : (*j)["vocab"])
+    c.vocab.push_back(w.get<std::string>());
+  for (const auto& e : (*j)["cases"]) {
     std::vector<std::int32_t> ids;
-    for (const auto& i : e.find("ids")->array())
-      ids.push_back(static_cast<std::int32_t>(i.number()));
-    c.cases.emplace_back(e.find("text")->string(), ids);
+    for (const auto& i : e["ids"])
+      ids.push_back(static_cast<std::int32_t>(i.get<double>()));
+    c.cases.emplace_back(e["text"].get<std::string>(), ids);
   }
   return c;
 }

@@ -13,6 +13,10 @@ drift_add_gtest(policy_head_thread_pool_test
   SOURCES thread_pool_test.cpp
   LIBS drift::policy_head
   LABELS unit)
+drift_add_gtest(policy_strict_json_test
+  SOURCES strict_json_test.cpp
+  LIBS drift::policy_head
+  LABELS unit)
 drift_add_gtest(policy_normalizer_test
   SOURCES normalizer_test.cpp
   LIBS drift::policy_head

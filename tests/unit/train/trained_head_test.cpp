@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "policy/head/drifov_head.hpp"
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 #include "tests/support/test_config.hpp"
 
 namespace drift::policy {
@@ -36,20 +36,21 @@ std::vector<float> simTokens(const std::vector<double>& goal, int vl_dim, int ta
   }
   for (int t = 0; t < text_tokens; ++t) {
     for (int i = 0; i < vl_dim; ++i) {
-      tok[static_cast<std::size_t>((image_tokens + t) * vl_dim + i)] = static_cast<float>(
-          std::sin(0.5 * (task_id + 1) * (i + 1) + 1.3 * (t + 1)));
+      tok[static_cast<std::size_t>((image_tokens + t) * vl_dim + i)] =
+          static_cast<float>(std::sin(0.5 * (task_id + 1) * (i + 1) + 1.3 * (t + 1)));
     }
   }
   return tok;
 }
 
-std::vector<double> numbers(const JsonValue& v) {
+std::vector<double> numbers(const Json& v) {
   std::vector<double> out;
-  for (const auto& x : v.array()) {
-    if (x.isArray()) {
-      for (const auto& y : x.array()) out.push_back(y.number());
+  for (const auto& x : v) {
+    if (x.is_array()) {
+      for (const auto& y : x)
+        out.push_back(y.get<double>());
     } else {
-      out.push_back(x.number());
+      out.push_back(x.get<double>());
     }
   }
   return out;
@@ -63,7 +64,7 @@ class TrainedHead : public ::testing::Test {
     ASSERT_TRUE(f) << dir_ << "/check.json";
     std::stringstream ss;
     ss << f.rdbuf();
-    auto parsed = parseJson(ss.str(), "check.json");
+    auto parsed = parseStrictJson(ss.str(), "check.json");
     ASSERT_TRUE(parsed.ok()) << parsed.error();
     check_ = std::move(parsed.value());
     HeadLoadOptions opt;
@@ -75,7 +76,7 @@ class TrainedHead : public ::testing::Test {
   }
 
   std::string dir_;
-  JsonValue check_;
+  Json check_;
   std::unique_ptr<DrifOvHead> head_;
 };
 
@@ -89,22 +90,23 @@ TEST_F(TrainedHead, DimensionsMatchTheSimArm) {
 
 TEST_F(TrainedHead, MatchesTheReferenceOnSimTokens) {
   const HeadDims& d = head_->dims();
-  const int img = static_cast<int>(check_.find("image_tokens")->number());
-  const int txt = static_cast<int>(check_.find("text_tokens")->number());
-  const int task = static_cast<int>(check_.find("task_id")->number());
-  const auto& cases = check_.find("cases")->array();
+  const int img = static_cast<int>(check_["image_tokens"].get<double>());
+  const int txt = static_cast<int>(check_["text_tokens"].get<double>());
+  const int task = static_cast<int>(check_["task_id"].get<double>());
+  const auto& cases = check_["cases"];
   ASSERT_EQ(cases.size(), 2u);
   std::uint64_t seq = 1;
   for (const auto& c : cases) {
-    const std::string name = c.find("name")->string();
-    const auto goal = numbers(*c.find("goal"));
-    const auto state_d = numbers(*c.find("state"));
-    const auto prefix_d = numbers(*c.find("prefix"));
-    const auto expected = numbers(*c.find("expected"));
-    const int L = static_cast<int>(c.find("prefix_len")->number());
+    const std::string name = c["name"].get<std::string>();
+    const auto goal = numbers(c["goal"]);
+    const auto state_d = numbers(c["state"]);
+    const auto prefix_d = numbers(c["prefix"]);
+    const auto expected = numbers(c["expected"]);
+    const int L = static_cast<int>(c["prefix_len"].get<double>());
     const auto tokens = simTokens(goal, d.vl_dim, task, img, txt);
     std::vector<std::uint8_t> is_image(static_cast<std::size_t>(img + txt), 0);
-    for (int t = 0; t < img; ++t) is_image[static_cast<std::size_t>(t)] = 1;
+    for (int t = 0; t < img; ++t)
+      is_image[static_cast<std::size_t>(t)] = 1;
     std::vector<std::uint8_t> valid(is_image.size(), 1);
     std::vector<float> state(state_d.begin(), state_d.end());
     std::vector<float> prefix(prefix_d.begin(), prefix_d.end());
@@ -117,14 +119,15 @@ TEST_F(TrainedHead, MatchesTheReferenceOnSimTokens) {
     req.state = state;
     req.prefix = prefix;
     req.prefix_len = L;
-    req.offset = static_cast<int>(c.find("offset")->number());
+    req.offset = static_cast<int>(c["offset"].get<double>());
     ASSERT_EQ(head_->predict(req, out), HeadStatus::kOk) << name;
     ASSERT_EQ(expected.size(), out.size()) << name;
     for (std::size_t k = 0; k < out.size(); ++k) {
       ASSERT_TRUE(std::isfinite(out[k])) << name << " " << k;
       EXPECT_NEAR(out[k], expected[k], 2e-4) << name << " element " << k;
     }
-    for (std::size_t k = 0; k < prefix.size(); ++k) EXPECT_EQ(out[k], prefix[k]) << name;
+    for (std::size_t k = 0; k < prefix.size(); ++k)
+      EXPECT_EQ(out[k], prefix[k]) << name;
   }
 }
 
@@ -132,10 +135,10 @@ TEST_F(TrainedHead, FirstChunkHeadsForTheGoal) {
   // From the sim's initial pose with the scene at goal 0, the chunk's last row (0.8 s into a
   // ~2.5 s move) is closer to goal 0 than the start: the shipped weights are trained, not
   // random. (The expert's own chunk ends at about 0.82 of the start distance.)
-  const auto& c = check_.find("cases")->array()[0];
-  const auto goal = numbers(*c.find("goal"));
-  const auto state = numbers(*c.find("state"));
-  const auto expected = numbers(*c.find("expected"));
+  const auto& c = check_["cases"][0];
+  const auto goal = numbers(c["goal"]);
+  const auto state = numbers(c["state"]);
+  const auto expected = numbers(c["expected"]);
   const int H = head_->dims().horizon;
   double d0 = 0.0;
   double d1 = 0.0;
