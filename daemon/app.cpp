@@ -5,8 +5,18 @@
 namespace drift::daemon {
 
 App::~App() {
+  // A start-up that failed after the executor started (a source that did not start): the
+  // robot still gets the safe stop before the HAL goes away.
+  if (!ran_ && wiring_ && wiring_->loop() != nullptr && wiring_->loop()->running()) {
+    Supervisor(supervisorOptions(), *wiring_, log_, notify_).safeStop();
+  }
   wiring_.reset();
   log_.stopDrain();
+}
+
+SupervisorOptions App::supervisorOptions() const {
+  return SupervisorOptions{opts_.config_path, opts_.shm_name, opts_.duration_s, opts_.status_line,
+                           opts_.test_hang_after_s};
 }
 
 Result<void> App::configure() {
@@ -29,9 +39,8 @@ Result<void> App::activate() {
 }
 
 int App::run() {
-  Supervisor sup(SupervisorOptions{opts_.config_path, opts_.shm_name, opts_.duration_s,
-                                   opts_.status_line, opts_.test_hang_after_s},
-                 *wiring_, log_, notify_);
+  ran_ = true;
+  Supervisor sup(supervisorOptions(), *wiring_, log_, notify_);
   const SupervisorOutcome out = sup.run();
   log_.stopDrain();
   int code = out.safe_stop_reached ? 0 : 1;

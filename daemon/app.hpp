@@ -48,7 +48,10 @@ class App {
   int run();
 
  private:
+  SupervisorOptions supervisorOptions() const;
+
   AppOptions opts_;
+  bool ran_ = false;
   LogSink log_;
   rt::LogRing ring_;  // executor -> log_ (RT-safe records); outlives wiring_
   Notifier notify_;

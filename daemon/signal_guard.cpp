@@ -16,10 +16,6 @@ namespace {
 
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 
-const char* signalName(int sig) {
-  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP";
-}
-
 // Runs in whichever thread the kernel picked because it did not block `sig`; re-sends the
 // signal to the main thread, which blocks it and takes it with sigtimedwait. Only
 // async-signal-safe calls (getpid, syscall) and errno saved around them.
@@ -31,6 +27,10 @@ void forward(int sig) {
 }
 
 }  // namespace
+
+const char* signalName(int sig) {
+  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP";
+}
 
 sigset_t supervisorSignals(bool with_hup) {
   sigset_t set;

@@ -26,6 +26,9 @@
 
 namespace drift::daemon {
 
+// "SIGINT", "SIGTERM" or "SIGHUP" (any other number reads as SIGHUP: only these are waited for).
+const char* signalName(int sig);
+
 // SIGINT, SIGTERM and, if with_hup, SIGHUP.
 sigset_t supervisorSignals(bool with_hup = true);
 

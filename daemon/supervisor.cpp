@@ -11,14 +11,6 @@
 
 namespace drift::daemon {
 
-namespace {
-
-const char* signalName(int sig) {
-  return sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP";
-}
-
-}  // namespace
-
 void Supervisor::pollMailbox() {
   rt::SegmentHeader* h = w_.seg().header();
   // acquire: pairs with the requester's release increment (its mailbox_cmd store is visible).

@@ -45,13 +45,16 @@ class Supervisor {
   SupervisorOutcome run();
   // The one-line summary also sent to systemd as STATUS=.
   std::string summary() const;
+  // Stops the sources, runs the bounded safe stop (further SIGTERM/SIGINT only counted),
+  // drops the loop and deactivates the HAL. run() ends with it; also for a start-up that
+  // failed after the executor started.
+  void safeStop();
 
  private:
   void pollMailbox();
   void pollWatchdog(int64_t now);
   void reload();
   void printStatus(double elapsed_s);
-  void safeStop();
 
   SupervisorOptions opts_;
   Wiring& w_;

@@ -53,7 +53,6 @@ class Wiring {
   rt::ShmSegment& seg() { return *seg_; }
   const rt::ShmSegment& seg() const { return *seg_; }
   rt::Executor& exec() { return *exec_; }
-  const rt::Executor* execOrNull() const { return exec_.get(); }
   rt::RtLoop* loop() { return loop_.get(); }
   const hal::RobotHal& hal() const { return *hal_; }
   const policy::ChunkSource& source() const { return *source_; }
