@@ -132,9 +132,14 @@ Result<void> Wiring::activate() {
     }
     ::usleep(1000);
   }
+  // A read gives up after a bounded number of torn copies; on a loaded machine the executor can
+  // be preempted in the middle of its write, so retry until the same deadline.
   rt::StateSnapshot first;
-  if (!rt::StateBoard(seg_->state()).read(first)) {
-    return makeError("executor: the StateBoard holds no state after the first tick");
+  while (!rt::StateBoard(seg_->state()).read(first)) {
+    if (rt::monotonicNs() > until || !loop_->running()) {
+      return makeError("executor: the StateBoard holds no state after the first tick");
+    }
+    ::usleep(1000);
   }
   // The features must flow before the worker asks for them.
   if (auto r = startVision(); !r) return r;
