@@ -70,7 +70,8 @@ Result<std::vector<UnblockedThread>> checkSignalMasks() {
   if (!dir) return errnoError("cannot list /proc/self/task");
   const pid_t self = ::gettid();
   std::vector<UnblockedThread> out;
-  while (const dirent* e = ::readdir(dir.get())) {
+  while (const dirent* e = ::readdir(
+             dir.get())) {  // NOLINT(concurrency-mt-unsafe): our own DIR stream, one thread
     if (e->d_name[0] < '0' || e->d_name[0] > '9') continue;
     const int tid = std::atoi(e->d_name);
     if (tid == self) continue;
