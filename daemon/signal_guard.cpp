@@ -70,8 +70,9 @@ Result<std::vector<UnblockedThread>> checkSignalMasks() {
   if (!dir) return errnoError("cannot list /proc/self/task");
   const pid_t self = ::gettid();
   std::vector<UnblockedThread> out;
-  while (const dirent* e = ::readdir(
-             dir.get())) {  // NOLINT(concurrency-mt-unsafe): our own DIR stream, one thread
+  // Our own DIR stream, read by one thread.
+  // NOLINTNEXTLINE(concurrency-mt-unsafe)
+  while (const dirent* e = ::readdir(dir.get())) {
     if (e->d_name[0] < '0' || e->d_name[0] > '9') continue;
     const int tid = std::atoi(e->d_name);
     if (tid == self) continue;
