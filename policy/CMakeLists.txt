@@ -2,6 +2,8 @@ add_subdirectory(head)
 # drift::policy — chunk sources that write the queue through rt's writer API: the trajectory
 # player and the asynchronous inference worker (DrifOv head or scripted reference planner).
 add_library(drift_policy
+  source/chunk_source.cpp
+  source/external_source.cpp
   source/trajectory_file.cpp
   source/trajectory_source.cpp
   features/feature_config.cpp
@@ -15,6 +17,7 @@ add_library(drift_policy
 add_library(drift::policy ALIAS drift_policy)
 # board_features: the worker's FeatureProvider on the feature board that drift-vision or an
 # external backbone writes; drift::boards and drift::config link no OpenCV.
-target_link_libraries(drift_policy PUBLIC drift::base drift::rt drift::config drift::policy_head drift::boards)
+target_link_libraries(drift_policy PUBLIC drift::base drift::rt drift::config drift::policy_head drift::boards
+                      nlohmann_json::nlohmann_json)
 drift_target_defaults(drift_policy)
 

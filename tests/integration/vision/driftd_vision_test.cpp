@@ -20,7 +20,7 @@
 #include <opencv2/videoio.hpp>
 #include <thread>
 
-#include "policy/head/json_value.hpp"
+#include "policy/head/strict_json.hpp"
 #include "rt/shm_segment.hpp"
 #include "rt/telemetry.hpp"
 #include "tests/support/process.hpp"
@@ -32,7 +32,7 @@ namespace drift {
 namespace {
 
 using policy::BoardStatus;
-using policy::JsonValue;
+using policy::Json;
 
 constexpr int kFrames = 50;
 constexpr int kBits = 8;
@@ -108,23 +108,23 @@ std::string fileCamera(const std::string& path, bool loop) {
          "    max_staleness_s: 1.0\n";
 }
 
-JsonValue report(const std::string& path) {
-  auto j = policy::parseJson(test::readFile(path), path);
+Json report(const std::string& path) {
+  auto j = policy::parseStrictJson(test::readFile(path), path);
   EXPECT_TRUE(j.ok()) << j.error();
-  return j.ok() ? j.value() : JsonValue{};
+  return j.ok() ? j.value() : Json{};
 }
-const JsonValue& at(const JsonValue& v, std::initializer_list<const char*> keys) {
-  static const JsonValue kNull;
-  const JsonValue* p = &v;
+const Json& at(const Json& v, std::initializer_list<const char*> keys) {
+  static const Json kNull;
+  const Json* p = &v;
   for (const char* k : keys) {
-    p = p->find(k);
+    p = policy::findMember(*p, k);
     if (p == nullptr) return kNull;
   }
   return *p;
 }
-double num(const JsonValue& v, std::initializer_list<const char*> keys) {
-  const JsonValue& x = at(v, keys);
-  return x.isNumber() ? x.number() : std::nan("");
+double num(const Json& v, std::initializer_list<const char*> keys) {
+  const Json& x = at(v, keys);
+  return x.is_number() ? x.get<double>() : std::nan("");
 }
 
 void writeFile(const std::string& path, const std::string& text) {
@@ -185,30 +185,30 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
   vis.signal(SIGTERM);
   ASSERT_EQ(vis.wait(30), 0) << vis.output();
 
-  const JsonValue r = report(rep);
-  const JsonValue& w = at(r, {"driftd", "worker"});
-  EXPECT_EQ(at(w, {"planner"}).string(), "drifov-head");
+  const Json r = report(rep);
+  const Json& w = at(r, {"driftd", "worker"});
+  EXPECT_EQ(at(w, {"planner"}).get<std::string>(), "drifov-head");
   EXPECT_GE(num(w, {"published"}), 3);
   EXPECT_GE(num(w, {"features", "used"}), 3);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
-  EXPECT_EQ(at(r, {"driftd", "vision", "source"}).string(), "builtin");
-  const JsonValue rv = report(vrep);
+  EXPECT_EQ(at(r, {"driftd", "vision", "source"}).get<std::string>(), "builtin");
+  const Json rv = report(vrep);
   EXPECT_EQ(num(rv, {"drift_vision", "connections"}), 1);
-  const JsonValue& v = at(rv, {"drift_vision", "vision"});
-  EXPECT_EQ(at(v, {"source"}).string(), "builtin");
+  const Json& v = at(rv, {"drift_vision", "vision"});
+  EXPECT_EQ(at(v, {"source"}).get<std::string>(), "builtin");
   EXPECT_GE(num(v, {"encoder", "encodings"}), 3);
   EXPECT_EQ(num(v, {"encoder", "errors"}), 0);
-  ASSERT_TRUE(at(v, {"cameras"}).isArray());
-  EXPECT_GE(num(at(v, {"cameras"}).array().at(0), {"frames"}), 25);
+  ASSERT_TRUE(at(v, {"cameras"}).is_array());
+  EXPECT_GE(num(at(v, {"cameras"}).at(0), {"frames"}), 25);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
 
   // Every published chunk came from a captured frame whose paired state is of its time, was
   // requested after that frame (within max_observation_age_s) and is aligned after it.
-  const JsonValue& chunks = at(w, {"recent_chunks"});
-  ASSERT_TRUE(chunks.isArray());
-  ASSERT_GE(chunks.array().size(), 3U);
+  const Json& chunks = at(w, {"recent_chunks"});
+  ASSERT_TRUE(chunks.is_array());
+  ASSERT_GE(chunks.size(), 3U);
   double prev_fseq = 0;
-  for (const JsonValue& c : chunks.array()) {
+  for (const Json& c : chunks) {
     const double cap = num(c, {"obs_capture_ns"}), st = num(c, {"obs_state_ns"});
     EXPECT_GE(num(c, {"frame_seq0"}), 1);
     EXPECT_LT(std::abs(cap - st), 250e6);
@@ -250,20 +250,20 @@ TEST(DriftdVision, CameraFileVanishesAndReturnsAndEnds) {
   vis.signal(SIGTERM);
   ASSERT_EQ(vis.wait(30), 0) << vis.output();
 
-  const JsonValue r = report(rep);
-  const JsonValue rv = report(vrep);
-  ASSERT_TRUE(at(rv, {"drift_vision", "vision", "cameras"}).isArray()) << vis.output();
-  const JsonValue& cam = at(rv, {"drift_vision", "vision", "cameras"}).array().at(0);
+  const Json r = report(rep);
+  const Json rv = report(vrep);
+  ASSERT_TRUE(at(rv, {"drift_vision", "vision", "cameras"}).is_array()) << vis.output();
+  const Json& cam = at(rv, {"drift_vision", "vision", "cameras"}).at(0);
   EXPECT_GE(num(cam, {"file_ends"}), 1);
   EXPECT_GE(num(cam, {"open_failures"}), 1) << "the vanished file is retried";
   EXPECT_GE(num(cam, {"reopens"}), 2) << "after each end and after it came back";
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "skipped_stale_frames"}), 1)
       << "while the camera was gone, no request started";
   EXPECT_GE(num(w, {"published"}), 2);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
   // No chunk was computed from a frame older than max_observation_age_s at request time.
-  for (const JsonValue& c : at(w, {"recent_chunks"}).array())
+  for (const Json& c : at(w, {"recent_chunks"}))
     EXPECT_LE(num(c, {"request_ns"}) - num(c, {"obs_capture_ns"}), 1.5e9);
   std::filesystem::remove(video);
 }
@@ -336,15 +336,15 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
   ASSERT_EQ(d.wait(90), 0) << d.output();
   vis.signal(SIGTERM);
   ASSERT_EQ(vis.wait(30), 0) << vis.output();
-  const JsonValue r = report(rep);
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json r = report(rep);
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "skipped_rejected"}), 1);
   EXPECT_GE(num(w, {"features", "skipped_stale_features"}), 1);
   EXPECT_GE(num(at(r, {"driftd", "vision"}), {"board_corrupt"}), 1);
   EXPECT_GE(num(w, {"published"}), 3);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
   // Every chunk came from the good features (sequence 3 onwards: 1 was corrupted, 2 was old).
-  for (const JsonValue& c : at(w, {"recent_chunks"}).array())
+  for (const Json& c : at(w, {"recent_chunks"}))
     EXPECT_GE(num(c, {"feature_seq"}), 3);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
 }
@@ -383,17 +383,17 @@ TEST(DriftdVision, RemoteBackboneOverDds) {
   bb.signal(SIGTERM);
   bb.wait(20);
 
-  const JsonValue r = report(rep);
-  const JsonValue rv = report(vrep);
-  const JsonValue& b = at(rv, {"drift_vision", "vision", "dds"});
+  const Json r = report(rep);
+  const Json rv = report(vrep);
+  const Json& b = at(rv, {"drift_vision", "vision", "dds"});
   EXPECT_GE(num(b, {"frames_published"}), 30) << bb.output();
   EXPECT_GE(num(b, {"features_written"}), 10) << bb.output();
   EXPECT_EQ(num(b, {"board_refused"}), 0);
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(num(w, {"features", "used"}), 5);
   EXPECT_GE(num(w, {"published"}), 5);
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
-  for (const JsonValue& c : at(w, {"recent_chunks"}).array()) {
+  for (const Json& c : at(w, {"recent_chunks"})) {
     EXPECT_GE(num(c, {"frame_seq0"}), 1);
     EXPECT_LT(std::abs(num(c, {"obs_capture_ns"}) - num(c, {"obs_state_ns"})), 250e6);
     EXPECT_LE(num(c, {"request_ns"}) - num(c, {"obs_capture_ns"}), 1.0e9);
@@ -476,15 +476,15 @@ TEST(DriftdVision, KilledVisionProcessStopsRequestsAndARestartedOneIsAdoptedAgai
   ASSERT_EQ(d.wait(90), 0) << d.output();
   vis->signal(SIGTERM);
   ASSERT_EQ(vis->wait(30), 0) << vis->output();
-  const JsonValue r = report(rep);
-  const JsonValue& w = at(r, {"driftd", "worker"});
+  const Json r = report(rep);
+  const Json& w = at(r, {"driftd", "worker"});
   EXPECT_GE(
       num(w, {"features", "skipped_stale_frames"}) + num(w, {"features", "skipped_stale_features"}),
       1)
       << "requests not started while drift-vision was dead are counted";
   EXPECT_EQ(num(w, {"plan_errors"}), 0);
   EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
-  EXPECT_EQ(at(r, {"driftd", "safe_stop"}).boolValue(), true);
+  EXPECT_EQ(at(r, {"driftd", "safe_stop"}).get<bool>(), true);
   EXPECT_EQ(num(report(vrep), {"drift_vision", "connections"}), 1);
 }
 
@@ -517,14 +517,14 @@ TEST(DriftdVision, VisionProcessReconnectsToARestartedDriftd) {
                   tmp("restart" + std::to_string(run) + ".log"));
     ASSERT_GT(d.pid(), 0);
     ASSERT_EQ(d.wait(90), 0) << d.output();
-    const JsonValue r = report(rep);
+    const Json r = report(rep);
     EXPECT_GE(num(r, {"driftd", "worker", "features", "used"}), 3) << "run " << run << "\n"
                                                                    << vis.output();
     EXPECT_EQ(num(r, {"telemetry", "faults"}), 0);
   }
   vis.signal(SIGTERM);
   ASSERT_EQ(vis.wait(30), 0) << vis.output();
-  const JsonValue rv = report(vrep);
+  const Json rv = report(vrep);
   EXPECT_EQ(num(rv, {"drift_vision", "connections"}), 2) << vis.output();
   EXPECT_GE(num(rv, {"drift_vision", "disconnections"}), 1);
   EXPECT_GE(num(at(rv, {"drift_vision", "vision", "encoder"}), {"encodings"}), 3);

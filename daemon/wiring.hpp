@@ -1,0 +1,85 @@
+#pragma once
+// Wiring: the objects of one driftd instance, built in dependency order and torn down in
+// reverse: config -> shm segment -> HAL -> chunk source (+ vision) -> executor -> RT loop.
+// It knows nothing of signals, systemd or the report; the Supervisor drives it.
+//
+// Thread contract: every member from the thread that owns it (the supervisor thread).
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "config/config.hpp"
+#include "daemon/dds_telemetry_bridge.hpp"
+#include "daemon/log_sink.hpp"
+#include "hal/robot_hal.hpp"
+#include "policy/features/board_features.hpp"
+#include "policy/source/chunk_source.hpp"
+#include "rt/executor.hpp"
+#include "rt/log_ring.hpp"
+#include "rt/rt_loop.hpp"
+#include "rt/shm_segment.hpp"
+
+namespace drift::daemon {
+
+class Wiring {
+ public:
+  // `log` and `ring` outlive the Wiring (the executor writes `ring`, `log` drains it).
+  Wiring(LogSink& log, rt::LogRing& ring) : log_(log), ring_(ring) {}
+  ~Wiring();
+  Wiring(const Wiring&) = delete;
+  Wiring& operator=(const Wiring&) = delete;
+
+  // Builds everything for `cfg` (already loaded, overrides applied); nothing moves yet.
+  Result<void> build(config::Config cfg);
+  // Activates the HAL, starts the executor's loop, waits for its first tick (the first state
+  // from the HAL is on the StateBoard), then starts the chunk source.
+  Result<void> activate();
+  // Stops the chunk source (its threads joined).
+  void stopSources();
+  // Deactivates the HAL after the loop stopped; logs the lifecycle transition.
+  void deactivateHal();
+  // Drops the RT loop (after it stopped).
+  void releaseLoop() { loop_.reset(); }
+
+  // Once per supervisor wake-up: observation board heartbeat, DDS telemetry.
+  void beat(int64_t now_ns);
+  // Why the vision parts refused the last feature request ("" if none or no vision).
+  std::string visionRefusal() const;
+
+  config::Config& cfg() { return cfg_; }
+  const config::Config& cfg() const { return cfg_; }
+  rt::ShmSegment& seg() { return *seg_; }
+  const rt::ShmSegment& seg() const { return *seg_; }
+  rt::Executor& exec() { return *exec_; }
+  rt::RtLoop* loop() { return loop_.get(); }
+  const hal::RobotHal& hal() const { return *hal_; }
+  const policy::ChunkSource& source() const { return *source_; }
+  const policy::BoardFeatures* vision() const { return vision_.get(); }
+  const rt::RtEnvironment& env() const { return env_; }
+  const rt::RtLoopReport& rtReport() const { return rt_report_; }
+  bool memoryLocked() const { return memory_locked_; }
+
+ private:
+  // The boards that drift-vision (docs/vision.md) writes, and the worker's FeatureProvider on
+  // them; driftd runs no camera, encoder or bridge.
+  Result<void> buildVision();
+  Result<void> applyRtSettings();
+
+  LogSink& log_;
+  rt::LogRing& ring_;
+  config::Config cfg_;
+  std::optional<rt::ShmSegment> seg_;
+  std::unique_ptr<hal::RobotHal> hal_;
+  std::unique_ptr<policy::ChunkSource> source_;
+  std::unique_ptr<policy::BoardFeatures> vision_;      // camera feature sources only
+  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
+  std::unique_ptr<rt::Executor> exec_;
+  std::unique_ptr<rt::RtLoop> loop_;
+  rt::RtEnvironment env_;
+  rt::RtLoopReport rt_report_;
+  bool memory_locked_ = false;
+  bool hal_active_ = false;
+};
+
+}  // namespace drift::daemon
