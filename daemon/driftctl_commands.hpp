@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "base/process.hpp"
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "rt/shm_segment.hpp"
 
 namespace drift::daemon {

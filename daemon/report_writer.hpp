@@ -17,7 +17,7 @@
 
 #include <string>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "daemon/log_sink.hpp"
 #include "daemon/notifier.hpp"
 #include "daemon/supervisor.hpp"

@@ -22,7 +22,7 @@
 #include <string>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 
 namespace drift::daemon {
 

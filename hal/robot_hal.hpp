@@ -10,8 +10,8 @@
 #include <cstdint>
 #include <string>
 
+#include "base/result.hpp"
 #include "config/config.hpp"
-#include "config/result.hpp"
 
 namespace drift::hal {
 

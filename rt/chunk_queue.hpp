@@ -18,8 +18,8 @@
 #include <cstdint>
 #include <span>
 
+#include "base/result.hpp"
 #include "config/config.hpp"
-#include "config/result.hpp"
 #include "rt/shm_segment.hpp"
 
 namespace drift::rt {

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "base/clock.hpp"
+#include "base/result.hpp"
 #include "config/config.hpp"
-#include "config/result.hpp"
 #include "rt/executor.hpp"
 
 namespace drift::rt {

@@ -17,9 +17,9 @@
 #include <string>
 #include <vector>
 
+#include "base/result.hpp"
 #include "comms/can/bus_error.hpp"
 #include "comms/can/frame_io.hpp"
-#include "config/result.hpp"
 
 namespace drift::comms::can {
 

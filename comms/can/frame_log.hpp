@@ -19,8 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include "base/result.hpp"
 #include "comms/can/frame.hpp"
-#include "config/result.hpp"
 
 namespace drift::comms::can {
 

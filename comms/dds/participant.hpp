@@ -16,9 +16,9 @@
 #include <memory>
 #include <string>
 
+#include "base/result.hpp"
 #include "comms/dds/entity.hpp"
 #include "comms/dds/qos.hpp"
-#include "config/result.hpp"
 
 namespace drift::comms::dds {
 

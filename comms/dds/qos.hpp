@@ -17,8 +17,8 @@
 #include <memory>
 #include <string>
 
+#include "base/result.hpp"
 #include "config/hal_dds.hpp"
-#include "config/result.hpp"
 
 namespace drift::comms::dds {
 

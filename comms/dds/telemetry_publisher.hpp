@@ -18,8 +18,8 @@
 #include <string>
 #include <vector>
 
+#include "base/result.hpp"
 #include "comms/dds/participant.hpp"
-#include "config/result.hpp"
 
 namespace drift::comms::dds {
 

@@ -23,9 +23,9 @@
 #include <thread>
 #include <vector>
 
+#include "base/result.hpp"
 #include "comms/dds/participant.hpp"
 #include "comms/dds/qos.hpp"
-#include "config/result.hpp"
 
 struct drift_msg_ObservationFrame;
 struct drift_msg_FeatureFrame;

@@ -9,7 +9,7 @@
 #include <string_view>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 
 namespace drift::hal {
 

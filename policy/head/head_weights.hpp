@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "policy/head/head_config.hpp"
 #include "policy/head/layers.hpp"
 #include "policy/head/safetensors.hpp"

@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 
 namespace drift::policy {
 

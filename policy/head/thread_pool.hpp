@@ -15,7 +15,7 @@
 
 #include <pthread.h>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 
 namespace drift::policy {
 

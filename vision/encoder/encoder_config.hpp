@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "vision/encoder/vision_encoder.hpp"
 
 namespace drift::policy {

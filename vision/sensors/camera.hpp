@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "vision/sensors/camera_config.hpp"
 #include "vision/sensors/frame_source.hpp"
 #include "vision/sensors/preprocess.hpp"

@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "vision/sensors/camera_config.hpp"
 
 namespace drift::sensors {

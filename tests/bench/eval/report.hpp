@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "tests/bench/eval/sweeps.hpp"
 
 namespace drift::eval {

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 #include "policy/head/drifov_head.hpp"
 
 namespace drift::policy::test {

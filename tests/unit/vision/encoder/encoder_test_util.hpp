@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "config/result.hpp"
+#include "base/result.hpp"
 
 namespace drift::policy::test {
 
