@@ -16,7 +16,9 @@ void ExternalSource::addToReport(nlohmann::ordered_json& driftd) const {
   const rt::TelemetrySnapshot s = rt::snapshotTelemetry(seg_);
   nlohmann::ordered_json o;
   // 0: no process holds the lease now (the writer released it, or none ever came).
-  o["lease_holder_pid"] = s.writer_pid;
+  // writer_pid is left behind when a writer releases (docs/queue.md): only a held token names a
+  // holder.
+  o["lease_holder_pid"] = s.lease_token != 0 ? s.writer_pid : 0;
   o["leases_taken"] = s.lease_count - leases_at_start_;
   o["lease_token"] = s.lease_token;  // 0: no lease; changes whenever the lease changes hands
   // -1: never stamped; compare with lease_timeout_ns (docs/queue.md).
