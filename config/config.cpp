@@ -117,15 +117,17 @@ RtConfig parseRt(YamlNode n) {
   return r;
 }
 
+// One rule for queue.shm_name and the --shm-name override (LoadOptions::shm_name).
+bool validShmName(const std::string& s) {
+  return s.size() >= 2 && s.size() <= 200 && s[0] == '/' && s.find('/', 1) == std::string::npos;
+}
+constexpr const char* kShmNameRule =
+    "must look like '/name' (one leading slash, no other, at most 200 chars)";
+
 QueueConfig parseQueue(YamlNode n, size_t joints) {
   QueueConfig q;
   q.shm_name = n.getOr<std::string>("shm_name", q.shm_name);
-  if (n.has("shm_name")) {
-    YamlNode c = n.child("shm_name");
-    require(q.shm_name.size() >= 2 && q.shm_name.size() <= 200 && q.shm_name[0] == '/' &&
-                q.shm_name.find('/', 1) == std::string::npos,
-            c, "must look like '/name' (one leading slash, no other, at most 200 chars)");
-  }
+  if (n.has("shm_name")) require(validShmName(q.shm_name), n.child("shm_name"), kShmNameRule);
   q.horizon = n.getOr<uint32_t>("horizon", q.horizon);
   require(q.horizon >= 2 && q.horizon <= 1024, n.childOr("horizon"),
           "horizon must be in [2, 1024]");
@@ -304,7 +306,12 @@ Config parseRoot(const YAML::Node& root, const std::string& file, const LoadOpti
   c.rates = parseRates(n.child("rates"));
   c.rt = parseRt(n.childOr("rt"));
   c.queue = parseQueue(n.child("queue"), c.robot.joints.size());
-  if (!opts.shm_name.empty()) c.queue.shm_name = opts.shm_name;
+  if (!opts.shm_name.empty()) {
+    if (!validShmName(opts.shm_name)) {
+      throw ConfigError("--shm-name '" + opts.shm_name + "' " + kShmNameRule);
+    }
+    c.queue.shm_name = opts.shm_name;
+  }
   require(c.queue.horizon * 1.0 / c.rates.action_hz >= 0.04, n.child("queue"),
           "the chunk horizon must cover at least 40 ms");
   c.executor = parseExecutor(n.childOr("executor"));

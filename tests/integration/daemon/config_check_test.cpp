@@ -213,5 +213,22 @@ TEST(DriftdConfigCheck, NonRegularFilesAreRefusedAtOnce) {
   ::rmdir(dir.c_str());
 }
 
+TEST(DriftdConfigCheck, ShmNameOverrideObeysTheQueueNameRule) {
+  const std::string path = tmp("shm-override.yaml");
+  { std::ofstream(path) << test::smallConfigYaml(); }
+  for (const std::string bad : {"noslash", "/two/slashes", "/"}) {
+    SCOPED_TRACE(bad);
+    test::Child check({driftd(), "--config", path, "--shm-name", bad, "--check-config"},
+                      tmp("so-check.log"));
+    ASSERT_EQ(check.wait(30), 1) << check.output();
+    test::Child start({driftd(), "--config", path, "--shm-name", bad, "--duration", "1"},
+                      tmp("so-start.log"));
+    ASSERT_EQ(start.wait(30), 1) << start.output();
+    const std::string a = errorLine(check.output());
+    EXPECT_EQ(a, errorLine(start.output()));
+    EXPECT_NE(a.find("--shm-name '" + bad + "' must look like '/name'"), std::string::npos) << a;
+  }
+}
+
 }  // namespace
 }  // namespace drift
