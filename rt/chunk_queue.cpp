@@ -224,47 +224,83 @@ bool ChunkReader::leaseValid(uint64_t slot_token, int64_t now_ns) const noexcept
   return age <= lease_timeout_ns_;
 }
 
-RejectReason ChunkReader::checkRows(const ChunkView& v) const noexcept {
-  // O(rows * dims), once per published chunk, bounded by H * D; branch-free inner loops (they
-  // vectorise), one verdict at the end.
+namespace {
+constexpr uint32_t kBadNonFinite = 1U;
+constexpr uint32_t kBadLimits = 2U;
+}  // namespace
+
+RejectReason ChunkReader::checkMaskAndLimits(const ChunkView& v) noexcept {
+  // O(D) at inspection. The rows follow in slices (validateRows), one verdict at the end.
   uint32_t bad_mask = 0;
   for (uint32_t j = 0; j < dims_; ++j)
     bad_mask |= static_cast<uint32_t>(v.mask[j] > 1);
   if (bad_mask != 0) return RejectReason::kBadMask;
-  uint32_t nonfinite = 0;
-  const size_t n = static_cast<size_t>(v.rows) * dims_;
-  for (size_t i = 0; i < n; ++i) {
-    uint32_t bits = 0;
-    std::memcpy(&bits, &v.data[i], sizeof bits);
-    nonfinite |= static_cast<uint32_t>((bits & 0x7F800000U) == 0x7F800000U);
-  }
-  if (nonfinite != 0) return RejectReason::kNonFinite;
-  if (!limits_.enabled) return RejectReason::kNone;
   // Coordinates that are not executed (mask 0) get unbounded limits for this chunk.
-  std::array<float, kMaxJoints> lo;
-  std::array<float, kMaxJoints> hi;
-  std::array<float, kMaxJoints> step;
   const uint32_t d = std::min(dims_, kMaxJoints);
   constexpr float kInf = std::numeric_limits<float>::infinity();
   for (uint32_t j = 0; j < d; ++j) {
-    const bool on = v.mask[j] != 0;
-    lo[j] = on ? limits_.lower[j] : -kInf;
-    hi[j] = on ? limits_.upper[j] : kInf;
-    step[j] = on ? limits_.max_step[j] : kInf;
+    const bool on = limits_.enabled && v.mask[j] != 0;
+    lo_[j] = on ? limits_.lower[j] : -kInf;
+    hi_[j] = on ? limits_.upper[j] : kInf;
+    step_[j] = on ? limits_.max_step[j] : kInf;
+  }
+  validated_rows_ = 0;
+  bad_bits_ = 0;
+  return RejectReason::kNone;
+}
+
+void ChunkReader::validateRows(uint32_t end) noexcept {
+  // Rows [validated_rows_, end) of the candidate: branch-free inner loops (they vectorise).
+  // The step check of row i reads row i - 1, which an earlier slice may have judged: the whole
+  // range is read under one generation, checked by the caller after each slice.
+  end = std::min(end, candidate_.rows);
+  const uint32_t begin = validated_rows_;
+  if (begin >= end) return;
+  uint32_t nonfinite = 0;
+  const size_t n0 = static_cast<size_t>(begin) * dims_;
+  const size_t n1 = static_cast<size_t>(end) * dims_;
+  for (size_t i = n0; i < n1; ++i) {
+    uint32_t bits = 0;
+    std::memcpy(&bits, &candidate_.data[i], sizeof bits);
+    nonfinite |= static_cast<uint32_t>((bits & 0x7F800000U) == 0x7F800000U);
   }
   uint32_t out = 0;
-  for (uint32_t i = 0; i < v.rows; ++i) {
-    const float* row = v.data + static_cast<size_t>(i) * dims_;
-    for (uint32_t j = 0; j < d; ++j)
-      out |= static_cast<uint32_t>(row[j] < lo[j]) | static_cast<uint32_t>(row[j] > hi[j]);
+  if (limits_.enabled) {
+    const uint32_t d = std::min(dims_, kMaxJoints);
+    for (uint32_t i = begin; i < end; ++i) {
+      const float* row = candidate_.data + static_cast<size_t>(i) * dims_;
+      for (uint32_t j = 0; j < d; ++j)
+        out |= static_cast<uint32_t>(row[j] < lo_[j]) | static_cast<uint32_t>(row[j] > hi_[j]);
+    }
+    for (uint32_t i = std::max(begin, 1U); i < end; ++i) {
+      const float* row = candidate_.data + static_cast<size_t>(i) * dims_;
+      const float* prev = row - dims_;
+      for (uint32_t j = 0; j < d; ++j)
+        out |= static_cast<uint32_t>(std::abs(row[j] - prev[j]) > step_[j]);
+    }
   }
-  for (uint32_t i = 1; i < v.rows; ++i) {
-    const float* row = v.data + static_cast<size_t>(i) * dims_;
-    const float* prev = row - dims_;
-    for (uint32_t j = 0; j < d; ++j)
-      out |= static_cast<uint32_t>(std::abs(row[j] - prev[j]) > step[j]);
-  }
-  return out != 0 ? RejectReason::kOutOfLimits : RejectReason::kNone;
+  bad_bits_ |= (nonfinite != 0 ? kBadNonFinite : 0U) | (out != 0 ? kBadLimits : 0U);
+  validated_rows_ = end;
+}
+
+RejectReason ChunkReader::rowVerdict() const noexcept {
+  // Same precedence as a whole-chunk scan: non-finite before out-of-limits.
+  if ((bad_bits_ & kBadNonFinite) != 0) return RejectReason::kNonFinite;
+  if ((bad_bits_ & kBadLimits) != 0) return RejectReason::kOutOfLimits;
+  return RejectReason::kNone;
+}
+
+bool ChunkReader::deferrable(int64_t k) const noexcept {
+  // Adoption may wait while the held chunk covers k and k + 1, the candidate's committed
+  // prefix covers k + 2 (so adoption next tick is neither late nor at the prefix's last row),
+  // and the candidate's rows k, k + 1 are bit for bit the held chunk's: then the deferral
+  // executes exactly what adopting now would. O(D), reads the candidate without trusting it.
+  if (candidate_.prefix_len == 0 || !current_.covers(k) || !current_.covers(k + 1)) return false;
+  if (k + 2 >= candidate_.start_step + static_cast<int64_t>(candidate_.prefix_len)) return false;
+  const auto io = static_cast<size_t>(k - current_.start_step);
+  const auto in = static_cast<size_t>(k - candidate_.start_step);
+  return std::memcmp(candidate_.data + in * dims_, current_.data + io * dims_,
+                     2U * dims_ * sizeof(float)) == 0;
 }
 
 void ChunkReader::setCandidateHazard(uint32_t slot) noexcept {
@@ -345,26 +381,46 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch, int64_t now_ns) no
     if (!leaseValid(v.lease_token, now_ns >= 0 ? now_ns : base::monotonicNs())) {
       return reject(l, RejectReason::kNoLease);
     }
-    const RejectReason rows_ok = checkRows(v);
-    // Seqlock check: the rows we judged are the rows the writer released.
-    std::atomic_thread_fence(std::memory_order_acquire);
-    if (s->generation.load(std::memory_order_relaxed) != v.generation) {
-      return reject(l, RejectReason::kTorn);
-    }
-    if (rows_ok != RejectReason::kNone) return reject(l, rows_ok);
+    const RejectReason mask_ok = checkMaskAndLimits(v);
+    if (mask_ok != RejectReason::kNone) return reject(l, mask_ok);
     candidate_ = v;
+    arrival_k_ = std::max(k, v.start_step);
+    rows_per_tick_ = std::max(1U, kValidateValuesPerTick / std::max(1U, dims_));
     pending_ = true;
     seen_latest_ = l;
   }
 
-  // A validated candidate (new, or waiting): adopt it once it covers k.
+  // An inspected candidate (new, or waiting): validate its rows, adopt it once it covers k.
   if (candidate_.epoch != epoch) return reject(l, RejectReason::kStaleEpoch);
   // acquire: pairs with a contender's CAS; a lease that changed hands since inspection voids it.
   if (hdr_->lease_token.load(std::memory_order_acquire) != candidate_.lease_token) {
     return reject(l, RejectReason::kNoLease);
   }
-  if (k >= candidate_.start_step + static_cast<int64_t>(candidate_.rows)) {
-    return reject(l, RejectReason::kInPast);
+  const int64_t cand_end = candidate_.start_step + static_cast<int64_t>(candidate_.rows);
+  if (k >= cand_end) return reject(l, RejectReason::kInPast);
+  const SlotHeader* cs = seg_->slot(candidate_.slot);
+  if (validated_rows_ < candidate_.rows) {
+    // A chunk that covers k is needed at once unless deferring it changes nothing executed
+    // (deferrable). Then the rest is validated now (bounded by H * D); otherwise one slice per
+    // tick, and adoption waits for a tick that validates nothing.
+    const bool needed_now = k >= candidate_.start_step && !deferrable(k);
+    validateRows(needed_now ? candidate_.rows : validated_rows_ + rows_per_tick_);
+    // Seqlock check: the rows we judged are the rows the writer released.
+    std::atomic_thread_fence(std::memory_order_acquire);
+    if (cs->generation.load(std::memory_order_relaxed) != candidate_.generation) {
+      return reject(l, RejectReason::kTorn);
+    }
+    if (validated_rows_ == candidate_.rows && rowVerdict() != RejectReason::kNone) {
+      return reject(l, rowVerdict());
+    }
+    if (!needed_now) {
+      if (result.event == PollResult::Event::kNone) result.event = PollResult::Event::kPending;
+      return result;
+    }
+  } else if (cs->generation.load(std::memory_order_relaxed) != candidate_.generation) {
+    // relaxed: only compared; readRowFromRT re-checks it after every row copy. The slot was
+    // re-published since its rows were judged (a writer off the protocol): the verdict is void.
+    return reject(l, RejectReason::kTorn);
   }
   if (k < candidate_.start_step) {
     if (result.event == PollResult::Event::kNone) result.event = PollResult::Event::kPending;
@@ -395,7 +451,8 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch, int64_t now_ns) no
   result.event = PollResult::Event::kAdopted;
   result.reason = RejectReason::kNone;
   result.late = late;
-  result.delay = k - current_.obs_step;
+  // The delay of its arrival: a deferral for validation only ran identical committed rows.
+  result.delay = std::min(arrival_k_, k) - current_.obs_step;
   result.seq = current_.seq;
   return result;
 }

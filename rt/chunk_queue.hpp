@@ -40,6 +40,11 @@ struct PublishResult {
   bool ok() const { return reason == RejectReason::kNone; }
 };
 
+// Values (rows * dims) the executor validates per tick while a chunk is not needed yet (it
+// starts later, or the held chunk still covers the step): adoption itself then costs the
+// token check only. A chunk needed at once is validated in full on that tick (<= H * D).
+inline constexpr uint32_t kValidateValuesPerTick = 2048;
+
 // Heartbeat age after which a lease counts as expired when the executor has not set one yet.
 inline constexpr int64_t kDefaultLeaseTimeoutNs = 1'000'000'000;
 
@@ -124,7 +129,7 @@ struct PollResult {
   Event event = Event::kNone;
   RejectReason reason = RejectReason::kNone;
   bool late = false;
-  int64_t delay = 0;  // k - obs_step of an adopted chunk
+  int64_t delay = 0;  // arrival step - obs_step of an adopted chunk (docs/queue.md)
   uint64_t seq = 0;
   uint64_t superseded_seq = 0;  // a validated candidate replaced before it could start
   // Seam at an adoption that replaces a chunk still covering k: max over coordinates of
@@ -159,7 +164,10 @@ class ChunkReader {
  private:
   PollResult reject(uint64_t latest, RejectReason why) noexcept;
   bool leaseValid(uint64_t slot_token, int64_t now_ns) const noexcept;
-  RejectReason checkRows(const ChunkView& v) const noexcept;
+  RejectReason checkMaskAndLimits(const ChunkView& v) noexcept;
+  void validateRows(uint32_t end) noexcept;
+  RejectReason rowVerdict() const noexcept;
+  bool deferrable(int64_t k) const noexcept;
   void setCandidateHazard(uint32_t slot) noexcept;
   void measureSeam(int64_t k, PollResult& r) const noexcept;
 
@@ -172,7 +180,16 @@ class ChunkReader {
   int64_t lease_timeout_ns_;
   ChunkLimits limits_;
   ChunkView current_{};
-  ChunkView candidate_{};     // validated, waiting for its start step (or rejected as late)
+  ChunkView candidate_{};  // inspected, waiting for its rows' verdict or its start step
+  // The candidate's rows [0, validated_rows_) were checked under candidate_.generation; the
+  // verdict is only trusted while the slot still carries that generation (seqlock).
+  uint32_t validated_rows_ = 0;
+  int64_t arrival_k_ = 0;  // first step the candidate covered when seen
+  uint32_t rows_per_tick_ = 1;
+  uint32_t bad_bits_ = 0;  // kBadNonFinite | kBadLimits seen so far
+  std::array<float, kMaxJoints> lo_{};
+  std::array<float, kMaxJoints> hi_{};
+  std::array<float, kMaxJoints> step_{};
   uint64_t seen_latest_ = 0;  // last `latest` value fully handled
   bool pending_ = false;
   uint64_t late_reported_seq_ = 0;

@@ -40,10 +40,12 @@ void WorkerCore::ingestAdoptions(const rt::TelemetryBlock& t) {
   for (const rt::AdoptionEvent& e : rt::readAdoptions(t, adoption_index_)) {
     adoption_index_ = e.index;
     adopted_seen_ = std::max(adopted_seen_, e.seq);
-    // The execution offset d_est estimates is k_adopt - k0, from the executor's own record:
-    // k0 is the chunk's start_step, except for drop_delay, which starts d rows later and is
-    // measured from its observation (k0 with simulated features).
-    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay ? e.delay : e.step - e.start_step);
+    // The execution offset d_est estimates is k_arrival - k0, from the executor's own record
+    // (delay = k_arrival - obs_step; an adoption the executor deferred to validate the chunk
+    // only ran identical committed rows, docs/queue.md): k0 is the chunk's start_step, except
+    // for drop_delay, which starts d rows later and is measured from its observation.
+    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay ? e.delay
+                                                            : e.delay + e.obs_step - e.start_step);
   }
   view_.refresh(adopted_seen_);
 }

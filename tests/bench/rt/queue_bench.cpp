@@ -2,6 +2,8 @@
 // newly published chunk) and the writer-side publish of a full 40 x 132 chunk.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <vector>
 
@@ -61,12 +63,20 @@ void BM_PollNothingNew(benchmark::State& st) {
 }
 BENCHMARK(BM_PollNothingNew);
 
-// Poll + adopt + read one row, as the executor does on the tick a new chunk arrives: the lease
-// token and heartbeat check and the whole-chunk validation (mask, finiteness, and with limits
-// the joint-limit and row-step checks) included. The "publication" is a flip of `latest`
-// between two complete slots the reader does not hold (a few ns of writer work inside the
-// timing), so that the reader's adoption path is timed without the writer's O(H*D) copy.
-void adoptAndReadRow(benchmark::State& st, uint32_t h, uint32_t d, bool limits) {
+// Poll + adopt + read one row, as the executor does on the tick a new chunk is adopted: the
+// lease token and heartbeat check included. The "publication" is a flip of `latest` between
+// two complete slots the reader does not hold (a few ns of writer work), so that the reader's
+// path is timed without the writer's O(H*D) copy.
+//  * kAtOnce: the chunk is needed on the tick it arrives (nothing held covers k), so the tick
+//    also validates all H x D values (mask, finiteness, with limits the joint-limit and
+//    row-step checks): the bounded worst case.
+//  * kPrevalidated: the chunk was published ahead of its start step and validated on the
+//    ticks before (one slice per tick, untimed); the adoption tick is timed alone (manual
+//    timing: it includes one steady_clock read, ~20 ns).
+//  * kSlice: one of those validation ticks (kValidateValuesPerTick values at most).
+enum class Mode { kAtOnce, kPrevalidated, kSlice };
+
+void adoptAndReadRow(benchmark::State& st, uint32_t h, uint32_t d, bool limits, Mode mode) {
   SegmentSpec sp = spec();
   sp.horizon = h;
   sp.dims = d;
@@ -90,34 +100,83 @@ void adoptAndReadRow(benchmark::State& st, uint32_t h, uint32_t d, bool limits) 
   uint64_t seq = b.seq;
   uint32_t slots[2] = {a.slot, b.slot};
   std::vector<float> out(d);
+  const uint32_t rows_per_tick = std::max(1U, kValidateValuesPerTick / d);
+  const int64_t slices = (h + rows_per_tick - 1) / rows_per_tick;
   int flip = 0;
+  int64_t k = 0;
   for (auto _ : st) {
     ++seq;
     const uint32_t s = slots[flip];
     flip ^= 1;
     seg->slot(s)->seq = seq;
+    if (mode == Mode::kAtOnce) {
+      seg->header()->latest.store((seq << 8) | s, std::memory_order_seq_cst);
+      if ((seq & 0xFFFF) == 0) (void)w->heartbeat();  // the lease stays fresh
+      r.dropFromRT();
+      const PollResult p = r.pollFromRT(0, e);
+      benchmark::DoNotOptimize(p);
+      benchmark::DoNotOptimize(r.readRowFromRT(0, out.data()));
+      continue;
+    }
+    // Starts `slices + 1` steps ahead; the held chunk is dropped so nothing defers.
+    seg->slot(s)->start_step = k + slices + 1;
     seg->header()->latest.store((seq << 8) | s, std::memory_order_seq_cst);
-    if ((seq & 0xFFFF) == 0) (void)w->heartbeat();  // the lease stays fresh
-    const PollResult p = r.pollFromRT(0, e);
+    if ((seq & 0xFF) == 0) (void)w->heartbeat();
+    r.dropFromRT();
+    for (int64_t i = 0; i < slices; ++i) {
+      if (mode == Mode::kSlice && i == slices - 1) {
+        const auto t0 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(r.pollFromRT(k++, e));
+        const auto t1 = std::chrono::steady_clock::now();
+        st.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+      } else {
+        benchmark::DoNotOptimize(r.pollFromRT(k++, e));
+      }
+    }
+    benchmark::DoNotOptimize(r.pollFromRT(k++, e));  // waiting for its start step
+    const auto t0 = std::chrono::steady_clock::now();
+    const PollResult p = r.pollFromRT(k, e);
     benchmark::DoNotOptimize(p);
-    benchmark::DoNotOptimize(r.readRowFromRT(0, out.data()));
+    benchmark::DoNotOptimize(r.readRowFromRT(k, out.data()));
+    const auto t1 = std::chrono::steady_clock::now();
+    if (mode == Mode::kPrevalidated) {
+      st.SetIterationTime(std::chrono::duration<double>(t1 - t0).count());
+    }
+    ++k;
   }
   if (r.current().seq != seq) st.SkipWithError("did not adopt every chunk");
 }
-void BM_AdoptAndReadRow(benchmark::State& st) {
-  adoptAndReadRow(st, kH, kD, false);
+// 40 x 132, no joint limits (token + mask + finiteness).
+void BM_AdoptAtOnce(benchmark::State& st) {
+  adoptAndReadRow(st, kH, kD, false, Mode::kAtOnce);
 }
-BENCHMARK(BM_AdoptAndReadRow);
+BENCHMARK(BM_AdoptAtOnce);
+void BM_AdoptPrevalidated(benchmark::State& st) {
+  adoptAndReadRow(st, kH, kD, false, Mode::kPrevalidated);
+}
+BENCHMARK(BM_AdoptPrevalidated)->UseManualTime();
+void BM_ValidationSlice(benchmark::State& st) {
+  adoptAndReadRow(st, kH, kD, false, Mode::kSlice);
+}
+BENCHMARK(BM_ValidationSlice)->UseManualTime();
 // A 7-joint arm, H = 40, with the joint-limit checks: the executor's case on a real robot.
-void BM_AdoptAndReadRow_7Joints(benchmark::State& st) {
-  adoptAndReadRow(st, kH, 7, true);
+void BM_AdoptAtOnce_7Joints(benchmark::State& st) {
+  adoptAndReadRow(st, kH, 7, true, Mode::kAtOnce);
 }
-BENCHMARK(BM_AdoptAndReadRow_7Joints);
+BENCHMARK(BM_AdoptAtOnce_7Joints);
+void BM_AdoptPrevalidated_7Joints(benchmark::State& st) {
+  adoptAndReadRow(st, kH, 7, true, Mode::kPrevalidated);
+}
+BENCHMARK(BM_AdoptPrevalidated_7Joints)->UseManualTime();
 // 40 x 64 with limits (kMaxJoints, a humanoid).
-void BM_AdoptAndReadRow_64Joints(benchmark::State& st) {
-  adoptAndReadRow(st, kH, 64, true);
+void BM_AdoptAtOnce_64Joints(benchmark::State& st) {
+  adoptAndReadRow(st, kH, 64, true, Mode::kAtOnce);
 }
-BENCHMARK(BM_AdoptAndReadRow_64Joints);
+BENCHMARK(BM_AdoptAtOnce_64Joints);
+void BM_AdoptPrevalidated_64Joints(benchmark::State& st) {
+  adoptAndReadRow(st, kH, 64, true, Mode::kPrevalidated);
+}
+BENCHMARK(BM_AdoptPrevalidated_64Joints)->UseManualTime();
 
 void BM_Publish40x132(benchmark::State& st) {
   auto seg = ShmSegment::createAnonymous(spec());

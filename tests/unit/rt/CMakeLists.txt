@@ -9,3 +9,5 @@ drift_add_gtest(executor_test SOURCES executor_test.cpp LIBS drift::rt drift::ha
 drift_add_gtest(rt_pieces_test SOURCES rt_pieces_test.cpp LIBS drift::rt LABELS unit)
 drift_add_gtest(rt_shm_name_test SOURCES shm_name_test.cpp LIBS drift::rt LABELS unit)
 drift_add_gtest(rt_log_ring_test SOURCES log_ring_test.cpp LIBS drift::rt LABELS unit tsan)
+drift_add_gtest(incremental_validation_test SOURCES incremental_validation_test.cpp LIBS drift::rt
+                LABELS unit tsan)
