@@ -4,6 +4,18 @@
 
 namespace drift::config {
 
+const char* toString(GovernorPolicy p) {
+  switch (p) {
+    case GovernorPolicy::kHold:
+      return "hold";
+    case GovernorPolicy::kSlow:
+      return "slow";
+    case GovernorPolicy::kSync:
+      return "sync";
+  }
+  return "?";
+}
+
 const char* toString(HandoffStrategy s) {
   switch (s) {
     case HandoffStrategy::kPrefixCopy:
@@ -63,6 +75,21 @@ void parseLatency(YamlNode n, LatencyInjection& l) {
   require(l.steps >= 0 && l.min_steps >= 0 && l.max_steps >= l.min_steps && l.median_steps >= 0 &&
               l.sigma >= 0 && l.cap_steps > 0,
           n, "latency values must be >= 0 and max_steps >= min_steps");
+  n.finish();
+}
+
+void parseGovernor(YamlNode n, GovernorConfig& g) {
+  if (n.isNull()) return;
+  const auto p = n.getEnumOr("on_excess", {"hold", "slow", "sync"}, "hold");
+  g.on_excess = p == "hold"   ? GovernorPolicy::kHold
+                : p == "slow" ? GovernorPolicy::kSlow
+                              : GovernorPolicy::kSync;
+  g.max_offset_steps = n.getOr<int>("max_offset_steps", g.max_offset_steps);
+  require(g.max_offset_steps >= -1, n.childOr("max_offset_steps"),
+          "must be >= 0 (or -1: from the head's metadata)");
+  g.slow_max_factor = n.getOr<double>("slow_max_factor", g.slow_max_factor);
+  require(g.slow_max_factor >= 1 && g.slow_max_factor <= 64, n.childOr("slow_max_factor"),
+          "must be in [1, 64]");
   n.finish();
 }
 
@@ -158,6 +185,7 @@ WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg,
     }
     parseDelay(n.childOr("delay"), w.delay);
     parseLatency(n.childOr("inject_latency"), w.latency);
+    parseGovernor(n.childOr("governor"), w.governor);
     w.priority = n.getOr<int>("priority", 0);
     require(w.priority >= 0 && w.priority < cfg.rt.priority, n.childOr("priority"),
             "must be 0 (normal scheduling) or a SCHED_FIFO priority below rt.priority");

@@ -26,8 +26,10 @@ enum class HandoffStrategy : uint8_t { kPrefixCopy, kReplace, kBlend, kEnsemble,
 enum class PrefixPolicy : uint8_t { kRemaining, kDelayMargin };
 enum class TriggerMode : uint8_t { kAdaptive, kPeriod };
 enum class LatencyMode : uint8_t { kNone, kFixed, kUniform, kLogNormal };
+enum class GovernorPolicy : uint8_t { kHold, kSlow, kSync };
 
 const char* toString(HandoffStrategy s);
+const char* toString(GovernorPolicy p);
 
 struct LatencyInjection {
   LatencyMode mode = LatencyMode::kNone;
@@ -38,6 +40,15 @@ struct LatencyInjection {
   double sigma = 0.5;
   double cap_steps = 100.0;
   uint64_t seed = 1;
+};
+
+// policy.builtin.governor (docs/inference.md, "Delay governor"): what the worker does while the
+// measured delay exceeds the largest execution offset the head was trained for.
+struct GovernorConfig {
+  GovernorPolicy on_excess = GovernorPolicy::kHold;
+  // -1: the head's metadata `max_offset_steps` (or, without it, H - 1 with a warning).
+  int max_offset_steps = -1;
+  double slow_max_factor = 4.0;  // slow: the largest time stretch of the suffix
 };
 
 struct SceneConfig {
@@ -75,6 +86,7 @@ struct WorkerConfig {
   uint32_t period_steps = 10;
   DelayEstimatorConfig delay;
   LatencyInjection latency;
+  GovernorConfig governor;
   int priority = 0;  // 0 = SCHED_OTHER; else SCHED_FIFO below rt.priority
   std::vector<int> cpus;
 };

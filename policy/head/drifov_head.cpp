@@ -98,6 +98,7 @@ Result<DrifOvHead> DrifOvHead::load(const HeadLoadOptions& o) {
   d.action_dim = static_cast<int>(impl->stats.action.dim());
   d.max_vl_tokens = o.max_vl_tokens;
   d.prefix_conditioning = cfg->prefix_conditioning;
+  d.max_offset_steps = cfg->max_offset_steps;
   impl->prepare(o.max_vl_tokens);
   return DrifOvHead(std::move(impl));
 }

@@ -39,6 +39,7 @@ struct HeadDims {
   int action_dim = 0;
   int max_vl_tokens = 0;
   bool prefix_conditioning = true;  // false: the unconditioned baseline
+  int max_offset_steps = -1;        // trained execution offsets 0 .. this; -1 = not stated
 };
 
 // One request. Every array is in physical units (the head normalizes inside) and row-major.

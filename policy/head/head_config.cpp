@@ -63,6 +63,11 @@ Result<HeadConfig> parseHeadConfig(const std::map<std::string, std::string>& md,
   auto pc = intField(md, "prefix_conditioning", what, 0, 1);
   if (!pc) return makeError(pc.error());
   c.prefix_conditioning = *pc == 1;
+  if (md.count("max_offset_steps") != 0) {
+    auto mo = intField(md, "max_offset_steps", what, 0, c.horizon - 1);
+    if (!mo) return makeError(mo.error());
+    c.max_offset_steps = *mo;
+  }
   auto eps = md.find("ln_eps");
   if (eps == md.end()) return makeError(what + ": __metadata__ lacks \"ln_eps\"");
   {

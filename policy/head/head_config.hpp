@@ -26,6 +26,9 @@ struct HeadConfig {
   int decoder_hidden = 0;
   bool prefix_conditioning = true;
   float ln_eps = 1e-5f;
+  // The largest execution offset (delay, in action steps) it was trained for; -1 = the file
+  // does not say (an export from before the field: the worker falls back, docs/inference.md).
+  int max_offset_steps = -1;
 
   int headDim() const { return d_model / n_heads; }
   int tokens() const { return 1 + horizon; }  // the state token plus H action queries

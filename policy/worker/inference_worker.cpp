@@ -81,6 +81,13 @@ InferenceWorker::InferenceWorker(const config::Config& cfg, rt::ShmSegment& seg,
       board_(seg.state()) {
   core_ =
       std::make_unique<WorkerCore>(w_, seg.horizon(), seg.dims(), writer_, planner_->conditioned());
+  if (!core_->setTrainedMaxOffset(planner_->maxOffsetSteps()) && planner_->name() != "scripted") {
+    std::fprintf(stderr,
+                 "driftd: warning: the head's metadata has no max_offset_steps (an export from "
+                 "before the field); the delay governor assumes H - 1 = %d "
+                 "(policy.builtin.governor.max_offset_steps sets it)\n",
+                 core_->maxOffsetSteps());
+  }
 }
 
 InferenceWorker::~InferenceWorker() {
@@ -122,6 +129,13 @@ nlohmann::ordered_json InferenceWorker::statsJson() const {
   o["adoptions_seen"] = s.adoptions_seen.load(r);
   o["d_est"] = s.d_est.load(r);
   o["last_prefix_len"] = s.last_prefix_len.load(r);
+  o["governor"] = {{"on_excess", toString(w_.governor.on_excess)},
+                   {"max_offset_steps", s.max_offset_steps.load(r)},
+                   {"episodes", s.governor_episodes.load(r)},
+                   {"hold", s.governor_hold.load(r)},
+                   {"slow", s.governor_slow.load(r)},
+                   {"sync", s.governor_sync.load(r)},
+                   {"engaged", s.governor_engaged.load(r) != 0}};
   o["goals_reached"] = goals_reached_.load(r);
   o["feature_cache_hits"] = cache_hits_.load(r);
   o["features"] = {{"source", toString(w_.features.kind)},
@@ -235,7 +249,17 @@ void InferenceWorker::run() {
     const double extra = latency_.sampleSteps();
     if (extra > 0) usleep(static_cast<useconds_t>(extra * step_s * 1e6));
     const CompleteResult cr = core_->complete(req);
-    if (cr.published) {
+    if (cr.excess_began) {
+      std::fprintf(stderr,
+                   "driftd: warning: delay %lld steps exceeds the head's trained maximum offset "
+                   "%d: governor '%s' engaged\n",
+                   static_cast<long long>(cr.delay_steps), core_->maxOffsetSteps(),
+                   toString(w_.governor.on_excess));
+    } else if (cr.excess_ended) {
+      std::fprintf(stderr, "driftd: delay back to %lld steps (<= %d): governor released\n",
+                   static_cast<long long>(cr.delay_steps), core_->maxOffsetSteps());
+    }
+    if (cr.published || (cr.governed && !cr.discarded)) {
       failures.succeed();
     } else if (!cr.discarded) {
       failures.fail(k, "publish", rt::toString(cr.reason), *core_);

@@ -43,6 +43,9 @@ class ChunkPlanner {
   // Whether the last failed plan() was refused for a non-finite input (state, VL tokens).
   virtual bool lastErrorNonFinite() const { return false; }
   virtual int vlDim() const { return 0; }
+  // The largest execution offset the planner was trained for; -1 = not stated (untrained
+  // planners, heads exported before the field).
+  virtual int maxOffsetSteps() const { return -1; }
 };
 
 // The scripted planner's per-joint row-step bound for a config's robot and action rate.
@@ -78,6 +81,7 @@ class HeadPlanner final : public ChunkPlanner {
   bool conditioned() const override { return head_.dims().prefix_conditioning; }
   // The head's own count of requests that reused its memory K/V (same feature_seq).
   uint64_t cacheHits() const override { return head_.cacheStats().hits; }
+  int maxOffsetSteps() const override { return head_.dims().max_offset_steps; }
   bool lastErrorNonFinite() const override { return last_nonfinite_; }
   const HeadDims& dims() const { return head_.dims(); }
   int vlDim() const override { return head_.dims().vl_dim; }

@@ -10,6 +10,8 @@
 
 namespace drift::policy {
 
+using config::GovernorConfig;
+using config::GovernorPolicy;
 using config::HandoffStrategy;
 using config::LatencyInjection;
 using config::LatencyMode;

@@ -28,6 +28,16 @@ WorkerCore::WorkerCore(const WorkerConfig& w, uint32_t horizon, uint32_t dims,
       view_(writer.segment(), horizon, dims),
       stitched_(static_cast<size_t>(horizon) * dims) {
   stats_.d_est.store(est_.estimate(), std::memory_order_relaxed);
+  (void)setTrainedMaxOffset(-1);
+}
+
+bool WorkerCore::setTrainedMaxOffset(int steps) {
+  const int bound = static_cast<int>(h_) - 1;
+  const int configured = w_.governor.max_offset_steps;
+  const bool known = configured >= 0 || steps >= 0;
+  max_offset_ = std::min(configured >= 0 ? configured : (steps >= 0 ? steps : bound), bound);
+  stats_.max_offset_steps.store(static_cast<uint32_t>(max_offset_), std::memory_order_relaxed);
+  return known;
 }
 
 void WorkerCore::noteAdoption(int64_t delay_steps) {
@@ -64,6 +74,8 @@ bool WorkerCore::wantsRequest(int64_t k) const {
   // Our newest chunk is still undecided: what will run is not known yet.
   if (view_.pending()) return false;
   if (!view_.adopted().valid && !view_.candidate().valid) return true;
+  // Governor `sync`: wait for the executor to reach the end of the running chunk.
+  if (sync_) return view_.end() - k <= 0;
   if (w_.trigger == TriggerMode::kPeriod) {
     return last_request_k_ < 0 || k - last_request_k_ >= static_cast<int64_t>(w_.period_steps);
   }
@@ -106,6 +118,13 @@ void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req)
   } else if (w_.strategy == HandoffStrategy::kPrefixCopy) {
     stats_.zero_prefix.fetch_add(1, std::memory_order_relaxed);
   }
+  req.sync = sync_;
+  if (req.sync) {
+    // Synchronous fallback: the robot holds the running chunk's last row; plan from there
+    // with offset 0 and publish the chunk from the step it arrives (complete()).
+    req.prefix_len = 0;
+    req.offset = 0;
+  }
   req.prefix.resize(static_cast<size_t>(req.prefix_len) * d_);
   req.prefix_mask.assign(static_cast<size_t>(req.prefix_len) * d_, 1);
   for (uint32_t i = 0; i < req.prefix_len; ++i) {
@@ -122,12 +141,48 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
     res.discarded = true;
     return res;
   }
+  // Delay governor: the delay this chunk will run with, against the trained maximum offset.
+  res.delay_steps = std::max<int64_t>(0, writer_.currentStep() - req.k0);
+  const bool excess = res.delay_steps > max_offset_;
+  if (excess != excess_) {
+    excess_ = excess;
+    res.excess_began = excess;
+    res.excess_ended = !excess;
+    if (excess) stats_.governor_episodes.fetch_add(1, std::memory_order_relaxed);
+    stats_.governor_engaged.store(excess ? 1U : 0U, std::memory_order_relaxed);
+  }
+  res.policy = w_.governor.on_excess;
+  if (!excess) sync_ = false;
+  if (excess && !req.sync) {
+    res.governed = true;
+    if (w_.governor.on_excess == config::GovernorPolicy::kHold) {
+      // Nothing beyond what is trained: the executor holds at the end of the committed chunk.
+      stats_.governor_hold.fetch_add(1, std::memory_order_relaxed);
+      return res;
+    }
+    if (w_.governor.on_excess == config::GovernorPolicy::kSync) {
+      stats_.governor_sync.fetch_add(1, std::memory_order_relaxed);
+      sync_ = true;
+      return res;
+    }
+    stats_.governor_slow.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (req.sync) {
+    res.governed = true;
+    stats_.governor_sync.fetch_add(1, std::memory_order_relaxed);
+  }
   rt::ChunkMeta m;
   m.start_step = req.k0;
   m.obs_step = req.obs_step >= 0 ? std::min(req.obs_step, req.k0) : req.k0;
   m.epoch = req.epoch;
   m.source = static_cast<uint32_t>(w_.strategy) + 1;
   std::copy(req.out.begin(), req.out.end(), stitched_.begin());
+  if (excess && w_.governor.on_excess == config::GovernorPolicy::kSlow && !req.sync) {
+    const double f = static_cast<double>(res.delay_steps) / std::max(1, max_offset_);
+    stretchSuffix(req, std::clamp(f, 1.0, w_.governor.slow_max_factor));
+  }
+  // A synchronous chunk starts where it arrives: its rows were planned from the held state.
+  if (req.sync) m.start_step = std::max(req.k0, writer_.currentStep() + 1);
   uint32_t n_rows = h_;
   const float* rows = stitched_.data();
   view_.refresh(adopted_seen_);
@@ -208,6 +263,24 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
   stats_.published.fetch_add(1, std::memory_order_relaxed);
   res.published = true;
   return res;
+}
+
+void WorkerCore::stretchSuffix(const WorkerRequest& req, double factor) {
+  // Rows after the committed prefix, time-stretched by `factor` around row L: row L + i takes
+  // the planned motion at L + i / factor (linear between planned rows), so the robot covers
+  // the plan 1/factor as fast. The committed rows and row L itself are unchanged.
+  const uint32_t L = req.prefix_len;
+  for (uint32_t i = L; i < h_; ++i) {
+    const double src = static_cast<double>(L) + static_cast<double>(i - L) / factor;
+    const auto a = std::min(static_cast<uint32_t>(src), h_ - 1);
+    const uint32_t b = std::min(a + 1, h_ - 1);
+    const double t = src - static_cast<double>(a);
+    for (uint32_t j = 0; j < d_; ++j) {
+      const double va = req.out[static_cast<size_t>(a) * d_ + j];
+      const double vb = req.out[static_cast<size_t>(b) * d_ + j];
+      stitched_[static_cast<size_t>(i) * d_ + j] = static_cast<float>(va + t * (vb - va));
+    }
+  }
 }
 
 }  // namespace drift::policy

@@ -42,6 +42,14 @@ struct WorkerStats {
   std::atomic<uint64_t> nonfinite_input{0};  // requests refused: NaN/Inf in state or VL tokens
   std::atomic<uint64_t> backoffs{0};         // waits after consecutive failures (see docs)
   std::atomic<uint64_t> adoptions_seen{0};
+  // Delay governor (docs/inference.md): chunks held back / stretched / planned in sync while the
+  // delay exceeded the trained maximum offset, and how many episodes of excess began.
+  std::atomic<uint64_t> governor_hold{0};
+  std::atomic<uint64_t> governor_slow{0};
+  std::atomic<uint64_t> governor_sync{0};
+  std::atomic<uint64_t> governor_episodes{0};
+  std::atomic<uint32_t> governor_engaged{0};  // 1 while the delay is in excess
+  std::atomic<uint32_t> max_offset_steps{0};  // the bound in force
   std::atomic<uint32_t> d_est{0};
   std::atomic<uint32_t> last_prefix_len{0};
 };
@@ -55,6 +63,7 @@ struct WorkerRequest {
   uint32_t prefix_len = 0;
   uint32_t offset = 0;
   uint32_t d_est = 0;
+  bool sync = false;  // governor `sync`: planned at the end of the running chunk with offset 0
   std::vector<double> q;
   std::vector<float> prefix;  // [L, D]
   std::vector<uint8_t> prefix_mask;
@@ -67,6 +76,13 @@ struct CompleteResult {
   bool discarded = false;
   rt::RejectReason reason = rt::RejectReason::kNone;
   int64_t start_step = 0;
+  // Governor: the fallback applied to this chunk (none when the delay was within bounds),
+  // and the edges of an episode of excess (the caller logs them: once per episode).
+  bool governed = false;
+  config::GovernorPolicy policy = config::GovernorPolicy::kHold;
+  bool excess_began = false;
+  bool excess_ended = false;
+  int64_t delay_steps = 0;  // the delay measured at completion (k_now - k0)
 };
 
 // How long the worker waits after consecutive failed requests (plan error or a refused
@@ -108,6 +124,11 @@ class WorkerCore {
     stats_.plan_errors.fetch_add(1, std::memory_order_relaxed);
     if (nonfinite) stats_.nonfinite_input.fetch_add(1, std::memory_order_relaxed);
   }
+  // The trained maximum execution offset of the planner (-1: not stated). Unless
+  // policy.builtin.governor.max_offset_steps overrides it, a missing value falls back to the
+  // prefix bound H - 1; returns false then (the caller warns).
+  bool setTrainedMaxOffset(int steps);
+  int maxOffsetSteps() const { return max_offset_; }
   void noteBackoff() { stats_.backoffs.fetch_add(1, std::memory_order_relaxed); }
   const WorkerStats& stats() const { return stats_; }
   const DelayEstimator& estimator() const { return est_; }
@@ -120,6 +141,7 @@ class WorkerCore {
   };
   void syncEpoch(uint64_t epoch);
   float oldRow(int64_t step, uint32_t j) const;
+  void stretchSuffix(const WorkerRequest& req, double factor);
 
   WorkerConfig w_;
   uint32_t h_;
@@ -136,6 +158,9 @@ class WorkerCore {
   uint64_t adoption_index_ = 0;
   std::vector<float> stitched_;
   WorkerStats stats_;
+  int max_offset_ = 0;
+  bool excess_ = false;  // the last completion measured a delay above max_offset_
+  bool sync_ = false;    // governor `sync` engaged: request only at the end of the running chunk
 };
 
 }  // namespace drift::policy
