@@ -27,11 +27,16 @@ class DrifOvConfig:
     decoder_hidden: int = 1024
     prefix_conditioning: bool = True
     ln_eps: float = 1e-5
+    # The largest execution offset (delay, action steps) the head was trained for; -1 = not
+    # stated (not written: driftd then falls back to H - 1 with a warning, docs/inference.md).
+    max_offset_steps: int = -1
 
     def metadata(self):
         """The safetensors __metadata__ map (string -> string, as the format requires)."""
         out = {}
         for k, v in asdict(self).items():
+            if k == "max_offset_steps" and v < 0:
+                continue
             if isinstance(v, bool):
                 out[k] = "1" if v else "0"
             else:

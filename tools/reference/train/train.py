@@ -84,7 +84,7 @@ class Trainer:
         self.data, self.val = data, val
         self.stats, self.goals = stats, goals
         self.gen = torch.Generator().manual_seed(int(cfg["seed"]))
-        self.model = DrifOvHead(DrifOvConfig(**cfg["model"]))
+        self.model = DrifOvHead(DrifOvConfig(**model_config(cfg)))
         # Exponential moving average of the weights (train.ema, 0 = off): what is validated
         # and exported. A training-procedure choice; the objective is unchanged.
         self.ema_decay = float(tc.get("ema", 0.0))
@@ -288,6 +288,18 @@ def plot_curve(rows, path, title):
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def model_config(cfg):
+    """cfg["model"] plus the largest execution offset the training samples (written into the
+    head's metadata): overlap-aware training draws L in 0 .. H-1 and the offset in 0 .. L
+    (losses.sample_overlap), so H - 1; without overlap training every offset is 0."""
+    m = dict(cfg["model"])
+    if "max_offset_steps" not in m:
+        H = int(m.get("horizon", DrifOvConfig.horizon))
+        overlap = cfg["train"].get("overlap", {}).get("enabled", False)
+        m["max_offset_steps"] = H - 1 if overlap else 0
+    return m
 
 
 def export_outputs(tr, stats, out, cfg):

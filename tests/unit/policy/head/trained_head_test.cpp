@@ -7,12 +7,15 @@
 #include <cstdint>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "policy/head/drifov_head.hpp"
+#include "policy/head/head_config.hpp"
+#include "policy/head/safetensors.hpp"
 #include "policy/head/strict_json.hpp"
 #include "tests/support/float_compare.hpp"
 #include "tests/support/test_config.hpp"
@@ -94,6 +97,41 @@ TEST_F(TrainedHead, DimensionsMatchTheSimArm) {
   EXPECT_EQ(d.action_dim, 6);
   EXPECT_EQ(d.horizon, 40);  // config/sim.yaml queue.horizon
   EXPECT_TRUE(d.prefix_conditioning);
+}
+
+// Overlap-aware training (tools/reference/train/demo.yaml, docs/training.md) draws L in
+// 0 .. H-1 and the execution offset in 0 .. L: every shipped head states H - 1.
+TEST(ShippedHeads, StateTheLargestTrainedOffset) {
+  for (const char* m : {"sim-demo", "sim-demo-self", "sim-demo-mse"}) {
+    auto f = SafetensorsFile::open(test::sourceDir() + "/models/" + m + "/head.safetensors");
+    ASSERT_TRUE(f.ok()) << f.error();
+    auto c = parseHeadConfig(f->metadata(), m);
+    ASSERT_TRUE(c.ok()) << c.error();
+    EXPECT_EQ(c->max_offset_steps, c->horizon - 1) << m;
+    EXPECT_EQ(c->max_offset_steps, 39) << m;
+  }
+}
+
+TEST(HeadMetadata, MaxOffsetIsOptionalAndBoundedByTheHorizon) {
+  auto f = SafetensorsFile::open(test::sourceDir() + "/models/sim-demo/head.safetensors");
+  ASSERT_TRUE(f.ok()) << f.error();
+  std::map<std::string, std::string> md = f->metadata();
+  md.erase("max_offset_steps");
+  auto old = parseHeadConfig(md, "old export");
+  ASSERT_TRUE(old.ok()) << old.error();
+  EXPECT_EQ(old->max_offset_steps, -1);  // not stated: the worker falls back (warning)
+  md["max_offset_steps"] = "40";         // = H: an offset the chunk does not have
+  auto bad = parseHeadConfig(md, "bad export");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("max_offset_steps"), std::string::npos) << bad.error();
+  md["max_offset_steps"] = "12";
+  auto ok = parseHeadConfig(md, "export");
+  ASSERT_TRUE(ok.ok()) << ok.error();
+  EXPECT_EQ(ok->max_offset_steps, 12);
+}
+
+TEST_F(TrainedHead, StatesItsTrainedOffsetInItsDimensions) {
+  EXPECT_EQ(head_->dims().max_offset_steps, 39);
 }
 
 TEST_F(TrainedHead, MatchesTheReferenceOnSimTokens) {
