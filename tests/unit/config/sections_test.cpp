@@ -61,6 +61,10 @@ TEST(ConfigSections, PolicyBuiltinMalformed) {
       {withPolicy(head +
                   "    scene: {goals: [[0, 0, 0]]}\n    inject_latency: {mode: fixed, stepz: 1}\n"),
        "policy.builtin.inject_latency.stepz", "stepz", "unknown key 'stepz'"},
+      {withPolicy(head + "    scene: {goals: [[0, 0, 0]]}\n    governor: {on_excess: stop}\n"),
+       "policy.builtin.governor.on_excess", "on_excess: stop", "hold"},
+      {withPolicy(head + "    scene: {goals: [[0, 0, 0]]}\n    governor: {slow_max_factor: 0.5}\n"),
+       "policy.builtin.governor.slow_max_factor", "slow_max_factor", "must be in [1, 64]"},
       // Features that feed the head with a planner that ignores them.
       {withPolicy(head + "    scene: {goals: [[0, 0, 0]]}\n  features: {source: shm}\n", kCamera),
        "policy.builtin.planner", "planner: scripted", "ignores features"},
@@ -75,7 +79,8 @@ TEST(ConfigSections, PolicyBuiltinMalformed) {
 TEST(ConfigSections, PolicyBuiltinIsTyped) {
   auto c = parseConfig(withPolicy("policy:\n  source: builtin\n  builtin:\n    planner: scripted\n"
                                   "    scene: {goals: [[0.5, 0, 0]]}\n    strategy: blend\n"
-                                  "    delay: {method: quantile, quantile: 0.9}\n"),
+                                  "    delay: {method: quantile, quantile: 0.9}\n"
+                                  "    governor: {on_excess: slow, max_offset_steps: 7}\n"),
                        "/cfg/s.yaml");
   ASSERT_TRUE(c.ok()) << c.error();
   ASSERT_TRUE(c->policy.builtin);
@@ -83,6 +88,9 @@ TEST(ConfigSections, PolicyBuiltinIsTyped) {
   EXPECT_EQ(c->policy.builtin->strategy, HandoffStrategy::kBlend);
   EXPECT_EQ(c->policy.builtin->delay.method, DelayMethod::kQuantile);
   EXPECT_DOUBLE_EQ(c->policy.builtin->delay.quantile, 0.9);
+  EXPECT_EQ(c->policy.builtin->governor.on_excess, GovernorPolicy::kSlow);
+  EXPECT_EQ(c->policy.builtin->governor.max_offset_steps, 7);
+  EXPECT_DOUBLE_EQ(c->policy.builtin->governor.slow_max_factor, 4.0);
   ASSERT_EQ(c->policy.builtin->scene.goals.size(), 1U);
   EXPECT_DOUBLE_EQ(c->policy.builtin->scene.goals[0][0], 0.5);
   EXPECT_EQ(c->policy.builtin->features.kind, FeatureSourceKind::kSim);
