@@ -5,6 +5,7 @@
 #include <cinttypes>
 #include <cstdio>
 
+#include "base/clock.hpp"
 #include "daemon/config_check.hpp"
 #include "daemon/config_reload.hpp"
 #include "daemon/signal_guard.hpp"
@@ -22,7 +23,7 @@ void Supervisor::pollMailbox() {
     // mailbox_seq would block every later estop/reset: free the mailbox after 2 s.
     // relaxed: a stale-state check only; the CAS below orders against a live requester.
     uint32_t held = h->mailbox_cmd.load(std::memory_order_relaxed);
-    const int64_t now = rt::monotonicNs();
+    const int64_t now = base::monotonicNs();
     if (held == static_cast<uint32_t>(rt::MailboxCommand::kNone)) {
       mailbox_taken_ns_ = 0;
     } else if (mailbox_taken_ns_ == 0) {
@@ -152,7 +153,7 @@ void Supervisor::printStatus(double elapsed_s) {
 
 SupervisorOutcome Supervisor::run() {
   const sigset_t set = supervisorSignals(true);
-  const int64_t t0 = rt::monotonicNs();
+  const int64_t t0 = base::monotonicNs();
   auto statusPeriodNs = [this] {
     return static_cast<int64_t>(w_.cfg().telemetry.status_period_s * 1e9);
   };
@@ -181,7 +182,7 @@ SupervisorOutcome Supervisor::run() {
     pollMailbox();
     // relaxed: a liveness counter for observers, no ordering needed.
     w_.seg().header()->daemon_heartbeat.fetch_add(1, std::memory_order_relaxed);
-    const int64_t now = rt::monotonicNs();
+    const int64_t now = base::monotonicNs();
     w_.beat(now);
     const double elapsed = static_cast<double>(now - t0) / 1e9;
     if (opts_.test_hang_after_s > 0.0 && !hang_injected_ && elapsed >= opts_.test_hang_after_s) {
@@ -210,7 +211,7 @@ SupervisorOutcome Supervisor::run() {
       break;
     }
   }
-  out_.elapsed_s = static_cast<double>(rt::monotonicNs() - t0) / 1e9;
+  out_.elapsed_s = static_cast<double>(base::monotonicNs() - t0) / 1e9;
   safeStop();
   return out_;
 }
@@ -227,9 +228,9 @@ void Supervisor::safeStop() {
     w_.exec().requestSafeStop();
     const sigset_t set = supervisorSignals(false);
     const double bound_s = w_.cfg().executor.decelerate_time_s + 1.0;
-    const int64_t until = rt::monotonicNs() + static_cast<int64_t>(bound_s * 1e9);
+    const int64_t until = base::monotonicNs() + static_cast<int64_t>(bound_s * 1e9);
     const timespec wait{0, 2'000'000};
-    while (!w_.exec().safeStopped() && loop->running() && rt::monotonicNs() < until) {
+    while (!w_.exec().safeStopped() && loop->running() && base::monotonicNs() < until) {
       const int sig = sigtimedwait(&set, nullptr, &wait);
       if (sig == SIGINT || sig == SIGTERM) {
         ++out_.signals_during_shutdown;

@@ -3,6 +3,7 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include "base/clock.hpp"
 #include "hal/hal_factory.hpp"
 #include "policy/head/isa.hpp"
 #include "policy/worker/inference_worker.hpp"
@@ -111,10 +112,10 @@ Result<void> Wiring::activate() {
   for (const auto& w : rt_report_.warnings)
     log_.warning(w);
   // "Active" must mean "the executor is ticking on real state": wait for its first tick.
-  const int64_t until = rt::monotonicNs() + 5'000'000'000LL;
+  const int64_t until = base::monotonicNs() + 5'000'000'000LL;
   // relaxed: a progress counter; the StateBoard read below has its own ordering.
   while (seg_->telemetry()->ticks.load(std::memory_order_relaxed) == 0) {
-    if (rt::monotonicNs() > until || !loop_->running()) {
+    if (base::monotonicNs() > until || !loop_->running()) {
       return makeError("executor: no tick within 5 s of starting the RT loop");
     }
     ::usleep(1000);
@@ -123,7 +124,7 @@ Result<void> Wiring::activate() {
   // be preempted in the middle of its write, so retry until the same deadline.
   rt::StateSnapshot first;
   while (!rt::StateBoard(seg_->state()).read(first)) {
-    if (rt::monotonicNs() > until || !loop_->running()) {
+    if (base::monotonicNs() > until || !loop_->running()) {
       return makeError("executor: the StateBoard holds no state after the first tick");
     }
     ::usleep(1000);

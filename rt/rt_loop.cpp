@@ -150,18 +150,18 @@ void RtLoop::run() {
   setup_done_.store(true, std::memory_order_release);
 
   uint64_t tick = 0;
-  int64_t deadline = monotonicNs() + period_ns_;
+  int64_t deadline = base::monotonicNs() + period_ns_;
   while (!stop_.load(std::memory_order_acquire)) {
     base::sleepUntilMonotonicNs(deadline);
     if (hang_.load(std::memory_order_relaxed)) {
-      deadline = monotonicNs() + period_ns_;
+      deadline = base::monotonicNs() + period_ns_;
       continue;
     }
-    const int64_t wake = monotonicNs();
+    const int64_t wake = base::monotonicNs();
     exec_.tickFromRT(tick, deadline, wake);
     ++tick;
     deadline += period_ns_;
-    const int64_t now = monotonicNs();
+    const int64_t now = base::monotonicNs();
     uint64_t missed = 0;
     if (now > deadline) {
       // Skip to the next future period; the skipped periods advance the step clock too, so
@@ -178,8 +178,8 @@ void RtLoop::run() {
 bool RtLoop::stop(double timeout_s) {
   if (!thread_.joinable()) return exec_.safeStopped();
   exec_.requestSafeStop();
-  const int64_t until = monotonicNs() + static_cast<int64_t>(timeout_s * 1e9);
-  while (!exec_.safeStopped() && monotonicNs() < until && running())
+  const int64_t until = base::monotonicNs() + static_cast<int64_t>(timeout_s * 1e9);
+  while (!exec_.safeStopped() && base::monotonicNs() < until && running())
     usleep(1000);
   const bool ok = exec_.safeStopped();
   abort();

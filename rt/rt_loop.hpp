@@ -79,7 +79,4 @@ class RtLoop {
   std::string setup_error_;
 };
 
-// Kept so that existing callers of rt::monotonicNs compile; new code uses base::monotonicNs.
-using base::monotonicNs;
-
 }  // namespace drift::rt

@@ -1,4 +1,5 @@
 #include "rt/telemetry.hpp"
+#include "base/clock.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -104,10 +105,8 @@ TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg) {
   s.lease_token = h.lease_token.load(r);
   s.lease_timeout_ns = h.lease_timeout_ns.load(r);
   {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
     const int64_t hb = h.writer_heartbeat_ns.load(r);
-    s.writer_heartbeat_age_ns = hb == 0 ? -1 : ts.tv_sec * 1'000'000'000LL + ts.tv_nsec - hb;
+    s.writer_heartbeat_age_ns = hb == 0 ? -1 : base::monotonicNs() - hb;
   }
   return s;
 }

@@ -149,7 +149,7 @@ def feat_layout(max_tokens, dim):
 def normalize(rgb, mean, std):
     """HxWx3 uint8 RGB -> 3xHxW float32 (rgb / 255 - mean) / std.
 
-    Computed as C++ sensors::normalizeChw does, so the two agree bit for bit: in float32,
+    Computed as C++ vision::normalizeChw does, so the two agree bit for bit: in float32,
     v * scale + bias with scale = 1 / (255 * std) and bias = -mean / std."""
     rgb = np.asarray(rgb)
     if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:

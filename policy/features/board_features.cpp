@@ -9,9 +9,9 @@ Result<std::unique_ptr<BoardFeatures>> BoardFeatures::create(const config::Confi
                                                              int vl_dim) {
   if (!f.usesBoards()) return makeError("the vision boards serve camera feature sources only");
   // config::loadConfig() checked the list against the boards (non-empty, one size, RGB).
-  const std::vector<sensors::CameraConfig>* cams = &cfg.cameras;
+  const std::vector<vision::CameraConfig>* cams = &cfg.cameras;
   if (cams->empty()) return makeError(cfg.file + ": cameras: the list is empty");
-  ObservationBoardSpec os;
+  vision::ObservationBoardSpec os;
   os.width = static_cast<uint32_t>(cams->front().preprocess.width);
   os.height = static_cast<uint32_t>(cams->front().preprocess.height);
   os.joints = static_cast<uint32_t>(cfg.robot.joints.size());
@@ -28,26 +28,26 @@ Result<std::unique_ptr<BoardFeatures>> BoardFeatures::create(const config::Confi
     }
     os.cameras.push_back(c.name);
   }
-  BoardCreateOptions bo;
+  vision::BoardCreateOptions bo;
   bo.mode = cfg.queue.mode;
   bo.group = cfg.queue.group;
-  auto obs = ObservationBoard::create(f.observation_board, os, bo);
+  auto obs = vision::ObservationBoard::create(f.observation_board, os, bo);
   if (!obs) return makeError("policy.features.observation_board: " + obs.error());
-  FeatureBoardSpec fs;
+  vision::FeatureBoardSpec fs;
   fs.max_tokens = f.max_tokens;
   fs.dim = static_cast<uint32_t>(vl_dim);
-  auto feat = FeatureBoard::create(f.feature_board, fs, bo);
+  auto feat = vision::FeatureBoard::create(f.feature_board, fs, bo);
   if (!feat) return makeError("policy.features.feature_board: " + feat.error());
   std::unique_ptr<BoardFeatures> p(
       new BoardFeatures(f, *cams, std::move(obs.value()), std::move(feat.value())));
-  if (p->obs_.writeInstruction(f.instruction) != BoardStatus::kOk) {
+  if (p->obs_.writeInstruction(f.instruction) != vision::BoardStatus::kOk) {
     return makeError("policy.features.instruction: does not fit the observation board");
   }
   return p;
 }
 
-BoardFeatures::BoardFeatures(const FeatureSourceConfig& f, std::vector<sensors::CameraConfig> cams,
-                             ObservationBoard obs, FeatureBoard feat)
+BoardFeatures::BoardFeatures(const FeatureSourceConfig& f, std::vector<vision::CameraConfig> cams,
+                             vision::ObservationBoard obs, vision::FeatureBoard feat)
     : f_(f),
       cams_cfg_(std::move(cams)),
       obs_(std::move(obs)),
@@ -67,12 +67,13 @@ FeatureGate BoardFeatures::acquire(int64_t now_ns, FeatureView& out) {
   };
   // 1. Every camera must be delivering: a stale frame means the scene the features describe
   //    may no longer be the robot's.
-  uint64_t frame_seq[kMaxCameras] = {};
+  uint64_t frame_seq[vision::kMaxCameras] = {};
   for (uint32_t c = 0; c < cams_cfg_.size(); ++c) {
-    ObservationMeta m;
-    const BoardStatus st = obs_.readLatest(c, m, {});
-    if (st == BoardStatus::kEmpty) return refuse(FeatureGate::kNoFeatures, static_cast<int>(c));
-    if (st != BoardStatus::kOk || now_ns - m.capture_ns > staleness_ns_[c]) {
+    vision::ObservationMeta m;
+    const vision::BoardStatus st = obs_.readLatest(c, m, {});
+    if (st == vision::BoardStatus::kEmpty)
+      return refuse(FeatureGate::kNoFeatures, static_cast<int>(c));
+    if (st != vision::BoardStatus::kOk || now_ns - m.capture_ns > staleness_ns_[c]) {
       return refuse(FeatureGate::kStaleFrames, static_cast<int>(c));
     }
     frame_seq[c] = m.frame_seq;
@@ -81,13 +82,13 @@ FeatureGate BoardFeatures::acquire(int64_t now_ns, FeatureView& out) {
   const uint64_t seq = feat_.latestSeq();
   if (seq == 0) return refuse(FeatureGate::kNoFeatures, -1);
   if (!have_ || seq != meta_.feature_seq) {
-    FeatureMeta m;
-    const BoardStatus st = feat_.read(m, tokens_, is_image_, valid_);
-    if (st == BoardStatus::kBusy || st == BoardStatus::kEmpty) {
+    vision::FeatureMeta m;
+    const vision::BoardStatus st = feat_.read(m, tokens_, is_image_, valid_);
+    if (st == vision::BoardStatus::kBusy || st == vision::BoardStatus::kEmpty) {
       board_busy_.fetch_add(1, std::memory_order_relaxed);
       if (!have_) return refuse(FeatureGate::kNoFeatures, -1);
-    } else if (st != BoardStatus::kOk) {
-      (st == BoardStatus::kNonFinite ? board_nonfinite_ : board_corrupt_)
+    } else if (st != vision::BoardStatus::kOk) {
+      (st == vision::BoardStatus::kNonFinite ? board_nonfinite_ : board_corrupt_)
           .fetch_add(1, std::memory_order_relaxed);
       have_ = false;  // never fall back to older features once the board went bad
       return refuse(FeatureGate::kRejected, -1);

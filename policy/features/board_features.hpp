@@ -40,9 +40,9 @@ class BoardFeatures final : public FeatureProvider {
 
   FeatureGate acquire(int64_t now_ns, FeatureView& out) override;
 
-  ObservationBoard& observations() { return obs_; }
-  FeatureBoard& features() { return feat_; }
-  const std::vector<sensors::CameraConfig>& cameras() const { return cams_cfg_; }
+  vision::ObservationBoard& observations() { return obs_; }
+  vision::FeatureBoard& features() { return feat_; }
+  const std::vector<vision::CameraConfig>& cameras() const { return cams_cfg_; }
   const FeatureSourceConfig& config() const { return f_; }
   // {"source":..., "frame_seq":{camera: seq}, "board_...":...} for the report.
   std::string statsJson() const;
@@ -50,16 +50,16 @@ class BoardFeatures final : public FeatureProvider {
   std::string lastRefusal() const;
 
  private:
-  BoardFeatures(const FeatureSourceConfig& f, std::vector<sensors::CameraConfig> cams,
-                ObservationBoard obs, FeatureBoard feat);
+  BoardFeatures(const FeatureSourceConfig& f, std::vector<vision::CameraConfig> cams,
+                vision::ObservationBoard obs, vision::FeatureBoard feat);
 
   FeatureSourceConfig f_;
-  std::vector<sensors::CameraConfig> cams_cfg_;
-  ObservationBoard obs_;
-  FeatureBoard feat_;
+  std::vector<vision::CameraConfig> cams_cfg_;
+  vision::ObservationBoard obs_;
+  vision::FeatureBoard feat_;
   std::vector<int64_t> staleness_ns_;
   // acquire()'s copy of the newest features (inference thread only).
-  FeatureMeta meta_{};
+  vision::FeatureMeta meta_{};
   std::vector<float> tokens_;
   std::vector<uint8_t> is_image_;
   std::vector<uint8_t> valid_;

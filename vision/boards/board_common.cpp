@@ -6,7 +6,7 @@
 
 #include "base/process.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 namespace {
 
@@ -114,4 +114,4 @@ Result<BoardMapping> BoardMapping::anonymous(size_t bytes, const char* what) {
   return BoardMapping(std::move(m.value()));
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -20,7 +20,7 @@
 #include "base/seqlock.hpp"
 #include "base/shm_mapping.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 using base::kFnvBasis;
 using base::loadWords;
@@ -109,4 +109,4 @@ void initPrefix(BoardPrefix& p, uint64_t magic, uint32_t header_bytes, uint64_t 
 Result<void> validatePrefix(const BoardPrefix& p, size_t mapped, uint64_t magic,
                             uint32_t header_bytes, const std::string& where);
 
-}  // namespace drift::policy
+}  // namespace drift::vision

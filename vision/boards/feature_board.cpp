@@ -6,7 +6,7 @@
 #include <cmath>
 #include <new>
 
-namespace drift::policy {
+namespace drift::vision {
 
 namespace {
 
@@ -277,4 +277,4 @@ BoardStatus FeatureBoard::read(FeatureMeta& meta, std::span<float> tokens,
   return BoardStatus::kBusy;
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -24,7 +24,7 @@
 #include "vision/boards/board_common.hpp"
 #include "vision/boards/observation_board.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 inline constexpr uint32_t kFeatureMaxCameras = 8;
 inline constexpr uint32_t kMaxFeatureTokens = 8192;
@@ -157,4 +157,4 @@ class FeatureBoard {
 
 Result<void> checkFeatureSpec(const FeatureBoardSpec& spec);
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <new>
 
-namespace drift::policy {
+namespace drift::vision {
 
 namespace {
 
@@ -364,4 +364,4 @@ int64_t ObservationBoard::heartbeatNs() const noexcept {
   return header()->heartbeat_ns.load(std::memory_order_relaxed);
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -26,7 +26,7 @@
 #include "config/config.hpp"
 #include "vision/boards/board_common.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 inline constexpr uint32_t kMaxCameras = 8;
 inline constexpr uint32_t kCameraNameBytes = 32;  // up to 31 characters + NUL
@@ -203,4 +203,4 @@ class ObservationBoard {
 
 Result<void> checkObservationSpec(const ObservationBoardSpec& spec);
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -6,9 +6,16 @@
 #include "policy/head/safetensors.hpp"
 #include "policy/head/strict_json.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 namespace {
+
+// The head's strict JSON reader (policy/head/strict_json.hpp).
+using policy::checkTensorSet;
+using policy::findMember;
+using policy::Json;
+using policy::kindName;
+using policy::parseStrictJson;
 
 // Generous bounds: they only exist so that a corrupt file cannot make us allocate terabytes.
 constexpr double kMaxDim = 1 << 16;
@@ -198,4 +205,4 @@ Result<void> checkEncoderTensors(const SafetensorsFile& file, const EncoderDims&
                         std::string("a ") + kEncoderFormat + " encoder with this config");
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -13,6 +13,12 @@
 #include "vision/encoder/vision_encoder.hpp"
 
 namespace drift::policy {
+class SafetensorsFile;  // policy/head/safetensors.hpp: the head's reader, reused here
+}  // namespace drift::policy
+
+namespace drift::vision {
+
+using policy::SafetensorsFile;
 
 inline constexpr const char* kEncoderFormat = "drift-vision-encoder-v1";
 
@@ -28,9 +34,8 @@ int encoderPoolSide(const EncoderDims& d);  // k with k * k == image_tokens
 // Every tensor name the configuration requires, with its shape.
 std::map<std::string, std::vector<std::size_t>> expectedEncoderTensors(const EncoderDims& d);
 
-class SafetensorsFile;
 // The file holds exactly the tensors of `d` with the right shapes; the error names the
 // first missing, unexpected or mis-shaped tensor.
 Result<void> checkEncoderTensors(const SafetensorsFile& file, const EncoderDims& d);
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -4,7 +4,7 @@
 #include "vision/encoder/encoder_config.hpp"
 #include "vision/encoder/encoder_impl.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 namespace {
 using Index = Eigen::Index;
@@ -180,4 +180,4 @@ void VisionEncoder::Impl::runImages(std::span<const std::span<const float>> imag
   std::copy_n(out.data(), static_cast<std::size_t>(n * K * dims.vl_dim), tokens.data());
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -7,12 +7,27 @@
 #include <memory>
 #include <vector>
 
-#include "vision/encoder/tokenizer.hpp"
-#include "vision/encoder/vision_encoder.hpp"
 #include "policy/head/layers.hpp"
 #include "policy/head/thread_pool.hpp"
+#include "vision/encoder/encoder_config.hpp"
+#include "vision/encoder/tokenizer.hpp"
+#include "vision/encoder/vision_encoder.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
+
+// The head's building blocks (policy/head/), which the encoder reuses.
+using policy::Activation;
+using policy::attentionHeads;
+using policy::layerNormCols;
+using policy::linearRows;
+using policy::LinearWeights;
+using policy::Mat;
+using policy::NormWeights;
+using policy::packedScratchSize;
+using policy::Range;
+using policy::splitRange;
+using policy::ThreadPool;
+using policy::Vec;
 
 struct EncoderBlockWeights {
   NormWeights norm1;
@@ -84,6 +99,6 @@ struct VisionEncoder::Impl {
   void runImages(std::span<const std::span<const float>> images, std::span<float> tokens) noexcept;
 };
 
-Result<EncoderWeights> loadEncoderWeights(const class SafetensorsFile& file, const EncoderDims& d);
+Result<EncoderWeights> loadEncoderWeights(const SafetensorsFile& file, const EncoderDims& d);
 
-}  // namespace drift::policy
+}  // namespace drift::vision

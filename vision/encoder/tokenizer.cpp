@@ -2,7 +2,7 @@
 
 #include <array>
 
-namespace drift::policy {
+namespace drift::vision {
 
 namespace {
 // Lookups copy the lowercased word into a stack buffer; a word longer than every vocabulary
@@ -77,4 +77,4 @@ std::vector<std::int32_t> Tokenizer::tokenize(std::string_view text) const {
   return ids;
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

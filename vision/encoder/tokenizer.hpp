@@ -16,7 +16,7 @@
 
 #include "base/result.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 inline constexpr std::int32_t kPadId = 0;
 inline constexpr std::int32_t kUnkId = 1;
@@ -49,4 +49,4 @@ class Tokenizer {
   int vocab_size_ = 0;
 };
 
-}  // namespace drift::policy
+}  // namespace drift::vision

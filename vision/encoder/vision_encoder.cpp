@@ -9,7 +9,9 @@
 #include "vision/encoder/encoder_impl.hpp"
 #include "policy/head/safetensors.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
+
+using policy::TensorInfo;
 
 const char* encoderStatusMessage(EncoderStatus s) noexcept {
   switch (s) {
@@ -266,4 +268,4 @@ EncoderStatus VisionEncoder::encode(std::span<const std::span<const float>> imag
                     valid.subspan(rows_img));
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -24,7 +24,7 @@
 
 #include "base/result.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 // The model's sizes, read from the weight file's metadata.
 struct EncoderDims {
@@ -112,4 +112,4 @@ class VisionEncoder {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -9,10 +9,10 @@
 
 #include "base/clock.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 Result<std::unique_ptr<BuiltinFeatureSource>> BuiltinFeatureSource::create(
-    const FeatureSourceConfig& f, const ObservationBoard& obs, FeatureBoard& feat,
+    const config::FeatureSourceConfig& f, const ObservationBoard& obs, FeatureBoard& feat,
     std::vector<int64_t> staleness_ns) {
   const auto n_cam = static_cast<int>(obs.cameras());
   auto enc = VisionEncoder::load(f.encoder_weights, n_cam, f.encoder_threads);
@@ -39,7 +39,7 @@ Result<std::unique_ptr<BuiltinFeatureSource>> BuiltinFeatureSource::create(
       new BuiltinFeatureSource(std::move(enc.value()), f, obs, feat, std::move(staleness_ns)));
 }
 
-BuiltinFeatureSource::BuiltinFeatureSource(VisionEncoder enc, const FeatureSourceConfig& f,
+BuiltinFeatureSource::BuiltinFeatureSource(VisionEncoder enc, const config::FeatureSourceConfig& f,
                                            const ObservationBoard& obs, FeatureBoard& feat,
                                            std::vector<int64_t> staleness_ns)
     : enc_(std::move(enc)),
@@ -171,4 +171,4 @@ std::string BuiltinFeatureSource::statsJson() const {
          ",\"max_encode_us\":" + std::to_string(s.max_encode_ns / 1000) + "}";
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -22,12 +22,12 @@
 #include "vision/boards/observation_board.hpp"
 #include "vision/encoder/vision_encoder.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
 class BuiltinFeatureSource {
  public:
   // `staleness_ns[c]`: camera c's max_staleness_s in ns. The boards outlive the source.
-  static Result<std::unique_ptr<BuiltinFeatureSource>> create(const FeatureSourceConfig& f,
+  static Result<std::unique_ptr<BuiltinFeatureSource>> create(const config::FeatureSourceConfig& f,
                                                               const ObservationBoard& obs,
                                                               FeatureBoard& feat,
                                                               std::vector<int64_t> staleness_ns);
@@ -54,8 +54,9 @@ class BuiltinFeatureSource {
   const EncoderDims& dims() const { return enc_.dims(); }
 
  private:
-  BuiltinFeatureSource(VisionEncoder enc, const FeatureSourceConfig& f, const ObservationBoard& obs,
-                       FeatureBoard& feat, std::vector<int64_t> staleness_ns);
+  BuiltinFeatureSource(VisionEncoder enc, const config::FeatureSourceConfig& f,
+                       const ObservationBoard& obs, FeatureBoard& feat,
+                       std::vector<int64_t> staleness_ns);
   void run();
 
   VisionEncoder enc_;
@@ -82,4 +83,4 @@ class BuiltinFeatureSource {
   std::atomic<int64_t> last_encode_ns_{0}, max_encode_ns_{0};
 };
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -8,8 +8,8 @@
 namespace drift::vision {
 
 Result<std::unique_ptr<DdsVisionBridge>> DdsVisionBridge::create(
-    const policy::FeatureSourceConfig& f, const policy::ObservationBoard& obs,
-    policy::FeatureBoard& feat, std::vector<std::string> cameras) {
+    const policy::FeatureSourceConfig& f, const ObservationBoard& obs, FeatureBoard& feat,
+    std::vector<std::string> cameras) {
   std::unique_ptr<DdsVisionBridge> b(new DdsVisionBridge(f, obs, feat, std::move(cameras)));
   comms::dds::ParticipantConfig pc;
   pc.domain_id = f.dds.domain;
@@ -63,7 +63,7 @@ void DdsVisionBridge::stop() {
 
 void DdsVisionBridge::publishLoop() {
   pthread_setname_np(pthread_self(), "drift-ddsvision");
-  const policy::ObservationBoard& obs = obs_;
+  const ObservationBoard& obs = obs_;
   std::vector<uint64_t> sent(obs.cameras(), 0);
   std::string instruction;
   uint64_t instruction_seq = 0;
@@ -72,9 +72,9 @@ void DdsVisionBridge::publishLoop() {
     l.unlock();
     (void)obs.readInstruction(instruction, &instruction_seq);
     for (uint32_t c = 0; c < obs.cameras(); ++c) {
-      policy::ObservationMeta m;
-      if (obs.readLatest(c, m, {}) != policy::BoardStatus::kOk || m.frame_seq == sent[c]) continue;
-      if (obs.readLatest(c, m, px_) != policy::BoardStatus::kOk) continue;
+      ObservationMeta m;
+      if (obs.readLatest(c, m, {}) != BoardStatus::kOk || m.frame_seq == sent[c]) continue;
+      if (obs.readLatest(c, m, px_) != BoardStatus::kOk) continue;
       comms::dds::ObservationIn o;
       o.robot = f_.dds.robot;
       o.camera = c;
@@ -104,7 +104,7 @@ void DdsVisionBridge::publishLoop() {
 
 void DdsVisionBridge::onFeatures(const comms::dds::FeatureIn& in) {
   // Validated by the subscriber (sizes, masks, finiteness, identity); the board checks again.
-  policy::FeatureMeta m;
+  FeatureMeta m;
   m.feature_seq = 0;  // the board's own sequence: a restarted remote backbone restarts its seq
   m.n_cameras = in.obs_frames;
   for (uint32_t i = 0; i < in.obs_frames && i < m.obs_frame_seq.size(); ++i)
@@ -114,8 +114,8 @@ void DdsVisionBridge::onFeatures(const comms::dds::FeatureIn& in) {
   m.obs_state_ns = in.obs_state_ns;
   m.tokens = in.tokens;
   m.dim = in.dim;
-  const policy::BoardStatus st = feat_.write(m, in.data, in.is_image, in.valid);
-  if (st == policy::BoardStatus::kOk) {
+  const BoardStatus st = feat_.write(m, in.data, in.is_image, in.valid);
+  if (st == BoardStatus::kOk) {
     features_written_.fetch_add(1, std::memory_order_relaxed);
   } else {
     board_refused_.fetch_add(1, std::memory_order_relaxed);

@@ -31,8 +31,8 @@ class DdsVisionBridge {
  public:
   // `cameras`: the names of the observation board's cameras, in board order.
   static Result<std::unique_ptr<DdsVisionBridge>> create(const policy::FeatureSourceConfig& f,
-                                                         const policy::ObservationBoard& obs,
-                                                         policy::FeatureBoard& feat,
+                                                         const ObservationBoard& obs,
+                                                         FeatureBoard& feat,
                                                          std::vector<std::string> cameras);
   ~DdsVisionBridge();
   DdsVisionBridge(const DdsVisionBridge&) = delete;
@@ -43,15 +43,15 @@ class DdsVisionBridge {
   std::string statsJson() const;
 
  private:
-  DdsVisionBridge(const policy::FeatureSourceConfig& f, const policy::ObservationBoard& obs,
-                  policy::FeatureBoard& feat, std::vector<std::string> cameras)
+  DdsVisionBridge(const policy::FeatureSourceConfig& f, const ObservationBoard& obs,
+                  FeatureBoard& feat, std::vector<std::string> cameras)
       : f_(f), obs_(obs), feat_(feat), cameras_(std::move(cameras)) {}
   void publishLoop();
   void onFeatures(const comms::dds::FeatureIn& in);
 
   policy::FeatureSourceConfig f_;
-  const policy::ObservationBoard& obs_;
-  policy::FeatureBoard& feat_;
+  const ObservationBoard& obs_;
+  FeatureBoard& feat_;
   std::vector<std::string> cameras_;
   std::unique_ptr<comms::dds::Participant> participant_;
   std::unique_ptr<comms::dds::VisionObservationPublisher> pub_;

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
-namespace drift::policy {
+namespace drift::vision {
 
 void ObservationWriter::onGrabbed(uint32_t camera, int64_t /*capture_ns*/) {
   if (camera >= at_grab_.size()) return;
@@ -11,7 +11,7 @@ void ObservationWriter::onGrabbed(uint32_t camera, int64_t /*capture_ns*/) {
   s.ok = state_.read(s.snap);
 }
 
-void ObservationWriter::onFrame(const sensors::CapturedFrame& frame) {
+void ObservationWriter::onFrame(const CapturedFrame& frame) {
   if (frame.camera >= at_grab_.size()) return;
   Sample& sample = at_grab_[frame.camera];
   // The state of the capture instant (onGrabbed); a sink used without it reads it now.
@@ -48,4 +48,4 @@ void ObservationWriter::onFrame(const sensors::CapturedFrame& frame) {
   }
 }
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -13,15 +13,15 @@
 #include "vision/boards/observation_board.hpp"
 #include "vision/sensors/camera.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 
-class ObservationWriter final : public sensors::FrameSink {
+class ObservationWriter final : public FrameSink {
  public:
   ObservationWriter(ObservationBoard& board, rt::StateBlock* state, uint32_t joints)
       : board_(board), state_(state), joints_(joints) {}
   // Samples the robot state at the capture instant (before preprocessing).
   void onGrabbed(uint32_t camera, int64_t capture_ns) override;
-  void onFrame(const sensors::CapturedFrame& frame) override;
+  void onFrame(const CapturedFrame& frame) override;
 
   // Frames dropped because the executor had not published a state yet (relaxed counters).
   uint64_t framesWithoutState() const { return no_state_.load(std::memory_order_relaxed); }
@@ -46,4 +46,4 @@ class ObservationWriter final : public sensors::FrameSink {
   std::array<Sample, kMaxCameras> at_grab_{};
 };
 
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <fstream>
 
+#include "base/clock.hpp"
 #include "rt/rt_loop.hpp"
 
 namespace drift::vision {
@@ -22,8 +23,8 @@ bool processAlive(uint32_t pid) {
   return pid != 0 && (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM);
 }
 
-uint32_t ownerPid(const policy::ObservationBoard& b) {
-  return reinterpret_cast<const policy::BoardPrefix*>(b.rawBase())->owner_pid;  // NOLINT
+uint32_t ownerPid(const ObservationBoard& b) {
+  return reinterpret_cast<const BoardPrefix*>(b.rawBase())->owner_pid;  // NOLINT
 }
 
 }  // namespace
@@ -69,8 +70,7 @@ Result<void> VisionApp::connect(int64_t now_ns) {
   auto seg = rt::ShmSegment::open(cfg_.queue.shm_name, false);
   if (!seg) return makeError("queue segment: " + seg.error());
   s->seg.emplace(std::move(seg.value()));
-  auto obs =
-      policy::ObservationBoard::open(f_.observation_board, policy::BoardAccess::kWrite, &obs_spec_);
+  auto obs = ObservationBoard::open(f_.observation_board, BoardAccess::kWrite, &obs_spec_);
   if (!obs) return makeError("policy.features.observation_board: " + obs.error());
   s->obs.emplace(std::move(obs.value()));
   s->owner_pid = ownerPid(*s->obs);
@@ -80,19 +80,18 @@ Result<void> VisionApp::connect(int64_t now_ns) {
   }
   if (f_.kind == policy::FeatureSourceKind::kBuiltin ||
       f_.kind == policy::FeatureSourceKind::kDds) {
-    auto feat = policy::FeatureBoard::open(f_.feature_board, policy::BoardAccess::kWrite);
+    auto feat = FeatureBoard::open(f_.feature_board, BoardAccess::kWrite);
     if (!feat) return makeError("policy.features.feature_board: " + feat.error());
     s->feat.emplace(std::move(feat.value()));
   }
-  s->writer =
-      std::make_unique<policy::ObservationWriter>(*s->obs, s->seg->state(), obs_spec_.joints);
+  s->writer = std::make_unique<ObservationWriter>(*s->obs, s->seg->state(), obs_spec_.joints);
   std::vector<int64_t> staleness;
   for (uint32_t c = 0; c < cams_cfg_.size(); ++c) {
     staleness.push_back(static_cast<int64_t>(cams_cfg_[c].max_staleness_s * 1e9));
-    s->cams.push_back(std::make_unique<sensors::CameraCapture>(c, cams_cfg_[c], *s->writer));
+    s->cams.push_back(std::make_unique<CameraCapture>(c, cams_cfg_[c], *s->writer));
   }
   if (f_.kind == policy::FeatureSourceKind::kBuiltin) {
-    auto b = policy::BuiltinFeatureSource::create(f_, *s->obs, *s->feat, staleness);
+    auto b = BuiltinFeatureSource::create(f_, *s->obs, *s->feat, staleness);
     if (!b) return makeError(b.error());
     s->builtin = std::move(b.value());
   } else if (f_.kind == policy::FeatureSourceKind::kDds) {
@@ -158,7 +157,7 @@ int VisionApp::run() {
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
-  const int64_t t0 = rt::monotonicNs();
+  const int64_t t0 = base::monotonicNs();
   int64_t next_try = t0;
   double backoff_s = 0.05;
   const timespec wait{0, 20'000'000};
@@ -169,7 +168,7 @@ int VisionApp::run() {
       log(std::string("received ") + (sig == SIGINT ? "SIGINT" : "SIGTERM") + ": stopping");
       break;
     }
-    const int64_t now = rt::monotonicNs();
+    const int64_t now = base::monotonicNs();
     const double elapsed = static_cast<double>(now - t0) / 1e9;
     if (opts_.duration_s > 0.0 && elapsed >= opts_.duration_s) break;
     if (s_) {
@@ -194,7 +193,7 @@ int VisionApp::run() {
       last_connect_error_.clear();
     }
   }
-  const double elapsed = static_cast<double>(rt::monotonicNs() - t0) / 1e9;
+  const double elapsed = static_cast<double>(base::monotonicNs() - t0) / 1e9;
   disconnect("exit");
   int code = 0;
   if (!opts_.report_json.empty()) {

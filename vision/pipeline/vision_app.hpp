@@ -63,11 +63,11 @@ class VisionApp {
   // One connection to one driftd instance: the mappings and every thread that uses them.
   struct Session {
     std::optional<rt::ShmSegment> seg;
-    std::optional<policy::ObservationBoard> obs;
-    std::optional<policy::FeatureBoard> feat;
-    std::unique_ptr<policy::ObservationWriter> writer;
-    std::vector<std::unique_ptr<sensors::CameraCapture>> cams;
-    std::unique_ptr<policy::BuiltinFeatureSource> builtin;
+    std::optional<ObservationBoard> obs;
+    std::optional<FeatureBoard> feat;
+    std::unique_ptr<ObservationWriter> writer;
+    std::vector<std::unique_ptr<CameraCapture>> cams;
+    std::unique_ptr<BuiltinFeatureSource> builtin;
     std::unique_ptr<DdsVisionBridge> dds;
     uint32_t owner_pid = 0;
     int64_t last_beat = 0;     // the board's heartbeat value last seen
@@ -84,8 +84,8 @@ class VisionApp {
   VisionOptions opts_;
   config::Config cfg_;
   policy::FeatureSourceConfig f_;
-  std::vector<sensors::CameraConfig> cams_cfg_;
-  policy::ObservationBoardSpec obs_spec_;
+  std::vector<CameraConfig> cams_cfg_;
+  ObservationBoardSpec obs_spec_;
   std::unique_ptr<Session> s_;
   uint32_t connections_ = 0;
   uint32_t disconnections_ = 0;

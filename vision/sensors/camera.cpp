@@ -10,7 +10,7 @@
 
 #include "base/clock.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 const char* toString(CaptureState s) {
   switch (s) {
@@ -252,4 +252,4 @@ std::string CameraCapture::statsJson() const {
          jsonEscape(s.last_error) + "\"}";
 }
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

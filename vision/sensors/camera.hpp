@@ -18,7 +18,7 @@
 #include "vision/sensors/frame_source.hpp"
 #include "vision/sensors/preprocess.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 // One preprocessed frame. Valid only during FrameSink::onFrame (the buffer is reused).
 struct CapturedFrame {
@@ -131,4 +131,4 @@ class CameraCapture {
   bool faulted_ = false;  // the next successful open counts as a reopen
 };
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -5,10 +5,9 @@
 #include "config/cameras.hpp"
 #include "config/config.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 using config::kMaxCameraNameLength;
-using config::kMaxCameras;
 using config::ResizeMode;
 using config::toString;
 using CameraConfig = config::CameraConfig;
@@ -17,4 +16,4 @@ using SourceConfig = config::CameraSourceConfig;
 using PreprocessConfig = config::CameraPreprocessConfig;
 using ReopenConfig = config::CameraReopenConfig;
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -12,7 +12,7 @@
 #include "base/result.hpp"
 #include "vision/sensors/camera_config.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 enum class GrabStatus : uint8_t {
   kOk,     // `bgr` holds a new frame
@@ -46,4 +46,4 @@ class FrameSource {
 // OpenCvSource for v4l2/file/gstreamer/rtsp, PatternSource for pattern.
 std::unique_ptr<FrameSource> makeFrameSource(const CameraConfig& cfg);
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -7,7 +7,7 @@
 
 #include "vision/sensors/pattern_source.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 const char* toString(GrabStatus s) {
   switch (s) {
@@ -187,4 +187,4 @@ void OpenCvSource::close() {
   if (cap_.isOpened()) cap_.release();
 }
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -10,7 +10,7 @@
 
 #include "vision/sensors/frame_source.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 // `url` with any user:password replaced by *** (errors and stats end up in logs/telemetry).
 std::string redactUrl(const std::string& url);
@@ -51,4 +51,4 @@ class OpenCvSource final : public FrameSource {
   std::string actual_fourcc_;
 };
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -2,7 +2,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-namespace drift::sensors {
+namespace drift::vision {
 
 namespace {
 
@@ -79,4 +79,4 @@ std::string PatternSource::describe() const {
          std::to_string(static_cast<int>(fps_));
 }
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

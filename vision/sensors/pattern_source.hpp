@@ -9,7 +9,7 @@
 
 #include "vision/sensors/frame_source.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 inline constexpr int kFrameIndexBits = 16;  // the index is encoded modulo 65536
 
@@ -37,4 +37,4 @@ class PatternSource final : public FrameSource {
   bool open_ = false;
 };
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <stdexcept>
 
-namespace drift::sensors {
+namespace drift::vision {
 
 Preprocessor::Preprocessor(const PreprocessConfig& cfg) : cfg_(cfg) {}
 
@@ -221,4 +221,4 @@ void normalizeChw(std::span<const uint8_t> rgb_hwc, int w, int h, const std::arr
   }
 }
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -18,7 +18,7 @@
 
 #include "vision/sensors/camera_config.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 
 // Not thread-safe: one per capture thread. The resampling tables and the intermediate buffer
 // are built for a source size and kept, so a stream of frames of one size allocates only on
@@ -75,4 +75,4 @@ class Preprocessor {
 void normalizeChw(std::span<const uint8_t> rgb_hwc, int w, int h, const std::array<float, 3>& mean,
                   const std::array<float, 3>& stddev, std::span<float> chw);
 
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -14,7 +14,7 @@
 
 #include "vision/encoder/vision_encoder.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 std::string modelPath() {
@@ -115,6 +115,6 @@ void BM_TokenizeAndEncodeText(benchmark::State& state) {
 BENCHMARK(BM_TokenizeAndEncodeText)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision
 
 BENCHMARK_MAIN();

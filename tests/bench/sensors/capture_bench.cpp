@@ -24,7 +24,7 @@
 
 namespace {
 
-using namespace drift::sensors;  // NOLINT(google-build-using-namespace)
+using namespace drift::vision;  // NOLINT(google-build-using-namespace)
 
 constexpr int kSrcW = 640;
 constexpr int kSrcH = 480;

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "base/clock.hpp"
 #include "rt/shm_segment.hpp"
 #include "rt/telemetry.hpp"
 
@@ -30,9 +31,7 @@ std::string envOr(const char* name, const std::string& fallback) {
 }
 
 double nowS() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) / 1e9;
+  return static_cast<double>(base::monotonicNs()) / 1e9;
 }
 
 std::atomic<int> g_counter{0};

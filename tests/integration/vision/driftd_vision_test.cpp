@@ -31,8 +31,8 @@
 namespace drift {
 namespace {
 
-using policy::BoardStatus;
 using policy::Json;
+using vision::BoardStatus;
 
 constexpr int kFrames = 50;
 constexpr int kBits = 8;
@@ -152,9 +152,9 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
 
   // While it runs: the observation board holds frames of the video, in order, each with the
   // robot state of its capture time.
-  std::optional<policy::ObservationBoard> obs;
+  std::optional<vision::ObservationBoard> obs;
   for (int i = 0; i < 1000 && !obs; ++i) {
-    auto o = policy::ObservationBoard::open(shm + ".obs");
+    auto o = vision::ObservationBoard::open(shm + ".obs");
     if (o)
       obs.emplace(std::move(o.value()));
     else
@@ -166,7 +166,7 @@ TEST(DriftdVision, RealVideoThroughBuiltinEncoderAndHeadGivesChunksOfPairedFrame
   int checked = 0;
   uint64_t last_seq = 0;
   for (int i = 0; i < 400 && checked < 20; ++i) {
-    policy::ObservationMeta m;
+    vision::ObservationMeta m;
     if (obs->readLatest(0, m, px) == BoardStatus::kOk && m.frame_seq != last_seq) {
       last_seq = m.frame_seq;
       // Every frame of the file is delivered once per pass: frame_seq 1 is frame 0.
@@ -284,15 +284,15 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
   ASSERT_GT(d.pid(), 0);
   test::Child vis(visionArgs(cfg, shm, tmp("ext-vision.json")), tmp("ext-vision.log"));
   ASSERT_GT(vis.pid(), 0);
-  std::optional<policy::ObservationBoard> obs;
-  std::optional<policy::FeatureBoard> feat;
+  std::optional<vision::ObservationBoard> obs;
+  std::optional<vision::FeatureBoard> feat;
   for (int i = 0; i < 1000 && !(obs && feat); ++i) {
     if (!obs) {
-      auto o = policy::ObservationBoard::open(shm + ".obs");
+      auto o = vision::ObservationBoard::open(shm + ".obs");
       if (o) obs.emplace(std::move(o.value()));
     }
     if (!feat) {
-      auto f = policy::FeatureBoard::open(shm + ".feat", policy::BoardAccess::kWrite);
+      auto f = vision::FeatureBoard::open(shm + ".feat", vision::BoardAccess::kWrite);
       if (f) feat.emplace(std::move(f.value()));
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -301,7 +301,7 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
   const uint32_t dim = feat->dim();
   ASSERT_EQ(dim, 64U);  // the trained head's vl_dim
   auto latest = [&] {
-    policy::ObservationMeta m;
+    vision::ObservationMeta m;
     for (int i = 0; i < 500 && obs->readLatest(0, m, {}) != BoardStatus::kOk; ++i)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     return m;
@@ -309,8 +309,8 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
   std::vector<float> tok(6 * dim, 0.1f);
   const std::vector<uint8_t> img{1, 1, 1, 1, 0, 0}, valid(6, 1);
   auto write = [&](int64_t shift_ns) {
-    std::array<policy::ObservationMeta, 1> f{latest()};
-    policy::FeatureMeta m = policy::featureMetaFrom(f);
+    std::array<vision::ObservationMeta, 1> f{latest()};
+    vision::FeatureMeta m = vision::featureMetaFrom(f);
     m.obs_capture_ns += shift_ns;
     m.tokens = 6;
     m.dim = dim;
@@ -318,9 +318,9 @@ TEST(DriftdVision, ExternalBackboneMalformedAndOldFeaturesAreRefused) {
   };
   // 1. Malformed contents behind the API (a broken backbone): a token count beyond S_max.
   ASSERT_EQ(write(0), BoardStatus::kOk);
-  auto* h = reinterpret_cast<policy::FeatHeader*>(feat->rawBase());
+  auto* h = reinterpret_cast<vision::FeatHeader*>(feat->rawBase());
   for (uint64_t b = 0; b < 2; ++b) {
-    auto* bh = reinterpret_cast<policy::FeatBufferHeader*>(feat->rawBase() + h->buffers_offset +
+    auto* bh = reinterpret_cast<vision::FeatBufferHeader*>(feat->rawBase() + h->buffers_offset +
                                                            b * h->buffer_stride);
     bh->tokens.store(1'000'000, std::memory_order_release);
   }

@@ -26,6 +26,7 @@
 #include <thread>
 #include <vector>
 
+#include "base/clock.hpp"
 #include "comms/dds/participant.hpp"
 #include "comms/dds/vision_topics.hpp"
 #include "drift_vision.h"
@@ -39,12 +40,6 @@ using Clock = std::chrono::steady_clock;
 
 const std::string kXml = DRIFT_DDS_LOOPBACK_XML;
 const std::string kBackbone = DRIFT_DDS_BACKBONE_BIN;
-
-int64_t nowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 std::string prefixFor(const std::string& test) {
   return "rt/drift/vision_test/" + test + "_" + std::to_string(::getpid());
@@ -197,7 +192,7 @@ TEST(VisionDds, RoundTripThroughBackboneProcessEchoesObservationIdentity) {
     const auto img0 = pattern(64, 48, static_cast<uint32_t>(step));
     const auto img1 = pattern(32, 40, static_cast<uint32_t>(step * 3));
     const uint64_t seq0 = static_cast<uint64_t>(step) * 2, seq1 = static_cast<uint64_t>(step) + 7;
-    const int64_t t = nowNs();
+    const int64_t t = base::monotonicNs();
     const int64_t cap0 = t - 2'000'000, cap1 = t - 3'000'000, state_ns = t - 1'000'000;
     FeatureIn f;
     bool got = false;
@@ -280,7 +275,7 @@ TEST(VisionDds, LargeFrameRoundTripThroughCallbackThread) {
   o.robot = "big";
   o.camera = 3;
   o.frame_seq = 42;
-  o.capture_ns = nowNs();
+  o.capture_ns = base::monotonicNs();
   o.step = 9;
   o.state_ns = o.capture_ns;
   o.width = kW;
@@ -322,7 +317,7 @@ class RawFeatures {
     std::string robot = "r1";
     uint64_t seq = 1;
     std::vector<uint64_t> obs = {11};
-    int64_t capture_ns = nowNs() - 1'000'000;
+    int64_t capture_ns = base::monotonicNs() - 1'000'000;
     uint32_t tokens = 4, dim = 8;
     std::vector<float> data = std::vector<float>(32, 0.5f);
     std::vector<uint8_t> is_image = {1, 1, 1, 0}, valid = {1, 1, 1, 1};
@@ -424,7 +419,7 @@ TEST(VisionDds, MalformedFeatureFramesAreRejectedWithTheirReason) {
       {"other robot", FeatureReject::kWrongRobot, [](auto& f) { f.robot = "r2"; }},
       {"no obs frames", FeatureReject::kBadIdentity, [](auto& f) { f.obs.clear(); }},
       {"capture in the future (backbone clock)", FeatureReject::kBadIdentity,
-       [](auto& f) { f.capture_ns = nowNs() + 3'600'000'000'000LL; }},
+       [](auto& f) { f.capture_ns = base::monotonicNs() + 3'600'000'000'000LL; }},
       {"capture 0", FeatureReject::kBadIdentity, [](auto& f) { f.capture_ns = 0; }},
   };
   for (const Case& c : cases) {

@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <cstring>
 
+#include "base/clock.hpp"
 #include "rt/chunk_queue.hpp"
 #include "tests/unit/rt/queue_fixture.hpp"
 
@@ -21,12 +22,6 @@ using test::meta;
 using test::patternRows;
 using test::smallSpec;
 using Event = PollResult::Event;
-
-int64_t nowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 // A foreign writer that follows docs/queue.md's slot protocol but stamps `token` (which may
 // not be the lease's). Returns the seq it published.
@@ -50,7 +45,7 @@ uint64_t rawPublish(ShmSegment& seg, uint64_t token, int64_t start, uint64_t tag
   s->dims = seg.dims();
   s->prefix_len = 0;
   s->exec_offset = 0;
-  s->created_ns = nowNs();
+  s->created_ns = base::monotonicNs();
   s->source = 99;
   s->lease_token = token;
   const auto rows = patternRows(tag, 8, seg.dims());

@@ -2,6 +2,7 @@
 // joint mapping, tracking, stale detection within the configured timeout and recovery.
 
 #include "hal/dds/dds_hal.hpp"
+#include "base/clock.hpp"
 
 #include <gtest/gtest.h>
 
@@ -33,12 +34,6 @@ class DdsHalProfile : public ::testing::TestWithParam<ProfileCase> {
     return s;
   }
 };
-
-int64_t monoNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return ts.tv_sec * 1'000'000'000LL + ts.tv_nsec;
-}
 
 TEST_P(DdsHalProfile, ActivatesMapsJointsAndTracks) {
   const auto cfg = test::makeConfig(spec(0));
@@ -95,7 +90,7 @@ TEST_P(DdsHalProfile, StaleWithinTimeoutThenRecovers) {
   RobotState last_fresh{};
   auto st = test::drive(*hal, cfg, 20.0, hold, [&](const test::DriveStats& d) {
     if (d.stale > 0 && first_stale_ns == 0) {
-      first_stale_ns = monoNs();
+      first_stale_ns = base::monotonicNs();
       last_fresh = d.last;
     }
     return d.stale > 0;

@@ -17,7 +17,7 @@
 #include "vision/boards/feature_board.hpp"
 #include "vision/boards/observation_board.hpp"
 
-namespace drift::policy::test {
+namespace drift::vision::test {
 
 inline uint8_t pixelAt(uint32_t cam, uint64_t seq, size_t j) {
   return static_cast<uint8_t>((j * 7 + cam * 31 + seq * 13) & 0xFFU);
@@ -114,4 +114,4 @@ inline void truncateShm(const std::string& name, size_t bytes) {
   }
 }
 
-}  // namespace drift::policy::test
+}  // namespace drift::vision::test

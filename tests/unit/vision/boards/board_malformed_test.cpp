@@ -7,7 +7,7 @@
 #include "tests/support/test_config.hpp"
 #include "tests/unit/vision/boards/board_fixture.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 using test::fillPixels;
@@ -130,4 +130,4 @@ TEST_F(MalformedObservation, Instruction) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

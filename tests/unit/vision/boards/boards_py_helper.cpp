@@ -12,7 +12,7 @@
 
 #include "tests/unit/vision/boards/board_fixture.hpp"
 
-using namespace drift::policy;  // NOLINT
+using namespace drift::vision;  // NOLINT
 
 namespace {
 

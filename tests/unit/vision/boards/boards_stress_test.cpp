@@ -14,7 +14,7 @@
 
 #include "tests/unit/vision/boards/board_fixture.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -315,4 +315,4 @@ TEST(BoardsStress, WriterKilledMidWriteNeverYieldsATornFrame) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -10,7 +10,7 @@
 #include "tests/support/test_config.hpp"
 #include "tests/unit/vision/boards/board_fixture.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 using test::tokenPattern;
@@ -376,4 +376,4 @@ TEST(Boards, WritersAndReadersAllocateNothingAfterSetup) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

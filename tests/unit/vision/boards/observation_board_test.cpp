@@ -8,7 +8,7 @@
 #include "tests/support/test_config.hpp"
 #include "tests/unit/vision/boards/board_fixture.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 using test::fillPixels;
@@ -312,4 +312,4 @@ TEST(ObservationBoard, OpenNamesTheCauseOfABadHeader) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -170,7 +170,7 @@ class Normalize(unittest.TestCase):
         self.assertEqual(x.dtype, np.float32)
         self.assertTrue(x.flags["C_CONTIGUOUS"])
         for c in range(3):
-            # Bit-exact with sensors::normalizeChw's float32 v * scale + bias ...
+            # Bit-exact with vision::normalizeChw's float32 v * scale + bias ...
             scale = np.float32(1) / (np.float32(255) * np.float32(std[c]))
             bias = -np.float32(mean[c]) / np.float32(std[c])
             want = rgb[:, :, c].astype(np.float32) * scale + bias

@@ -16,7 +16,7 @@ struct AllocationCounter : drift::test::AllocGuard {
   AllocationCounter() : AllocGuard(drift::test::AllocScope::kAnyThread) {}
 };
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 TEST(EncoderAllocations, CounterSeesNewAndMalloc) {
@@ -85,4 +85,4 @@ TEST_P(EncoderAllocationsThreads, EncodeAfterWarmupAllocatesNothing) {
 INSTANTIATE_TEST_SUITE_P(Threads, EncoderAllocationsThreads, ::testing::Values(1, 2));
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

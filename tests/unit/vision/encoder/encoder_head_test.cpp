@@ -9,8 +9,14 @@
 #include "policy/head/drifov_head.hpp"
 #include "tests/support/test_config.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
+
+// The trained head (policy/head/) that consumes the encoder's tokens.
+using policy::DrifOvHead;
+using policy::HeadLoadOptions;
+using policy::HeadRequest;
+using policy::HeadStatus;
 
 TEST(EncoderFeedsHead, ShippedHeadRunsOnEncoderTokens) {
   auto enc = VisionEncoder::load(test::demoModel(), 2);
@@ -57,4 +63,4 @@ TEST(EncoderFeedsHead, ShippedHeadRunsOnEncoderTokens) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

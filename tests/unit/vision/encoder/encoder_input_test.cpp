@@ -7,7 +7,7 @@
 #include "encoder_test_util.hpp"
 #include "vision/encoder/vision_encoder.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 class EncoderInput : public ::testing::Test {
@@ -131,4 +131,4 @@ TEST_F(EncoderInput, StatusMessages) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

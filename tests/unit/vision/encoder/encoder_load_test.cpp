@@ -9,8 +9,11 @@
 #include "policy/head/strict_json.hpp"
 #include "vision/encoder/vision_encoder.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
+
+// The head's strict JSON reader (policy/head/strict_json.hpp).
+using policy::parseStrictJson;
 
 class EncoderLoad : public ::testing::Test {
  protected:
@@ -186,4 +189,4 @@ TEST_F(EncoderLoad, BadArguments) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -11,7 +11,7 @@
 #include "tests/support/float_compare.hpp"
 #include "vision/encoder/vision_encoder.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
 // The committed goldens were written by PyTorch on another machine; this runs on any CPU and
@@ -112,4 +112,4 @@ TEST(EncoderParity, DemoDims) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

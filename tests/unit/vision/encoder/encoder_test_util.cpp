@@ -8,7 +8,10 @@
 #include "policy/head/safetensors.hpp"
 #include "tests/support/test_config.hpp"
 
-namespace drift::policy::test {
+namespace drift::vision::test {
+
+// The head's safetensors reader (policy/head/safetensors.hpp).
+using policy::SafetensorsFile;
 
 std::string goldenDir() {
   return drift::test::sourceDir() + "/tools/reference/goldens/vision_encoder";
@@ -142,4 +145,4 @@ void writeSafetensors(const std::string& path, const RawTensors& tensors,
   }
 }
 
-}  // namespace drift::policy::test
+}  // namespace drift::vision::test

@@ -10,7 +10,7 @@
 
 #include "base/result.hpp"
 
-namespace drift::policy::test {
+namespace drift::vision::test {
 
 std::string goldenDir();  // tools/reference/goldens/vision_encoder
 std::string demoModel();  // models/vision-demo/encoder.safetensors
@@ -44,4 +44,4 @@ Result<RawTensors> readAllTensors(const std::string& path,
 void writeSafetensors(const std::string& path, const RawTensors& tensors,
                       const std::map<std::string, std::string>& metadata);
 
-}  // namespace drift::policy::test
+}  // namespace drift::vision::test

@@ -10,8 +10,11 @@
 #include "encoder_test_util.hpp"
 #include "policy/head/strict_json.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
+
+// The head's strict JSON reader (policy/head/strict_json.hpp).
+using policy::parseStrictJson;
 
 struct Cases {
   std::vector<std::string> vocab;
@@ -95,4 +98,4 @@ TEST(GoldenImages, HashMatchesPythonPinnedBytes) {
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <thread>
 
+#include "base/clock.hpp"
 #include "policy/features/board_features.hpp"
 #include "rt/shm_segment.hpp"
 #include "rt/state_board.hpp"
@@ -15,14 +16,14 @@
 #include "vision/pipeline/observation_writer.hpp"
 #include "vision/sensors/camera.hpp"
 
-namespace drift::policy {
+namespace drift::vision {
 namespace {
 
-int64_t nowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+// driftd's side of the boards (policy/features/).
+using policy::BoardFeatures;
+using policy::FeatureGate;
+using policy::FeatureSourceConfig;
+using policy::FeatureView;
 
 constexpr uint32_t kDim = 8;
 
@@ -58,9 +59,9 @@ class PipelineTest : public ::testing::Test {
     vision_obs_.emplace(std::move(o.value()));
     writer_ = std::make_unique<ObservationWriter>(*vision_obs_, seg_->state(),
                                                   static_cast<uint32_t>(cfg_.robot.joints.size()));
-    const std::vector<sensors::CameraConfig>& cams = cfg_.cameras;
+    const std::vector<vision::CameraConfig>& cams = cfg_.cameras;
     for (uint32_t i = 0; i < cams.size(); ++i) {
-      cams_.push_back(std::make_unique<sensors::CameraCapture>(i, cams.at(i), *writer_));
+      cams_.push_back(std::make_unique<vision::CameraCapture>(i, cams.at(i), *writer_));
       ASSERT_TRUE(cams_.back()->start().ok());
     }
     auto w = FeatureBoard::open(shm_ + ".feat", BoardAccess::kWrite);
@@ -80,7 +81,7 @@ class PipelineTest : public ::testing::Test {
   void writeState(int64_t step) {
     hal::RobotState s;
     s.joints = 3;
-    s.stamp_ns = nowNs();
+    s.stamp_ns = base::monotonicNs();
     s.position[0] = 0.25;
     s.position[1] = -0.5;
     s.position[2] = 0.125;
@@ -116,7 +117,7 @@ class PipelineTest : public ::testing::Test {
   std::unique_ptr<BoardFeatures> p_;
   std::optional<ObservationBoard> vision_obs_;
   std::unique_ptr<ObservationWriter> writer_;
-  std::vector<std::unique_ptr<sensors::CameraCapture>> cams_;
+  std::vector<std::unique_ptr<vision::CameraCapture>> cams_;
   std::optional<FeatureBoard> backbone_;
 };
 
@@ -137,13 +138,13 @@ TEST_F(PipelineTest, FramesArePairedWithTheRobotState) {
 
 TEST_F(PipelineTest, NoFeaturesYetStartsNoRequest) {
   FeatureView v;
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kNoFeatures);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kNoFeatures);
 }
 
 TEST_F(PipelineTest, FreshFeaturesAreHandedOutWithTheirObservation) {
   ASSERT_EQ(writeFeatures(), BoardStatus::kOk);
   FeatureView v;
-  ASSERT_EQ(p_->acquire(nowNs(), v), FeatureGate::kOk) << p_->lastRefusal();
+  ASSERT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kOk) << p_->lastRefusal();
   EXPECT_EQ(v.feature_seq, 1U);
   ASSERT_EQ(v.tokens.size(), 5U * kDim);
   EXPECT_FLOAT_EQ(v.tokens[0], 1.0f);
@@ -154,7 +155,7 @@ TEST_F(PipelineTest, FreshFeaturesAreHandedOutWithTheirObservation) {
   EXPECT_GT(v.obs_capture_ns, 0);
   // A new write is picked up; its sequence number moves (the head's K/V cache key).
   ASSERT_EQ(writeFeatures(), BoardStatus::kOk);
-  ASSERT_EQ(p_->acquire(nowNs(), v), FeatureGate::kOk);
+  ASSERT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kOk);
   EXPECT_EQ(v.feature_seq, 2U);
   EXPECT_FLOAT_EQ(v.tokens[0], 2.0f);
 }
@@ -162,7 +163,7 @@ TEST_F(PipelineTest, FreshFeaturesAreHandedOutWithTheirObservation) {
 TEST_F(PipelineTest, FeaturesFromAnOldObservationAreRefused) {
   ASSERT_EQ(writeFeatures(-5'000'000'000LL), BoardStatus::kOk);  // 5 s before capture
   FeatureView v;
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kStaleFeatures);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kStaleFeatures);
   EXPECT_NE(p_->lastRefusal().find("old observation"), std::string::npos);
 }
 
@@ -171,14 +172,14 @@ TEST_F(PipelineTest, StaleCameraFramesStartNoRequest) {
   FeatureView v;
   // 3 s later (max_staleness_s is 2 s), with the cameras stopped: no request on any features.
   stopCameras();
-  EXPECT_EQ(p_->acquire(nowNs() + 3'000'000'000LL, v), FeatureGate::kStaleFrames);
+  EXPECT_EQ(p_->acquire(base::monotonicNs() + 3'000'000'000LL, v), FeatureGate::kStaleFrames);
   EXPECT_NE(p_->lastRefusal().find("camera 'front'"), std::string::npos) << p_->lastRefusal();
 }
 
 TEST_F(PipelineTest, FeaturesClaimingAnObservationFromTheFutureAreRejected) {
   ASSERT_EQ(writeFeatures(+60'000'000'000LL), BoardStatus::kOk);
   FeatureView v;
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kRejected);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kRejected);
 }
 
 TEST_F(PipelineTest, FeaturesOfFramesNeverCapturedAreRejected) {
@@ -191,14 +192,14 @@ TEST_F(PipelineTest, FeaturesOfFramesNeverCapturedAreRejected) {
   const std::vector<uint8_t> one{1};
   ASSERT_EQ(backbone_->write(m, t, one, one), BoardStatus::kOk);
   FeatureView v;
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kRejected);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kRejected);
   EXPECT_NE(p_->statsJson().find("\"foreign_frames\":1"), std::string::npos) << p_->statsJson();
 }
 
 TEST_F(PipelineTest, MalformedBoardContentsAreRejectedAndNotReused) {
   ASSERT_EQ(writeFeatures(), BoardStatus::kOk);
   FeatureView v;
-  ASSERT_EQ(p_->acquire(nowNs(), v), FeatureGate::kOk);
+  ASSERT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kOk);
   // A broken backbone scribbles NaN into the token area of both buffers behind the API.
   ASSERT_EQ(writeFeatures(), BoardStatus::kOk);
   char* base = backbone_->rawBase();
@@ -208,14 +209,14 @@ TEST_F(PipelineTest, MalformedBoardContentsAreRejectedAndNotReused) {
                                          h->tokens_offset);
     tok[3] = std::nanf("");
   }
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kRejected);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kRejected);
   // The earlier good features are not handed out again in their place.
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kRejected);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kRejected);
   EXPECT_NE(p_->statsJson().find("\"board_nonfinite\":"), std::string::npos);
   // A correct write afterwards is used again.
   ASSERT_EQ(writeFeatures(), BoardStatus::kOk);
-  EXPECT_EQ(p_->acquire(nowNs(), v), FeatureGate::kOk);
+  EXPECT_EQ(p_->acquire(base::monotonicNs(), v), FeatureGate::kOk);
 }
 
 }  // namespace
-}  // namespace drift::policy
+}  // namespace drift::vision

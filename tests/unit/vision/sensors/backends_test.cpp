@@ -13,7 +13,7 @@
 #include "vision/sensors/opencv_source.hpp"
 #include "tests/unit/vision/sensors/capture_fixture.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 namespace {
 
 using test::RecordingSink;
@@ -149,4 +149,4 @@ TEST(Backends, CredentialsInUrlsAreRedacted) {
 }
 
 }  // namespace
-}  // namespace drift::sensors
+}  // namespace drift::vision

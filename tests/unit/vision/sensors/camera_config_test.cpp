@@ -8,7 +8,7 @@
 #include "vision/sensors/camera_config.hpp"
 #include "tests/support/test_config.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 namespace {
 
 Result<std::vector<CameraConfig>> parse(const std::string& cameras_yaml,
@@ -228,4 +228,4 @@ TEST(CameraConfig, RtspParsesWithoutAServer) {
 }
 
 }  // namespace
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -20,7 +20,7 @@
 #include "vision/sensors/camera.hpp"
 #include "vision/sensors/pattern_source.hpp"
 
-namespace drift::sensors::test {
+namespace drift::vision::test {
 
 class TempDir {
  public:
@@ -115,4 +115,4 @@ inline CameraConfig fileCamera(const std::string& path, int w, int h, bool loop 
   return c;
 }
 
-}  // namespace drift::sensors::test
+}  // namespace drift::vision::test

@@ -12,7 +12,7 @@
 #include "vision/sensors/camera.hpp"
 #include "tests/unit/vision/sensors/capture_fixture.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 namespace {
 
 using test::fileCamera;
@@ -374,4 +374,4 @@ TEST(Capture, StartTwiceAndStopTwice) {
 }
 
 }  // namespace
-}  // namespace drift::sensors
+}  // namespace drift::vision

@@ -7,7 +7,7 @@
 
 #include "vision/sensors/pattern_source.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 namespace {
 
 TEST(Pattern, IndexRoundTripsRawJpegAndResized) {
@@ -70,4 +70,4 @@ TEST(Pattern, SourceCountsFramesAcrossReopens) {
 }
 
 }  // namespace
-}  // namespace drift::sensors
+}  // namespace drift::vision

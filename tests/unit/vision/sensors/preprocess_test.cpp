@@ -10,7 +10,7 @@
 #include "tests/support/alloc_guard.hpp"
 #include "vision/sensors/preprocess.hpp"
 
-namespace drift::sensors {
+namespace drift::vision {
 namespace {
 
 PreprocessConfig cfgOf(int w, int h, ResizeMode m, uint8_t pad = 0, bool rgb = true) {
@@ -267,4 +267,4 @@ TEST(Preprocess, SteadyStateDoesNotAllocate) {
 }
 
 }  // namespace
-}  // namespace drift::sensors
+}  // namespace drift::vision
