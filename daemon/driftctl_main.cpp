@@ -3,8 +3,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "base/cli.hpp"
 #include "config/config.hpp"
-#include "daemon/cli.hpp"
 #include "daemon/driftctl_commands.hpp"
 
 namespace {

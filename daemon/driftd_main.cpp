@@ -5,8 +5,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "base/cli.hpp"
 #include "daemon/app.hpp"
-#include "daemon/cli.hpp"
 #include "daemon/config_check.hpp"
 #include "daemon/signal_guard.hpp"
 
@@ -15,9 +15,10 @@ namespace {
 // Blocks SIGINT/SIGTERM/SIGHUP before main() and before any thread of driftd's own code, and
 // installs the forwarding handler (signal_guard.hpp). Priority 101 is the earliest a program
 // may ask for, but it only orders the constructors of this executable: the dynamic loader runs
-// the constructors of every shared library first (libblas.so.3's OpenBLAS starts its thread
-// pool there), and those threads inherit the mask of that moment, with nothing blocked. Hence
-// the forwarder, and the check of every thread's mask in main().
+// the constructors of every shared library first (libblas.so.3's OpenBLAS, linked through
+// OpenCV until the cameras moved to drift-vision, started its thread pool there), and such
+// threads inherit the mask of that moment, with nothing blocked. Hence the check of every
+// thread's mask in main(), and the forwarder as a second layer.
 __attribute__((constructor(101))) void guardSignalsBeforeMain() {
   drift::daemon::blockSupervisorSignals();
   (void)drift::daemon::installSignalForwarder();  // an error is reported again from main()
@@ -36,8 +37,10 @@ int checkConfig(const std::string& path, const std::string& shm_name) {
 }
 
 // Every thread must block the supervisor signals (the main thread does since the
-// constructor). A thread that does not is survivable thanks to the forwarder, but it is a
-// library starting threads behind our back: say which one.
+// constructor). No library of driftd's starts a thread before main() (driftd links neither
+// OpenCV nor libblas.so.3 any more), so a thread that leaves one unblocked is a new dependency
+// starting threads behind our back: refuse to start and name it. The forwarder stays, as a
+// second layer, for the window between such a thread's start and this check.
 int checkSignalSetup() {
   if (auto r = drift::daemon::installSignalForwarder(); !r) {
     std::fprintf(stderr, "driftd: error: %s\n", r.error().c_str());
@@ -51,9 +54,10 @@ int checkSignalSetup() {
   if (!threads->empty()) {
     std::fprintf(stderr,
                  "driftd: error: thread(s) started before main() leave supervisor signals "
-                 "unblocked (%s); they are forwarded to the main thread, so the safe stop "
-                 "still runs\n",
+                 "unblocked (%s): a linked or preloaded library starts threads before main(); "
+                 "refusing to start\n",
                  drift::daemon::describe(threads.value()).c_str());
+    return 1;
   }
   return 0;
 }

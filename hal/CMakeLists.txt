@@ -17,7 +17,7 @@ add_library(drift::hal_can ALIAS drift_hal_can)
 target_link_libraries(drift_hal_can PUBLIC drift::base drift::hal_api drift::comms_can)
 drift_target_defaults(drift_hal_can)
 add_executable(drift-canmotors can/drift_canmotors.cpp)
-target_link_libraries(drift-canmotors PRIVATE drift::hal_can)
+target_link_libraries(drift-canmotors PRIVATE drift::hal_can CLI11::CLI11)
 drift_target_defaults(drift-canmotors)
 install(TARGETS drift-canmotors RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "base/cli.hpp"
 #include "comms/can/mock_bus.hpp"
 #include "config/config.hpp"
 #include "hal/can/can_hal_config.hpp"
@@ -32,15 +33,6 @@ void onSignal(int) {
   g_stop = 1;
 }
 
-int usage(const char* argv0) {
-  std::fprintf(
-      stderr,
-      "usage: %s --config FILE [--log FILE] [--fault kind:target:at_s[:duration_s[:param]]]..."
-      " [--duration S] [--ready-file PATH] [--report FILE] [--watchdog-ms MS]\n",
-      argv0);
-  return 2;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -49,27 +41,33 @@ int main(int argc, char** argv) {
   std::string config_path, log_path, ready_file, report_path;
   std::vector<std::string> fault_specs;
   double duration = 0.0, watchdog_ms = 25.0;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : std::string(); };
-    if (a == "--config")
-      config_path = next();
-    else if (a == "--log")
-      log_path = next();
-    else if (a == "--fault")
-      fault_specs.push_back(next());
-    else if (a == "--duration")
-      duration = std::atof(next().c_str());
-    else if (a == "--ready-file")
-      ready_file = next();
-    else if (a == "--report")
-      report_path = next();
-    else if (a == "--watchdog-ms")
-      watchdog_ms = std::atof(next().c_str());
-    else
-      return usage(argv[0]);
+  CLI::App cli("drift-canmotors: simulated CAN motors on mock buses", "drift-canmotors");
+  // An option given twice takes its last value (--fault collects every occurrence).
+  cli.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  cli.add_option("--config", config_path, "the robot's configuration (YAML), as driftd's")
+      ->required()
+      ->option_text("FILE");
+  cli.add_option("--log", log_path, "every frame on every bus, candump -L format")
+      ->option_text("FILE");
+  cli.add_option("--fault", fault_specs, "kind:target:at_s[:duration_s[:param]], repeatable")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll)
+      ->option_text("SPEC");
+  cli.add_option("--duration", duration, "run this long (default: until SIGTERM)")
+      ->option_text("S");
+  cli.add_option("--ready-file", ready_file, "written once every broker listens")
+      ->option_text("PATH");
+  cli.add_option("--report", report_path, "JSON report at exit")->option_text("FILE");
+  cli.add_option("--watchdog-ms", watchdog_ms, "the motors' command watchdog (default 25)")
+      ->option_text("MS");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(cli.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "drift-canmotors: %s\n%s", e.what(), cli.help().c_str());
+    return 2;
   }
-  if (config_path.empty()) return usage(argv[0]);
 
   auto cfg = config::loadConfig(config_path);
   if (!cfg) {

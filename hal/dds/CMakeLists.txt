@@ -18,6 +18,6 @@ target_link_libraries(drift_dds_peer PUBLIC drift::base drift::hal_dds drift::ha
 drift_target_defaults(drift_dds_peer)
 
 add_executable(drift-ddspeer peer/ddspeer_main.cpp)
-target_link_libraries(drift-ddspeer PRIVATE drift::dds_peer)
+target_link_libraries(drift-ddspeer PRIVATE drift::dds_peer CLI11::CLI11)
 drift_target_defaults(drift-ddspeer)
 install(TARGETS drift-ddspeer RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -19,6 +19,7 @@
 #include <string>
 #include <thread>
 
+#include "base/cli.hpp"
 #include "hal/dds/peer/dds_peer.hpp"
 
 namespace {
@@ -36,56 +37,62 @@ void onSignal(int sig) {
   }
 }
 
-int usage(const char* why) {
-  std::fprintf(stderr,
-               "drift-ddspeer: %s\nusage: drift-ddspeer --config FILE [--duration S] [--echo] "
-               "[--keep-name-order] [--fault KIND] [--fault-every N] [--second-publisher] "
-               "[--fault-bits N] [--pause-after S --pause-for S] [--stats-json FILE]\n",
-               why);
-  return 2;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string config_path, stats_path;
   double duration = 0.0, pause_after = -1.0, pause_for = 0.0;
   drift::hal::PeerOptions opt;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    const char* v = nullptr;
-    if (a == "--echo") {
-      opt.echo = true;
-    } else if (a == "--keep-name-order") {
-      opt.reverse_names = false;
-    } else if (a == "--second-publisher") {
-      opt.second_publisher = true;
-    } else if ((v = next()) == nullptr) {
-      return usage(("missing value for " + a).c_str());
-    } else if (a == "--config") {
-      config_path = v;
-    } else if (a == "--duration") {
-      duration = std::atof(v);
-    } else if (a == "--fault") {
-      auto f = drift::hal::parsePeerFault(v);
-      if (!f) return usage(f.error().c_str());
-      opt.fault = f.value();
-    } else if (a == "--fault-every") {
-      opt.fault_every = static_cast<uint32_t>(std::strtoul(v, nullptr, 10));
-    } else if (a == "--fault-bits") {
-      opt.native_fault_bits = static_cast<uint32_t>(std::strtoul(v, nullptr, 0));
-    } else if (a == "--pause-after") {
-      pause_after = std::atof(v);
-    } else if (a == "--pause-for") {
-      pause_for = std::atof(v);
-    } else if (a == "--stats-json") {
-      stats_path = v;
-    } else {
-      return usage(("unknown option " + a).c_str());
-    }
+  std::string fault, fault_every, fault_bits;
+  CLI::App cli("drift-ddspeer: plays the robot of a DdsHal profile on DDS", "drift-ddspeer");
+  // An option given twice takes its last value.
+  cli.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  cli.add_option("--config", config_path, "the same YAML as driftd's")
+      ->required()
+      ->option_text("FILE");
+  cli.add_option("--duration", duration, "run this long (default: until SIGTERM)")
+      ->option_text("S");
+  cli.add_flag_callback(
+      "--echo", [&] { opt.echo = true; }, "echo commands as state");
+  cli.add_flag_callback(
+      "--keep-name-order", [&] { opt.reverse_names = false; },
+      "publish joints in the config's order (default: reversed)");
+  cli.add_flag_callback(
+      "--second-publisher", [&] { opt.second_publisher = true; },
+      "a second writer on the state topic");
+  cli.add_option("--fault", fault, "none|bad-crc|bad-header|wrong-size|nan|clock-jump")
+      ->option_text("KIND");
+  // Kept as text and read with strtoul as before (--fault-bits takes 0x.. and 0.. too).
+  cli.add_option("--fault-every", fault_every, "inject the fault every N-th state")
+      ->option_text("N");
+  cli.add_option("--fault-bits", fault_bits, "native fault bits in every state")->option_text("N");
+  cli.add_option("--pause-after", pause_after, "stop publishing state after S seconds")
+      ->option_text("S");
+  cli.add_option("--pause-for", pause_for, "resume S seconds later")->option_text("S");
+  cli.add_option("--stats-json", stats_path, "counters at exit")->option_text("FILE");
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(cli.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "drift-ddspeer: %s\n%s", e.what(), cli.help().c_str());
+    return 2;
   }
-  if (config_path.empty()) return usage("--config is required");
+  if (!fault.empty()) {
+    auto f = drift::hal::parsePeerFault(fault);
+    if (!f) {
+      std::fprintf(stderr, "drift-ddspeer: %s\n", f.error().c_str());
+      return 2;
+    }
+    opt.fault = f.value();
+  }
+  if (!fault_every.empty()) {
+    opt.fault_every = static_cast<uint32_t>(std::strtoul(fault_every.c_str(), nullptr, 10));
+  }
+  if (!fault_bits.empty()) {
+    opt.native_fault_bits = static_cast<uint32_t>(std::strtoul(fault_bits.c_str(), nullptr, 0));
+  }
   auto cfg = drift::config::loadConfig(config_path);
   if (!cfg) {
     std::fprintf(stderr, "drift-ddspeer: %s\n", cfg.error().c_str());

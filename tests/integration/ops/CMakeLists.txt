@@ -15,5 +15,13 @@ foreach(t notify driftctl signals signal_burst shm_permissions install)
 endforeach()
 add_dependencies(ops_install_test drift-vision)
 
+# A library whose constructor starts a thread before driftd's main() (signal_burst_test).
+add_library(drift_early_thread_preload MODULE early_thread_preload.cpp)
+target_link_libraries(drift_early_thread_preload PRIVATE Threads::Threads)
+drift_target_defaults(drift_early_thread_preload)
+add_dependencies(ops_signal_burst_test drift_early_thread_preload)
+target_compile_definitions(ops_signal_burst_test PRIVATE
+  DRIFT_EARLY_THREAD_PRELOAD="$<TARGET_FILE:drift_early_thread_preload>")
+
 target_compile_definitions(ops_install_test PRIVATE DRIFT_OPS_CMAKE="${CMAKE_COMMAND}"
                                                    DRIFT_OPS_CPACK="${CMAKE_CPACK_COMMAND}")

@@ -2,7 +2,8 @@
 // start-up (while the main thread is not yet waiting for signals, so the kernel hands a
 // process-directed signal to any thread that does not block it) and while running. Every run
 // must reach the safe stop and exit 0, whatever threads the linked libraries started before
-// main() (signal_guard.hpp). Also: the number of shared libraries driftd loads.
+// main() (signal_guard.hpp). Also: the number of shared libraries driftd loads, and that a
+// thread started before main() with the signals unblocked is refused at start-up.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -69,16 +70,38 @@ TEST(DriftdSignalBurst, EveryBurstEndsInTheSafeStopWithExitZero) {
 TEST(DriftdLinkage, DriftdLoadsAtMostFortySharedLibraries) {
   const RunResult r = run({"/usr/bin/ldd", driftdPath()});
   ASSERT_EQ(r.code, 0) << r.err;
-  if (r.out.find("opencv") != std::string::npos) {
-    GTEST_SKIP() << "driftd still links OpenCV (the vision pipeline lives in driftd): its "
-                    "dependency closure is far above the bound until drift-vision takes it over";
-  }
+  // OpenCV (and through it libblas.so.3, whose OpenBLAS pool started threads before main())
+  // belongs to drift-vision: driftd links neither.
+  EXPECT_EQ(r.out.find("opencv"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("blas"), std::string::npos) << r.out;
   std::istringstream in(r.out);
   std::string line;
   int libs = 0;
   while (std::getline(in, line))
     libs += line.find_first_not_of(" \t") != std::string::npos ? 1 : 0;
   EXPECT_LE(libs, 40) << r.out;
+}
+
+// No library of driftd's starts a thread before main() any more, so one that does (here a
+// preloaded library) is a start-up error naming the thread, not a logged warning.
+TEST(DriftdSignalMasks, AThreadStartedBeforeMainIsAStartUpError) {
+  Daemon d("early", {}, {}, {{"LD_PRELOAD", DRIFT_EARLY_THREAD_PRELOAD}});
+  const auto code = d.stop(0, 60.0);  // signal 0: only wait
+  ASSERT_TRUE(code.has_value()) << "driftd did not exit\n" << d.log();
+  EXPECT_EQ(*code, 1) << d.log();
+  EXPECT_NE(d.log().find("(early-thread): SIG"), std::string::npos) << d.log();
+  EXPECT_NE(d.log().find("refusing to start"), std::string::npos) << d.log();
+  EXPECT_EQ(d.log().find("driftd: ready"), std::string::npos) << d.log();
+}
+
+// The same driftd without the preloaded library starts (every thread blocks the signals).
+TEST(DriftdSignalMasks, EveryThreadBlocksTheSupervisorSignals) {
+  Daemon d("masks");
+  ASSERT_TRUE(d.waitLog("driftd: ready")) << d.log();
+  EXPECT_EQ(d.log().find("unblocked"), std::string::npos) << d.log();
+  const auto code = d.stop(SIGTERM, 60.0);
+  ASSERT_TRUE(code.has_value()) << d.log();
+  EXPECT_EQ(*code, 0) << d.log();
 }
 
 }  // namespace
