@@ -147,6 +147,15 @@ CanHalConfig parseCanHal(YamlNode n, const Config& cfg) {
   c.bus_off_recovery = bo == "latch" ? BusOffRecovery::kLatch : BusOffRecovery::kRestart;
   c.error_passive_is_fault = n.getEnumOr("error_passive", {"fault", "warn"}, "fault") == "fault";
   c.frame_log = cfg.resolvePath(n.getOr<std::string>("frame_log", ""));
+  if (YamlNode fb = n.childOr("feedback"); !fb.isNull()) {
+    c.feedback.position_margin = fb.getOr<double>("position_margin", c.feedback.position_margin);
+    require(c.feedback.position_margin >= 0.0 && c.feedback.position_margin <= 10.0,
+            fb.childOr("position_margin"), "must be in [0, 10] rad");
+    c.feedback.velocity_factor = fb.getOr<double>("velocity_factor", c.feedback.velocity_factor);
+    require(c.feedback.velocity_factor >= 1.0 && c.feedback.velocity_factor <= 100.0,
+            fb.childOr("velocity_factor"), "must be in [1, 100]");
+    fb.finish();
+  }
 
   std::map<std::string, Range> models(builtinMitModels().begin(), builtinMitModels().end());
   YamlNode mn = n.childOr("models");

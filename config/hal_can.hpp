@@ -67,6 +67,13 @@ struct CanMotorConfig {
   double reply_timeout_s = 0.0;      // per motor; from hal.can.reply_timeout_ms unless set
 };
 
+// `hal.can.feedback`: what a plausible reply is (docs/safety.md). A reply outside these bounds
+// latches a fault (and refuses activation at bring-up) before any stiff command goes out.
+struct FeedbackLimits {
+  double position_margin = 0.2;  // rad, joint side, allowed beyond [position_min, position_max]
+  double velocity_factor = 3.0;  // CiA 402: |velocity| may reach this * joint velocity_max
+};
+
 struct CanHalConfig {
   std::vector<CanBusConfig> buses;
   std::vector<CanMotorConfig> motors;  // one per robot joint, in the file's order
@@ -77,6 +84,7 @@ struct CanHalConfig {
   BusOffRecovery bus_off_recovery = BusOffRecovery::kLatch;
   bool error_passive_is_fault = true;
   std::string frame_log;  // candump-format log path, absolute ("" = off)
+  FeedbackLimits feedback;
 };
 
 // Frame size on the wire in bits, worst-case bit stuffing, standard (11-bit) id, classic CAN.

@@ -29,6 +29,11 @@ enum class CanFaultCause : uint8_t {
   kEmcy,              // CiA 402 emergency message (value = error code)
   kHeartbeatTimeout,  // CiA 402 heartbeat missing
   kNmtState,          // CiA 402 node left operational (value = NMT state)
+  // Implausible feedback (value = the joint-side value as float bits): docs/safety.md.
+  kFeedbackPosition,   // position outside the joint limits by more than feedback.position_margin
+  kFeedbackVelocity,   // |velocity| above feedback.velocity_factor * velocity_max
+  kFeedbackJump,       // position step that velocity limit * elapsed time + margin cannot explain
+  kFeedbackNonFinite,  // NaN/Inf position or velocity
 };
 const char* toString(CanFaultCause c);
 
@@ -58,6 +63,7 @@ struct CanMotorCounters {
   std::atomic<uint64_t> nonfinite{0};       // non-finite commands refused
   std::atomic<uint64_t> faults{0};          // faults latched for this motor
   std::atomic<uint64_t> emcy{0};            // CiA 402 emergency messages
+  std::atomic<uint64_t> implausible{0};     // replies refused by the feedback plausibility check
   std::atomic<uint8_t> fault_cause{0};      // CanFaultCause of the latched fault (0 = none)
   std::atomic<uint8_t> error_code{0};       // last vendor error code (MIT) / 0
   std::atomic<uint8_t> drive_state{0};      // CiA 402 DriveState

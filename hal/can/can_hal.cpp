@@ -1,8 +1,11 @@
 // The non-RT half of CanHal: configuration, bring-up, shutdown and the logger thread.
 #include "hal/can/can_hal.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <sstream>
 
 #include "comms/can/mit_codec.hpp"
@@ -37,6 +40,14 @@ const char* toString(CanFaultCause c) {
       return "heartbeat timeout";
     case CanFaultCause::kNmtState:
       return "node left operational";
+    case CanFaultCause::kFeedbackPosition:
+      return "implausible position";
+    case CanFaultCause::kFeedbackVelocity:
+      return "implausible velocity";
+    case CanFaultCause::kFeedbackJump:
+      return "implausible position jump";
+    case CanFaultCause::kFeedbackNonFinite:
+      return "non-finite feedback";
   }
   return "?";
 }
@@ -71,6 +82,14 @@ Result<void> CanHal::configure() {
     m.joint = &cfg_.robot.joints[mc.joint_index];
     m.index = static_cast<uint16_t>(mc.joint_index);
     m.q = 0.5 * (m.joint->position_min + m.joint->position_max);
+    if (mc.protocol == CanProtocol::kMit) {
+      // Half a 12-bit code below the range's end: only the saturated top code exceeds it.
+      const double half_code = 0.5 * (mc.range.v_max - mc.range.v_min) / 4095.0;
+      m.v_limit = (std::max(std::abs(mc.range.v_min), std::abs(mc.range.v_max)) - half_code) /
+                  mc.gear_ratio;
+    } else {
+      m.v_limit = can_.feedback.velocity_factor * m.joint->velocity_max;
+    }
   }
   if (!can_.frame_log.empty()) {
     auto log = cc::FrameLog::open(can_.frame_log);
@@ -133,6 +152,34 @@ std::string CanHal::describeMotor(const Motor& m) const {
   return os.str();
 }
 
+std::string CanHal::describeFeedback(const Motor& m, CanFaultCause cause, double value) const {
+  const config::JointConfig& j = *m.joint;
+  const FeedbackLimits& fb = can_.feedback;
+  std::ostringstream os;
+  os.setf(std::ios::fixed | std::ios::showpos);
+  os.precision(3);
+  switch (cause) {
+    case CanFaultCause::kFeedbackPosition:
+      os << "joint '" << j.name << "' reported position " << value << " rad, outside ["
+         << j.position_min << ", " << j.position_max << "] by more than " << std::noshowpos
+         << fb.position_margin << " rad";
+      break;
+    case CanFaultCause::kFeedbackVelocity:
+      os << "joint '" << j.name << "' reported velocity " << value << " rad/s, beyond "
+         << std::noshowpos << m.v_limit << " rad/s"
+         << (m.cfg->protocol == CanProtocol::kMit
+                 ? " (the end of the " + m.cfg->model + " velocity range)"
+                 : std::string(" (feedback.velocity_factor x velocity_limit)"));
+      break;
+    case CanFaultCause::kFeedbackJump:
+      os << "joint '" << j.name << "' position jumped by " << value << " rad between two replies";
+      break;
+    default:
+      os << "joint '" << j.name << "' reported a non-finite value";
+  }
+  return os.str();
+}
+
 std::string CanHal::formatEvent(const CanEvent& e) const {
   std::ostringstream os;
   os.setf(std::ios::fixed);
@@ -176,6 +223,15 @@ std::string CanHal::formatEvent(const CanEvent& e) const {
         case CanFaultCause::kNmtState:
           os << ": NMT state " << cia::toString(static_cast<cia::NmtState>(e.b));
           break;
+        case CanFaultCause::kFeedbackPosition:
+        case CanFaultCause::kFeedbackVelocity:
+        case CanFaultCause::kFeedbackJump:
+        case CanFaultCause::kFeedbackNonFinite: {
+          float v = 0.0F;
+          std::memcpy(&v, &e.b, sizeof v);
+          if (m) os << ": " << describeFeedback(*m, cause, v);
+          break;
+        }
         default:
           break;
       }
@@ -258,6 +314,7 @@ Result<void> CanHal::bringUp() {
     m.faulted = false;
     m.cause = CanFaultCause::kNone;
     m.have_position = false;
+    m.sampled = false;
     m.last_cw = 0;
   }
   for (;;) {
@@ -265,6 +322,14 @@ Result<void> CanHal::bringUp() {
     for (size_t b = 0; b < buses_.size(); ++b) {
       drainBus(buses_[b], static_cast<uint8_t>(b), now, 4096);
     }
+    // Implausible feedback refuses activation before any stiff command could go out.
+    std::string refused;
+    for (const Motor& m : motors_) {
+      if (feedbackRefused(m)) {
+        refused += " " + describeMotor(m) + ": " + describeFeedback(m, m.cause, m.bad_value) + ";";
+      }
+    }
+    if (!refused.empty()) return makeError("hal.can: refusing activation:" + refused);
     bool all_done = true;
     for (Motor& m : motors_) {
       if (m.cfg->protocol == CanProtocol::kMit) {
@@ -316,6 +381,7 @@ Result<void> CanHal::bringUp() {
             sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kEnter), now);
           } else if (m.stage == BringUp::kEntered) {
             m.replied = false;
+            m.sampled = false;  // the position origin moves: no jump check across "set zero"
             sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kZero), now);
             m.stage = BringUp::kZeroed;
           } else if (m.stage == BringUp::kDone) {
@@ -395,7 +461,8 @@ void CanHal::sendSafeState(int64_t now, bool final_disable) {
         } else {
           cc::Frame f;
           const double g2 = c.gear_ratio * c.gear_ratio;
-          const mit::Command damp{c.direction * c.gear_ratio * m.q + c.zero_offset, 0, 0,
+          const double q = std::clamp(m.q, m.joint->position_min, m.joint->position_max);
+          const mit::Command damp{c.direction * c.gear_ratio * q + c.zero_offset, 0, 0,
                                   can_.damp_kd / g2, 0};
           if (mit::packCommand(c.id, damp, c.range, f)) sendFrame(bus, bi, f, now);
         }
@@ -443,7 +510,8 @@ std::vector<std::string> CanHal::counterSummary() const {
         "can: counters " + describeMotor(m) + ": commands " + ld(c.commands) + " replies " +
         ld(c.replies) + " missed_replies " + ld(c.missed_replies) + " timeouts " + ld(c.timeouts) +
         " malformed " + ld(c.malformed) + " saturated " + ld(c.saturated) + " nonfinite " +
-        ld(c.nonfinite) + " emcy " + ld(c.emcy) + " faults " + ld(c.faults) + " cause " +
+        ld(c.nonfinite) + " emcy " + ld(c.emcy) + " implausible " + ld(c.implausible) + " faults " +
+        ld(c.faults) + " cause " +
         toString(static_cast<CanFaultCause>(c.fault_cause.load(std::memory_order_relaxed))));
   }
   return out;

@@ -97,6 +97,15 @@ class CanHal final : public RobotHal {
     uint16_t last_cw = 0;
     bool have_position = false;
     int32_t position_counts = 0;
+    // Last plausible position sample (the jump check), and the refused value (bring-up message).
+    bool sampled = false;
+    double sample_q = 0.0;
+    int64_t sample_ns = 0;
+    double bad_value = 0.0;
+    // Joint-side velocity bound of the plausibility check: MIT, the model's range (a reply at
+    // the top code of the range is saturated: the true speed is unknown); CiA 402,
+    // feedback.velocity_factor * velocity_max.
+    double v_limit = 0.0;
   };
   struct Bus {
     const CanBusConfig* cfg = nullptr;
@@ -114,6 +123,12 @@ class CanHal final : public RobotHal {
   void handleMitReply(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void handleErrorFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept;
+  static bool feedbackRefused(const Motor& m) noexcept {
+    return m.faulted && m.cause >= CanFaultCause::kFeedbackPosition;
+  }
+  bool plausiblePosition(Motor& m, double q, int64_t now) noexcept;
+  bool plausibleVelocity(Motor& m, double qd, int64_t now) noexcept;
+  void refuseFeedback(Motor& m, CanFaultCause cause, double value, int64_t now) noexcept;
   void sendFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
   void sendCia(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
@@ -124,6 +139,7 @@ class CanHal final : public RobotHal {
   // Non-RT (can_hal.cpp).
   std::string describeMotor(const Motor& m) const;
   std::string formatEvent(const CanEvent& e) const;
+  std::string describeFeedback(const Motor& m, CanFaultCause cause, double value) const;
   void emit(const std::string& line) const;
   void idle() const;
   Result<void> bringUp();

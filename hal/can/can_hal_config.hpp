@@ -18,6 +18,7 @@ using config::CanMotorConfig;
 using config::CanProtocol;
 using config::classicFrameBits;
 using config::computeBusLoad;
+using config::FeedbackLimits;
 using config::kMaxCanBuses;
 using config::toString;
 

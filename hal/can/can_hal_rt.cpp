@@ -2,6 +2,7 @@
 // no locks, no blocking syscalls (the sockets are non-blocking), bounded loops.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "comms/can/mit_codec.hpp"
 #include "hal/can/can_hal.hpp"
@@ -37,6 +38,56 @@ void CanHal::latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t 
   counters_.fault_latched.store(true, std::memory_order_relaxed);  // relaxed: telemetry flag
   event(CanEventKind::kMotorFault, static_cast<uint8_t>(m.cfg->bus), m.index,
         static_cast<uint32_t>(cause), detail, now);
+}
+
+void CanHal::refuseFeedback(Motor& m, CanFaultCause cause, double value, int64_t now) noexcept {
+  bumpCounter(counters_.motors[m.index].implausible);
+  if (!m.faulted) m.bad_value = value;
+  const auto v = static_cast<float>(value);
+  uint32_t bits = 0;
+  std::memcpy(&bits, &v, sizeof bits);
+  latchFault(m, cause, bits, now);
+}
+
+bool CanHal::plausiblePosition(Motor& m, double q, int64_t now) noexcept {
+  // Once a motor's feedback was refused, none of it is trusted again (a jump would otherwise be
+  // "explained" by the time that passed since the last plausible sample).
+  if (feedbackRefused(m)) return false;
+  const config::JointConfig& j = *m.joint;
+  const FeedbackLimits& fb = can_.feedback;
+  if (!std::isfinite(q)) {
+    refuseFeedback(m, CanFaultCause::kFeedbackNonFinite, q, now);
+    return false;
+  }
+  if (q < j.position_min - fb.position_margin || q > j.position_max + fb.position_margin) {
+    refuseFeedback(m, CanFaultCause::kFeedbackPosition, q, now);
+    return false;
+  }
+  if (m.sampled) {
+    const double dt = static_cast<double>(now - m.sample_ns) * 1e-9;
+    const double step = q - m.sample_q;
+    if (std::abs(step) > m.v_limit * dt + fb.position_margin) {
+      refuseFeedback(m, CanFaultCause::kFeedbackJump, step, now);
+      return false;
+    }
+  }
+  m.sampled = true;
+  m.sample_q = q;
+  m.sample_ns = now;
+  return true;
+}
+
+bool CanHal::plausibleVelocity(Motor& m, double qd, int64_t now) noexcept {
+  if (feedbackRefused(m)) return false;
+  if (!std::isfinite(qd)) {
+    refuseFeedback(m, CanFaultCause::kFeedbackNonFinite, qd, now);
+    return false;
+  }
+  if (std::abs(qd) > m.v_limit) {
+    refuseFeedback(m, CanFaultCause::kFeedbackVelocity, qd, now);
+    return false;
+  }
+  return true;
 }
 
 void CanHal::sendFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
@@ -141,10 +192,21 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
     return;
   }
   const CanMotorConfig& c = *m.cfg;
-  m.q = c.direction * (rep->p - c.zero_offset) / c.gear_ratio;
-  m.qd = c.direction * rep->v / c.gear_ratio;
-  m.tau = c.direction * rep->t * c.gear_ratio;
   m.last_reply_ns = now;
+  const double q = c.direction * (rep->p - c.zero_offset) / c.gear_ratio;
+  const double qd = c.direction * rep->v / c.gear_ratio;
+  // Before "set zero" the reply of a zero_on_start motor is in the encoder's own frame: nothing
+  // to check it against. Otherwise an implausible reply is refused whole (the state keeps the
+  // last plausible sample).
+  const bool before_zero =
+      c.zero_on_start && (m.stage == BringUp::kStart || m.stage == BringUp::kEntered);
+  if (before_zero) {
+    m.q = q;
+  } else if (plausiblePosition(m, q, now) && plausibleVelocity(m, qd, now)) {
+    m.q = q;
+    m.qd = qd;
+    m.tau = c.direction * rep->t * c.gear_ratio;
+  }
   m.replied = true;
   bumpCounter(mc.replies);
   storeRelaxed(mc.error_code, rep->error);
@@ -191,10 +253,14 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
       if (!p) return malformed();
       m.drive = cia::decodeStatusword(p->statusword);
       storeRelaxed(mc.drive_state, static_cast<uint8_t>(m.drive));
-      m.position_counts = p->position;
-      m.have_position = true;
-      m.q = c.direction * (p->position / c.counts_per_rad - c.zero_offset) / c.gear_ratio;
       m.last_reply_ns = now;
+      const double q =
+          c.direction * (p->position / c.counts_per_rad - c.zero_offset) / c.gear_ratio;
+      if (plausiblePosition(m, q, now)) {
+        m.position_counts = p->position;
+        m.have_position = true;
+        m.q = q;
+      }
       m.replied = true;
       bumpCounter(mc.replies);
       if (active_ && (m.drive == cia::DriveState::kFault ||
@@ -206,7 +272,8 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
     case RouteKind::kTpdo2: {
       const auto p = cia::parseTpdo2(f);
       if (!p) return malformed();
-      m.qd = c.direction * (p->velocity / c.counts_per_rad) / c.gear_ratio;
+      const double qd = c.direction * (p->velocity / c.counts_per_rad) / c.gear_ratio;
+      if (plausibleVelocity(m, qd, now)) m.qd = qd;
       m.tau = c.direction * p->torque_permille * 1e-3 * m.joint->effort_max;
       break;
     }

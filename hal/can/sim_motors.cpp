@@ -27,6 +27,8 @@ constexpr KindName kKinds[] = {
     {SimFaultKind::kErrorWarning, "error_warning"},
     {SimFaultKind::kErrorPassive, "error_passive"},
     {SimFaultKind::kBusOff, "bus_off"},
+    {SimFaultKind::kBadPosition, "bad_position"},
+    {SimFaultKind::kBadVelocity, "bad_velocity"},
 };
 }  // namespace
 
@@ -241,6 +243,10 @@ void SimMotorBank::sendMitState(Sim& s, int64_t now) {
   r.id = static_cast<uint8_t>(c.id);
   r.p = motorPosition(s) - s.zero_shift;
   r.v = c.direction * c.gear_ratio * s.truth.velocity;
+  double bad = 0.0;
+  if (faultActive(SimFaultKind::kBadPosition, s, now, &bad))
+    r.p = c.direction * c.gear_ratio * bad + c.zero_offset;
+  if (faultActive(SimFaultKind::kBadVelocity, s, now, &bad)) r.v = c.direction * c.gear_ratio * bad;
   r.t = c.direction * s.truth.effort / c.gear_ratio;
   r.temperature = 35;
   r.temperature2 = 40;
@@ -324,10 +330,15 @@ void SimMotorBank::onSync(Sim& s, int64_t now) {
   }
   s.was_enabled = s.dsm.enabled();
   s.rpdo_pending = false;
-  const double pm = motorPosition(s);
+  double bad = 0.0;
+  const double pm = faultActive(SimFaultKind::kBadPosition, s, now, &bad)
+                        ? c.direction * c.gear_ratio * bad + c.zero_offset
+                        : motorPosition(s);
   const cia::Tpdo1 t1{cia::encodeStatusword(s.dsm.state(), false, s.dsm.enabled()),
                       static_cast<int32_t>(std::llround(pm * c.counts_per_rad))};
-  const double vm = c.direction * c.gear_ratio * s.truth.velocity;
+  const double vm = faultActive(SimFaultKind::kBadVelocity, s, now, &bad)
+                        ? c.direction * c.gear_ratio * bad
+                        : c.direction * c.gear_ratio * s.truth.velocity;
   const cia::Tpdo2 t2{
       static_cast<int32_t>(std::llround(vm * c.counts_per_rad)),
       static_cast<int16_t>(std::llround(std::clamp(

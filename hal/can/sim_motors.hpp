@@ -44,6 +44,8 @@ enum class SimFaultKind : uint8_t {
   kErrorWarning,     // bus: controller error-warning frame
   kErrorPassive,     // bus: controller error-passive frame
   kBusOff,           // bus: bus-off for duration_s, then "restarted"
+  kBadPosition,      // motor: replies report joint position param (rad) whatever the truth
+  kBadVelocity,      // motor: replies report joint velocity param (rad/s)
 };
 
 struct SimFault {
@@ -57,7 +59,8 @@ struct SimFault {
 };
 
 // "kind:target:at_s[:duration_s[:param]]", kind one of lost_replies, late_replies, wrong_id,
-// malformed, motor_error, silent, error_warning, error_passive, bus_off.
+// malformed, motor_error, silent, error_warning, error_passive, bus_off, bad_position,
+// bad_velocity.
 Result<SimFault> parseSimFault(const std::string& spec);
 const char* toString(SimFaultKind k);
 bool isBusFault(SimFaultKind k);

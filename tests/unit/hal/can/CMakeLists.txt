@@ -4,3 +4,4 @@ drift_add_gtest(hal_can_config_test SOURCES can_hal_config_test.cpp LIBS drift::
 drift_add_gtest(hal_can_hal_test SOURCES can_hal_test.cpp LIBS drift::hal_can drift_test_alloc
                 LABELS unit tsan)
 drift_add_gtest(hal_can_sim_motors_test SOURCES sim_motors_test.cpp LIBS drift::hal_can LABELS unit)
+drift_add_gtest(hal_can_feedback_test SOURCES can_feedback_test.cpp LIBS drift::hal_can LABELS unit)

@@ -65,7 +65,7 @@ TEST(CanHal, BringsUpSevenMotorsOnTwoBusesAndTracks) {
   EXPECT_LT(worst, 0.02);
   const auto& c = rig.hal->counters();
   EXPECT_EQ(c.ticks.load(), 1500U);
-  EXPECT_FALSE(c.fault_latched.load());
+  EXPECT_FALSE(c.fault_latched.load()) << ::testing::PrintToString(rig.logLines());
   EXPECT_EQ(c.faults.load(), 0U);
   for (uint32_t i = 0; i < 7; ++i) {
     EXPECT_EQ(c.motors[i].commands.load(), 1500U) << i;
@@ -275,6 +275,22 @@ INSTANTIATE_TEST_SUITE_P(Injected, CanHalFaults,
                                                      CanFaultCause::kErrorPassive,
                                                      {4, 5, 6},
                                                      {"on bus bus1"}},
+                                           FaultCase{"bad_position",
+                                                     "bad_position:j3:0.2:0:12.5",
+                                                     "",
+                                                     "ak70-10",
+                                                     CanFaultCause::kFeedbackPosition,
+                                                     {2},
+                                                     {"reported position +12.500 rad"}},
+                                           // |ref| <= 0.3: a step to -2.6 (inside the 0.2 rad
+                                           // margin of [-2.5, 2.5]) is > 50 rad/s * 2 ms + 0.2.
+                                           FaultCase{"position_jump",
+                                                     "bad_position:j3:0.2:0:-2.6",
+                                                     "",
+                                                     "ak70-10",
+                                                     CanFaultCause::kFeedbackJump,
+                                                     {2},
+                                                     {"position jumped by -"}},
                                            FaultCase{"bus_off",
                                                      "bus_off:bus0:0.2:0.1",
                                                      "",

@@ -256,7 +256,8 @@ TEST(CanHalCia402, BringsUpDrivesTracksAndFaultsToQuickStop) {
     }
   }
   EXPECT_LT(worst, 0.03);
-  EXPECT_FALSE(rig.hal->counters().fault_latched.load());
+  EXPECT_FALSE(rig.hal->counters().fault_latched.load())
+      << ::testing::PrintToString(rig.logLines());
   EXPECT_EQ(rig.hal->counters().motors[1].missed_replies.load(), 0U);
 
   rig.banks[0]->addFault(parseSimFault("motor_error:y:0:0:" + std::to_string(0x2310)).value());
