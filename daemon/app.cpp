@@ -44,7 +44,10 @@ int App::run() {
   Supervisor sup(supervisorOptions(), *wiring_, log_, notify_);
   const SupervisorOutcome out = sup.run();
   log_.stopDrain();
-  int code = out.safe_stop_reached ? 0 : 1;
+  // 3: a fault was latched during the run, even when the safe stop was reached afterwards
+  // (docs/operations.md "Exit status"); 1 wins when the safe state itself was not reached.
+  const bool faulted = rt::snapshotTelemetry(wiring_->seg()).faults > 0;
+  int code = !out.safe_stop_reached ? 1 : (faulted ? kExitFaultLatched : 0);
   if (report_) {
     if (auto r = report_->write(*wiring_, out, notify_, log_, ring_); !r) {
       log_.error(r.error());

@@ -32,6 +32,10 @@ struct AppOptions {
   double test_hang_after_s = 0.0;  // see SupervisorOptions
 };
 
+// driftd exit status: 0 safe stop reached with no fault, 1 error / safe state not reached,
+// 2 usage, 3 a fault was latched during the run (docs/operations.md).
+inline constexpr int kExitFaultLatched = 3;
+
 class App {
  public:
   explicit App(AppOptions opts) : opts_(std::move(opts)) {}

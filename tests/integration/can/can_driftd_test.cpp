@@ -260,6 +260,8 @@ TEST_P(CanDriftdFaults, EndsInTheDampSafeStateWithCounterAndLogLine) {
   const ScenarioRun run = runScenario(sc.name, sc.faults, sc.damiao_j7);
   ASSERT_NE(run.report.find("\"driftd\""), std::string::npos) << run.out;
   EXPECT_GE(test::jsonNumber(run.report, "faults"), 1) << run.out;
+  // The safe stop was reached, but a fault was latched: exit 3 (docs/operations.md).
+  EXPECT_EQ(run.driftd_rc, 3) << run.out;
   EXPECT_NE(run.report.find("\"fault\":\"hal_fault\""), std::string::npos) << run.report;
   for (const auto& j : sc.fault_motors) {
     EXPECT_EQ(countLines(run.out, {"can: FAULT motor '" + j + "'", sc.cause, "safe state: damp"}),
@@ -336,6 +338,13 @@ INSTANTIATE_TEST_SUITE_P(
                                {"j1", "j2", "j3", "j4"},
                                "bus error-passive",
                                {"can: counters bus bus0", "error_passive 1"}},
+                      Scenario{"bad_position",
+                               {"bad_position:j3:1.5:0:12.5"},
+                               false,
+                               {"j3"},
+                               "implausible position",
+                               {"can: counters motor 'j3'", "implausible "},
+                               "implausible 0 "},
                       Scenario{"bus_off",
                                {"bus_off:bus1:1.5:0.3"},
                                false,
