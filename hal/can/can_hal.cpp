@@ -439,6 +439,7 @@ Result<void> CanHal::activate() {
     m.last_heartbeat_ns = now;
     m.replied = true;  // the first write() must not count a miss for the bring-up gap
   }
+  first_write_pending_ = true;
   active_ = true;
   const std::string up = "can: " + std::to_string(motors_.size()) + " motors up on " +
                          std::to_string(buses_.size()) + (buses_.size() == 1 ? " bus" : " buses");

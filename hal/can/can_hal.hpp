@@ -160,6 +160,9 @@ class CanHal final : public RobotHal {
   bool configured_ = false;
   bool active_ = false;         // owner thread; read()/write() only run while set
   bool fault_latched_ = false;  // RT thread (mirrored into counters_.fault_latched)
+  // Set by activate(), cleared by the first write(): the reply timeouts count from the first
+  // command, not from the end of bring-up (the executor's start-up gap is no motor's fault).
+  bool first_write_pending_ = false;
   int64_t tick_ns_ = 0;
   // relaxed: stop flag of the logger thread; join() orders everything else.
   std::atomic<bool> logger_running_{false};

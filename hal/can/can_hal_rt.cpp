@@ -326,7 +326,8 @@ HalStatus CanHal::read(RobotState& state) noexcept {
   }
   bool any = false;
   for (Motor& m : motors_) {
-    if (!m.faulted) {
+    // Before the first command there is nothing a motor could be late in answering.
+    if (!m.faulted && !first_write_pending_) {
       const int64_t silent = now - m.last_reply_ns;
       if (silent > static_cast<int64_t>(m.cfg->reply_timeout_s * 1e9)) {
         bumpCounter(counters_.motors[m.index].timeouts);
@@ -449,6 +450,13 @@ HalStatus CanHal::write(const Command& cmd) noexcept {
   if (cmd.joints != motors_.size()) return HalStatus::kError;
   const int64_t now = clock_.nowNs();
   bumpCounter(counters_.ticks);
+  if (first_write_pending_) {
+    first_write_pending_ = false;
+    for (Motor& m : motors_) {
+      m.last_reply_ns = now;
+      m.last_heartbeat_ns = now;
+    }
+  }
   for (size_t b = 0; b < buses_.size(); ++b) {
     Bus& bus = buses_[b];
     const auto bi = static_cast<uint8_t>(b);

@@ -167,5 +167,52 @@ TEST(CanFeedback, Cia402RunTimeJumpLatchesAndIsLoggedOnce) {
   EXPECT_NEAR(rig.state.position[0], 0.0, 0.05);
 }
 
+// The gap between the end of bring-up and the executor's first tick (7-17 ms usually, up to
+// 71 ms seen on a loaded machine) is reproduced exactly with the manual clock: 200 start-ups with
+// gaps from 0 to 99.5 ms (past the 20 ms reply timeout of the example) must show no reply
+// timeout at tick 0 or after, and every motor must answer the first command.
+TEST(CanStartUp, NoReplyTimeoutAtTheFirstTicksWhateverTheStartUpGap) {
+  uint64_t timeouts = 0, missed = 0;
+  for (int k = 0; k < 200; ++k) {
+    CanRig rig(mitYaml());
+    ASSERT_TRUE(rig.error.empty()) << rig.error;
+    ASSERT_TRUE(rig.start()) << rig.error;
+    const int64_t gap_ns = int64_t{k} * 500'000;
+    rig.clock.advance(gap_ns);
+    rig.pump();  // the motors live through the gap (their watchdog may trip)
+    for (int t = 0; t < 4; ++t) {
+      const HalStatus st = rig.tick();
+      EXPECT_NE(st, HalStatus::kFault) << "gap " << gap_ns / 1000 << " us, tick " << t;
+    }
+    for (uint32_t i = 0; i < rig.cmd.joints; ++i) {
+      timeouts += rig.hal->counters().motors[i].timeouts.load();
+      missed += rig.hal->counters().motors[i].missed_replies.load();
+    }
+    EXPECT_EQ(rig.hal->counters().faults.load(), 0U) << "gap " << gap_ns / 1000 << " us";
+  }
+  EXPECT_EQ(timeouts, 0U);
+  EXPECT_EQ(missed, 0U);
+}
+
+// The timeout still counts from the first command: a motor that died in the start-up gap
+// faults one reply timeout after the first write().
+TEST(CanStartUp, AMotorSilentFromTheFirstCommandStillTimesOut) {
+  CanRig rig(mitYaml());
+  ASSERT_TRUE(rig.error.empty()) << rig.error;
+  ASSERT_TRUE(rig.start()) << rig.error;
+  for (auto& b : rig.banks)
+    b->addFault(parseSimFault("silent:j2:0.0").value());
+  rig.clock.advance(50'000'000);
+  int ticks = 0;
+  while (!rig.hal->counters().fault_latched.load() && ticks < 100) {
+    rig.tick();
+    ++ticks;
+  }
+  // 20 ms reply timeout at 2 ms per tick: the 11th read() after the first write() sees 22 ms.
+  EXPECT_EQ(ticks, 12);
+  EXPECT_EQ(static_cast<CanFaultCause>(rig.hal->counters().motors[1].fault_cause.load()),
+            CanFaultCause::kReplyTimeout);
+}
+
 }  // namespace
 }  // namespace drift::hal
