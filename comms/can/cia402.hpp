@@ -94,6 +94,8 @@ Frame packSdoWrite(uint8_t node, const SdoWrite& w) noexcept;
 std::optional<SdoWrite> parseSdoWrite(const Frame& f) noexcept;
 Frame packSdoWriteAck(uint8_t node, uint16_t index, uint8_t sub) noexcept;
 Frame packSdoAbort(uint8_t node, uint16_t index, uint8_t sub, uint32_t code) noexcept;
+// The meaning of an SDO abort code (CiA 301 table 22), "unknown abort code" otherwise.
+const char* sdoAbortText(uint32_t code) noexcept;
 // For a response frame: true = acknowledged, false = aborted (abort code in *abort).
 std::optional<bool> parseSdoResponse(const Frame& f, uint16_t index, uint8_t sub,
                                      uint32_t* abort) noexcept;

@@ -16,12 +16,14 @@ namespace drift::hal {
 enum class CanEventKind : uint8_t {
   kMotorFault = 0,  // motor, a = CanFaultCause, b = detail (elapsed us, code, state)
   kUnknownId,       // bus, a = CAN id, b = count so far
-  kMalformed,       // bus, motor (or 0xFFFF), a = CAN id, b = length
+  kMalformed,       // bus, motor (or 0xFFFF), a = CAN id, b = count so far << 8 | length
   kBusState,        // bus, a = new comms::can::BusState, b = tx/rx error counters (tx<<8|rx)
   kBusRestarted,    // bus, a = motors re-enabled
   kMissedReplies,   // motor, a = count so far (powers of two only)
   kTxDropped,       // bus, a = count so far (powers of two only)
   kMotorRecovered,  // motor (after a bus restart)
+  kUnknownMitId,    // bus, a = CAN (reply) id, b = payload motor id << 16 | count so far
+  kIoError,         // bus, a = comms::can::IoStatus, b = 0 send / 1 receive (first one only)
 };
 
 struct CanEvent {

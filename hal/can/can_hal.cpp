@@ -242,10 +242,33 @@ std::string CanHal::formatEvent(const CanEvent& e) const {
       os << "bus " << bus << ": frame with unknown id 0x" << std::hex << e.a << std::dec
          << " (wrong motor id?), " << (e.b & 0xFFFF) << " so far";
       break;
-    case CanEventKind::kMalformed:
+    case CanEventKind::kMalformed: {
+      const uint32_t n = e.b >> 8;
       os << "bus " << bus << ": malformed frame id 0x" << std::hex << e.a << std::dec << " length "
-         << e.b << (m ? " from " + describeMotor(*m) : std::string());
+         << (e.b & 0xFF) << (m ? " from " + describeMotor(*m) : std::string()) << ", " << n
+         << (n == 1 ? " so far" : " so far (logged at 1, 2, 4, 8, ...)");
       break;
+    }
+    case CanEventKind::kIoError:
+      os << "bus " << bus << " ("
+         << can_.buses[e.bus].interface << "): " << (e.b == 0 ? "send" : "receive")
+         << " failed: " << cc::toString(static_cast<cc::IoStatus>(e.a)) << "; further "
+         << (e.b == 0 ? "send errors are counted (tx_errors)"
+                      : "receive errors are counted (rx_errors)")
+         << ", not logged";
+      break;
+    case CanEventKind::kUnknownMitId: {
+      const uint32_t pid = e.b >> 16;
+      os << "bus " << bus << ": MIT reply on id 0x" << std::hex << e.a << " names motor ";
+      if (pid == 0xFFFF) {
+        os << "?";
+      } else {
+        os << "0x" << pid;
+      }
+      os << std::dec << ", which no configured motor on that reply id has (wrong motor id?), "
+         << (e.b & 0xFFFF) << " so far";
+      break;
+    }
     case CanEventKind::kBusState:
       os << "bus " << bus << " (" << can_.buses[e.bus].interface << ") is now "
          << cc::toString(static_cast<cc::BusState>(e.a)) << " (tx errors " << (e.b >> 8)
@@ -315,6 +338,7 @@ Result<void> CanHal::bringUp() {
     m.cause = CanFaultCause::kNone;
     m.have_position = false;
     m.sampled = false;
+    m.sdo_abort = 0;
     m.last_cw = 0;
   }
   for (;;) {
@@ -359,7 +383,14 @@ Result<void> CanHal::bringUp() {
             msg += "did not answer 'set zero';";
             break;
           case BringUp::kSdo:
-            msg += "did not acknowledge modes of operation = CSP (SDO 0x6060);";
+            if (m.sdo_abort != 0) {
+              char code[16];
+              std::snprintf(code, sizeof code, "0x%08X", m.sdo_abort);
+              msg += std::string("refused modes of operation = CSP (SDO 0x6060): abort code ") +
+                     code + " (" + cia::sdoAbortText(m.sdo_abort) + ");";
+            } else {
+              msg += "did not acknowledge modes of operation = CSP (SDO 0x6060);";
+            }
             break;
           default:
             msg += std::string("stuck in '") + cia::toString(m.drive) + "'" +

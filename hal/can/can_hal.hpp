@@ -106,6 +106,7 @@ class CanHal final : public RobotHal {
     // the top code of the range is saturated: the true speed is unknown); CiA 402,
     // feedback.velocity_factor * velocity_max.
     double v_limit = 0.0;
+    uint32_t sdo_abort = 0;  // CiA 402: abort code of the last refused SDO write (bring-up)
   };
   struct Bus {
     const CanBusConfig* cfg = nullptr;
@@ -123,6 +124,8 @@ class CanHal final : public RobotHal {
   void handleMitReply(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void handleErrorFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept;
+  void malformedEvent(uint8_t bi, uint16_t motor, const comms::can::Frame& f, uint64_t n,
+                      int64_t now) noexcept;
   static bool feedbackRefused(const Motor& m) noexcept {
     return m.faulted && m.cause >= CanFaultCause::kFeedbackPosition;
   }

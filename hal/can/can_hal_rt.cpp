@@ -26,6 +26,14 @@ void CanHal::event(CanEventKind kind, uint8_t bus, uint16_t motor, uint32_t a, u
   if (!events_.tryPush(CanEvent{now, kind, bus, motor, a, b})) bumpCounter(counters_.log_dropped);
 }
 
+void CanHal::malformedEvent(uint8_t bi, uint16_t motor, const cc::Frame& f, uint64_t n,
+                            int64_t now) noexcept {
+  // 1st, 2nd, 4th, 8th, ...: a motor answering garbage every tick must not flood the log.
+  if (!isPowerOfTwo(n)) return;
+  event(CanEventKind::kMalformed, bi, motor, f.rawId(),
+        (static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFFFF)) << 8) | f.len, now);
+}
+
 void CanHal::latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept {
   if (m.faulted) return;
   m.faulted = true;
@@ -104,6 +112,9 @@ void CanHal::sendFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) no
       event(CanEventKind::kTxDropped, bi, 0xFFFF, static_cast<uint32_t>(n), 0, now);
   } else {
     bumpCounter(bc.tx_errors);
+    // Logged once per bus: an interface that is down fails every frame of every tick.
+    if (bc.tx_errors.load(std::memory_order_relaxed) == 1)
+      event(CanEventKind::kIoError, bi, 0xFFFF, static_cast<uint32_t>(s), 0, now);
   }
 }
 
@@ -159,10 +170,12 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
   // Several motors usually share one reply id (the host's "master id"): the payload names the
   // motor, and each model's layout says where.
   Motor* match = nullptr;
+  uint32_t payload_id = 0xFFFF;  // as the first motor on this reply id decodes it
   for (uint16_t mi : bus.motors) {
     Motor& m = motors_[mi];
     if (m.cfg->protocol != CanProtocol::kMit || m.cfg->reply_id != f.rawId()) continue;
     const auto id = mit::replyMotorId(f, m.cfg->range.reply);
+    if (id && payload_id == 0xFFFF) payload_id = *id;
     const uint32_t mask = m.cfg->range.reply == mit::ReplyFormat::kDamiao8 ? 0x0FU : 0xFFU;
     if (id && *id == (m.cfg->id & mask)) {
       match = &m;
@@ -174,10 +187,8 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
     bumpCounter(bc.rx_unknown);
     const uint64_t n = bc.rx_unknown.load(std::memory_order_relaxed);
     if (isPowerOfTwo(n)) {
-      event(CanEventKind::kUnknownId, bi, 0xFFFF, f.rawId(),
-            (f.len > 0 ? uint32_t{f.data[0]} << 16 : 0U) |
-                static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFF)),
-            now);
+      event(CanEventKind::kUnknownMitId, bi, 0xFFFF, f.rawId(),
+            (payload_id << 16) | static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFF)), now);
     }
     return;
   }
@@ -187,7 +198,7 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
   if (!rep) {
     bumpCounter(bc.rx_malformed);
     bumpCounter(mc.malformed);
-    event(CanEventKind::kMalformed, bi, m.index, f.rawId(), f.len, now);
+    malformedEvent(bi, m.index, f, mc.malformed.load(std::memory_order_relaxed), now);
     latchFault(m, CanFaultCause::kMalformedReply, f.len, now);
     return;
   }
@@ -243,7 +254,7 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
   auto malformed = [&]() {
     bumpCounter(bc.rx_malformed);
     bumpCounter(mc.malformed);
-    event(CanEventKind::kMalformed, bi, m.index, f.rawId(), f.len, now);
+    malformedEvent(bi, m.index, f, mc.malformed.load(std::memory_order_relaxed), now);
     latchFault(m, CanFaultCause::kMalformedReply, f.len, now);
   };
   const CanMotorConfig& c = *m.cfg;
@@ -294,12 +305,18 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
       }
       break;
     }
-    case RouteKind::kSdo:
-      if (m.stage == BringUp::kSdo &&
-          cia::parseSdoResponse(f, cia::kModesOfOperation, 0, nullptr).value_or(false)) {
-        m.stage = BringUp::kStarted;
+    case RouteKind::kSdo: {
+      uint32_t abort = 0;
+      const auto ack = cia::parseSdoResponse(f, cia::kModesOfOperation, 0, &abort);
+      if (m.stage == BringUp::kSdo && ack) {
+        if (*ack) {
+          m.stage = BringUp::kStarted;
+        } else {
+          m.sdo_abort = abort;
+        }
       }
       break;
+    }
     default:
       break;
   }
@@ -311,7 +328,10 @@ void CanHal::drainBus(Bus& bus, uint8_t bi, int64_t now, uint32_t budget) noexce
     const cc::IoStatus s = bus.sock->receive(f);
     if (s == cc::IoStatus::kWouldBlock) return;
     if (s != cc::IoStatus::kOk) {
-      bumpCounter(counters_.buses[bi].rx_errors);
+      auto& errs = counters_.buses[bi].rx_errors;
+      bumpCounter(errs);
+      if (errs.load(std::memory_order_relaxed) == 1)  // once per bus, like send errors
+        event(CanEventKind::kIoError, bi, 0xFFFF, static_cast<uint32_t>(s), 1, now);
       return;
     }
     handleFrame(bus, bi, f, now);

@@ -29,6 +29,7 @@ constexpr KindName kKinds[] = {
     {SimFaultKind::kBusOff, "bus_off"},
     {SimFaultKind::kBadPosition, "bad_position"},
     {SimFaultKind::kBadVelocity, "bad_velocity"},
+    {SimFaultKind::kSdoAbort, "sdo_abort"},
 };
 }  // namespace
 
@@ -384,7 +385,11 @@ void SimMotorBank::handleCia(Sim& s, const cc::Frame& f, int64_t now) {
   if (id == cia::cobSdoRx(node)) {
     const auto w = cia::parseSdoWrite(f);
     if (!w) return;
-    if (w->index == cia::kModesOfOperation && w->subindex == 0) {
+    double code = 0.0;
+    if (w->index == cia::kModesOfOperation && w->subindex == 0 &&
+        faultActive(SimFaultKind::kSdoAbort, s, now, &code)) {
+      send(cia::packSdoAbort(node, w->index, 0, static_cast<uint32_t>(code)));
+    } else if (w->index == cia::kModesOfOperation && w->subindex == 0) {
       if (w->value == cia::kModeCsp) {
         s.mode = cia::kModeCsp;
         send(cia::packSdoWriteAck(node, w->index, 0));

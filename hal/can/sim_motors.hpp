@@ -46,6 +46,7 @@ enum class SimFaultKind : uint8_t {
   kBusOff,           // bus: bus-off for duration_s, then "restarted"
   kBadPosition,      // motor: replies report joint position param (rad) whatever the truth
   kBadVelocity,      // motor: replies report joint velocity param (rad/s)
+  kSdoAbort,         // CiA 402 drive: aborts the SDO write of 0x6060 with code param
 };
 
 struct SimFault {
@@ -60,7 +61,7 @@ struct SimFault {
 
 // "kind:target:at_s[:duration_s[:param]]", kind one of lost_replies, late_replies, wrong_id,
 // malformed, motor_error, silent, error_warning, error_passive, bus_off, bad_position,
-// bad_velocity.
+// bad_velocity, sdo_abort.
 Result<SimFault> parseSimFault(const std::string& spec);
 const char* toString(SimFaultKind k);
 bool isBusFault(SimFaultKind k);

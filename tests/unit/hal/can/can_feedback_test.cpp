@@ -144,6 +144,27 @@ TEST(CanFeedback, Cia402BringUpRefusesAnImpossiblePositionAndNeverEnables) {
   EXPECT_NE(rig.banks[0]->driveState(2), cia::DriveState::kOperationEnabled);
 }
 
+TEST(CanCia402, BringUpNamesTheSdoAbortCode) {
+  CanRig rig(ciaYaml(), "can-cia402.yaml");
+  ASSERT_TRUE(rig.error.empty()) << rig.error;
+  for (auto& b : rig.banks) {
+    b->setEpoch(0);
+    b->addFault(parseSimFault("sdo_abort:y:0.0:0:" + std::to_string(0x06010002)).value());
+  }
+  ASSERT_TRUE(rig.hal->configure());
+  auto r = rig.hal->activate();
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().find("motor 'y' (bus0 node 2, cia402) refused modes of operation = CSP "
+                           "(SDO 0x6060): abort code 0x06010002 (attempt to write a read only "
+                           "object)"),
+            std::string::npos)
+      << r.error();
+  EXPECT_EQ(r.error().find("did not acknowledge"), std::string::npos) << r.error();
+  EXPECT_STREQ(cia::sdoAbortText(0x06090030),
+               "invalid value for parameter (value range of parameter exceeded)");
+  EXPECT_STREQ(cia::sdoAbortText(0x12345678), "unknown abort code");
+}
+
 TEST(CanFeedback, Cia402RunTimeJumpLatchesAndIsLoggedOnce) {
   CanRig rig(ciaYaml(), "can-cia402.yaml");
   ASSERT_TRUE(rig.error.empty()) << rig.error;

@@ -326,7 +326,47 @@ TEST(CanHal, WrongIdRepliesAreCountedAsUnknown) {
   EXPECT_FALSE(c.fault_latched.load());  // 2 ticks of wrong ids < 20 ms timeout
   EXPECT_EQ(c.buses[0].rx_unknown.load(), 2U);
   EXPECT_EQ(c.motors[1].missed_replies.load(), 2U);
-  EXPECT_EQ(rig.countLines({"bus bus0: frame with unknown id 0x0", "1 so far"}), 1U);
+  // The payload names motor 0x7f (the simulated wrong id); the CAN id is the reply id 0.
+  EXPECT_EQ(rig.countLines({"bus bus0: MIT reply on id 0x0 names motor 0x7f, which no configured "
+                            "motor on that reply id has (wrong motor id?), 1 so far"}),
+            1U);
+  EXPECT_EQ(rig.countLines({"unknown id 0x0"}), 0U);
+}
+
+TEST(CanHal, AVanishedBrokerIsLoggedOnceAndTheMotorsTimeOut) {
+  CanRig rig(mitYaml());
+  ASSERT_TRUE(rig.error.empty()) << rig.error;
+  ASSERT_TRUE(rig.start()) << rig.error;
+  for (int k = 0; k < 10; ++k)
+    rig.tick();
+  rig.banks.erase(rig.banks.begin() + 1);  // bus1's motors, then its broker, go away
+  rig.buses.erase(rig.buses.begin() + 1);
+  for (int k = 0; k < 100; ++k)
+    rig.tick();
+  const auto& c = rig.hal->counters();
+  EXPECT_GT(c.buses[1].rx_errors.load() + c.buses[1].tx_errors.load(), 50U);
+  EXPECT_EQ(rig.countLines({"bus bus1 (mock:", "failed: "}),
+            c.buses[1].tx_errors.load() > 0 && c.buses[1].rx_errors.load() > 0 ? 2U : 1U);
+  EXPECT_EQ(rig.countLines({"bus bus0 (mock:", "failed: "}), 0U);
+  EXPECT_TRUE(c.fault_latched.load());
+  EXPECT_EQ(static_cast<CanFaultCause>(c.motors[4].fault_cause.load()),
+            CanFaultCause::kReplyTimeout);
+}
+
+TEST(CanHal, MalformedRepliesAreLoggedAtPowersOfTwo) {
+  CanRig rig(mitYaml());
+  for (auto& b : rig.banks)
+    b->addFault(parseSimFault("malformed:j6:0.0").value());
+  ASSERT_TRUE(rig.start()) << rig.error;
+  for (int k = 0; k < 200; ++k)
+    rig.tick();
+  const auto& c = rig.hal->counters();
+  const uint64_t n = c.motors[5].malformed.load();
+  EXPECT_GE(n, 199U);  // one per tick; the last tick's reply is still in flight
+  // 1, 2, 4, ..., 128: 8 lines for 199 or 200 frames, one FAULT line.
+  EXPECT_EQ(rig.countLines({"bus bus1: malformed frame id 0x0 length 3 from motor 'j6'"}), 8U);
+  EXPECT_EQ(rig.countLines({"length 3 from motor 'j6'", ", 128 so far (logged at 1, 2, 4, 8"}), 1U);
+  EXPECT_EQ(rig.countLines({"FAULT motor 'j6'", "malformed reply"}), 1U);
 }
 
 TEST(CanHal, ErrorWarningIsReportedNotFaulted) {
