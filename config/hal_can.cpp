@@ -43,11 +43,12 @@ uint8_t mitReplyBytes(MitReplyFormat fmt) noexcept {
 }
 
 const std::vector<std::pair<std::string, Range>>& builtinMitModels() {
-  // Ranges as documented by the vendors for their MIT mode (check them against your firmware).
+  // Ranges as documented by the vendors for their MIT mode (check them against your firmware);
+  // the source of each row is cited in docs/can.md "Motor models".
   static const std::vector<std::pair<std::string, Range>> models = {
-      {"mini-cheetah", model(95.5, 45.0, 18.0, 500.0, 5.0, ReplyFormat::kCheetah6)},
+      {"mini-cheetah", model(12.5, 65.0, 18.0, 500.0, 5.0, ReplyFormat::kCheetah6)},
       {"ak80-9", model(12.5, 50.0, 18.0, 500.0, 5.0, ReplyFormat::kCheetah6)},
-      {"ak70-10", model(12.5, 50.0, 25.0, 500.0, 5.0, ReplyFormat::kCheetah6)},
+      {"ak70-10", model(12.5, 50.0, 24.8, 500.0, 5.0, ReplyFormat::kCheetah6)},
       {"ak10-9", model(12.5, 50.0, 65.0, 500.0, 5.0, ReplyFormat::kCheetah6)},
       {"cubemars-ak80-64", model(12.5, 8.0, 144.0, 500.0, 5.0, ReplyFormat::kCubeMars8)},
       {"dm4310", model(12.5, 30.0, 10.0, 500.0, 5.0, ReplyFormat::kDamiao8)},
@@ -212,8 +213,6 @@ CanHalConfig parseCanHal(YamlNode n, const Config& cfg) {
     const auto& joint = cfg.robot.joints[mc.joint_index];
     if (mc.protocol == CanProtocol::kMit) {
       require(mc.id >= 1 && mc.id <= 0x7FF, m.child("id"), "MIT motor id must be in [1, 0x7FF]");
-      mc.reply_id = m.getOr<uint32_t>("reply_id", 0);
-      require(mc.reply_id <= 0x7FF, m.childOr("reply_id"), "must be an 11-bit id");
       mc.model = m.get<std::string>("model");
       const auto mi = models.find(mc.model);
       if (mi == models.end()) {
@@ -224,9 +223,16 @@ CanHalConfig parseCanHal(YamlNode n, const Config& cfg) {
                               "; add it under hal.can.models)");
       }
       mc.range = mi->second;
-      if (mc.range.reply == ReplyFormat::kDamiao8) {
+      const bool damiao = mc.range.reply == ReplyFormat::kDamiao8;
+      if (damiao) {
         require(mc.id <= 15, m.child("id"), "Damiao replies carry a 4-bit id: must be in [1, 15]");
       }
+      // Cheetah-firmware and CubeMars motors answer on id 0 (Ben Katz's CAN_MASTER); Damiao's
+      // manual says never to set the Master ID to 0x00, its examples use CAN ID + 0x10.
+      mc.reply_id = m.getOr<uint32_t>("reply_id", damiao ? mc.id + 0x10 : 0);
+      require(mc.reply_id <= 0x7FF, m.childOr("reply_id"), "must be an 11-bit id");
+      require(!damiao || mc.reply_id != 0, m.childOr("reply_id"),
+              "Damiao motors must not use Master ID 0x00 (Damiao manual); default is id + 0x10");
       mc.zero_on_start = m.getOr<bool>("zero_on_start", false);
       // The joint's limits must be representable by the model, or saturation would silently
       // cut the commanded range.

@@ -39,7 +39,8 @@ TEST(CanHalConfig, ParsesTheMitExample) {
   EXPECT_DOUBLE_EQ(j2.range.t_max, 18.0);
   EXPECT_DOUBLE_EQ(j2.reply_timeout_s, 0.020);
   EXPECT_DOUBLE_EQ(c->motors[3].zero_offset, 0.1);
-  EXPECT_DOUBLE_EQ(c->motors[6].range.t_max, 25.0);  // ak70-10
+  EXPECT_DOUBLE_EQ(c->motors[6].range.t_max, 24.8);  // ak70-10 (CubeMars AK manual)
+  EXPECT_EQ(c->motors[6].reply_id, 0U);              // cheetah6: answers on id 0
   EXPECT_EQ(c->fault_state, CanFaultState::kDamp);
   EXPECT_EQ(c->bus_off_recovery, BusOffRecovery::kLatch);
 }
@@ -137,4 +138,19 @@ TEST(CanHalConfig, ErrorsNameTheKeyAndLine) {
 }
 
 }  // namespace
+TEST(CanHalConfig, DamiaoMotorsNeverUseMasterIdZero) {
+  std::string y = test::mitYaml(
+      "    models:\n      dmx: {p_max: 12.5, v_max: 50.0, t_max: 25.0, kp_max: 500.0, kd_max: 5.0, "
+      "reply: damiao8}\n",
+      "dmx");
+  auto c = config::parseConfig(y, "/x/y.yaml");
+  ASSERT_TRUE(c) << c.error();
+  EXPECT_EQ(c->hal.can->motors[6].reply_id, 7U + 0x10U);
+  test::replaceAll(y, "model: dmx}", "model: dmx, reply_id: 0}");
+  auto bad = config::parseConfig(y, "/x/y.yaml");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().find("reply_id"), std::string::npos) << bad.error();
+  EXPECT_NE(bad.error().find("must not use Master ID 0x00"), std::string::npos) << bad.error();
+}
+
 }  // namespace drift::hal

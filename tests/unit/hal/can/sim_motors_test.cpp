@@ -127,7 +127,7 @@ TEST(SimMitMotor, DamiaoWatchdogReportsCommunicationLost) {
   b.step(30'000'000);
   ASSERT_TRUE(b.bank->limp(6));
   got = b.send(mit::specialFrame(7, mit::Special::kZero));
-  const cc::Frame* rep = Bench::find(got, 0);
+  const cc::Frame* rep = Bench::find(got, 7 + 0x10);  // Damiao default Master ID: id + 0x10
   ASSERT_NE(rep, nullptr);
   EXPECT_EQ(rep->len, 8);
   EXPECT_EQ(mit::parseReply(*rep, r)->error, 0xD);
