@@ -97,6 +97,16 @@ class CanHal final : public RobotHal {
     uint16_t last_cw = 0;
     bool have_position = false;
     int32_t position_counts = 0;
+    // Last plausible position sample (the jump check), and the refused value (bring-up message).
+    bool sampled = false;
+    double sample_q = 0.0;
+    int64_t sample_ns = 0;
+    double bad_value = 0.0;
+    // Joint-side velocity bound of the plausibility check: MIT, the model's range (a reply at
+    // the top code of the range is saturated: the true speed is unknown); CiA 402,
+    // feedback.velocity_factor * velocity_max.
+    double v_limit = 0.0;
+    uint32_t sdo_abort = 0;  // CiA 402: abort code of the last refused SDO write (bring-up)
   };
   struct Bus {
     const CanBusConfig* cfg = nullptr;
@@ -114,6 +124,14 @@ class CanHal final : public RobotHal {
   void handleMitReply(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void handleErrorFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept;
+  void malformedEvent(uint8_t bi, uint16_t motor, const comms::can::Frame& f, uint64_t n,
+                      int64_t now) noexcept;
+  static bool feedbackRefused(const Motor& m) noexcept {
+    return m.faulted && m.cause >= CanFaultCause::kFeedbackPosition;
+  }
+  bool plausiblePosition(Motor& m, double q, int64_t now) noexcept;
+  bool plausibleVelocity(Motor& m, double qd, int64_t now) noexcept;
+  void refuseFeedback(Motor& m, CanFaultCause cause, double value, int64_t now) noexcept;
   void sendFrame(Bus& bus, uint8_t bi, const comms::can::Frame& f, int64_t now) noexcept;
   void sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
   void sendCia(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
@@ -124,6 +142,7 @@ class CanHal final : public RobotHal {
   // Non-RT (can_hal.cpp).
   std::string describeMotor(const Motor& m) const;
   std::string formatEvent(const CanEvent& e) const;
+  std::string describeFeedback(const Motor& m, CanFaultCause cause, double value) const;
   void emit(const std::string& line) const;
   void idle() const;
   Result<void> bringUp();
@@ -144,6 +163,9 @@ class CanHal final : public RobotHal {
   bool configured_ = false;
   bool active_ = false;         // owner thread; read()/write() only run while set
   bool fault_latched_ = false;  // RT thread (mirrored into counters_.fault_latched)
+  // Set by activate(), cleared by the first write(): the reply timeouts count from the first
+  // command, not from the end of bring-up (the executor's start-up gap is no motor's fault).
+  bool first_write_pending_ = false;
   int64_t tick_ns_ = 0;
   // relaxed: stop flag of the logger thread; join() orders everything else.
   std::atomic<bool> logger_running_{false};

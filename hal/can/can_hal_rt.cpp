@@ -2,6 +2,7 @@
 // no locks, no blocking syscalls (the sockets are non-blocking), bounded loops.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "comms/can/mit_codec.hpp"
 #include "hal/can/can_hal.hpp"
@@ -25,6 +26,14 @@ void CanHal::event(CanEventKind kind, uint8_t bus, uint16_t motor, uint32_t a, u
   if (!events_.tryPush(CanEvent{now, kind, bus, motor, a, b})) bumpCounter(counters_.log_dropped);
 }
 
+void CanHal::malformedEvent(uint8_t bi, uint16_t motor, const cc::Frame& f, uint64_t n,
+                            int64_t now) noexcept {
+  // 1st, 2nd, 4th, 8th, ...: a motor answering garbage every tick must not flood the log.
+  if (!isPowerOfTwo(n)) return;
+  event(CanEventKind::kMalformed, bi, motor, f.rawId(),
+        (static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFFFF)) << 8) | f.len, now);
+}
+
 void CanHal::latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t now) noexcept {
   if (m.faulted) return;
   m.faulted = true;
@@ -37,6 +46,56 @@ void CanHal::latchFault(Motor& m, CanFaultCause cause, uint32_t detail, int64_t 
   counters_.fault_latched.store(true, std::memory_order_relaxed);  // relaxed: telemetry flag
   event(CanEventKind::kMotorFault, static_cast<uint8_t>(m.cfg->bus), m.index,
         static_cast<uint32_t>(cause), detail, now);
+}
+
+void CanHal::refuseFeedback(Motor& m, CanFaultCause cause, double value, int64_t now) noexcept {
+  bumpCounter(counters_.motors[m.index].implausible);
+  if (!m.faulted) m.bad_value = value;
+  const auto v = static_cast<float>(value);
+  uint32_t bits = 0;
+  std::memcpy(&bits, &v, sizeof bits);
+  latchFault(m, cause, bits, now);
+}
+
+bool CanHal::plausiblePosition(Motor& m, double q, int64_t now) noexcept {
+  // Once a motor's feedback was refused, none of it is trusted again (a jump would otherwise be
+  // "explained" by the time that passed since the last plausible sample).
+  if (feedbackRefused(m)) return false;
+  const config::JointConfig& j = *m.joint;
+  const FeedbackLimits& fb = can_.feedback;
+  if (!std::isfinite(q)) {
+    refuseFeedback(m, CanFaultCause::kFeedbackNonFinite, q, now);
+    return false;
+  }
+  if (q < j.position_min - fb.position_margin || q > j.position_max + fb.position_margin) {
+    refuseFeedback(m, CanFaultCause::kFeedbackPosition, q, now);
+    return false;
+  }
+  if (m.sampled) {
+    const double dt = static_cast<double>(now - m.sample_ns) * 1e-9;
+    const double step = q - m.sample_q;
+    if (std::abs(step) > m.v_limit * dt + fb.position_margin) {
+      refuseFeedback(m, CanFaultCause::kFeedbackJump, step, now);
+      return false;
+    }
+  }
+  m.sampled = true;
+  m.sample_q = q;
+  m.sample_ns = now;
+  return true;
+}
+
+bool CanHal::plausibleVelocity(Motor& m, double qd, int64_t now) noexcept {
+  if (feedbackRefused(m)) return false;
+  if (!std::isfinite(qd)) {
+    refuseFeedback(m, CanFaultCause::kFeedbackNonFinite, qd, now);
+    return false;
+  }
+  if (std::abs(qd) > m.v_limit) {
+    refuseFeedback(m, CanFaultCause::kFeedbackVelocity, qd, now);
+    return false;
+  }
+  return true;
 }
 
 void CanHal::sendFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
@@ -53,6 +112,9 @@ void CanHal::sendFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) no
       event(CanEventKind::kTxDropped, bi, 0xFFFF, static_cast<uint32_t>(n), 0, now);
   } else {
     bumpCounter(bc.tx_errors);
+    // Logged once per bus: an interface that is down fails every frame of every tick.
+    if (bc.tx_errors.load(std::memory_order_relaxed) == 1)
+      event(CanEventKind::kIoError, bi, 0xFFFF, static_cast<uint32_t>(s), 0, now);
   }
 }
 
@@ -108,10 +170,12 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
   // Several motors usually share one reply id (the host's "master id"): the payload names the
   // motor, and each model's layout says where.
   Motor* match = nullptr;
+  uint32_t payload_id = 0xFFFF;  // as the first motor on this reply id decodes it
   for (uint16_t mi : bus.motors) {
     Motor& m = motors_[mi];
     if (m.cfg->protocol != CanProtocol::kMit || m.cfg->reply_id != f.rawId()) continue;
     const auto id = mit::replyMotorId(f, m.cfg->range.reply);
+    if (id && payload_id == 0xFFFF) payload_id = *id;
     const uint32_t mask = m.cfg->range.reply == mit::ReplyFormat::kDamiao8 ? 0x0FU : 0xFFU;
     if (id && *id == (m.cfg->id & mask)) {
       match = &m;
@@ -123,10 +187,8 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
     bumpCounter(bc.rx_unknown);
     const uint64_t n = bc.rx_unknown.load(std::memory_order_relaxed);
     if (isPowerOfTwo(n)) {
-      event(CanEventKind::kUnknownId, bi, 0xFFFF, f.rawId(),
-            (f.len > 0 ? uint32_t{f.data[0]} << 16 : 0U) |
-                static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFF)),
-            now);
+      event(CanEventKind::kUnknownMitId, bi, 0xFFFF, f.rawId(),
+            (payload_id << 16) | static_cast<uint32_t>(std::min<uint64_t>(n, 0xFFFF)), now);
     }
     return;
   }
@@ -136,15 +198,26 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
   if (!rep) {
     bumpCounter(bc.rx_malformed);
     bumpCounter(mc.malformed);
-    event(CanEventKind::kMalformed, bi, m.index, f.rawId(), f.len, now);
+    malformedEvent(bi, m.index, f, mc.malformed.load(std::memory_order_relaxed), now);
     latchFault(m, CanFaultCause::kMalformedReply, f.len, now);
     return;
   }
   const CanMotorConfig& c = *m.cfg;
-  m.q = c.direction * (rep->p - c.zero_offset) / c.gear_ratio;
-  m.qd = c.direction * rep->v / c.gear_ratio;
-  m.tau = c.direction * rep->t * c.gear_ratio;
   m.last_reply_ns = now;
+  const double q = c.direction * (rep->p - c.zero_offset) / c.gear_ratio;
+  const double qd = c.direction * rep->v / c.gear_ratio;
+  // Before "set zero" the reply of a zero_on_start motor is in the encoder's own frame: nothing
+  // to check it against. Otherwise an implausible reply is refused whole (the state keeps the
+  // last plausible sample).
+  const bool before_zero =
+      c.zero_on_start && (m.stage == BringUp::kStart || m.stage == BringUp::kEntered);
+  if (before_zero) {
+    m.q = q;
+  } else if (plausiblePosition(m, q, now) && plausibleVelocity(m, qd, now)) {
+    m.q = q;
+    m.qd = qd;
+    m.tau = c.direction * rep->t * c.gear_ratio;
+  }
   m.replied = true;
   bumpCounter(mc.replies);
   storeRelaxed(mc.error_code, rep->error);
@@ -181,7 +254,7 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
   auto malformed = [&]() {
     bumpCounter(bc.rx_malformed);
     bumpCounter(mc.malformed);
-    event(CanEventKind::kMalformed, bi, m.index, f.rawId(), f.len, now);
+    malformedEvent(bi, m.index, f, mc.malformed.load(std::memory_order_relaxed), now);
     latchFault(m, CanFaultCause::kMalformedReply, f.len, now);
   };
   const CanMotorConfig& c = *m.cfg;
@@ -191,10 +264,14 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
       if (!p) return malformed();
       m.drive = cia::decodeStatusword(p->statusword);
       storeRelaxed(mc.drive_state, static_cast<uint8_t>(m.drive));
-      m.position_counts = p->position;
-      m.have_position = true;
-      m.q = c.direction * (p->position / c.counts_per_rad - c.zero_offset) / c.gear_ratio;
       m.last_reply_ns = now;
+      const double q =
+          c.direction * (p->position / c.counts_per_rad - c.zero_offset) / c.gear_ratio;
+      if (plausiblePosition(m, q, now)) {
+        m.position_counts = p->position;
+        m.have_position = true;
+        m.q = q;
+      }
       m.replied = true;
       bumpCounter(mc.replies);
       if (active_ && (m.drive == cia::DriveState::kFault ||
@@ -206,7 +283,8 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
     case RouteKind::kTpdo2: {
       const auto p = cia::parseTpdo2(f);
       if (!p) return malformed();
-      m.qd = c.direction * (p->velocity / c.counts_per_rad) / c.gear_ratio;
+      const double qd = c.direction * (p->velocity / c.counts_per_rad) / c.gear_ratio;
+      if (plausibleVelocity(m, qd, now)) m.qd = qd;
       m.tau = c.direction * p->torque_permille * 1e-3 * m.joint->effort_max;
       break;
     }
@@ -227,12 +305,18 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
       }
       break;
     }
-    case RouteKind::kSdo:
-      if (m.stage == BringUp::kSdo &&
-          cia::parseSdoResponse(f, cia::kModesOfOperation, 0, nullptr).value_or(false)) {
-        m.stage = BringUp::kStarted;
+    case RouteKind::kSdo: {
+      uint32_t abort = 0;
+      const auto ack = cia::parseSdoResponse(f, cia::kModesOfOperation, 0, &abort);
+      if (m.stage == BringUp::kSdo && ack) {
+        if (*ack) {
+          m.stage = BringUp::kStarted;
+        } else {
+          m.sdo_abort = abort;
+        }
       }
       break;
+    }
     default:
       break;
   }
@@ -244,7 +328,10 @@ void CanHal::drainBus(Bus& bus, uint8_t bi, int64_t now, uint32_t budget) noexce
     const cc::IoStatus s = bus.sock->receive(f);
     if (s == cc::IoStatus::kWouldBlock) return;
     if (s != cc::IoStatus::kOk) {
-      bumpCounter(counters_.buses[bi].rx_errors);
+      auto& errs = counters_.buses[bi].rx_errors;
+      bumpCounter(errs);
+      if (errs.load(std::memory_order_relaxed) == 1)  // once per bus, like send errors
+        event(CanEventKind::kIoError, bi, 0xFFFF, static_cast<uint32_t>(s), 1, now);
       return;
     }
     handleFrame(bus, bi, f, now);
@@ -259,7 +346,8 @@ HalStatus CanHal::read(RobotState& state) noexcept {
   }
   bool any = false;
   for (Motor& m : motors_) {
-    if (!m.faulted) {
+    // Before the first command there is nothing a motor could be late in answering.
+    if (!m.faulted && !first_write_pending_) {
       const int64_t silent = now - m.last_reply_ns;
       if (silent > static_cast<int64_t>(m.cfg->reply_timeout_s * 1e9)) {
         bumpCounter(counters_.motors[m.index].timeouts);
@@ -382,6 +470,13 @@ HalStatus CanHal::write(const Command& cmd) noexcept {
   if (cmd.joints != motors_.size()) return HalStatus::kError;
   const int64_t now = clock_.nowNs();
   bumpCounter(counters_.ticks);
+  if (first_write_pending_) {
+    first_write_pending_ = false;
+    for (Motor& m : motors_) {
+      m.last_reply_ns = now;
+      m.last_heartbeat_ns = now;
+    }
+  }
   for (size_t b = 0; b < buses_.size(); ++b) {
     Bus& bus = buses_[b];
     const auto bi = static_cast<uint8_t>(b);
