@@ -23,16 +23,7 @@ constexpr const char* kFooter =
     "  --config FILE (its queue.shm_name and joint names), else $DRIFTCTL_SHM or /driftd\n"
     "exit codes: 0 ok, 1 error, 2 usage, 3 driftd not running, 4 no answer, 5 refused\n";
 
-const CLI::Validator kPositive(
-    [](std::string& v) -> std::string {
-      char* end = nullptr;
-      const double x = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(x > 0.0)) {
-        return "needs a positive number, got '" + v + "'";
-      }
-      return {};
-    },
-    "> 0");
+const CLI::Validator kPositive = drift::base::positiveNumber("number", "> 0");
 
 }  // namespace
 

@@ -62,17 +62,8 @@ int checkSignalSetup() {
   return 0;
 }
 
-// "needs a positive number of seconds, got '-1'" (CLI::PositiveNumber prints its whole range).
-const CLI::Validator kPositiveSeconds(
-    [](std::string& v) -> std::string {
-      char* end = nullptr;
-      const double x = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(x > 0.0)) {
-        return "needs a positive number of seconds, got '" + v + "'";
-      }
-      return {};
-    },
-    "SECONDS > 0");
+const CLI::Validator kPositiveSeconds =
+    drift::base::positiveNumber("number of seconds", "SECONDS > 0");
 
 }  // namespace
 
