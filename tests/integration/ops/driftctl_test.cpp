@@ -98,9 +98,11 @@ TEST(Driftctl, EstopLatchesAndResetClears) {
   EXPECT_TRUE(d.waitLog("fault latched: estop")) << d.log();
   EXPECT_TRUE(d.waitLog("lifecycle: fault -> active")) << d.log();
 
+  // The e-stop latched a fault during the run: exit 3 although it was reset and the run ended
+  // in the safe stop (docs/operations.md, "Exit status").
   const auto code = d.stop(SIGTERM);
   ASSERT_TRUE(code.has_value());
-  EXPECT_EQ(*code, 0) << d.log();
+  EXPECT_EQ(*code, 3) << d.log();
 }
 
 TEST(Driftctl, AMailboxLeftTakenByADeadRequesterIsFreedByTheDaemon) {

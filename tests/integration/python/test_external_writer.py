@@ -96,7 +96,8 @@ class ExternalWriter(unittest.TestCase):
                       obs_step=seg.current_step(), epoch=old_epoch)
         w.close()
         self.d.send_signal(signal.SIGTERM)
-        self.assertEqual(self.d.wait(30), 0)
+        # 3: the run latched a fault (the e-stop above), although it ended in the safe stop.
+        self.assertEqual(self.d.wait(30), 3)
         with open(self.report) as f:
             report = json.load(f)
         self.assertGreaterEqual(report["telemetry"]["chunks_adopted"], n_pub - 2)
