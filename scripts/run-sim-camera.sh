@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-bash scripts/build.sh --target driftd drift-vision
+bash scripts/build.sh driftd drift-vision
 mkdir -p results
 # drift-vision waits for driftd's boards (it reconnects with backoff), so the order is free.
 ./build/vision/drift-vision --config config/sim-camera.yaml \

@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-bash scripts/build.sh --target driftd
+bash scripts/build.sh driftd
 mkdir -p results
 ./build/daemon/driftd --config config/sim.yaml --duration "${1:-5}" --report-json results/sim-report.json
 /usr/bin/python3 - <<'PY'
