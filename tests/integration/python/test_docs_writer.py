@@ -17,15 +17,11 @@ os.environ["DRIFT_SHM_ATOMICS"] = ATOMICS
 sys.path.insert(0, os.path.join(SOURCE, "tools"))
 import drift_shm  # noqa: E402  (the *other* writer, and the telemetry reader)
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from driftd_fixture import Driftd, external_config  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 NO_LEASE = 8
-
-
-def config(timeout_s):
-    with open(os.path.join(SOURCE, "config", "sim-trajectory.yaml")) as f:
-        text = f.read()
-    text = text[: text.index("policy:")] + "policy:\n  source: external\n"
-    return text.replace("queue:\n", f"queue:\n  writer_lease_timeout_s: {timeout_s}\n", 1)
 
 
 class DocsWriter(unittest.TestCase):
@@ -33,28 +29,15 @@ class DocsWriter(unittest.TestCase):
         self.tmp = tempfile.mkdtemp(prefix="drift-docs-")
         cfg = os.path.join(self.tmp, "ext.yaml")
         with open(cfg, "w") as f:
-            f.write(config(0.5))
+            f.write(external_config(SOURCE, lease_timeout_s=0.5))
         self.shm = f"/drift-docs-{os.getpid()}"
-        self.log = open(os.path.join(self.tmp, "driftd.log"), "w")
-        self.d = subprocess.Popen([DRIFTD, "--config", cfg, "--shm-name", self.shm, "--no-status"],
-                                  stdout=self.log, stderr=subprocess.STDOUT)
-        self.seg = None
-        for _ in range(500):
-            try:
-                seg = drift_shm.Segment(self.shm)
-                if seg.current_step() > 0:
-                    self.seg = seg
-                    break
-            except (FileNotFoundError, drift_shm.LayoutError):
-                pass
-            time.sleep(0.02)
+        self.driftd = Driftd(DRIFTD, cfg, self.shm, os.path.join(self.tmp, "driftd.log"))
+        self.d = self.driftd.proc
+        self.seg = self.driftd.wait_for_segment(drift_shm, self.shm)
         self.assertIsNotNone(self.seg, "driftd did not come up")
 
     def tearDown(self):
-        if self.d.poll() is None:
-            self.d.kill()
-            self.d.wait()
-        self.log.close()
+        self.driftd.close()
 
     def rejected(self, reason):
         return struct.unpack_from("<Q", self.seg.mm, self.seg.tel_off + 240 + 8 * reason)[0]

@@ -5,9 +5,7 @@ Usage: /usr/bin/python3 test_external_writer.py DRIFTD SOURCE_DIR
 import json
 import math
 import os
-import re
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -18,12 +16,8 @@ sys.path.insert(0, os.path.join(SOURCE, "tools"))
 import numpy as np  # noqa: E402
 import drift_shm  # noqa: E402
 
-
-def external_config():
-    with open(os.path.join(SOURCE, "config", "sim-trajectory.yaml")) as f:
-        text = f.read()
-    text = text[: text.index("policy:")] + "policy:\n  source: external\n"
-    return text
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from driftd_fixture import Driftd, external_config  # noqa: E402
 
 
 class ExternalWriter(unittest.TestCase):
@@ -31,30 +25,17 @@ class ExternalWriter(unittest.TestCase):
         self.tmp = tempfile.mkdtemp(prefix="drift-py-")
         self.cfg = os.path.join(self.tmp, "ext.yaml")
         with open(self.cfg, "w") as f:
-            f.write(external_config())
+            f.write(external_config(SOURCE))
         self.shm = f"/drift-py-{os.getpid()}"
         self.report = os.path.join(self.tmp, "report.json")
-        self.log = open(os.path.join(self.tmp, "driftd.log"), "w")
-        self.d = subprocess.Popen([DRIFTD, "--config", self.cfg, "--shm-name", self.shm,
-                                   "--report-json", self.report, "--no-status"],
-                                  stdout=self.log, stderr=subprocess.STDOUT)
-        self.seg = None
-        for _ in range(500):
-            try:
-                seg = drift_shm.Segment(self.shm)
-                if seg.current_step() > 0:
-                    self.seg = seg
-                    break
-            except (FileNotFoundError, drift_shm.LayoutError):
-                pass
-            time.sleep(0.02)
+        self.driftd = Driftd(DRIFTD, self.cfg, self.shm, os.path.join(self.tmp, "driftd.log"),
+                             ("--report-json", self.report))
+        self.d = self.driftd.proc
+        self.seg = self.driftd.wait_for_segment(drift_shm, self.shm)
         self.assertIsNotNone(self.seg, "driftd did not come up")
 
     def tearDown(self):
-        if self.d.poll() is None:
-            self.d.kill()
-            self.d.wait()
-        self.log.close()
+        self.driftd.close()
 
     def test_python_writer_drives_the_robot(self):
         seg = self.seg
