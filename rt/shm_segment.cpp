@@ -122,34 +122,34 @@ Result<void> validateHeader(const SegmentHeader& h, size_t mapped, const std::st
 
 Result<void> checkExistingSegment(const std::string& name) {
   const std::string file = "/dev/shm/" + (name.empty() || name[0] != '/' ? name : name.substr(1));
-  const std::string todo = "; if nothing uses it, remove it (rm " + file +
+  const std::string remedy = "; if nothing uses it, remove it (rm " + file +
                            "), or set another queue.shm_name (--shm-name)";
   auto old = base::ShmMapping::open(name, base::ShmAccess::kRead, "shm name");
   if (!old) {
     return makeError("shm name '" + name + "' is taken and cannot be inspected (" + old.error() +
-                     ")" + todo);
+                     ")" + remedy);
   }
   const std::string what = "shm name '" + name + "' is taken by ";
   if (old->size() < sizeof(SegmentHeader)) {
     return makeError(what + "a " + std::to_string(old->size()) +
-                     "-byte file, not a drift-rt chunk-queue segment" + todo);
+                     "-byte file, not a drift-rt chunk-queue segment" + remedy);
   }
   const auto* h = reinterpret_cast<const SegmentHeader*>(old->base());  // NOLINT
   if (h->magic != kSegmentMagic) {
     char magic[32];
     std::snprintf(magic, sizeof(magic), "0x%016llx", static_cast<unsigned long long>(h->magic));
     return makeError(what + "a file that is not a drift-rt chunk-queue segment (magic " + magic +
-                     ")" + todo);
+                     ")" + remedy);
   }
   if (h->layout_version != kLayoutVersion || h->header_bytes != sizeof(SegmentHeader)) {
     return makeError(what + "a drift-rt segment of layout version " +
                      std::to_string(h->layout_version) + " (this build speaks version " +
-                     std::to_string(kLayoutVersion) + ")" + todo);
+                     std::to_string(kLayoutVersion) + ")" + remedy);
   }
   if (h->total_bytes != old->size()) {
     return makeError(what + "a drift-rt segment whose size (" + std::to_string(old->size()) +
                      " bytes) disagrees with its header (" + std::to_string(h->total_bytes) +
-                     " bytes)" + todo);
+                     " bytes)" + remedy);
   }
   const uint32_t pid = h->owner_pid;
   if (pid == static_cast<uint32_t>(::getpid()) || !base::processAlive(pid)) return {};
