@@ -34,7 +34,10 @@ hal:
   can:
     reply_timeout_ms: 20
     bringup_timeout_ms: 3000
-    fault_state: damp          # CiA 402: quick stop, then disable voltage
+    # The healthy drives' reaction to a fault: damp = quick stop held until standstill, then
+    # disable voltage (the brake holds a vertical axis) | quick_stop_then_hold = quick stop
+    # held until standstill, then operation enabled at the measured position | hold
+    fault_state: damp          # see above
     buses:
       - {name: bus0, interface: "mock:/tmp/drift-can-cia402-bus0.sock", bitrate: 1000000}
     motors:

@@ -45,7 +45,10 @@ hal:
   can:
     reply_timeout_ms: 20       # per motor; a motor silent this long is a fault
     bringup_timeout_ms: 2000
-    fault_state: damp          # damp (kp = 0, kd = damp_kd) | disable (exit motor mode)
+    # The healthy motors' reaction to a fault (a faulted motor is always damped):
+    # damp (kp = 0, kd = damp_kd) | hold (joint kp/kd at the measured position) |
+    # quick_stop_then_hold (damp to a standstill, then hold) | disable (exit motor mode)
+    fault_state: damp          # see above
     damp_kd: 1.0
     bus_off_recovery: latch    # latch | restart (re-enable after the controller restarts)
     error_passive: fault       # fault | warn

@@ -177,6 +177,11 @@ ExecutorConfig parseExecutor(YamlNode n) {
   e.late_chunk = late == "accept" ? LateChunkPolicy::kAccept : LateChunkPolicy::kReject;
   const auto safe = n.getEnumOr("fault_state", {"hold", "damp"}, "hold");
   e.fault_state = safe == "hold" ? SafeState::kHold : SafeState::kDamp;
+  const auto stop = n.getEnumOr("stop_mode", {"damp", "hold_then_damp"}, "damp");
+  e.stop_mode = stop == "damp" ? StopMode::kDamp : StopMode::kHoldThenDamp;
+  e.stop_hold_s = n.getOr<double>("stop_hold_s", e.stop_hold_s);
+  require(std::isfinite(e.stop_hold_s) && e.stop_hold_s >= 0.0 && e.stop_hold_s <= 600.0,
+          n.childOr("stop_hold_s"), "must be in [0, 600] s");
   e.max_tracking_error = n.getOr<double>("max_tracking_error", 0.0);
   require(e.max_tracking_error >= 0.0, n.childOr("max_tracking_error"), "must be >= 0 (0 = off)");
   n.finish();
@@ -375,6 +380,10 @@ const char* toString(UnderrunPolicy v) {
 const char* toString(LateChunkPolicy v) {
   return v == LateChunkPolicy::kAccept ? "accept" : "reject";
 }
+const char* toString(StopMode v) {
+  return v == StopMode::kDamp ? "damp" : "hold_then_damp";
+}
+
 const char* toString(SafeState v) {
   return v == SafeState::kHold ? "hold" : "damp";
 }

@@ -66,6 +66,10 @@ enum class Interpolation : uint8_t { kHold, kLinear, kCubic };
 enum class UnderrunPolicy : uint8_t { kHold, kDecelerate, kDamp };
 enum class LateChunkPolicy : uint8_t { kAccept, kReject };
 enum class SafeState : uint8_t { kHold, kDamp };
+// What the safe stop (SIGTERM, systemctl stop, --duration) ends in once the executor stands
+// still: kDamp deactivates the HAL at once (damping, then motors off: a gravity-loaded joint
+// sinks), kHoldThenDamp keeps holding the position stop_hold_s longer first (docs/operations.md).
+enum class StopMode : uint8_t { kDamp, kHoldThenDamp };
 
 struct ExecutorConfig {
   Interpolation interpolation = Interpolation::kLinear;
@@ -75,6 +79,8 @@ struct ExecutorConfig {
   uint32_t overrun_limit = 10;     // consecutive missed deadlines that latch a fault
   LateChunkPolicy late_chunk = LateChunkPolicy::kAccept;
   SafeState fault_state = SafeState::kHold;
+  StopMode stop_mode = StopMode::kDamp;
+  double stop_hold_s = 2.0;         // kHoldThenDamp: how long the stopped robot is held
   double max_tracking_error = 0.0;  // rad; |q - q_cmd| beyond this latches a fault; 0 = off
   // A chunk with a row outside [position_min - m, position_max + m] of a joint is rejected whole
   // (out_of_limits); the safety filter only smooths what passes.
@@ -170,6 +176,7 @@ const char* toString(Interpolation v);
 const char* toString(UnderrunPolicy v);
 const char* toString(LateChunkPolicy v);
 const char* toString(SafeState v);
+const char* toString(StopMode v);
 const char* toString(LogLevelSetting v);
 
 }  // namespace drift::config

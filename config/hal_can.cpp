@@ -17,7 +17,17 @@ const char* toString(CanProtocol p) {
   return p == CanProtocol::kMit ? "mit" : "cia402";
 }
 const char* toString(CanFaultState s) {
-  return s == CanFaultState::kDamp ? "damp" : "disable";
+  switch (s) {
+    case CanFaultState::kDamp:
+      return "damp";
+    case CanFaultState::kDisable:
+      return "disable";
+    case CanFaultState::kHold:
+      return "hold";
+    case CanFaultState::kQuickStopThenHold:
+      return "quick_stop_then_hold";
+  }
+  return "?";
 }
 
 namespace {
@@ -105,6 +115,10 @@ Range parseModel(YamlNode n) {
   const double p = sym("p_max"), v = sym("v_max"), t = sym("t_max");
   const double kp = sym("kp_max"), kd = sym("kd_max");
   r = model(p, v, t, kp, kd, r.reply);
+  r.temp_warn_c = n.getOr<double>("temp_warn_c", r.temp_warn_c);
+  r.temp_fault_c = n.getOr<double>("temp_fault_c", r.temp_fault_c);
+  require(r.temp_fault_c > r.temp_warn_c && r.temp_fault_c <= 200.0, n.childOr("temp_fault_c"),
+          "must be above temp_warn_c and at most 200 degC");
   n.finish();
   return r;
 }
@@ -140,8 +154,34 @@ CanHalConfig parseCanHal(YamlNode n, const Config& cfg) {
   c.bringup_timeout_s = n.getOr<double>("bringup_timeout_ms", 1000.0) * 1e-3;
   require(c.bringup_timeout_s >= 0.01 && c.bringup_timeout_s <= 60.0,
           n.childOr("bringup_timeout_ms"), "must be in [10, 60000] ms");
-  const auto fs = n.getEnumOr("fault_state", {"damp", "disable"}, "damp");
-  c.fault_state = fs == "damp" ? CanFaultState::kDamp : CanFaultState::kDisable;
+  const auto fs =
+      n.getEnumOr("fault_state", {"damp", "disable", "hold", "quick_stop_then_hold"}, "damp");
+  c.fault_state = fs == "damp"      ? CanFaultState::kDamp
+                  : fs == "disable" ? CanFaultState::kDisable
+                  : fs == "hold"    ? CanFaultState::kHold
+                                    : CanFaultState::kQuickStopThenHold;
+  c.fault_reset_on_start = n.getOr<bool>("fault_reset_on_start", false);
+  c.max_position_step = n.getOr<double>("max_position_step", c.max_position_step);
+  require(c.max_position_step > 0.0 && c.max_position_step <= 10.0, n.childOr("max_position_step"),
+          "must be in (0, 10] rad");
+  if (YamlNode qs = n.childOr("quick_stop"); !qs.isNull()) {
+    c.quick_stop.standstill_velocity =
+        qs.getOr<double>("standstill_velocity", c.quick_stop.standstill_velocity);
+    require(c.quick_stop.standstill_velocity > 0.0, qs.childOr("standstill_velocity"),
+            "must be > 0 rad/s");
+    c.quick_stop.timeout_s = qs.getOr<double>("timeout_ms", c.quick_stop.timeout_s * 1e3) * 1e-3;
+    require(c.quick_stop.timeout_s >= 0.01 && c.quick_stop.timeout_s <= 60.0,
+            qs.childOr("timeout_ms"), "must be in [10, 60000] ms");
+    qs.finish();
+  }
+  if (YamlNode se = n.childOr("stuck_encoder"); !se.isNull()) {
+    c.stuck_encoder.motion = se.getOr<double>("motion", c.stuck_encoder.motion);
+    require(c.stuck_encoder.motion >= 0.0, se.childOr("motion"), "must be >= 0 rad (0 = off)");
+    c.stuck_encoder.time_s = se.getOr<double>("time_ms", c.stuck_encoder.time_s * 1e3) * 1e-3;
+    require(c.stuck_encoder.time_s >= 0.002 && c.stuck_encoder.time_s <= 10.0,
+            se.childOr("time_ms"), "must be in [2, 10000] ms");
+    se.finish();
+  }
   c.damp_kd = n.getOr<double>("damp_kd", c.damp_kd);
   require(c.damp_kd >= 0.0, n.childOr("damp_kd"), "must be >= 0");
   const auto bo = n.getEnumOr("bus_off_recovery", {"latch", "restart"}, "latch");

@@ -27,6 +27,10 @@ struct MitRange {
   double kd_min = 0.0, kd_max = 5.0;
   double t_min = -18.0, t_max = 18.0;
   MitReplyFormat reply = MitReplyFormat::kCheetah6;
+  // Temperature thresholds (degC) of replies that carry one (cubemars8, damiao8): warn logs once
+  // per crossing, fault latches (docs/can.md "Temperature").
+  double temp_warn_c = 80.0;
+  double temp_fault_c = 100.0;
 };
 
 // Bytes of a reply frame of `fmt` (cheetah6: 6, the others 8).
@@ -36,7 +40,9 @@ uint8_t mitReplyBytes(MitReplyFormat fmt) noexcept;
 const std::vector<std::pair<std::string, MitRange>>& builtinMitModels();
 
 enum class CanProtocol : uint8_t { kMit = 0, kCia402 };
-enum class CanFaultState : uint8_t { kDamp = 0, kDisable };
+// The reaction of the healthy motors to a latched HAL fault (docs/safety.md "Fault reactions");
+// a faulted motor always gets the damp state (its feedback may be untrusted).
+enum class CanFaultState : uint8_t { kDamp = 0, kDisable, kHold, kQuickStopThenHold };
 enum class BusOffRecovery : uint8_t { kLatch = 0, kRestart };
 const char* toString(CanProtocol p);
 const char* toString(CanFaultState s);
@@ -74,6 +80,21 @@ struct FeedbackLimits {
   double velocity_factor = 3.0;  // CiA 402: |velocity| may reach this * joint velocity_max
 };
 
+// `hal.can.quick_stop`: a CiA 402 quick stop is held until the drive reports a standstill
+// (statusword bit 10 "target reached" in quick stop active, or |velocity| below
+// standstill_velocity) or timeout_s passed; only then the configured state follows.
+struct QuickStopConfig {
+  double standstill_velocity = 0.02;  // rad/s, joint side
+  double timeout_s = 2.0;
+};
+
+// `hal.can.stuck_encoder`: a motor whose position replies stay bit-identical while the commanded
+// position moved by more than `motion` rad over at least `time_s` latches a fault.
+struct StuckEncoderConfig {
+  double motion = 0.2;  // rad, joint side, 0 = off
+  double time_s = 0.1;
+};
+
 struct CanHalConfig {
   std::vector<CanBusConfig> buses;
   std::vector<CanMotorConfig> motors;  // one per robot joint, in the file's order
@@ -85,6 +106,13 @@ struct CanHalConfig {
   bool error_passive_is_fault = true;
   std::string frame_log;  // candump-format log path, absolute ("" = off)
   FeedbackLimits feedback;
+  QuickStopConfig quick_stop;
+  StuckEncoderConfig stuck_encoder;
+  // CiA 402: a drive that reports Fault at bring-up is refused (naming 0x603F) unless set.
+  bool fault_reset_on_start = false;
+  // No command with kp > 0 (MIT) / no CSP target (CiA 402) farther than this from the measured
+  // position (rad, joint side); clamped and counted as step_clamped. Reset recovery holds there.
+  double max_position_step = 0.5;
 };
 
 // Frame size on the wire in bits, worst-case bit stuffing, standard (11-bit) id, classic CAN.

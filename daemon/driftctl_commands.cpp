@@ -279,6 +279,24 @@ int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o)
     }
     sleepS(0.002);
   }
+  // acquire: pairs with the daemon's release store of the final result (a pending reset's).
+  auto result = [h] { return h->mailbox_result.load(std::memory_order_acquire); };
+  while (cmd == rt::MailboxCommand::kReset &&
+         result() == static_cast<uint32_t>(rt::MailboxResult::kPending)) {
+    if (base::monotonicNs() > until) {
+      std::fprintf(stderr, "driftctl: reset: the HAL's recovery did not finish within %.1f s\n",
+                   o.timeout_s);
+      return 4;
+    }
+    sleepS(0.005);
+  }
+  if (cmd == rt::MailboxCommand::kReset &&
+      result() == static_cast<uint32_t>(rt::MailboxResult::kRefused)) {
+    std::fprintf(stderr,
+                 "driftctl: reset refused by driftd: the HAL's fault persists (the driftd log's "
+                 "\"reset refused:\" line names the motor and the cause); still in fault\n");
+    return 5;
+  }
   // The daemon has validated it; wait for the executor to act (one tick) and report the effect.
   while (true) {
     const rt::TelemetrySnapshot s = rt::snapshotTelemetry(seg);

@@ -13,7 +13,42 @@
 
 namespace drift::daemon {
 
+void Supervisor::ackMailbox(uint64_t seq, rt::MailboxResult result) {
+  rt::SegmentHeader* h = w_.seg().header();
+  // relaxed: published by the release store of the ack below.
+  h->mailbox_result.store(static_cast<uint32_t>(result), std::memory_order_relaxed);
+  // release: the handled command is cleared before the ack; the next requester CASes it.
+  h->mailbox_cmd.store(static_cast<uint32_t>(rt::MailboxCommand::kNone), std::memory_order_release);
+  // release: the requester acquire-loads the ack, then reads the result and telemetry.
+  h->mailbox_ack.store(seq, std::memory_order_release);
+}
+
+void Supervisor::pollPendingReset() {
+  if (!reset_pending_) return;
+  std::string reason;
+  const hal::RecoveryStatus st = w_.hal().recoveryStatus(&reason);
+  if (st == hal::RecoveryStatus::kRunning && base::monotonicNs() < reset_deadline_ns_) return;
+  rt::SegmentHeader* h = w_.seg().header();
+  reset_pending_ = false;
+  if (st == hal::RecoveryStatus::kDone) {
+    log_.info("reset: HAL '" + w_.hal().name() +
+              "' re-ran the bring-up of the faulted motors; clearing fault " +
+              rt::toString(w_.exec().fault()) + ", holding the measured position");
+    w_.exec().requestReset();
+    // release: the requester, polling the result, then sees the executor's reset in telemetry.
+    h->mailbox_result.store(static_cast<uint32_t>(rt::MailboxResult::kAccepted),
+                            std::memory_order_release);
+  } else {
+    if (st == hal::RecoveryStatus::kRunning) reason = "HAL recovery did not finish in time";
+    log_.warning("reset refused: " + reason);
+    // release: pairs with the requester's acquire poll of the result.
+    h->mailbox_result.store(static_cast<uint32_t>(rt::MailboxResult::kRefused),
+                            std::memory_order_release);
+  }
+}
+
 void Supervisor::pollMailbox() {
+  pollPendingReset();
   rt::SegmentHeader* h = w_.seg().header();
   // acquire: pairs with the requester's release increment (its mailbox_cmd store is visible).
   const uint64_t seq = h->mailbox_seq.load(std::memory_order_acquire);
@@ -50,6 +85,18 @@ void Supervisor::pollMailbox() {
       if (w_.exec().lifecycle() != rt::Lifecycle::kFault) {
         log_.warning(std::string("reset requested through the mailbox refused: the executor is ") +
                      rt::toString(w_.exec().lifecycle()) + ", not in fault");
+      } else if (w_.hal().requestRecovery()) {
+        // The HAL latched a fault of its own: its faulted parts are brought up again first
+        // (tick by tick on the RT thread); the executor resets only once that succeeded.
+        log_.info(std::string("reset requested through the mailbox: fault ") +
+                  rt::toString(w_.exec().fault()) + "; HAL '" + w_.hal().name() +
+                  "' re-runs the bring-up of what faulted");
+        // Acknowledged now (an e-stop must never wait behind it) with the result pending;
+        // pollPendingReset() stores the outcome.
+        reset_pending_ = true;
+        reset_deadline_ns_ = base::monotonicNs() + 10'000'000'000LL;
+        ackMailbox(seq, rt::MailboxResult::kPending);
+        return;
       } else {
         log_.info(std::string("reset requested through the mailbox: clearing fault ") +
                   rt::toString(w_.exec().fault()));
@@ -61,10 +108,7 @@ void Supervisor::pollMailbox() {
                    std::to_string(static_cast<uint32_t>(cmd)));
       break;
   }
-  // release: the handled command is cleared before the ack; the next requester CASes it.
-  h->mailbox_cmd.store(static_cast<uint32_t>(rt::MailboxCommand::kNone), std::memory_order_release);
-  // release: the requester acquire-loads the ack, then reads the effect in telemetry.
-  h->mailbox_ack.store(seq, std::memory_order_release);
+  ackMailbox(seq, rt::MailboxResult::kAccepted);
 }
 
 void Supervisor::pollWatchdog(int64_t now) {
@@ -237,6 +281,24 @@ void Supervisor::safeStop() {
         log_.warning(std::string(signalName(sig)) +
                      " during shutdown: the safe stop continues (it is bounded by " +
                      std::to_string(bound_s) + " s; SIGKILL skips it)");
+      }
+    }
+    const config::ExecutorConfig& ec = w_.cfg().executor;
+    if (w_.exec().safeStopped() && ec.stop_mode == config::StopMode::kHoldThenDamp &&
+        ec.stop_hold_s > 0.0) {
+      // The executor keeps holding the stopped position (stiff) while we wait; only then the
+      // HAL deactivation damps and switches the motors off.
+      log_.info("safe stop: holding the stopped position for " + std::to_string(ec.stop_hold_s) +
+                " s (executor.stop_mode: hold_then_damp), then damping");
+      notify_.stopping("stopping: holding for " + std::to_string(ec.stop_hold_s) + " s");
+      const int64_t hold_until = base::monotonicNs() + static_cast<int64_t>(ec.stop_hold_s * 1e9);
+      while (loop->running() && base::monotonicNs() < hold_until) {
+        const int sig = sigtimedwait(&set, nullptr, &wait);
+        if (sig == SIGINT || sig == SIGTERM) {
+          ++out_.signals_during_shutdown;
+          log_.warning(std::string(signalName(sig)) +
+                       " during the stop hold: it continues (SIGKILL skips it)");
+        }
       }
     }
     out_.safe_stop_reached = loop->stop(0.0);

@@ -52,6 +52,9 @@ class Supervisor {
 
  private:
   void pollMailbox();
+  // The outcome of a reset whose HAL recovery runs (mailbox_result kPending until then).
+  void pollPendingReset();
+  void ackMailbox(uint64_t seq, rt::MailboxResult result);
   void pollWatchdog(int64_t now);
   void reload();
   void printStatus(double elapsed_s);
@@ -67,7 +70,9 @@ class Supervisor {
   uint64_t wd_last_ticks_ = 0;     // tick counter at the last check
   int64_t wd_stuck_since_ns_ = 0;  // 0 = the executor is making progress
   bool hang_injected_ = false;
-  int64_t mailbox_taken_ns_ = 0;  // when a mailbox_cmd without a request was first seen
+  int64_t mailbox_taken_ns_ = 0;
+  bool reset_pending_ = false;     // a reset waits for the HAL's recovery (pollPendingReset)
+  int64_t reset_deadline_ns_ = 0;  // when a mailbox_cmd without a request was first seen
   rt::Lifecycle seen_lifecycle_ = rt::Lifecycle::kInactive;
 };
 

@@ -54,6 +54,7 @@ class Wiring {
   rt::Executor& exec() { return *exec_; }
   rt::RtLoop* loop() { return loop_.get(); }
   const hal::RobotHal& hal() const { return *hal_; }
+  hal::RobotHal& hal() { return *hal_; }
   const policy::ChunkSource& source() const { return *source_; }
   const policy::BoardFeatures* vision() const { return vision_.get(); }
   const rt::RtEnvironment& env() const { return env_; }

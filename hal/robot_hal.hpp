@@ -51,6 +51,9 @@ struct Command {
   std::array<double, kMaxJoints> kd{};
 };
 
+// A HAL's re-run of the bring-up of its faulted parts (driftctl reset), docs/safety.md.
+enum class RecoveryStatus : uint8_t { kIdle = 0, kRunning, kDone, kRefused };
+
 struct HalCapabilities {
   bool damp = false;  // supports CommandMode::kDamp
 };
@@ -74,6 +77,18 @@ class RobotHal {
   virtual HalStatus read(RobotState& state) noexcept = 0;
   // RT-safe: called once per tick from the executor thread only, after read().
   virtual HalStatus write(const Command& cmd) noexcept = 0;
+
+  // Fault recovery (driftctl reset). requestRecovery() (owner thread, while read()/write() run)
+  // asks the HAL to re-run the bring-up of what faulted; false = it has no latched fault of its
+  // own (nothing to recover). The RT path then does it tick by tick; recoveryStatus() (owner
+  // thread) reports kRunning, then kDone or kRefused with the reason. The executor's reset calls
+  // clearFaultFromRT() (RT-safe), which clears a latched fault once its recovery is done.
+  virtual bool requestRecovery() { return false; }
+  virtual RecoveryStatus recoveryStatus(std::string* reason) {
+    (void)reason;
+    return RecoveryStatus::kIdle;
+  }
+  virtual void clearFaultFromRT() noexcept {}
 };
 
 }  // namespace drift::hal

@@ -144,6 +144,9 @@ void Executor::handleRequests() noexcept {
   if (reset_req_.exchange(false, std::memory_order_acq_rel) && mode_ == Mode::kFault &&
       !safe_stop_req_.load(std::memory_order_acquire)) {
     reader_.dropFromRT();
+    // A HAL whose recovery re-ran the bring-up of what faulted clears its fault now; state_
+    // already holds its measured positions, so the hold below starts from there (never a step).
+    hal_.clearFaultFromRT();
     filter_.reset(state_.position.data());
     hold();
     mode_ = Mode::kWaiting;

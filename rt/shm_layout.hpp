@@ -69,6 +69,10 @@ enum class FaultCode : uint32_t {
 const char* toString(FaultCode f);
 
 enum class MailboxCommand : uint32_t { kNone = 0, kEstop = 1, kReset = 2 };
+// kRefused: a reset the HAL could not back (its fault's cause persists); the reason is in the
+// daemon's log ("reset refused: ...").
+// kPending: acknowledged, the outcome follows (a reset waiting for the HAL's recovery).
+enum class MailboxResult : uint32_t { kAccepted = 0, kRefused = 1, kPending = 2 };
 
 struct alignas(kCacheLine) SegmentHeader {
   // --- geometry, written once by the creator before `ready` is released ---
@@ -139,7 +143,8 @@ struct alignas(kCacheLine) SegmentHeader {
   // mailbox_cmd holds a MailboxCommand; a requester writes cmd then bumps mailbox_seq
   // (release); the daemon acquire-loads mailbox_seq, handles cmd, then stores mailbox_ack.
   alignas(kCacheLine) std::atomic<uint32_t> mailbox_cmd;
-  uint32_t reserved2;
+  // The daemon's verdict on the last handled command (MailboxResult), stored before the ack.
+  std::atomic<uint32_t> mailbox_result;
   std::atomic<uint64_t> mailbox_seq;
   std::atomic<uint64_t> mailbox_ack;
 };

@@ -221,6 +221,49 @@ std::optional<bool> parseSdoResponse(const Frame& f, uint16_t index, uint8_t sub
   return std::nullopt;
 }
 
+Frame packSdoRead(uint8_t node, uint16_t index, uint8_t sub) noexcept {
+  Frame f = frame(cobSdoRx(node), 8);
+  f.data[0] = 0x40;  // initiate upload request
+  putLe16(&f.data[1], index);
+  f.data[3] = sub;
+  return f;
+}
+
+Frame packSdoReadResponse(uint8_t node, uint16_t index, uint8_t sub, uint32_t value,
+                          uint8_t size) noexcept {
+  Frame f = frame(cobSdoTx(node), 8);
+  const uint8_t n = size == 1 || size == 2 ? size : 4;
+  // 0x43 / 0x4B / 0x4F: expedited, size indicated, 4 - n unused bytes (CiA 301 7.2.4.3.3).
+  f.data[0] = static_cast<uint8_t>(0x43 | ((4 - n) << 2));
+  putLe16(&f.data[1], index);
+  f.data[3] = sub;
+  putLe32(&f.data[4], n == 4 ? value : value & ((1U << (8 * n)) - 1U));
+  return f;
+}
+
+std::optional<bool> parseSdoUpload(const Frame& f, uint16_t index, uint8_t sub, uint32_t* value,
+                                   uint32_t* abort) noexcept {
+  if (!plainSff(f) || f.len != 8 || le16(&f.data[1]) != index || f.data[3] != sub) {
+    return std::nullopt;
+  }
+  if (f.data[0] == 0x80) {
+    if (abort != nullptr) *abort = le32(&f.data[4]);
+    return false;
+  }
+  if ((f.data[0] & 0xE3) != 0x43) return std::nullopt;  // not an expedited, sized upload
+  const uint32_t n = 4U - ((f.data[0] >> 2) & 0x3U);
+  const uint32_t v = le32(&f.data[4]);
+  if (value != nullptr) *value = n == 4 ? v : v & ((1U << (8 * n)) - 1U);
+  return true;
+}
+
+bool isSdoRead(const Frame& f, uint16_t* index, uint8_t* sub) noexcept {
+  if (!plainSff(f) || f.len != 8 || f.data[0] != 0x40) return false;
+  *index = le16(&f.data[1]);
+  *sub = f.data[3];
+  return true;
+}
+
 Frame packEmcy(uint8_t node, const Emcy& e) noexcept {
   Frame f = frame(cobEmcy(node), 8);
   putLe16(&f.data[0], e.code);

@@ -99,7 +99,18 @@ const char* sdoAbortText(uint32_t code) noexcept;
 // For a response frame: true = acknowledged, false = aborted (abort code in *abort).
 std::optional<bool> parseSdoResponse(const Frame& f, uint16_t index, uint8_t sub,
                                      uint32_t* abort) noexcept;
+// --- SDO expedited upload (read <= 4 bytes) ---
+Frame packSdoRead(uint8_t node, uint16_t index, uint8_t sub) noexcept;  // client request
+// The server's expedited upload response carrying `value` (size 1, 2 or 4 bytes).
+Frame packSdoReadResponse(uint8_t node, uint16_t index, uint8_t sub, uint32_t value,
+                          uint8_t size) noexcept;
+// For an upload response: true = value in *value, false = aborted (abort code in *abort).
+std::optional<bool> parseSdoUpload(const Frame& f, uint16_t index, uint8_t sub, uint32_t* value,
+                                   uint32_t* abort) noexcept;
+// A read request for (index, sub) addressed to a server (the simulated drive's side).
+bool isSdoRead(const Frame& f, uint16_t* index, uint8_t* sub) noexcept;
 inline constexpr uint16_t kModesOfOperation = 0x6060;
+inline constexpr uint16_t kErrorCode = 0x603F;  // CiA 402 "error code" (UNSIGNED16)
 inline constexpr uint8_t kModeCsp = 8;
 
 // --- EMCY ---

@@ -29,11 +29,14 @@ enum class CanFaultCause : uint8_t {
   kEmcy,              // CiA 402 emergency message (value = error code)
   kHeartbeatTimeout,  // CiA 402 heartbeat missing
   kNmtState,          // CiA 402 node left operational (value = NMT state)
+  kOverTemperature,   // MIT reply temperature at or above the model's temp_fault_c (value = degC)
+  kMotorDisabled,     // Damiao reply status "disabled" while the motor should be enabled
   // Implausible feedback (value = the joint-side value as float bits): docs/safety.md.
   kFeedbackPosition,   // position outside the joint limits by more than feedback.position_margin
   kFeedbackVelocity,   // |velocity| above feedback.velocity_factor * velocity_max
   kFeedbackJump,       // position step that velocity limit * elapsed time + margin cannot explain
   kFeedbackNonFinite,  // NaN/Inf position or velocity
+  kStuckEncoder,       // position replies unchanged while the command moved (stuck_encoder)
 };
 const char* toString(CanFaultCause c);
 
@@ -64,18 +67,25 @@ struct CanMotorCounters {
   std::atomic<uint64_t> faults{0};          // faults latched for this motor
   std::atomic<uint64_t> emcy{0};            // CiA 402 emergency messages
   std::atomic<uint64_t> implausible{0};     // replies refused by the feedback plausibility check
-  std::atomic<uint8_t> fault_cause{0};      // CanFaultCause of the latched fault (0 = none)
-  std::atomic<uint8_t> error_code{0};       // last vendor error code (MIT) / 0
-  std::atomic<uint8_t> drive_state{0};      // CiA 402 DriveState
-  std::atomic<int16_t> temperature{0};      // degC, MIT cubemars8/damiao8 formats
+  std::atomic<uint64_t> step_clamped{0};    // stiff commands pulled to max_position_step
+  std::atomic<uint64_t> temp_warnings{0};   // crossings of the model's temp_warn_c
+  std::atomic<uint64_t> quick_stops{0};     // CiA 402 quick stops held (fault reaction / stop)
+  std::atomic<uint64_t> quick_stop_timeouts{0};  // ... that ended by quick_stop.timeout_ms
+  std::atomic<uint64_t> recoveries{0};           // re-run bring-ups that succeeded (driftctl reset)
+  std::atomic<uint8_t> fault_cause{0};           // CanFaultCause of the latched fault (0 = none)
+  std::atomic<uint8_t> error_code{0};            // last vendor error code (MIT) / 0
+  std::atomic<uint8_t> drive_state{0};           // CiA 402 DriveState
+  std::atomic<int16_t> temperature{0};           // degC, MIT cubemars8/damiao8 formats
 };
 
 struct CanHalCounters {
-  std::atomic<uint64_t> ticks{0};          // write() calls
-  std::atomic<uint64_t> faults{0};         // motor faults latched (sum over motors)
-  std::atomic<bool> fault_latched{false};  // read() reports kFault while set
-  std::atomic<uint64_t> log_dropped{0};    // log events the event ring had no room for
-  uint32_t bus_count = 0;                  // set at configure, constant afterwards
+  std::atomic<uint64_t> ticks{0};             // write() calls
+  std::atomic<uint64_t> faults{0};            // motor faults latched (sum over motors)
+  std::atomic<bool> fault_latched{false};     // read() reports kFault while set
+  std::atomic<uint64_t> log_dropped{0};       // log events the event ring had no room for
+  std::atomic<uint64_t> recoveries{0};        // recoveries (driftctl reset) that cleared the fault
+  std::atomic<uint64_t> recovery_refused{0};  // recoveries refused (the cause persisted)
+  uint32_t bus_count = 0;                     // set at configure, constant afterwards
   uint32_t motor_count = 0;
   std::array<CanBusCounters, kMaxCanBuses> buses{};
   std::array<CanMotorCounters, config::kMaxJoints> motors{};  // index = joint index

@@ -14,16 +14,22 @@
 namespace drift::hal {
 
 enum class CanEventKind : uint8_t {
-  kMotorFault = 0,  // motor, a = CanFaultCause, b = detail (elapsed us, code, state)
-  kUnknownId,       // bus, a = CAN id, b = count so far
-  kMalformed,       // bus, motor (or 0xFFFF), a = CAN id, b = count so far << 8 | length
-  kBusState,        // bus, a = new comms::can::BusState, b = tx/rx error counters (tx<<8|rx)
-  kBusRestarted,    // bus, a = motors re-enabled
-  kMissedReplies,   // motor, a = count so far (powers of two only)
-  kTxDropped,       // bus, a = count so far (powers of two only)
-  kMotorRecovered,  // motor (after a bus restart)
-  kUnknownMitId,    // bus, a = CAN (reply) id, b = payload motor id << 16 | count so far
-  kIoError,         // bus, a = comms::can::IoStatus, b = 0 send / 1 receive (first one only)
+  kMotorFault = 0,   // motor, a = CanFaultCause, b = detail (elapsed us, code, state)
+  kUnknownId,        // bus, a = CAN id, b = count so far
+  kMalformed,        // bus, motor (or 0xFFFF), a = CAN id, b = count so far << 8 | length
+  kBusState,         // bus, a = new comms::can::BusState, b = tx/rx error counters (tx<<8|rx)
+  kBusRestarted,     // bus, a = motors re-enabled
+  kMissedReplies,    // motor, a = count so far (powers of two only)
+  kTxDropped,        // bus, a = count so far (powers of two only)
+  kMotorRecovered,   // motor (after a bus restart)
+  kUnknownMitId,     // bus, a = CAN (reply) id, b = payload motor id << 16 | count so far
+  kIoError,          // bus, a = comms::can::IoStatus, b = 0 send / 1 receive (first one only)
+  kTempWarning,      // motor, a = degC
+  kQuickStopEnded,   // motor, a = 0 standstill / 1 timeout, b = elapsed us
+  kRecovering,       // motor (re-running its bring-up)
+  kRecovered,        // motor, a = its previous CanFaultCause
+  kRecoveryRefused,  // motor, a = CanFaultCause (or 0xFF: timed out), b = detail
+  kFaultCleared,     // the executor's reset cleared the HAL fault
 };
 
 struct CanEvent {

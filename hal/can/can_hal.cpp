@@ -48,6 +48,12 @@ const char* toString(CanFaultCause c) {
       return "implausible position jump";
     case CanFaultCause::kFeedbackNonFinite:
       return "non-finite feedback";
+    case CanFaultCause::kOverTemperature:
+      return "over-temperature";
+    case CanFaultCause::kMotorDisabled:
+      return "motor disabled";
+    case CanFaultCause::kStuckEncoder:
+      return "stuck encoder";
   }
   return "?";
 }
@@ -223,6 +229,17 @@ std::string CanHal::formatEvent(const CanEvent& e) const {
         case CanFaultCause::kNmtState:
           os << ": NMT state " << cia::toString(static_cast<cia::NmtState>(e.b));
           break;
+        case CanFaultCause::kOverTemperature:
+          os << ": reported " << e.b << " degC (fault at " << (m ? m->cfg->range.temp_fault_c : 0.0)
+             << " degC, model " << (m ? m->cfg->model : std::string("?")) << ")";
+          break;
+        case CanFaultCause::kMotorDisabled:
+          os << ": the reply says 'disabled' (Damiao status 0x0) while enabled";
+          break;
+        case CanFaultCause::kStuckEncoder:
+          os << ": position replies unchanged for " << e.b / 1000.0
+             << " ms while the command moved more than " << can_.stuck_encoder.motion << " rad";
+          break;
         case CanFaultCause::kFeedbackPosition:
         case CanFaultCause::kFeedbackVelocity:
         case CanFaultCause::kFeedbackJump:
@@ -286,6 +303,39 @@ std::string CanHal::formatEvent(const CanEvent& e) const {
     case CanEventKind::kTxDropped:
       os << "bus " << bus << ": TX queue full (ENOBUFS), " << e.a << " frames dropped so far";
       break;
+    case CanEventKind::kTempWarning:
+      os << "WARNING " << (m ? describeMotor(*m) : "motor ?") << ": temperature " << e.a
+         << " degC reached temp_warn_c " << (m ? m->cfg->range.temp_warn_c : 0.0)
+         << " degC (faults at " << (m ? m->cfg->range.temp_fault_c : 0.0) << " degC)";
+      break;
+    case CanEventKind::kQuickStopEnded: {
+      const std::string next = m && m->react == Reaction::kHold ? "holding the measured position"
+                               : m && m->cfg->protocol == CanProtocol::kCia402 ? "disable voltage"
+                                                                               : "damp";
+      os << (m ? describeMotor(*m) : "motor ?") << ": "
+         << (m && m->cfg->protocol == CanProtocol::kCia402 ? "quick stop" : "damped stop")
+         << (e.a == 0 ? " reached standstill after " : " timed out after ") << e.b / 1000.0
+         << " ms; then " << next << " (fault_state " << toString(can_.fault_state) << ")";
+      break;
+    }
+    case CanEventKind::kRecovering:
+      os << (m ? describeMotor(*m) : "motor ?") << ": reset: re-running its bring-up ("
+         << (m && m->cfg->protocol == CanProtocol::kMit ? "enter motor mode"
+                                                        : "NMT start, fault reset, enable")
+         << ")";
+      break;
+    case CanEventKind::kRecovered:
+      os << (m ? describeMotor(*m) : "motor ?") << ": recovered from "
+         << toString(static_cast<CanFaultCause>(e.a)) << "; holding its measured position";
+      break;
+    case CanEventKind::kRecoveryRefused:
+      os << (m ? describeMotor(*m) : "motor ?") << ": reset refused: "
+         << (e.a == 0xFF ? std::string("bring-up did not complete in time")
+                         : toString(static_cast<CanFaultCause>(e.a)));
+      break;
+    case CanEventKind::kFaultCleared:
+      os << "fault cleared by the executor's reset: every motor active";
+      break;
     case CanEventKind::kMotorRecovered:
       os << (m ? describeMotor(*m) : "motor ?") << ": bus-off fault cleared after restart";
       break;
@@ -324,6 +374,19 @@ void CanHal::idle() const {
   }
 }
 
+std::string CanHal::powerUpFault(const Motor& m) const {
+  char buf[200];
+  if (m.have_603f) {
+    std::snprintf(buf, sizeof buf, " powered up in fault: error code 0x%04X (0x603F: %s)",
+                  m.error_603f, cia::emcyText(static_cast<uint16_t>(m.error_603f)));
+  } else {
+    std::snprintf(buf, sizeof buf,
+                  " powered up in fault; reading its error code (0x603F) was aborted: 0x%08X (%s)",
+                  m.sdo_abort, cia::sdoAbortText(m.sdo_abort));
+  }
+  return describeMotor(m) + buf;
+}
+
 Result<void> CanHal::bringUp() {
   const int64_t t0 = clock_.nowNs();
   const int64_t deadline = t0 + static_cast<int64_t>(can_.bringup_timeout_s * 1e9);
@@ -340,6 +403,11 @@ Result<void> CanHal::bringUp() {
     m.sampled = false;
     m.sdo_abort = 0;
     m.last_cw = 0;
+    m.have_603f = false;
+    m.error_603f = 0;
+    m.mit_status = 0;
+    m.react = Reaction::kNone;
+    m.recovering = false;
   }
   for (;;) {
     const int64_t now = clock_.nowNs();
@@ -357,7 +425,10 @@ Result<void> CanHal::bringUp() {
     bool all_done = true;
     for (Motor& m : motors_) {
       if (m.cfg->protocol == CanProtocol::kMit) {
-        if (m.stage == BringUp::kStart && m.replied) {
+        // A Damiao motor confirms motor mode in its status nibble (0x1 enabled, 0x0 disabled).
+        const bool entered =
+            m.cfg->range.reply != mit::ReplyFormat::kDamiao8 || m.mit_status == 0x1;
+        if (m.stage == BringUp::kStart && m.replied && entered) {
           m.stage = m.cfg->zero_on_start ? BringUp::kEntered : BringUp::kDone;
         } else if (m.stage == BringUp::kZeroed && m.replied) {
           m.stage = BringUp::kDone;
@@ -365,6 +436,20 @@ Result<void> CanHal::bringUp() {
       } else if (m.stage == BringUp::kEnabling && m.have_position &&
                  m.drive == cia::DriveState::kOperationEnabled) {
         m.stage = BringUp::kDone;
+      } else if (m.stage == BringUp::kEnabling && m.have_position && !m.have_603f &&
+                 m.drive == cia::DriveState::kFault) {
+        m.stage = BringUp::kFaultAtStart;  // read why (0x603F) before deciding
+      } else if (m.stage == BringUp::kFaultAtStart && (m.have_603f || m.sdo_abort != 0)) {
+        const std::string what = powerUpFault(m);
+        if (!can_.fault_reset_on_start) {
+          return makeError("hal.can: refusing activation: " + what +
+                           "; clear the cause and reset or power-cycle the drive, or set "
+                           "hal.can.fault_reset_on_start: true");
+        }
+        std::lock_guard<std::mutex> lk(log_mu_);
+        emit("can: " + what + "; resetting it (hal.can.fault_reset_on_start: true)");
+        m.have_603f = true;  // once: a drive that faults again is refused by the deadline
+        m.stage = BringUp::kEnabling;
       }
       all_done = all_done && m.stage == BringUp::kDone;
     }
@@ -377,7 +462,12 @@ Result<void> CanHal::bringUp() {
         msg += " " + describeMotor(m) + " ";
         switch (m.stage) {
           case BringUp::kStart:
-            msg += "did not answer 'enter motor mode';";
+            msg += m.replied ? "answered 'enter motor mode' with status 'disabled' (Damiao "
+                               "status 0x0), refusing it;"
+                             : "did not answer 'enter motor mode';";
+            break;
+          case BringUp::kFaultAtStart:
+            msg += "powered up in fault and did not answer the SDO read of 0x603F (error code);";
             break;
           case BringUp::kZeroed:
             msg += "did not answer 'set zero';";
@@ -424,6 +514,10 @@ Result<void> CanHal::bringUp() {
           continue;
         }
         const auto node = static_cast<uint8_t>(c.id);
+        if (m.stage == BringUp::kFaultAtStart) {
+          if (now >= next_sdo) sendFrame(bus, bi, cia::packSdoRead(node, cia::kErrorCode, 0), now);
+          continue;
+        }
         if (m.stage == BringUp::kStart || (m.stage == BringUp::kSdo && now >= next_sdo)) {
           sendFrame(bus, bi, cia::nmtFrame(cia::NmtCommand::kPreOperational, node), now);
           sendFrame(bus, bi, cia::packSdoWrite(node, {cia::kModesOfOperation, 0, cia::kModeCsp, 1}),
@@ -501,8 +595,13 @@ void CanHal::sendSafeState(int64_t now, bool final_disable) {
         continue;
       }
       const auto node = static_cast<uint8_t>(c.id);
-      const uint16_t cw =
-          final_disable ? cia::kCwDisableVoltage : cia::nextControlword(m.drive, false, m.last_cw);
+      // A drive still enabled brakes on its quick stop, held until deactivate() sees a
+      // standstill; cutting the power stage first would let a loaded axis drop.
+      const bool braking = m.drive == cia::DriveState::kOperationEnabled ||
+                           m.drive == cia::DriveState::kQuickStopActive;
+      const uint16_t cw = final_disable ? cia::kCwDisableVoltage
+                          : braking     ? cia::kCwQuickStop
+                                        : cia::nextControlword(m.drive, false, m.last_cw);
       m.last_cw = cw;
       sendFrame(bus, bi, cia::packRpdo1(node, {cw, m.position_counts}), now);
       sync = true;
@@ -557,7 +656,21 @@ Result<void> CanHal::deactivate() {
   const int64_t period = std::max<int64_t>(tick_ns_, 1'000'000);
   const int64_t start = clock_.nowNs();
   int64_t next = start;
-  while (clock_.nowNs() - start < 10 * period) {
+  auto braking = [this] {
+    for (const Motor& m : motors_) {
+      if (m.cfg->protocol != CanProtocol::kCia402) continue;
+      const bool still = m.drive == cia::DriveState::kQuickStopActive &&
+                         ((m.statusword & cia::kSwTargetReached) != 0 ||
+                          std::abs(m.qd) < can_.quick_stop.standstill_velocity);
+      if (m.drive == cia::DriveState::kOperationEnabled ||
+          (m.drive == cia::DriveState::kQuickStopActive && !still))
+        return true;
+    }
+    return false;
+  };
+  const auto qs_timeout = static_cast<int64_t>(can_.quick_stop.timeout_s * 1e9);
+  while (clock_.nowNs() - start < 10 * period ||
+         (braking() && clock_.nowNs() - start < qs_timeout)) {
     const int64_t now = clock_.nowNs();
     for (size_t b = 0; b < buses_.size(); ++b) {
       drainBus(buses_[b], static_cast<uint8_t>(b), now, 4096);

@@ -58,6 +58,11 @@ class CanHal final : public RobotHal {
   HalStatus read(RobotState& state) noexcept override;    // RT-safe
   HalStatus write(const Command& cmd) noexcept override;  // RT-safe
 
+  // Re-runs the bring-up of the faulted motors from the RT path (can_hal_recovery.cpp).
+  bool requestRecovery() override;
+  RecoveryStatus recoveryStatus(std::string* reason) override;
+  void clearFaultFromRT() noexcept override;  // RT-safe
+
   const CanHalCounters& counters() const { return counters_; }
   const CanHalConfig& canConfig() const { return can_; }
 
@@ -79,7 +84,18 @@ class CanHal final : public RobotHal {
     int16_t motor = -1;  // -1: MIT reply id shared by several motors (match the payload id)
     RouteKind kind = RouteKind::kNone;
   };
-  enum class BringUp : uint8_t { kStart = 0, kEntered, kZeroed, kSdo, kStarted, kEnabling, kDone };
+  enum class BringUp : uint8_t {
+    kStart = 0,
+    kEntered,
+    kZeroed,
+    kSdo,
+    kStarted,
+    kEnabling,
+    kFaultAtStart,  // CiA 402: reported Fault at bring-up; reading 0x603F before refusing
+    kDone
+  };
+  // What a motor is sent while the HAL fault is latched (docs/safety.md "Fault reactions").
+  enum class Reaction : uint8_t { kNone = 0, kQuickStop, kHold, kDamp, kDisabled };
   struct Motor {
     const CanMotorConfig* cfg = nullptr;
     const config::JointConfig* joint = nullptr;
@@ -106,7 +122,28 @@ class CanHal final : public RobotHal {
     // the top code of the range is saturated: the true speed is unknown); CiA 402,
     // feedback.velocity_factor * velocity_max.
     double v_limit = 0.0;
-    uint32_t sdo_abort = 0;  // CiA 402: abort code of the last refused SDO write (bring-up)
+    uint32_t sdo_abort = 0;   // CiA 402: abort code of the last refused SDO write (bring-up)
+    uint32_t error_603f = 0;  // CiA 402: 0x603F read at bring-up (drive in fault)
+    bool have_603f = false;
+    uint16_t statusword = 0;  // CiA 402: last TPDO1 statusword
+    uint8_t mit_status = 0;   // MIT: error/status nibble of the last reply
+    bool temp_warned = false;
+    // Fault reaction.
+    Reaction react = Reaction::kNone;
+    int64_t react_ns = 0;
+    double hold_q = 0.0;
+    // Recovery (driftctl reset): re-running bring-up tick by tick.
+    bool recovering = false;
+    int64_t next_resend_ns = 0;  // CiA 402 NMT start while recovering
+    CanFaultCause prev_cause = CanFaultCause::kNone;
+    // Stuck encoder: the raw position code and when it last changed, and the commanded target
+    // then and now.
+    double raw_pos = 0.0;
+    int64_t raw_since_ns = 0;
+    bool raw_valid = false;
+    double cmd_at_change = 0.0;
+    double last_target = 0.0;
+    bool target_valid = false;
   };
   struct Bus {
     const CanBusConfig* cfg = nullptr;
@@ -136,6 +173,14 @@ class CanHal final : public RobotHal {
   void sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
   void sendCia(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t now) noexcept;
   void drainBus(Bus& bus, uint8_t bi, int64_t now, uint32_t budget) noexcept;
+  void advanceReaction(Motor& m, int64_t now) noexcept;
+  double limitStep(Motor& m, double target) noexcept;
+  void noteRawPosition(Motor& m, double raw, int64_t now) noexcept;
+  void checkStuck(Motor& m, double target, bool stiff, int64_t now) noexcept;
+  void checkTemperature(Motor& m, int temp, int64_t now) noexcept;
+  void startRecoveryFromRT(int64_t now) noexcept;
+  void stepRecoveryFromRT(int64_t now) noexcept;
+  void sendRecovery(Bus& bus, uint8_t bi, Motor& m, int64_t now) noexcept;
   void event(CanEventKind kind, uint8_t bus, uint16_t motor, uint32_t a, uint32_t b,
              int64_t now) noexcept;
 
@@ -146,6 +191,8 @@ class CanHal final : public RobotHal {
   void emit(const std::string& line) const;
   void idle() const;
   Result<void> bringUp();
+  std::string powerUpFault(const Motor& m) const;  // "motor 'x' (...) powered up in fault: ..."
+
   void sendSafeState(int64_t now, bool final_disable);
   void loggerLoop();
 
@@ -167,6 +214,16 @@ class CanHal final : public RobotHal {
   // command, not from the end of bring-up (the executor's start-up gap is no motor's fault).
   bool first_write_pending_ = false;
   int64_t tick_ns_ = 0;
+  // Recovery handshake. recovery_req_: owner -> RT (release store / acq_rel exchange: the RT
+  // thread sees the request after the owner set recovery_state_ to kRunning).
+  // recovery_state_: RT -> owner (release store after recovery_motor_/cause_/detail_, acquire
+  // load by recoveryStatus(), which then reads those three relaxed).
+  std::atomic<uint8_t> recovery_req_{0};
+  std::atomic<uint8_t> recovery_state_{0};
+  std::atomic<uint32_t> recovery_motor_{0};
+  std::atomic<uint32_t> recovery_cause_{0};
+  std::atomic<uint32_t> recovery_detail_{0};
+  int64_t recovery_start_ns_ = 0;  // RT thread
   // relaxed: stop flag of the logger thread; join() orders everything else.
   std::atomic<bool> logger_running_{false};
   std::thread logger_;

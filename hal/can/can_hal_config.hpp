@@ -20,6 +20,9 @@ using config::classicFrameBits;
 using config::computeBusLoad;
 using config::FeedbackLimits;
 using config::kMaxCanBuses;
+using config::MitRange;
+using config::QuickStopConfig;
+using config::StuckEncoderConfig;
 using config::toString;
 
 }  // namespace drift::hal

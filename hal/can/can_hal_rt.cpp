@@ -217,14 +217,21 @@ void CanHal::handleMitReply(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t no
     m.q = q;
     m.qd = qd;
     m.tau = c.direction * rep->t * c.gear_ratio;
+    noteRawPosition(m, rep->p, now);
   }
   m.replied = true;
+  m.mit_status = rep->error;
   bumpCounter(mc.replies);
   storeRelaxed(mc.error_code, rep->error);
   mc.temperature.store(rep->temperature, std::memory_order_relaxed);  // relaxed: telemetry
   if (mit::isFaultCode(c.range.reply, rep->error)) {
     latchFault(m, CanFaultCause::kMotorError, rep->error, now);
+  } else if (active_ && c.range.reply == mit::ReplyFormat::kDamiao8 && rep->error == 0x0 &&
+             !m.recovering && m.react != Reaction::kDisabled) {
+    // Damiao status 0 = "disabled": the motor left motor mode by itself (or never entered it).
+    latchFault(m, CanFaultCause::kMotorDisabled, 0, now);
   }
+  if (c.range.reply != mit::ReplyFormat::kCheetah6) checkTemperature(m, rep->temperature, now);
 }
 
 void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) noexcept {
@@ -263,6 +270,7 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
       const auto p = cia::parseTpdo1(f);
       if (!p) return malformed();
       m.drive = cia::decodeStatusword(p->statusword);
+      m.statusword = p->statusword;
       storeRelaxed(mc.drive_state, static_cast<uint8_t>(m.drive));
       m.last_reply_ns = now;
       const double q =
@@ -271,11 +279,14 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
         m.position_counts = p->position;
         m.have_position = true;
         m.q = q;
+        noteRawPosition(m, static_cast<double>(p->position), now);
       }
       m.replied = true;
       bumpCounter(mc.replies);
-      if (active_ && (m.drive == cia::DriveState::kFault ||
-                      m.drive == cia::DriveState::kFaultReactionActive)) {
+      // A recovering drive is in Fault until the fault reset it is being sent takes effect.
+      if (active_ && !m.recovering &&
+          (m.drive == cia::DriveState::kFault ||
+           m.drive == cia::DriveState::kFaultReactionActive)) {
         latchFault(m, CanFaultCause::kDriveFault, p->statusword, now);
       }
       break;
@@ -300,13 +311,23 @@ void CanHal::handleFrame(Bus& bus, uint8_t bi, const cc::Frame& f, int64_t now) 
       if (!s) return malformed();
       m.nmt = *s;
       m.last_heartbeat_ns = now;
-      if (active_ && *s != cia::NmtState::kOperational) {
+      if (active_ && !m.recovering && *s != cia::NmtState::kOperational) {
         latchFault(m, CanFaultCause::kNmtState, static_cast<uint32_t>(*s), now);
       }
       break;
     }
     case RouteKind::kSdo: {
       uint32_t abort = 0;
+      if (m.stage == BringUp::kFaultAtStart) {
+        uint32_t value = 0;
+        const auto up = cia::parseSdoUpload(f, cia::kErrorCode, 0, &value, &abort);
+        if (up) {
+          m.error_603f = *up ? value : abort;
+          m.have_603f = *up;
+          m.sdo_abort = *up ? 0 : abort;
+        }
+        break;
+      }
       const auto ack = cia::parseSdoResponse(f, cia::kModesOfOperation, 0, &abort);
       if (m.stage == BringUp::kSdo && ack) {
         if (*ack) {
@@ -382,14 +403,20 @@ void CanHal::sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t
     sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kEnter), now);
     return;
   }
-  if (fault_latched_ && can_.fault_state == CanFaultState::kDisable) {
+  if (fault_latched_ && m.react == Reaction::kDisabled) {
     sendFrame(bus, bi, mit::specialFrame(c.id, mit::Special::kExit), now);
     return;
   }
   const uint32_t i = m.index;
   double p = m.q, v = 0.0, t = 0.0, kp = 0.0, kd = 0.0;
   if (fault_latched_) {
-    kd = can_.damp_kd;
+    if (m.react == Reaction::kHold) {
+      p = m.hold_q;
+      kp = j.kp;
+      kd = j.kd;
+    } else {
+      kd = can_.damp_kd;  // damp, and MIT's "quick stop": damp until the joint stands still
+    }
   } else {
     switch (cmd.mode) {
       case CommandMode::kPosition:
@@ -416,14 +443,17 @@ void CanHal::sendMit(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t
   }
   // Joint limits first (defence in depth behind the executor's safety filter), then the model
   // ranges inside packCommand(); either clamp is counted.
-  const double pc = std::clamp(p, j.position_min, j.position_max);
+  double pc = std::clamp(p, j.position_min, j.position_max);
+  const bool p_saturated = pc != p;
+  if (kp > 0.0) pc = limitStep(m, pc);  // never a stiff step away from the measured position
+  if (!fault_latched_) checkStuck(m, pc, kp > 0.0 && cmd.mode == CommandMode::kPosition, now);
   const double vc = std::clamp(v, -j.velocity_max, j.velocity_max);
   const double tc = std::clamp(t, -j.effort_max, j.effort_max);
   const double kpc = std::max(kp, 0.0), kdc = std::max(kd, 0.0);
   const double g = c.gear_ratio, g2 = g * g;
   const mit::Command mcmd{c.direction * g * pc + c.zero_offset, c.direction * g * vc, kpc / g2,
                           kdc / g2, c.direction * tc / g};
-  if (pc != p || vc != v || tc != t || kpc != kp || kdc != kd ||
+  if (p_saturated || vc != v || tc != t || kpc != kp || kdc != kd ||
       mit::saturatedFields(mcmd, c.range) > 0) {
     bumpCounter(mc.saturated);
   }
@@ -450,13 +480,33 @@ void CanHal::sendCia(Bus& bus, uint8_t bi, Motor& m, const Command& cmd, int64_t
       if (target != p) bumpCounter(mc.saturated);
     }
   }
-  uint16_t cw;
-  if (fault_latched_ && can_.fault_state == CanFaultState::kDamp &&
-      m.drive == cia::DriveState::kOperationEnabled) {
-    cw = cia::kCwQuickStop;  // brake on the drive's quick-stop ramp, then disable below
-  } else {
-    cw = cia::nextControlword(m.drive, want_enabled, m.last_cw);
+  uint16_t cw = cia::nextControlword(m.drive, want_enabled, m.last_cw);
+  if (fault_latched_) {
+    switch (m.react) {
+      case Reaction::kQuickStop:
+        // Held until the drive reports a standstill (advanceReaction), never disabled before.
+        if (m.drive == cia::DriveState::kOperationEnabled ||
+            m.drive == cia::DriveState::kQuickStopActive)
+          cw = cia::kCwQuickStop;
+        break;
+      case Reaction::kHold:
+        target = m.hold_q;
+        // Transition 16 (quick stop active -> operation enabled); otherwise the enable sequence.
+        cw = m.drive == cia::DriveState::kQuickStopActive
+                 ? cia::kCwEnableOperation
+                 : (m.drive == cia::DriveState::kFault
+                        ? cia::kCwDisableVoltage
+                        : cia::nextControlword(m.drive, true, m.last_cw));
+        break;
+      case Reaction::kDamp:
+        cw = cia::kCwDisableVoltage;  // after the quick stop: power stage off (brake)
+        break;
+      default:
+        break;
+    }
   }
+  if (cw == cia::kCwEnableOperation) target = limitStep(m, target);
+  if (!fault_latched_) checkStuck(m, target, m.drive == cia::DriveState::kOperationEnabled, now);
   const double counts = (c.direction * c.gear_ratio * target + c.zero_offset) * c.counts_per_rad;
   const double lim = static_cast<double>(kCountsMax);
   const auto tgt = static_cast<int32_t>(std::llround(std::clamp(counts, -lim, lim)));
@@ -477,6 +527,14 @@ HalStatus CanHal::write(const Command& cmd) noexcept {
       m.last_heartbeat_ns = now;
     }
   }
+  // acq_rel: the owner's request (and its kRunning store) happens-before what follows.
+  if (recovery_req_.exchange(0, std::memory_order_acq_rel) != 0) startRecoveryFromRT(now);
+  if (fault_latched_) {
+    stepRecoveryFromRT(now);
+    for (Motor& m : motors_) {
+      if (!m.recovering) advanceReaction(m, now);
+    }
+  }
   for (size_t b = 0; b < buses_.size(); ++b) {
     Bus& bus = buses_[b];
     const auto bi = static_cast<uint8_t>(b);
@@ -484,6 +542,11 @@ HalStatus CanHal::write(const Command& cmd) noexcept {
       Motor& m = motors_[mi];
       if (!m.replied) {
         bumpCounter(counters_.motors[m.index].missed_replies);
+      }
+      if (m.recovering) {
+        sendRecovery(bus, bi, m, now);
+        m.replied = false;
+        continue;
       }
       m.replied = false;
       if (m.cfg->protocol == CanProtocol::kMit) {

@@ -30,6 +30,10 @@ constexpr KindName kKinds[] = {
     {SimFaultKind::kBadPosition, "bad_position"},
     {SimFaultKind::kBadVelocity, "bad_velocity"},
     {SimFaultKind::kSdoAbort, "sdo_abort"},
+    {SimFaultKind::kPowerUpFault, "powerup_fault"},
+    {SimFaultKind::kTemperature, "temperature"},
+    {SimFaultKind::kFrozenPosition, "frozen_position"},
+    {SimFaultKind::kStaysDisabled, "stays_disabled"},
 };
 }  // namespace
 
@@ -248,8 +252,17 @@ void SimMotorBank::sendMitState(Sim& s, int64_t now) {
   if (faultActive(SimFaultKind::kBadPosition, s, now, &bad))
     r.p = c.direction * c.gear_ratio * bad + c.zero_offset;
   if (faultActive(SimFaultKind::kBadVelocity, s, now, &bad)) r.v = c.direction * c.gear_ratio * bad;
+  if (faultActive(SimFaultKind::kFrozenPosition, s, now)) {
+    if (!s.frozen) s.frozen_p = r.p;
+    s.frozen = true;
+    r.p = s.frozen_p;
+  } else {
+    s.frozen = false;
+  }
   r.t = c.direction * s.truth.effort / c.gear_ratio;
   r.temperature = 35;
+  if (faultActive(SimFaultKind::kTemperature, s, now, &bad))
+    r.temperature = static_cast<int16_t>(bad);
   r.temperature2 = 40;
   if (c.range.reply == mit::ReplyFormat::kDamiao8) {
     r.error = s.error != 0 ? s.error : (s.limp ? 0xD : (s.enabled ? 0x1 : 0x0));
@@ -265,6 +278,11 @@ void SimMotorBank::handleMit(Sim& s, const cc::Frame& f, int64_t now) {
     ++s.stats.specials;
     switch (*sp) {
       case mit::Special::kEnter:
+        if (std::any_of(faults_.begin(), faults_.end(), [&s](const SimFault& sf) {
+              return sf.kind == SimFaultKind::kStaysDisabled && sf.target == s.cfg->joint;
+            })) {
+          break;  // firmware refusing motor mode (from power-up on: at_s is not used)
+        }
         s.enabled = true;
         s.limp = false;
         s.cmd = {};
@@ -304,13 +322,15 @@ void SimMotorBank::onSync(Sim& s, int64_t now) {
   if (s.rpdo_pending) {
     s.dsm.applyControlword(s.rpdo.controlword);
     if (before == cia::DriveState::kFault && s.dsm.state() != cia::DriveState::kFault) {
+      s.error_code = 0;
       ++s.stats.emcy;
       send(cia::packEmcy(static_cast<uint8_t>(c.id), {}));  // error reset
     }
   }
-  if (s.dsm.state() == cia::DriveState::kQuickStopActive && std::abs(s.truth.velocity) < 1e-2) {
-    s.dsm.applyControlword(cia::kCwDisableVoltage);  // quick stop finished: transition 12
-  }
+  // Quick stop option code 6 (CiA 402 0x605A): brake on the quick-stop ramp and stay in quick
+  // stop active, reporting "target reached" at standstill; the host decides what follows.
+  const bool halted =
+      s.dsm.state() == cia::DriveState::kQuickStopActive && std::abs(s.truth.velocity) < 1e-2;
   if (s.dsm.enabled()) {
     const double tgt =
         s.rpdo_pending ? c.direction * (s.rpdo.target_position / c.counts_per_rad - c.zero_offset) /
@@ -332,10 +352,17 @@ void SimMotorBank::onSync(Sim& s, int64_t now) {
   s.was_enabled = s.dsm.enabled();
   s.rpdo_pending = false;
   double bad = 0.0;
-  const double pm = faultActive(SimFaultKind::kBadPosition, s, now, &bad)
-                        ? c.direction * c.gear_ratio * bad + c.zero_offset
-                        : motorPosition(s);
-  const cia::Tpdo1 t1{cia::encodeStatusword(s.dsm.state(), false, s.dsm.enabled()),
+  double pm = faultActive(SimFaultKind::kBadPosition, s, now, &bad)
+                  ? c.direction * c.gear_ratio * bad + c.zero_offset
+                  : motorPosition(s);
+  if (faultActive(SimFaultKind::kFrozenPosition, s, now)) {
+    if (!s.frozen) s.frozen_p = pm;
+    s.frozen = true;
+    pm = s.frozen_p;
+  } else {
+    s.frozen = false;
+  }
+  const cia::Tpdo1 t1{cia::encodeStatusword(s.dsm.state(), false, s.dsm.enabled() || halted),
                       static_cast<int32_t>(std::llround(pm * c.counts_per_rad))};
   const double vm = faultActive(SimFaultKind::kBadVelocity, s, now, &bad)
                         ? c.direction * c.gear_ratio * bad
@@ -383,6 +410,16 @@ void SimMotorBank::handleCia(Sim& s, const cc::Frame& f, int64_t now) {
     return;
   }
   if (id == cia::cobSdoRx(node)) {
+    uint16_t index = 0;
+    uint8_t sub = 0;
+    if (cia::isSdoRead(f, &index, &sub)) {
+      if (index == cia::kErrorCode && sub == 0) {
+        send(cia::packSdoReadResponse(node, index, 0, s.error_code, 2));
+      } else {
+        send(cia::packSdoAbort(node, index, sub, 0x06020000));  // no such object
+      }
+      return;
+    }
     const auto w = cia::parseSdoWrite(f);
     if (!w) return;
     double code = 0.0;
@@ -442,6 +479,12 @@ void SimMotorBank::service() {
     if (!s.booted) {
       s.booted = true;
       s.dsm.powerUp();
+      for (const auto& pf : faults_) {
+        if (pf.kind != SimFaultKind::kPowerUpFault || pf.target != s.cfg->joint) continue;
+        s.error_code = static_cast<uint16_t>(pf.param > 0.0 ? pf.param : 0x2310);
+        s.dsm.raiseFault();
+        s.dsm.completeFaultReaction();
+      }
       s.nmt = cia::NmtState::kPreOperational;
       send(cia::heartbeatFrame(node, cia::NmtState::kBootUp));
       s.next_heartbeat_ns = now;
@@ -450,6 +493,7 @@ void SimMotorBank::service() {
         s.dsm.state() != cia::DriveState::kFault &&
         s.dsm.state() != cia::DriveState::kFaultReactionActive && s.error == 0) {
       s.error = 1;  // one injected fault per window; cleared when the window ends
+      s.error_code = static_cast<uint16_t>(param > 0.0 ? param : 0x2310);
       s.dsm.raiseFault();
       ++s.stats.emcy;
       send(cia::packEmcy(node, {static_cast<uint16_t>(param > 0.0 ? param : 0x2310), 0x03, {}}));

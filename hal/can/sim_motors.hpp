@@ -47,6 +47,10 @@ enum class SimFaultKind : uint8_t {
   kBadPosition,      // motor: replies report joint position param (rad) whatever the truth
   kBadVelocity,      // motor: replies report joint velocity param (rad/s)
   kSdoAbort,         // CiA 402 drive: aborts the SDO write of 0x6060 with code param
+  kPowerUpFault,     // CiA 402 drive: boots in Fault with error code param (0x603F), at_s unused
+  kTemperature,      // MIT motor: replies report param degC
+  kFrozenPosition,   // motor: replies repeat the position of the fault's start (stuck encoder)
+  kStaysDisabled,    // MIT motor: ignores "enter motor mode" (Damiao status stays 0x0 disabled)
 };
 
 struct SimFault {
@@ -61,7 +65,7 @@ struct SimFault {
 
 // "kind:target:at_s[:duration_s[:param]]", kind one of lost_replies, late_replies, wrong_id,
 // malformed, motor_error, silent, error_warning, error_passive, bus_off, bad_position,
-// bad_velocity, sdo_abort.
+// bad_velocity, sdo_abort, powerup_fault, temperature, frozen_position, stays_disabled.
 Result<SimFault> parseSimFault(const std::string& spec);
 const char* toString(SimFaultKind k);
 bool isBusFault(SimFaultKind k);
@@ -121,7 +125,10 @@ class SimMotorBank {
     double zero_shift = 0.0;    // raw position at the last "set zero"
     double encoder_bias = 0.0;  // raw = direction * gear * q + zero_offset + encoder_bias
     uint8_t error = 0;
+    bool frozen = false;  // kFrozenPosition: the repeated position (motor side / counts)
+    double frozen_p = 0.0;
     // CiA 402
+    uint16_t error_code = 0;  // 0x603F
     comms::can::cia402::NmtState nmt = comms::can::cia402::NmtState::kBootUp;
     comms::can::cia402::DriveStateMachine dsm;
     bool booted = false;

@@ -5,3 +5,4 @@ drift_add_gtest(hal_can_hal_test SOURCES can_hal_test.cpp LIBS drift::hal_can dr
                 LABELS unit tsan)
 drift_add_gtest(hal_can_sim_motors_test SOURCES sim_motors_test.cpp LIBS drift::hal_can LABELS unit)
 drift_add_gtest(hal_can_feedback_test SOURCES can_feedback_test.cpp LIBS drift::hal_can LABELS unit)
+drift_add_gtest(hal_can_reaction_test SOURCES can_reaction_test.cpp LIBS drift::hal_can LABELS unit)

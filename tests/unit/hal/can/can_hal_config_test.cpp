@@ -114,7 +114,7 @@ TEST(CanHalConfig, ErrorsNameTheKeyAndLine) {
       {"protocol: mit, model: ak70-10, direction: -1}",
        "protocol: mit, model: ak70-10, direction: 2}", "must be 1 or -1"},
       {"reply_timeout_ms: 20 ", "reply_timeout_ms: 3 ", "at least two motor periods"},
-      {"fault_state: damp ", "fault_state: limp ", "'limp' is not one of: damp, disable"},
+      {"fault_state: damp ", "fault_state: limp ", "'limp' is not one of: damp, disable, hold, quick_stop_then_hold"},
       {"effort_limit: 18.0, kp: 60.0, kd: 1.5}\n    - {name: j2",
        "effort_limit: 19.0, kp: 60.0, kd: 1.5}\n    - {name: j2",
        "effort_limit exceeds the torque range of model 'ak80-9'"},
