@@ -288,9 +288,11 @@ void Supervisor::safeStop() {
         ec.stop_hold_s > 0.0) {
       // The executor keeps holding the stopped position (stiff) while we wait; only then the
       // HAL deactivation damps and switches the motors off.
-      log_.info("safe stop: holding the stopped position for " + std::to_string(ec.stop_hold_s) +
-                " s (executor.stop_mode: hold_then_damp), then damping");
-      notify_.stopping("stopping: holding for " + std::to_string(ec.stop_hold_s) + " s");
+      char held[64];
+      std::snprintf(held, sizeof held, "%.1f s", ec.stop_hold_s);
+      log_.info(std::string("safe stop: holding the stopped position for ") + held +
+                " (executor.stop_mode: hold_then_damp), then damping");
+      notify_.stopping(std::string("stopping: holding for ") + held);
       const int64_t hold_until = base::monotonicNs() + static_cast<int64_t>(ec.stop_hold_s * 1e9);
       while (loop->running() && base::monotonicNs() < hold_until) {
         const int sig = sigtimedwait(&set, nullptr, &wait);

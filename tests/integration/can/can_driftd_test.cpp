@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <thread>
 
@@ -50,8 +51,13 @@ struct ScenarioRun {
   hal::CanHalConfig can;
 };
 
-ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& faults,
-                        bool damiao_j7 = false, const std::string& config = "can-mit.yaml") {
+// `during(shm_name, driftd_log)` runs while driftd does (driftctl commands mid-run); `edit`
+// changes the YAML before it is written.
+ScenarioRun runScenario(
+    const std::string& tag, const std::vector<std::string>& faults, bool damiao_j7 = false,
+    const std::string& config = "can-mit.yaml", double duration_s = 4.0,
+    const std::function<void(const std::string&, const std::string&)>& during = {},
+    const std::function<void(std::string&)>& edit = {}) {
   ScenarioRun run;
   std::string y = test::readFile(test::sourceDir() + "/config/" + config);
   replaceAll(y, "/tmp/drift-can-mit-bus0.sock", tmp(tag + "-bus0.sock"));
@@ -67,6 +73,7 @@ ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& 
     replaceAll(y, "{joint: j7, bus: bus1, id: 7, protocol: mit, model: ak70-10}",
                "{joint: j7, bus: bus1, id: 7, protocol: mit, model: ak70-10-dm}");
   }
+  if (edit) edit(y);
   const std::string cfg_path = tmp(tag + ".yaml");
   std::ofstream(cfg_path) << y;
   auto cfg = config::loadConfig(cfg_path);
@@ -95,10 +102,12 @@ ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& 
   }
   EXPECT_EQ(::access(ready.c_str(), F_OK), 0) << motors.output();
 
-  test::Child d(
-      {test::binaryDir() + "/daemon/driftd", "--config", cfg_path, "--duration", "4",
-       "--report-json", tmp(tag + ".json"), "--shm-name", test::uniqueShmName(tag), "--no-status"},
-      tmp(tag + "-driftd.log"));
+  const std::string shm = test::uniqueShmName(tag);
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg_path, "--duration",
+                 std::to_string(duration_s), "--report-json", tmp(tag + ".json"), "--shm-name", shm,
+                 "--no-status"},
+                tmp(tag + "-driftd.log"));
+  if (during) during(shm, tmp(tag + "-driftd.log"));
   run.driftd_rc = d.wait(120);
   run.out = d.output();
   motors.signal(SIGTERM);
@@ -352,6 +361,139 @@ INSTANTIATE_TEST_SUITE_P(
                                "bus-off",
                                {"can: counters bus bus1", "bus_off 1 restarts 1"}}),
     [](const auto& tp) { return std::string(tp.param.name); });
+
+}  // namespace
+}  // namespace drift
+
+namespace drift {
+namespace {
+
+// Waits (bounded) until the file contains `text`.
+bool waitForText(const std::string& path, const std::string& text, double timeout_s) {
+  for (int i = 0; i < static_cast<int>(timeout_s * 50); ++i) {
+    if (test::readFile(path).find(text) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+struct CtlResult {
+  int rc = -1;
+  std::string out;
+};
+
+CtlResult driftctl(const std::string& shm, const std::string& cmd, const std::string& tag) {
+  test::Child c({test::binaryDir() + "/daemon/driftctl", "--shm-name", shm, "--timeout", "10", cmd},
+                tmp(tag + "-ctl.log"));
+  CtlResult r;
+  r.rc = c.wait(60);
+  r.out = c.output();
+  return r;
+}
+
+// MIT commands with kp > 0 farther than `bound` (joint side) from the motor's last reply.
+size_t stepsBeyond(const ScenarioRun& run, double bound) {
+  std::vector<double> last(7, 0.0);
+  std::vector<bool> seen(7, false);
+  size_t steps = 0;
+  for (const auto& lf : run.frames) {
+    const cc::Frame& f = lf.frame;
+    if (f.isError()) continue;
+    if (f.rawId() == 0) {  // replies of the cheetah-format motors (reply id 0)
+      for (size_t i = 0; i < 7; ++i) {
+        const auto& m = run.can.motors[i];
+        const auto id = mit::replyMotorId(f, m.range.reply);
+        if (m.reply_id != 0 || !id || *id != m.id) continue;
+        if (const auto rep = mit::parseReply(f, m.range)) {
+          last[i] = rep->p;
+          seen[i] = true;
+        }
+      }
+      continue;
+    }
+    if (f.rawId() < 1 || f.rawId() > 7 || mit::asSpecial(f)) continue;
+    const size_t i = f.rawId() - 1;
+    const auto& m = run.can.motors[i];
+    const auto d = mit::unpackCommand(f, m.range);
+    // One position code of slack: 25 rad / 65535 at the motor.
+    if (d && d->kp > 0.0 && seen[i] &&
+        std::abs(d->p - last[i]) > bound * m.gear_ratio + 25.0 / 65535.0)
+      ++steps;
+  }
+  return steps;
+}
+
+TEST(CanDriftdReset, ResetRefusedWhileSilentRecoversOnceTheMotorRepliesAgain) {
+  CtlResult refused, done;
+  const ScenarioRun run = runScenario(
+      "reset", {"silent:j1:1.0:3.0"}, false, "can-mit.yaml", 9.0,
+      [&](const std::string& shm, const std::string& log) {
+        ASSERT_TRUE(waitForText(log, "can: FAULT motor 'j1'", 60)) << test::readFile(log);
+        refused = driftctl(shm, "reset", "reset-1");
+        // j1 answers again 4 s after the motors' first command; the fault came at ~1.15 s.
+        std::this_thread::sleep_for(std::chrono::milliseconds(3500));
+        done = driftctl(shm, "reset", "reset-2");
+      });
+  EXPECT_EQ(refused.rc, 5) << refused.out;
+  EXPECT_NE(refused.out.find("reset refused by driftd: the HAL's fault persists"),
+            std::string::npos)
+      << refused.out;
+  EXPECT_EQ(countLines(run.out, {"reset refused: hal.can: motor 'j1' (bus0 id 1, mit ak80-9) did "
+                                 "not recover: reply timeout"}),
+            1U)
+      << run.out;
+  EXPECT_EQ(done.rc, 0) << done.out << "\n" << run.out;
+  EXPECT_NE(done.out.find("reset done: executor active again"), std::string::npos) << done.out;
+  EXPECT_EQ(countLines(run.out, {"motor 'j1'", "recovered from reply timeout"}), 1U) << run.out;
+  EXPECT_EQ(countLines(run.out, {"fault cleared by the executor's reset"}), 1U) << run.out;
+  // A fault was latched during the run: exit 3 even though it was reset.
+  EXPECT_EQ(run.driftd_rc, 3) << run.out;
+  // Never a step: no stiff command beyond max_position_step from the measured position, and j1
+  // tracked again after the reset (stiff commands in the run's last second).
+  EXPECT_EQ(stepsBeyond(run, run.can.max_position_step), 0U);
+  size_t late_stiff = 0;
+  const int64_t end_ns = run.frames.empty() ? 0 : run.frames.back().stamp_ns;
+  for (const auto& lf : run.frames) {
+    if (lf.stamp_ns < end_ns - 1'500'000'000LL || lf.frame.rawId() != 1 || mit::asSpecial(lf.frame))
+      continue;
+    const auto d = mit::unpackCommand(lf.frame, run.can.motors[0].range);
+    if (d && d->kp > 0.0) ++late_stiff;
+  }
+  EXPECT_GT(late_stiff, 100U);
+}
+
+TEST(CanDriftdStop, HoldThenDampHoldsTheStoppedPoseBeforeDamping) {
+  const ScenarioRun run =
+      runScenario("stophold", {}, false, "can-mit.yaml", 3.0, {}, [](std::string& y) {
+        replaceAll(y, "  fault_state: damp\n",
+                   "  fault_state: damp\n  stop_mode: hold_then_damp\n  stop_hold_s: 1.0\n");
+      });
+  ASSERT_EQ(run.driftd_rc, 0) << run.out;
+  EXPECT_EQ(run.cfg.executor.stop_mode, config::StopMode::kHoldThenDamp);
+  EXPECT_EQ(countLines(run.out, {"safe stop: holding the stopped position for 1.0",
+                                 "executor.stop_mode: hold_then_damp"}),
+            1U)
+      << run.out;
+  // The stiff hold lasts at least stop_hold_s between the standstill (the last command with a
+  // non-zero velocity) and the first damp command of the deactivation.
+  int64_t last_moving = -1, first_damp = -1;
+  for (const auto& lf : run.frames) {
+    const cc::Frame& f = lf.frame;
+    if (f.isError() || f.rawId() != 1 || mit::asSpecial(f)) continue;
+    const auto d = mit::unpackCommand(f, run.can.motors[0].range);
+    if (!d) continue;
+    if (d->kp > 0.0 && std::abs(d->v) > 0.05) {  // zero encodes as half a 12-bit code
+      last_moving = lf.stamp_ns;
+      first_damp = -1;
+    }
+    if (d->kp == 0.0 && d->kd > 0.0 && first_damp < 0 && last_moving >= 0) first_damp = lf.stamp_ns;
+  }
+  ASSERT_GT(last_moving, 0);
+  ASSERT_GT(first_damp, 0);
+  EXPECT_GE(first_damp - last_moving, 1'000'000'000LL);
+  std::printf("[ CAN      ] stop hold: %.3f s from standstill to the first damp command\n",
+              static_cast<double>(first_damp - last_moving) * 1e-9);
+}
 
 }  // namespace
 }  // namespace drift
