@@ -309,12 +309,12 @@ std::string CanHal::formatEvent(const CanEvent& e) const {
          << " degC (faults at " << (m ? m->cfg->range.temp_fault_c : 0.0) << " degC)";
       break;
     case CanEventKind::kQuickStopEnded: {
-      const std::string next = m && m->react == Reaction::kHold ? "holding the measured position"
+      const std::string next = (e.a & 2U) != 0 ? "holding the measured position"
                                : m && m->cfg->protocol == CanProtocol::kCia402 ? "disable voltage"
                                                                                : "damp";
       os << (m ? describeMotor(*m) : "motor ?") << ": "
          << (m && m->cfg->protocol == CanProtocol::kCia402 ? "quick stop" : "damped stop")
-         << (e.a == 0 ? " reached standstill after " : " timed out after ") << e.b / 1000.0
+         << ((e.a & 1U) == 0 ? " reached standstill after " : " timed out after ") << e.b / 1000.0
          << " ms; then " << next << " (fault_state " << toString(can_.fault_state) << ")";
       break;
     }

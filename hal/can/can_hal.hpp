@@ -134,6 +134,7 @@ class CanHal final : public RobotHal {
     double hold_q = 0.0;
     // Recovery (driftctl reset): re-running bring-up tick by tick.
     bool recovering = false;
+    bool rec_round = false;      // part of the last recovery attempt
     int64_t next_resend_ns = 0;  // CiA 402 NMT start while recovering
     CanFaultCause prev_cause = CanFaultCause::kNone;
     // Stuck encoder: the raw position code and when it last changed, and the commanded target

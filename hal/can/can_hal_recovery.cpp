@@ -59,11 +59,12 @@ void CanHal::advanceReaction(Motor& m, int64_t now) noexcept {
   const bool timeout = elapsed > static_cast<int64_t>(can_.quick_stop.timeout_s * 1e9);
   if (!still && !timeout) return;
   if (timeout && !still) bumpCounter(counters_.motors[m.index].quick_stop_timeouts);
-  event(CanEventKind::kQuickStopEnded, static_cast<uint8_t>(m.cfg->bus), m.index,
-        (timeout && !still) ? 1U : 0U,
-        static_cast<uint32_t>(std::min<int64_t>(elapsed / 1000, UINT32_MAX)), now);
   m.react =
       (fs == CanFaultState::kQuickStopThenHold && !m.faulted) ? Reaction::kHold : Reaction::kDamp;
+  // a: bit 0 = ended by the timeout, bit 1 = holds next (the logger must not read m.react).
+  event(CanEventKind::kQuickStopEnded, static_cast<uint8_t>(m.cfg->bus), m.index,
+        ((timeout && !still) ? 1U : 0U) | (m.react == Reaction::kHold ? 2U : 0U),
+        static_cast<uint32_t>(std::min<int64_t>(elapsed / 1000, UINT32_MAX)), now);
   m.hold_q = m.q;
   m.react_ns = now;
 }
@@ -175,11 +176,13 @@ void CanHal::startRecoveryFromRT(int64_t now) noexcept {
   recovery_start_ns_ = now;
   uint32_t n = 0;
   for (Motor& m : motors_) {
+    m.rec_round = false;
     // The faulted motors, and the ones the reaction switched off (MIT exit / disable state).
     const bool disabled = m.react == Reaction::kDisabled;
     if (!m.faulted && !disabled) continue;
     m.prev_cause = m.cause;
     m.recovering = true;
+    m.rec_round = true;
     m.faulted = false;
     m.cause = CanFaultCause::kNone;
     m.sampled = false;  // feedback is checked afresh: no jump check against the pre-fault sample
@@ -245,6 +248,8 @@ void CanHal::stepRecoveryFromRT(int64_t now) noexcept {
   }
   if (failed != nullptr) {
     for (Motor& m : motors_) {
+      if (!m.rec_round) continue;
+      m.react = Reaction::kNone;  // the fault reaction starts over (recovered ones included)
       if (!m.recovering) continue;
       m.recovering = false;
       if (!m.faulted) {
@@ -252,7 +257,6 @@ void CanHal::stepRecoveryFromRT(int64_t now) noexcept {
         m.cause = m.prev_cause;
         storeRelaxed8(counters_.motors[m.index].fault_cause, static_cast<uint8_t>(m.cause));
       }
-      m.react = Reaction::kNone;  // the fault reaction starts over from here
     }
     bumpCounter(counters_.recovery_refused);
     recovery_motor_.store(failed->index, std::memory_order_relaxed);
