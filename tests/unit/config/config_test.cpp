@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <regex>
+#include <sstream>
 
 #include "tests/support/test_config.hpp"
 
@@ -43,6 +45,29 @@ TEST(Config, SmallConfigDefaults) {
   EXPECT_EQ(c.executor.overrun_limit, 3U);
   EXPECT_DOUBLE_EQ(c.robot.joints[2].position_max, 1.0);
   EXPECT_DOUBLE_EQ(c.robot.joints[0].acceleration_max, 0.0);
+}
+
+TEST(Config, StopModeDefaultsToDampAndTakesHoldThenDamp) {
+  auto d = loadConfig(test::sourceDir() + "/config/sim-trajectory.yaml");
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_EQ(d->executor.stop_mode, StopMode::kDamp);
+  EXPECT_DOUBLE_EQ(d->executor.stop_hold_s, 2.0);
+  std::ifstream in(test::sourceDir() + "/config/sim-trajectory.yaml");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string y = ss.str();
+  const auto at = y.find("executor:\n");
+  ASSERT_NE(at, std::string::npos);
+  y.insert(at + 10, "  stop_mode: hold_then_damp\n  stop_hold_s: 1.5\n");
+  auto c = parseConfig(y, test::sourceDir() + "/config/sim-trajectory.yaml");
+  ASSERT_TRUE(c.ok()) << c.error();
+  EXPECT_EQ(c->executor.stop_mode, StopMode::kHoldThenDamp);
+  EXPECT_DOUBLE_EQ(c->executor.stop_hold_s, 1.5);
+  EXPECT_STREQ(toString(StopMode::kHoldThenDamp), "hold_then_damp");
+  y.replace(y.find("hold_then_damp"), 14, "limp");
+  auto bad = parseConfig(y, test::sourceDir() + "/config/sim-trajectory.yaml");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.error().find("executor.stop_mode"), std::string::npos) << bad.error();
 }
 
 TEST(Config, MissingFileNamesPathAndErrno) {

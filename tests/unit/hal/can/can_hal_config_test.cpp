@@ -97,6 +97,35 @@ TEST(CanHalConfig, RejectsAnOverloadedBusWithTheNumbers) {
   EXPECT_NE(s.error().find("over capacity"), std::string::npos) << s.error();
 }
 
+TEST(CanHalConfig, FaultReactionQuickStopStuckEncoderAndTemperatureKeys) {
+  std::string y = mitYaml();
+  replaceAll(y, "fault_state: damp ", "fault_state: quick_stop_then_hold ");
+  replaceAll(y, "reply_timeout_ms: 20 ",
+             "quick_stop: {standstill_velocity: 0.05, timeout_ms: 500}\n"
+             "    stuck_encoder: {motion: 0.3, time_ms: 40}\n"
+             "    fault_reset_on_start: true\n    max_position_step: 0.25\n"
+             "    models: {hot: {p_max: 12.5, v_max: 50, t_max: 18, kp_max: 500, kd_max: 5, "
+             "reply: damiao8, temp_warn_c: 60, temp_fault_c: 75}}\n    reply_timeout_ms: 20 ");
+  auto r = parse(y);
+  ASSERT_TRUE(r) << r.error();
+  const auto& c = r.value();
+  EXPECT_EQ(c.fault_state, config::CanFaultState::kQuickStopThenHold);
+  EXPECT_DOUBLE_EQ(c.quick_stop.standstill_velocity, 0.05);
+  EXPECT_DOUBLE_EQ(c.quick_stop.timeout_s, 0.5);
+  EXPECT_DOUBLE_EQ(c.stuck_encoder.motion, 0.3);
+  EXPECT_DOUBLE_EQ(c.stuck_encoder.time_s, 0.04);
+  EXPECT_TRUE(c.fault_reset_on_start);
+  EXPECT_DOUBLE_EQ(c.max_position_step, 0.25);
+  // Defaults elsewhere: the built-in models warn at 80 and fault at 100 degC.
+  EXPECT_DOUBLE_EQ(c.motors[0].range.temp_warn_c, 80.0);
+  EXPECT_DOUBLE_EQ(c.motors[0].range.temp_fault_c, 100.0);
+  auto d = parse(mitYaml());
+  ASSERT_TRUE(d) << d.error();
+  EXPECT_EQ(d.value().fault_state, config::CanFaultState::kDamp);
+  EXPECT_FALSE(d.value().fault_reset_on_start);
+  EXPECT_DOUBLE_EQ(d.value().quick_stop.timeout_s, 2.0);
+}
+
 TEST(CanHalConfig, ErrorsNameTheKeyAndLine) {
   struct Case {
     std::string from, to, want;
@@ -114,7 +143,18 @@ TEST(CanHalConfig, ErrorsNameTheKeyAndLine) {
       {"protocol: mit, model: ak70-10, direction: -1}",
        "protocol: mit, model: ak70-10, direction: 2}", "must be 1 or -1"},
       {"reply_timeout_ms: 20 ", "reply_timeout_ms: 3 ", "at least two motor periods"},
-      {"fault_state: damp ", "fault_state: limp ", "'limp' is not one of: damp, disable, hold, quick_stop_then_hold"},
+      {"fault_state: damp ", "fault_state: limp ",
+       "'limp' is not one of: damp, disable, hold, quick_stop_then_hold"},
+      {"reply_timeout_ms: 20 ", "max_position_step: 0\n    reply_timeout_ms: 20 ",
+       "must be in (0, 10] rad"},
+      {"reply_timeout_ms: 20 ", "quick_stop: {timeout_ms: 5}\n    reply_timeout_ms: 20 ",
+       "must be in [10, 60000] ms"},
+      {"reply_timeout_ms: 20 ", "stuck_encoder: {motion: -1}\n    reply_timeout_ms: 20 ",
+       "must be >= 0 rad (0 = off)"},
+      {"reply_timeout_ms: 20 ",
+       "models: {hot: {p_max: 12.5, v_max: 50, t_max: 18, kp_max: 500, kd_max: 5, temp_warn_c: "
+       "90, temp_fault_c: 80}}\n    reply_timeout_ms: 20 ",
+       "must be above temp_warn_c"},
       {"effort_limit: 18.0, kp: 60.0, kd: 1.5}\n    - {name: j2",
        "effort_limit: 19.0, kp: 60.0, kd: 1.5}\n    - {name: j2",
        "effort_limit exceeds the torque range of model 'ak80-9'"},
