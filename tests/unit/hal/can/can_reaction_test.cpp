@@ -314,3 +314,45 @@ TEST(CanRecovery, ResetReRunsTheBringUpOnceTheMotorRepliesAgain) {
 
 }  // namespace
 }  // namespace drift::hal
+
+namespace drift::hal {
+namespace {
+
+TEST(CanRecovery, Cia402ResetRunsTheStateMachineAgainAndHoldsTheMeasuredPosition) {
+  CanRig rig(ciaYaml("damp"), "can-cia402.yaml");
+  ASSERT_TRUE(rig.error.empty()) << rig.error;
+  ASSERT_TRUE(rig.start()) << rig.error;
+  rig.tick();
+  for (uint32_t j = 0; j < 3; ++j)
+    rig.cmd.position[j] = rig.state.position[j];
+  const uint32_t x = rig.jointIndex("x");
+  // x faults for 0.1 s (EMCY 0x2310, drive in Fault); the HAL never resets it by itself.
+  rig.bankOf(x).setEpoch(rig.clock.nowNs());
+  rig.bankOf(x).addFault(parseSimFault("motor_error:x:0:0.1:8976").value());
+  for (int k = 0; k < 150; ++k)
+    rig.tick();
+  ASSERT_TRUE(rig.hal->counters().fault_latched.load());
+  EXPECT_EQ(rig.bankOf(x).driveState(x), cia::DriveState::kFault);
+  std::string reason;
+  ASSERT_EQ(runRecovery(rig, &reason), RecoveryStatus::kDone) << reason;
+  EXPECT_EQ(rig.bankOf(x).driveState(x), cia::DriveState::kOperationEnabled);
+  const double measured = rig.state.position[x];
+  rig.hal->clearFaultFromRT();
+  EXPECT_FALSE(rig.hal->counters().fault_latched.load());
+  // The executor's reset holds the measured positions; the healthy drives, disabled by the
+  // damp reaction, are enabled again by the normal state machine.
+  for (uint32_t j = 0; j < 3; ++j)
+    rig.cmd.position[j] = rig.state.position[j];
+  for (int k = 0; k < 50; ++k)
+    rig.tick();
+  EXPECT_EQ(rig.last_read, HalStatus::kOk);
+  for (uint32_t j = 0; j < 3; ++j)
+    EXPECT_EQ(rig.bankOf(j).driveState(j), cia::DriveState::kOperationEnabled) << j;
+  EXPECT_NEAR(rig.bankOf(x).truth(x).position, measured, 1e-3);
+  EXPECT_EQ(rig.countLines({"motor 'x' (bus0 node 1, cia402): reset: re-running its bring-up"}),
+            1U);
+  EXPECT_EQ(rig.countLines({"motor 'x'", "recovered from emergency message"}), 1U);
+}
+
+}  // namespace
+}  // namespace drift::hal
