@@ -172,5 +172,30 @@ TEST(Cia402Host, NextControlwordWalksToOperationEnabled) {
   EXPECT_EQ(nextControlword(DriveState::kOperationEnabled, false, 0x000F), kCwShutdown);
 }
 
+TEST(Cia402, SdoUploadOf603FRoundTripsAndAborts) {
+  const Frame req = packSdoRead(3, kErrorCode, 0);
+  EXPECT_EQ(req.rawId(), 0x603U);
+  ASSERT_EQ(req.len, 8);
+  EXPECT_EQ(req.data[0], 0x40);  // initiate upload
+  EXPECT_EQ(req.data[1], 0x3F);
+  EXPECT_EQ(req.data[2], 0x60);
+  uint16_t index = 0;
+  uint8_t sub = 9;
+  ASSERT_TRUE(isSdoRead(req, &index, &sub));
+  EXPECT_EQ(index, kErrorCode);
+  EXPECT_EQ(sub, 0);
+  const Frame resp = packSdoReadResponse(3, kErrorCode, 0, 0x3210, 2);
+  EXPECT_EQ(resp.rawId(), 0x583U);
+  EXPECT_EQ(resp.data[0], 0x4B);  // expedited, size indicated, 2 bytes
+  uint32_t value = 0, abort = 0;
+  EXPECT_EQ(parseSdoUpload(resp, kErrorCode, 0, &value, &abort), std::optional<bool>(true));
+  EXPECT_EQ(value, 0x3210U);
+  const Frame ab = packSdoAbort(3, kErrorCode, 0, 0x06020000);
+  EXPECT_EQ(parseSdoUpload(ab, kErrorCode, 0, &value, &abort), std::optional<bool>(false));
+  EXPECT_EQ(abort, 0x06020000U);
+  EXPECT_FALSE(parseSdoUpload(resp, kModesOfOperation, 0, &value, &abort).has_value());
+  EXPECT_FALSE(isSdoRead(packSdoWrite(3, {kModesOfOperation, 0, kModeCsp, 1}), &index, &sub));
+}
+
 }  // namespace
 }  // namespace drift::comms::can::cia402
