@@ -16,42 +16,6 @@ namespace cc = comms::can;
 namespace mit = comms::can::mit;
 namespace cia = comms::can::cia402;
 
-const char* toString(CanFaultCause c) {
-  switch (c) {
-    case CanFaultCause::kNone:
-      return "none";
-    case CanFaultCause::kReplyTimeout:
-      return "reply timeout";
-    case CanFaultCause::kMalformedReply:
-      return "malformed reply";
-    case CanFaultCause::kMotorError:
-      return "motor error";
-    case CanFaultCause::kBusOff:
-      return "bus-off";
-    case CanFaultCause::kErrorPassive:
-      return "bus error-passive";
-    case CanFaultCause::kNonFiniteCommand:
-      return "non-finite command";
-    case CanFaultCause::kDriveFault:
-      return "drive fault";
-    case CanFaultCause::kEmcy:
-      return "emergency message";
-    case CanFaultCause::kHeartbeatTimeout:
-      return "heartbeat timeout";
-    case CanFaultCause::kNmtState:
-      return "node left operational";
-    case CanFaultCause::kFeedbackPosition:
-      return "implausible position";
-    case CanFaultCause::kFeedbackVelocity:
-      return "implausible velocity";
-    case CanFaultCause::kFeedbackJump:
-      return "implausible position jump";
-    case CanFaultCause::kFeedbackNonFinite:
-      return "non-finite feedback";
-  }
-  return "?";
-}
-
 CanHal::CanHal(const config::Config& cfg, CanHalConfig can, const cc::Clock& clock)
     : cfg_(cfg), can_(std::move(can)), clock_(clock) {}
 
@@ -142,157 +106,6 @@ Result<void> CanHal::configure() {
   return {};
 }
 
-std::string CanHal::describeMotor(const Motor& m) const {
-  const CanMotorConfig& c = *m.cfg;
-  std::ostringstream os;
-  os << "motor '" << c.joint << "' (" << can_.buses[c.bus].name << " "
-     << (c.protocol == CanProtocol::kMit ? "id " : "node ") << c.id << ", " << toString(c.protocol);
-  if (!c.model.empty()) os << " " << c.model;
-  os << ")";
-  return os.str();
-}
-
-std::string CanHal::describeFeedback(const Motor& m, CanFaultCause cause, double value) const {
-  const config::JointConfig& j = *m.joint;
-  const FeedbackLimits& fb = can_.feedback;
-  std::ostringstream os;
-  os.setf(std::ios::fixed | std::ios::showpos);
-  os.precision(3);
-  switch (cause) {
-    case CanFaultCause::kFeedbackPosition:
-      os << "joint '" << j.name << "' reported position " << value << " rad, outside ["
-         << j.position_min << ", " << j.position_max << "] by more than " << std::noshowpos
-         << fb.position_margin << " rad";
-      break;
-    case CanFaultCause::kFeedbackVelocity:
-      os << "joint '" << j.name << "' reported velocity " << value << " rad/s, beyond "
-         << std::noshowpos << m.v_limit << " rad/s"
-         << (m.cfg->protocol == CanProtocol::kMit
-                 ? " (the end of the " + m.cfg->model + " velocity range)"
-                 : std::string(" (feedback.velocity_factor x velocity_limit)"));
-      break;
-    case CanFaultCause::kFeedbackJump:
-      os << "joint '" << j.name << "' position jumped by " << value << " rad between two replies";
-      break;
-    default:
-      os << "joint '" << j.name << "' reported a non-finite value";
-  }
-  return os.str();
-}
-
-std::string CanHal::formatEvent(const CanEvent& e) const {
-  std::ostringstream os;
-  os.setf(std::ios::fixed);
-  os.precision(1);
-  const std::string bus = e.bus < can_.buses.size() ? can_.buses[e.bus].name : "?";
-  const Motor* m = e.motor < motors_.size() ? &motors_[e.motor] : nullptr;
-  os << "can: ";
-  switch (e.kind) {
-    case CanEventKind::kMotorFault: {
-      const auto cause = static_cast<CanFaultCause>(e.a);
-      os << "FAULT " << (m ? describeMotor(*m) : "motor ?") << ": " << toString(cause);
-      switch (cause) {
-        case CanFaultCause::kReplyTimeout:
-          os << ": no reply for " << e.b / 1000.0 << " ms (limit "
-             << (m ? m->cfg->reply_timeout_s * 1e3 : 0.0) << " ms)";
-          break;
-        case CanFaultCause::kMalformedReply:
-          os << ": payload of " << e.b << " bytes";
-          break;
-        case CanFaultCause::kMotorError: {
-          const char* t = m ? mit::errorText(m->cfg->range.reply, static_cast<uint8_t>(e.b)) : "";
-          os << ": code 0x" << std::hex << e.b << std::dec << " (" << t << ")";
-          break;
-        }
-        case CanFaultCause::kBusOff:
-        case CanFaultCause::kErrorPassive:
-          os << " on bus " << bus << " (" << can_.buses[e.bus].interface << ")";
-          break;
-        case CanFaultCause::kDriveFault:
-          os << ": statusword 0x" << std::hex << e.b << std::dec << " ("
-             << cia::toString(cia::decodeStatusword(static_cast<uint16_t>(e.b))) << ")";
-          break;
-        case CanFaultCause::kEmcy:
-          os << ": code 0x" << std::hex << e.b << std::dec << " ("
-             << cia::emcyText(static_cast<uint16_t>(e.b)) << ")";
-          break;
-        case CanFaultCause::kHeartbeatTimeout:
-          os << ": none for " << e.b / 1000.0 << " ms (limit "
-             << (m ? m->cfg->heartbeat_timeout_s * 1e3 : 0.0) << " ms)";
-          break;
-        case CanFaultCause::kNmtState:
-          os << ": NMT state " << cia::toString(static_cast<cia::NmtState>(e.b));
-          break;
-        case CanFaultCause::kFeedbackPosition:
-        case CanFaultCause::kFeedbackVelocity:
-        case CanFaultCause::kFeedbackJump:
-        case CanFaultCause::kFeedbackNonFinite: {
-          float v = 0.0F;
-          std::memcpy(&v, &e.b, sizeof v);
-          if (m) os << ": " << describeFeedback(*m, cause, v);
-          break;
-        }
-        default:
-          break;
-      }
-      os << "; safe state: " << toString(can_.fault_state);
-      break;
-    }
-    case CanEventKind::kUnknownId:
-      os << "bus " << bus << ": frame with unknown id 0x" << std::hex << e.a << std::dec
-         << " (wrong motor id?), " << (e.b & 0xFFFF) << " so far";
-      break;
-    case CanEventKind::kMalformed: {
-      const uint32_t n = e.b >> 8;
-      os << "bus " << bus << ": malformed frame id 0x" << std::hex << e.a << std::dec << " length "
-         << (e.b & 0xFF) << (m ? " from " + describeMotor(*m) : std::string()) << ", " << n
-         << (n == 1 ? " so far" : " so far (logged at 1, 2, 4, 8, ...)");
-      break;
-    }
-    case CanEventKind::kIoError:
-      os << "bus " << bus << " ("
-         << can_.buses[e.bus].interface << "): " << (e.b == 0 ? "send" : "receive")
-         << " failed: " << cc::toString(static_cast<cc::IoStatus>(e.a)) << "; further "
-         << (e.b == 0 ? "send errors are counted (tx_errors)"
-                      : "receive errors are counted (rx_errors)")
-         << ", not logged";
-      break;
-    case CanEventKind::kUnknownMitId: {
-      const uint32_t pid = e.b >> 16;
-      os << "bus " << bus << ": MIT reply on id 0x" << std::hex << e.a << " names motor ";
-      if (pid == 0xFFFF) {
-        os << "?";
-      } else {
-        os << "0x" << pid;
-      }
-      os << std::dec << ", which no configured motor on that reply id has (wrong motor id?), "
-         << (e.b & 0xFFFF) << " so far";
-      break;
-    }
-    case CanEventKind::kBusState:
-      os << "bus " << bus << " (" << can_.buses[e.bus].interface << ") is now "
-         << cc::toString(static_cast<cc::BusState>(e.a)) << " (tx errors " << (e.b >> 8)
-         << ", rx errors " << (e.b & 0xFF) << ")";
-      break;
-    case CanEventKind::kBusRestarted:
-      os << "bus " << bus << ": controller restarted; "
-         << (e.b == 1
-                 ? std::string("faults stay latched (bus_off_recovery: latch)")
-                 : "re-enabling " + std::to_string(e.a) + " motors (bus_off_recovery: restart)");
-      break;
-    case CanEventKind::kMissedReplies:
-      os << (m ? describeMotor(*m) : "motor ?") << ": " << e.a << " ticks without reply";
-      break;
-    case CanEventKind::kTxDropped:
-      os << "bus " << bus << ": TX queue full (ENOBUFS), " << e.a << " frames dropped so far";
-      break;
-    case CanEventKind::kMotorRecovered:
-      os << (m ? describeMotor(*m) : "motor ?") << ": bus-off fault cleared after restart";
-      break;
-  }
-  return os.str();
-}
-
 void CanHal::emit(const std::string& line) const {
   if (sink_) {
     sink_(line);
@@ -324,6 +137,19 @@ void CanHal::idle() const {
   }
 }
 
+std::string CanHal::powerUpFault(const Motor& m) const {
+  char buf[200];
+  if (m.have_603f) {
+    std::snprintf(buf, sizeof buf, " powered up in fault: error code 0x%04X (0x603F: %s)",
+                  m.error_603f, cia::emcyText(static_cast<uint16_t>(m.error_603f)));
+  } else {
+    std::snprintf(buf, sizeof buf,
+                  " powered up in fault; reading its error code (0x603F) was aborted: 0x%08X (%s)",
+                  m.sdo_abort, cia::sdoAbortText(m.sdo_abort));
+  }
+  return describeMotor(m) + buf;
+}
+
 Result<void> CanHal::bringUp() {
   const int64_t t0 = clock_.nowNs();
   const int64_t deadline = t0 + static_cast<int64_t>(can_.bringup_timeout_s * 1e9);
@@ -340,6 +166,11 @@ Result<void> CanHal::bringUp() {
     m.sampled = false;
     m.sdo_abort = 0;
     m.last_cw = 0;
+    m.have_603f = false;
+    m.error_603f = 0;
+    m.mit_status = 0;
+    m.react = Reaction::kNone;
+    m.recovering = false;
   }
   for (;;) {
     const int64_t now = clock_.nowNs();
@@ -357,7 +188,10 @@ Result<void> CanHal::bringUp() {
     bool all_done = true;
     for (Motor& m : motors_) {
       if (m.cfg->protocol == CanProtocol::kMit) {
-        if (m.stage == BringUp::kStart && m.replied) {
+        // A Damiao motor confirms motor mode in its status nibble (0x1 enabled, 0x0 disabled).
+        const bool entered =
+            m.cfg->range.reply != mit::ReplyFormat::kDamiao8 || m.mit_status == 0x1;
+        if (m.stage == BringUp::kStart && m.replied && entered) {
           m.stage = m.cfg->zero_on_start ? BringUp::kEntered : BringUp::kDone;
         } else if (m.stage == BringUp::kZeroed && m.replied) {
           m.stage = BringUp::kDone;
@@ -365,6 +199,20 @@ Result<void> CanHal::bringUp() {
       } else if (m.stage == BringUp::kEnabling && m.have_position &&
                  m.drive == cia::DriveState::kOperationEnabled) {
         m.stage = BringUp::kDone;
+      } else if (m.stage == BringUp::kEnabling && m.have_position && !m.have_603f &&
+                 m.drive == cia::DriveState::kFault) {
+        m.stage = BringUp::kFaultAtStart;  // read why (0x603F) before deciding
+      } else if (m.stage == BringUp::kFaultAtStart && (m.have_603f || m.sdo_abort != 0)) {
+        const std::string what = powerUpFault(m);
+        if (!can_.fault_reset_on_start) {
+          return makeError("hal.can: refusing activation: " + what +
+                           "; clear the cause and reset or power-cycle the drive, or set "
+                           "hal.can.fault_reset_on_start: true");
+        }
+        std::lock_guard<std::mutex> lk(log_mu_);
+        emit("can: " + what + "; resetting it (hal.can.fault_reset_on_start: true)");
+        m.have_603f = true;  // once: a drive that faults again is refused by the deadline
+        m.stage = BringUp::kEnabling;
       }
       all_done = all_done && m.stage == BringUp::kDone;
     }
@@ -377,7 +225,12 @@ Result<void> CanHal::bringUp() {
         msg += " " + describeMotor(m) + " ";
         switch (m.stage) {
           case BringUp::kStart:
-            msg += "did not answer 'enter motor mode';";
+            msg += m.replied ? "answered 'enter motor mode' with status 'disabled' (Damiao "
+                               "status 0x0), refusing it;"
+                             : "did not answer 'enter motor mode';";
+            break;
+          case BringUp::kFaultAtStart:
+            msg += "powered up in fault and did not answer the SDO read of 0x603F (error code);";
             break;
           case BringUp::kZeroed:
             msg += "did not answer 'set zero';";
@@ -424,6 +277,10 @@ Result<void> CanHal::bringUp() {
           continue;
         }
         const auto node = static_cast<uint8_t>(c.id);
+        if (m.stage == BringUp::kFaultAtStart) {
+          if (now >= next_sdo) sendFrame(bus, bi, cia::packSdoRead(node, cia::kErrorCode, 0), now);
+          continue;
+        }
         if (m.stage == BringUp::kStart || (m.stage == BringUp::kSdo && now >= next_sdo)) {
           sendFrame(bus, bi, cia::nmtFrame(cia::NmtCommand::kPreOperational, node), now);
           sendFrame(bus, bi, cia::packSdoWrite(node, {cia::kModesOfOperation, 0, cia::kModeCsp, 1}),
@@ -501,8 +358,13 @@ void CanHal::sendSafeState(int64_t now, bool final_disable) {
         continue;
       }
       const auto node = static_cast<uint8_t>(c.id);
-      const uint16_t cw =
-          final_disable ? cia::kCwDisableVoltage : cia::nextControlword(m.drive, false, m.last_cw);
+      // A drive still enabled brakes on its quick stop, held until deactivate() sees a
+      // standstill; cutting the power stage first would let a loaded axis drop.
+      const bool braking = m.drive == cia::DriveState::kOperationEnabled ||
+                           m.drive == cia::DriveState::kQuickStopActive;
+      const uint16_t cw = final_disable ? cia::kCwDisableVoltage
+                          : braking     ? cia::kCwQuickStop
+                                        : cia::nextControlword(m.drive, false, m.last_cw);
       m.last_cw = cw;
       sendFrame(bus, bi, cia::packRpdo1(node, {cw, m.position_counts}), now);
       sync = true;
@@ -557,7 +419,21 @@ Result<void> CanHal::deactivate() {
   const int64_t period = std::max<int64_t>(tick_ns_, 1'000'000);
   const int64_t start = clock_.nowNs();
   int64_t next = start;
-  while (clock_.nowNs() - start < 10 * period) {
+  auto braking = [this] {
+    for (const Motor& m : motors_) {
+      if (m.cfg->protocol != CanProtocol::kCia402) continue;
+      const bool still = m.drive == cia::DriveState::kQuickStopActive &&
+                         ((m.statusword & cia::kSwTargetReached) != 0 ||
+                          std::abs(m.qd) < can_.quick_stop.standstill_velocity);
+      if (m.drive == cia::DriveState::kOperationEnabled ||
+          (m.drive == cia::DriveState::kQuickStopActive && !still))
+        return true;
+    }
+    return false;
+  };
+  const auto qs_timeout = static_cast<int64_t>(can_.quick_stop.timeout_s * 1e9);
+  while (clock_.nowNs() - start < 10 * period ||
+         (braking() && clock_.nowNs() - start < qs_timeout)) {
     const int64_t now = clock_.nowNs();
     for (size_t b = 0; b < buses_.size(); ++b) {
       drainBus(buses_[b], static_cast<uint8_t>(b), now, 4096);
