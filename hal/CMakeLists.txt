@@ -1,5 +1,5 @@
 # drift::hal_api — the RobotHal contract (the executor in rt/ drives it).
-add_library(drift_hal_api robot_hal.cpp)
+add_library(drift_hal_api robot_hal.cpp hal_counters.cpp)
 add_library(drift::hal_api ALIAS drift_hal_api)
 target_include_directories(drift_hal_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(drift_hal_api PUBLIC drift::base drift::config)

@@ -12,6 +12,7 @@
 
 #include "base/result.hpp"
 #include "config/config.hpp"
+#include "hal/hal_counters.hpp"
 
 namespace drift::hal {
 
@@ -74,6 +75,10 @@ class RobotHal {
   virtual HalStatus read(RobotState& state) noexcept = 0;
   // RT-safe: called once per tick from the executor thread only, after read().
   virtual HalStatus write(const Command& cmd) noexcept = 0;
+
+  // Non-RT, once after configure(): lists every counter of the HAL (hal_counters.hpp) for the
+  // shm telemetry block. Adding a counter is one out.add() line; the default lists none.
+  virtual void describeCounters(HalCounterList& out) const { (void)out; }
 };
 
 }  // namespace drift::hal

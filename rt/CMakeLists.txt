@@ -7,6 +7,7 @@ add_library(drift_rt
   executor.cpp
   rt_loop.cpp
   telemetry.cpp
+  hal_counter_export.cpp
   log_ring.cpp)
 add_library(drift::rt ALIAS drift_rt)
 target_link_libraries(drift_rt PUBLIC drift::base drift::hal_api drift::config Threads::Threads rt)

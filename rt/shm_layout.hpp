@@ -27,11 +27,13 @@ using base::kCacheLine;
 using base::kMaxJoints;
 
 inline constexpr uint64_t kSegmentMagic = 0x3154524654464944ULL;  // "DIFTRFT1" little-endian
-inline constexpr uint32_t kLayoutVersion = 2;
+inline constexpr uint32_t kLayoutVersion = 3;
 inline constexpr uint32_t kNoSlot = 0xFFFFFFFFU;
 inline constexpr uint32_t kLatencyBins = 1024;  // 1 us bins; the last bin counts >= 1023 us
 inline constexpr uint32_t kAdoptionLog = 256;   // ring of the last adoption events
 inline constexpr uint32_t kRejectReasons = 16;
+inline constexpr uint32_t kHalCounterSlots = 512;     // named HAL counters (docs/queue.md)
+inline constexpr uint32_t kHalCounterNameBytes = 48;  // NUL-terminated, so 47 characters
 
 // Why a chunk was refused, at publish (writer side) or at adoption (executor side).
 enum class RejectReason : uint32_t {
@@ -67,6 +69,14 @@ enum class FaultCode : uint32_t {
   kHalWrite = 7,       // the HAL refused commands repeatedly
 };
 const char* toString(FaultCode f);
+
+// The delay governor's state (docs/inference.md "Delay governor"): 0 = released, else the
+// fallback in force.
+enum class GovernorMode : uint32_t { kReleased = 0, kHold = 1, kSlow = 2, kSync = 3 };
+const char* toString(GovernorMode m);
+// Why the governor engaged (bits of GovernorTelemetry::last_trigger).
+inline constexpr uint32_t kGovernorTriggerDelay = 1;   // delay above the trained maximum offset
+inline constexpr uint32_t kGovernorTriggerExpiry = 2;  // the committed prefix would expire
 
 enum class MailboxCommand : uint32_t { kNone = 0, kEstop = 1, kReset = 2 };
 
@@ -178,6 +188,49 @@ struct AdoptionRecord {
   std::atomic<float> seam_slope;
 };
 
+// The delay governor of the built-in inference worker. Single writer: the worker thread (the
+// chunk writer), relaxed stores after each completed request; relaxed loads by observers. All
+// zero when the chunk source has no governor (trajectory, external writer).
+struct alignas(kCacheLine) GovernorTelemetry {
+  std::atomic<uint32_t> configured;        // 1 once a worker with a governor runs
+  std::atomic<uint32_t> on_excess;         // configured fallback: 1 hold, 2 slow, 3 sync
+  std::atomic<uint32_t> mode;              // GovernorMode in force now
+  std::atomic<uint32_t> max_offset_steps;  // the bound in force (trained maximum offset)
+  std::atomic<uint32_t> last_trigger;      // kGovernorTrigger* bits of the last governed chunk
+  std::atomic<uint32_t> d_est;             // the worker's delay estimate, steps
+  std::atomic<int64_t> last_excess_delay;  // steps, of the last governed chunk; -1 = none yet
+  std::atomic<uint64_t> episodes;          // episodes of excess (rising edges)
+  std::atomic<uint64_t> hold;              // chunks held back (fallback hold)
+  std::atomic<uint64_t> slow;              // chunks stretched (fallback slow)
+  std::atomic<uint64_t> sync;              // chunks planned in sync (fallback sync)
+  std::atomic<uint64_t> delay_triggers;    // governed chunks whose delay exceeded the maximum
+  std::atomic<uint64_t> expiry_triggers;   // governed chunks whose committed prefix expired
+  std::atomic<int64_t> last_excess_step;   // step k of the last governed chunk; -1 = none yet
+};
+
+// One named HAL counter (hal/hal_counters.hpp). `name` and `kind` are written once by the
+// daemon before the table's `count` is released; `value` is re-stored (relaxed) by the daemon's
+// supervisor thread each wake-up (~50 Hz) and once after the HAL is deactivated.
+struct HalCounterSlot {
+  char name[kHalCounterNameBytes];  // NUL-terminated, NUL-padded
+  std::atomic<uint64_t> value;      // signed counters as two's complement
+  uint32_t kind;                    // 0 count, 1 gauge, 2 recovery (hal::HalCounterKind)
+  uint32_t reserved;
+};
+
+struct alignas(kCacheLine) HalCounterTable {
+  // count: slots [0, count) are described; release-stored once after their names, kinds and
+  // hal_name are written, acquire-loaded by readers before they read the names.
+  std::atomic<uint32_t> count;
+  uint32_t capacity;              // kHalCounterSlots
+  std::atomic<uint32_t> refused;  // counters the HAL listed that found no slot (relaxed)
+  uint32_t reserved0;
+  std::atomic<uint64_t> updates;  // export passes so far (relaxed)
+  char hal_name[32];              // RobotHal::name(), NUL-terminated
+  uint64_t reserved1;
+  HalCounterSlot slots[kHalCounterSlots];
+};
+
 // Seqlock'd latest robot state. Written by the executor (RT) only.
 struct alignas(kCacheLine) StateBlock {
   // seq: odd while the executor writes; see state_board.hpp for the protocol.
@@ -234,6 +287,8 @@ struct alignas(kCacheLine) TelemetryBlock {
   std::atomic<uint64_t> lateness_hist[kLatencyBins];       // wake-up lateness, 1 us bins
   std::atomic<uint64_t> adoption_count;                    // == adopted, release after record
   AdoptionRecord adoptions[kAdoptionLog];
+  GovernorTelemetry governor;  // written by the worker thread (see the struct)
+  HalCounterTable hal;         // written by the supervisor thread (see the struct)
 };
 
 static_assert(std::atomic<uint64_t>::is_always_lock_free);
@@ -284,7 +339,20 @@ static_assert(offsetof(TelemetryBlock, publish_rejected) == 368);
 static_assert(offsetof(TelemetryBlock, lateness_hist) == 496);
 static_assert(offsetof(TelemetryBlock, adoption_count) == 8688);
 static_assert(offsetof(TelemetryBlock, adoptions) == 8696);
-static_assert(sizeof(TelemetryBlock) == 25088);
+static_assert(offsetof(TelemetryBlock, governor) == 25088);
+static_assert(offsetof(TelemetryBlock, hal) == 25216);
+static_assert(sizeof(TelemetryBlock) == 58048);
+static_assert(sizeof(GovernorTelemetry) == 128);
+static_assert(offsetof(GovernorTelemetry, last_excess_delay) == 24);
+static_assert(offsetof(GovernorTelemetry, episodes) == 32);
+static_assert(offsetof(GovernorTelemetry, expiry_triggers) == 72);
+static_assert(offsetof(GovernorTelemetry, last_excess_step) == 80);
+static_assert(sizeof(HalCounterSlot) == 64);
+static_assert(offsetof(HalCounterSlot, value) == 48);
+static_assert(offsetof(HalCounterSlot, kind) == 56);
+static_assert(offsetof(HalCounterTable, updates) == 16);
+static_assert(offsetof(HalCounterTable, hal_name) == 24);
+static_assert(offsetof(HalCounterTable, slots) == 64);
 static_assert(offsetof(StateBlock, tick) == 8);
 static_assert(offsetof(StateBlock, step) == 16);
 static_assert(offsetof(StateBlock, stamp_ns) == 24);

@@ -44,6 +44,9 @@ void initialise(void* base, const SegmentSpec& spec, const SegmentLayout& lay) {
   new (b + lay.state_offset) StateBlock{};
   auto* t = new (b + lay.telemetry_offset) TelemetryBlock{};
   t->last_delay.store(-1, std::memory_order_relaxed);
+  t->governor.last_excess_delay.store(-1, std::memory_order_relaxed);
+  t->governor.last_excess_step.store(-1, std::memory_order_relaxed);
+  t->hal.capacity = kHalCounterSlots;
   for (uint32_t i = 0; i < spec.capacity; ++i) {
     new (b + lay.slots_offset + i * lay.slot_stride) SlotHeader{};
   }
@@ -275,6 +278,20 @@ const char* toString(FaultCode f) {
       return "tracking_error";
     case FaultCode::kHalWrite:
       return "hal_write";
+  }
+  return "unknown";
+}
+
+const char* toString(GovernorMode m) {
+  switch (m) {
+    case GovernorMode::kReleased:
+      return "released";
+    case GovernorMode::kHold:
+      return "hold";
+    case GovernorMode::kSlow:
+      return "slow";
+    case GovernorMode::kSync:
+      return "sync";
   }
   return "unknown";
 }

@@ -3,11 +3,26 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <sstream>
 
 #include <time.h>
 
 namespace drift::rt {
+
+const char* governorTriggerName(uint32_t bits) {
+  switch (bits & (kGovernorTriggerDelay | kGovernorTriggerExpiry)) {
+    case kGovernorTriggerDelay:
+      return "delay";
+    case kGovernorTriggerExpiry:
+      return "prefix_expiry";
+    case kGovernorTriggerDelay | kGovernorTriggerExpiry:
+      return "delay+prefix_expiry";
+    default:
+      return "none";
+  }
+}
 
 LatencySummary summarizeHistogram(const uint64_t* bins, uint32_t n_bins, double max_us) {
   LatencySummary s;
@@ -55,6 +70,55 @@ std::vector<AdoptionEvent> readAdoptions(const TelemetryBlock& t, uint64_t since
     out.push_back(e);
   }
   return out;
+}
+
+uint64_t HalCounters::get(const std::string& name, uint64_t missing) const {
+  for (const HalCounterValue& c : counters) {
+    if (c.name == name) return c.value;
+  }
+  return missing;
+}
+
+HalCounters readHalCounters(const TelemetryBlock& t) {
+  HalCounters out;
+  const HalCounterTable& tab = t.hal;
+  // acquire: pairs with the exporter's release of count (names and kinds are written).
+  const uint32_t n = std::min(tab.count.load(std::memory_order_acquire), kHalCounterSlots);
+  if (n == 0) return out;
+  out.hal.assign(tab.hal_name, strnlen(tab.hal_name, sizeof tab.hal_name));
+  out.refused = tab.refused.load(std::memory_order_relaxed);  // relaxed: a statistic
+  out.updates = tab.updates.load(std::memory_order_relaxed);  // relaxed: a statistic
+  out.counters.reserve(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    const HalCounterSlot& s = tab.slots[i];
+    HalCounterValue v;
+    v.name.assign(s.name, strnlen(s.name, sizeof s.name));
+    v.value = s.value.load(std::memory_order_relaxed);  // relaxed: independent statistics
+    v.kind = s.kind;
+    out.counters.push_back(std::move(v));
+  }
+  return out;
+}
+
+GovernorSnapshot readGovernor(const TelemetryBlock& t) {
+  const GovernorTelemetry& g = t.governor;
+  constexpr auto r = std::memory_order_relaxed;  // relaxed: single-writer statistics
+  GovernorSnapshot s;
+  s.configured = g.configured.load(r) != 0;
+  s.on_excess = static_cast<GovernorMode>(g.on_excess.load(r));
+  s.mode = static_cast<GovernorMode>(g.mode.load(r));
+  s.max_offset_steps = g.max_offset_steps.load(r);
+  s.d_est = g.d_est.load(r);
+  s.last_trigger = g.last_trigger.load(r);
+  s.last_excess_delay = g.last_excess_delay.load(r);
+  s.last_excess_step = g.last_excess_step.load(r);
+  s.episodes = g.episodes.load(r);
+  s.hold = g.hold.load(r);
+  s.slow = g.slow.load(r);
+  s.sync = g.sync.load(r);
+  s.delay_triggers = g.delay_triggers.load(r);
+  s.expiry_triggers = g.expiry_triggers.load(r);
+  return s;
 }
 
 TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg) {
@@ -108,10 +172,58 @@ TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg) {
     const int64_t hb = h.writer_heartbeat_ns.load(r);
     s.writer_heartbeat_age_ns = hb == 0 ? -1 : base::monotonicNs() - hb;
   }
+  s.governor = readGovernor(t);
+  s.hal = readHalCounters(t);
   return s;
 }
 
 namespace {
+// A JSON string literal (HAL counter names come from joint names of the config).
+std::string quoted(const std::string& in) {
+  std::string o = "\"";
+  for (const char c : in) {
+    if (c == '"' || c == '\\') {
+      o += '\\';
+      o += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(c));
+      o += buf;
+    } else {
+      o += c;
+    }
+  }
+  return o + "\"";
+}
+
+void governorJson(std::ostringstream& os, const GovernorSnapshot& g) {
+  os << "\"governor\":{\"configured\":" << (g.configured ? "true" : "false") << ",\"on_excess\":\""
+     << (g.configured ? toString(g.on_excess) : "none") << "\",\"mode\":\"" << toString(g.mode)
+     << "\",\"max_offset_steps\":" << g.max_offset_steps << ",\"d_est\":" << g.d_est
+     << ",\"episodes\":" << g.episodes << ",\"hold\":" << g.hold << ",\"slow\":" << g.slow
+     << ",\"sync\":" << g.sync << ",\"delay_triggers\":" << g.delay_triggers
+     << ",\"expiry_triggers\":" << g.expiry_triggers << ",\"last_trigger\":\""
+     << governorTriggerName(g.last_trigger)
+     << "\",\"last_excess_delay_steps\":" << g.last_excess_delay
+     << ",\"last_excess_step\":" << g.last_excess_step << "}";
+}
+
+void halJson(std::ostringstream& os, const HalCounters& h) {
+  os << "\"hal_counters\":{\"hal\":" << quoted(h.hal) << ",\"refused\":" << h.refused
+     << ",\"updates\":" << h.updates << ",\"counters\":{";
+  bool first = true;
+  for (const HalCounterValue& c : h.counters) {
+    os << (first ? "" : ",") << quoted(c.name) << ":";
+    if (c.kind == 1) {
+      os << c.signedValue();
+    } else {
+      os << c.value;
+    }
+    first = false;
+  }
+  os << "}}";
+}
+
 void reasons(std::ostringstream& os, const char* key,
              const std::array<uint64_t, kRejectReasons>& a) {
   os << "\"" << key << "\":{";
@@ -173,7 +285,11 @@ std::string toJson(const TelemetrySnapshot& s, const std::vector<AdoptionEvent>&
      << ",\"inside_prefix_nonzero\":" << s.seams_inside_nonzero
      << ",\"max_inside_prefix\":" << s.max_seam_inside_prefix
      << ",\"outside_prefix\":" << s.seams_outside_prefix
-     << ",\"max_outside_prefix\":" << s.max_seam_outside_prefix << "}}";
+     << ",\"max_outside_prefix\":" << s.max_seam_outside_prefix << "},";
+  governorJson(os, s.governor);
+  os << ",";
+  halJson(os, s.hal);
+  os << "}";
   return os.str();
 }
 

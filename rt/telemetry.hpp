@@ -31,6 +31,39 @@ struct AdoptionEvent {
 // Adoptions with index > since (at most kAdoptionLog of the newest), oldest first.
 std::vector<AdoptionEvent> readAdoptions(const TelemetryBlock& t, uint64_t since);
 
+// One named HAL counter as read from the telemetry block's HAL counter table.
+struct HalCounterValue {
+  std::string name;
+  uint64_t value = 0;
+  uint32_t kind = 0;  // hal::HalCounterKind: 0 count, 1 gauge (signed), 2 recovery
+  int64_t signedValue() const { return static_cast<int64_t>(value); }
+};
+
+// The HAL counter table (empty until the daemon attached its HAL).
+struct HalCounters {
+  std::string hal;  // RobotHal::name()
+  std::vector<HalCounterValue> counters;
+  uint32_t refused = 0;  // counters the HAL listed that found no slot
+  uint64_t updates = 0;  // export passes so far
+  // Value of the counter `name`, or `missing`.
+  uint64_t get(const std::string& name, uint64_t missing = 0) const;
+};
+HalCounters readHalCounters(const TelemetryBlock& t);
+
+// The delay governor (docs/inference.md), as the worker last stored it.
+struct GovernorSnapshot {
+  bool configured = false;
+  GovernorMode on_excess = GovernorMode::kReleased;  // configured fallback
+  GovernorMode mode = GovernorMode::kReleased;       // in force now
+  uint32_t max_offset_steps = 0, d_est = 0;
+  uint32_t last_trigger = 0;  // kGovernorTrigger* bits
+  int64_t last_excess_delay = -1, last_excess_step = -1;
+  uint64_t episodes = 0, hold = 0, slow = 0, sync = 0, delay_triggers = 0, expiry_triggers = 0;
+};
+GovernorSnapshot readGovernor(const TelemetryBlock& t);
+// "delay", "prefix_expiry", "delay+prefix_expiry" or "none" for kGovernorTrigger* bits.
+const char* governorTriggerName(uint32_t bits);
+
 struct TelemetrySnapshot {
   uint64_t ticks = 0, overruns = 0, max_consecutive_overruns = 0, underruns = 0, underrun_ticks = 0,
            adopted = 0, late_accepted = 0, late_rejected = 0, hal_read_errors = 0,
@@ -52,11 +85,15 @@ struct TelemetrySnapshot {
   uint64_t writer_pid = 0, lease_count = 0, lease_token = 0;
   int64_t writer_heartbeat_age_ns = -1;  // -1 = never stamped
   int64_t lease_timeout_ns = 0;
+  GovernorSnapshot governor;
+  HalCounters hal;
 };
 
 TelemetrySnapshot snapshotTelemetry(const ShmSegment& seg);
 
-// JSON object with every counter, the lateness summary and the non-empty histogram bins.
+// JSON object with every counter, the lateness summary, the non-empty histogram bins, the
+// governor ("governor") and the HAL counters ("hal_counters": {"hal", "refused", "counters":
+// {name: value}}, gauges signed).
 std::string toJson(const TelemetrySnapshot& s, const std::vector<AdoptionEvent>& adoptions);
 
 }  // namespace drift::rt

@@ -135,6 +135,10 @@ nlohmann::ordered_json InferenceWorker::statsJson() const {
                    {"hold", s.governor_hold.load(r)},
                    {"slow", s.governor_slow.load(r)},
                    {"sync", s.governor_sync.load(r)},
+                   {"delay_triggers", s.governor_delay_triggers.load(r)},
+                   {"expiry_triggers", s.governor_expiry_triggers.load(r)},
+                   {"last_trigger", rt::governorTriggerName(s.governor_last_trigger.load(r))},
+                   {"last_excess_delay_steps", s.governor_last_excess_delay.load(r)},
                    {"engaged", s.governor_engaged.load(r) != 0}};
   o["goals_reached"] = goals_reached_.load(r);
   o["feature_cache_hits"] = cache_hits_.load(r);
@@ -249,14 +253,23 @@ void InferenceWorker::run() {
     const double extra = latency_.sampleSteps();
     if (extra > 0) usleep(static_cast<useconds_t>(extra * step_s * 1e6));
     const CompleteResult cr = core_->complete(req);
-    if (cr.excess_began) {
+    if (cr.excess_began && (cr.trigger & rt::kGovernorTriggerDelay) != 0) {
       std::fprintf(stderr,
                    "driftd: warning: delay %lld steps exceeds the head's trained maximum offset "
                    "%d: governor '%s' engaged\n",
                    static_cast<long long>(cr.delay_steps), core_->maxOffsetSteps(),
                    toString(w_.governor.on_excess));
+    } else if (cr.excess_began) {
+      std::fprintf(stderr,
+                   "driftd: warning: the chunk planned at step %lld arrived after %lld steps but "
+                   "the running chunk had %lld rows left: its committed prefix expired; governor "
+                   "'%s' engaged\n",
+                   static_cast<long long>(req.k0), static_cast<long long>(cr.delay_steps),
+                   static_cast<long long>(cr.rows_left), toString(w_.governor.on_excess));
     } else if (cr.excess_ended) {
-      std::fprintf(stderr, "driftd: delay back to %lld steps (<= %d): governor released\n",
+      std::fprintf(stderr,
+                   "driftd: delay back to %lld steps (<= %d, in time for the running chunk): "
+                   "governor released\n",
                    static_cast<long long>(cr.delay_steps), core_->maxOffsetSteps());
     }
     if (cr.published || (cr.governed && !cr.discarded)) {

@@ -6,6 +6,14 @@
 
 namespace drift::policy {
 
+// The shm governor mode of a fallback is the fallback + 1 (0 = released).
+static_assert(static_cast<uint32_t>(config::GovernorPolicy::kHold) + 1 ==
+              static_cast<uint32_t>(rt::GovernorMode::kHold));
+static_assert(static_cast<uint32_t>(config::GovernorPolicy::kSlow) + 1 ==
+              static_cast<uint32_t>(rt::GovernorMode::kSlow));
+static_assert(static_cast<uint32_t>(config::GovernorPolicy::kSync) + 1 ==
+              static_cast<uint32_t>(rt::GovernorMode::kSync));
+
 PlanInput WorkerRequest::input() const {
   PlanInput in;
   in.k0 = k0;
@@ -23,6 +31,7 @@ WorkerCore::WorkerCore(const WorkerConfig& w, uint32_t horizon, uint32_t dims,
       h_(horizon),
       d_(dims),
       writer_(writer),
+      gov_tel_(writer.segment().telemetry()->governor),
       conditioned_(planner_conditioned),
       est_(w.delay),
       view_(writer.segment(), horizon, dims),
@@ -37,6 +46,7 @@ bool WorkerCore::setTrainedMaxOffset(int steps) {
   const bool known = configured >= 0 || steps >= 0;
   max_offset_ = std::min(configured >= 0 ? configured : (steps >= 0 ? steps : bound), bound);
   stats_.max_offset_steps.store(static_cast<uint32_t>(max_offset_), std::memory_order_relaxed);
+  exportGovernor();
   return known;
 }
 
@@ -54,8 +64,12 @@ void WorkerCore::ingestAdoptions(const rt::TelemetryBlock& t) {
     // (delay = k_arrival - obs_step; an adoption the executor deferred to validate the chunk
     // only ran identical committed rows, docs/queue.md): k0 is the chunk's start_step, except
     // for drop_delay, which starts d rows later and is measured from its observation.
-    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay ? e.delay
-                                                            : e.delay + e.obs_step - e.start_step);
+    // A governor `sync` chunk starts where it arrived, so its start says nothing of the
+    // latency: its sample is the delay from the step it was planned at (its obs_step).
+    const bool synced = std::find(sync_seqs_.begin(), sync_seqs_.end(), e.seq) != sync_seqs_.end();
+    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay || synced
+                     ? e.delay
+                     : e.delay + e.obs_step - e.start_step);
   }
   view_.refresh(adopted_seen_);
 }
@@ -118,8 +132,10 @@ void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req)
   } else if (w_.strategy == HandoffStrategy::kPrefixCopy) {
     stats_.zero_prefix.fetch_add(1, std::memory_order_relaxed);
   }
+  req.run_end = covered ? view_.end() : -1;
   req.sync = sync_;
   if (req.sync) {
+    req.run_end = -1;  // nothing of the running chunk is committed: there is no prefix to expire
     // Synchronous fallback: the robot holds the running chunk's last row; plan from there
     // with offset 0 and publish the chunk from the step it arrives (complete()).
     req.prefix_len = 0;
@@ -135,15 +151,38 @@ void WorkerCore::begin(int64_t k, std::span<const double> q, WorkerRequest& req)
 }
 
 CompleteResult WorkerCore::complete(WorkerRequest& req) {
+  CompleteResult res = completeGoverned(req);
+  exportGovernor();
+  return res;
+}
+
+CompleteResult WorkerCore::completeGoverned(WorkerRequest& req) {
   CompleteResult res;
   if (writer_.currentEpoch() != req.epoch) {
     stats_.discarded_epoch.fetch_add(1, std::memory_order_relaxed);
     res.discarded = true;
     return res;
   }
-  // Delay governor: the delay this chunk will run with, against the trained maximum offset.
-  res.delay_steps = std::max<int64_t>(0, writer_.currentStep() - req.k0);
-  const bool excess = res.delay_steps > max_offset_;
+  // Delay governor: the delay this chunk will run with, against the trained maximum offset,
+  // and against what the executor still has to run: a chunk that arrives at or after the end of
+  // the running one comes after its committed prefix expired (the robot already holds).
+  const int64_t k_now = writer_.currentStep();
+  res.delay_steps = std::max<int64_t>(0, k_now - req.k0);
+  res.rows_left = req.run_end >= 0 ? std::max<int64_t>(0, req.run_end - req.k0) : -1;
+  if (res.delay_steps > max_offset_) res.trigger |= rt::kGovernorTriggerDelay;
+  if (req.run_end >= 0 && k_now >= req.run_end) res.trigger |= rt::kGovernorTriggerExpiry;
+  const bool excess = res.trigger != 0;
+  if (excess) {
+    constexpr auto r = std::memory_order_relaxed;
+    if ((res.trigger & rt::kGovernorTriggerDelay) != 0)
+      stats_.governor_delay_triggers.fetch_add(1, r);
+    if ((res.trigger & rt::kGovernorTriggerExpiry) != 0) {
+      stats_.governor_expiry_triggers.fetch_add(1, r);
+    }
+    stats_.governor_last_trigger.store(res.trigger, r);
+    stats_.governor_last_excess_delay.store(res.delay_steps, r);
+    stats_.governor_last_excess_step.store(k_now, r);
+  }
   if (excess != excess_) {
     excess_ = excess;
     res.excess_began = excess;
@@ -178,8 +217,14 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
   m.source = static_cast<uint32_t>(w_.strategy) + 1;
   std::copy(req.out.begin(), req.out.end(), stitched_.begin());
   if (excess && w_.governor.on_excess == config::GovernorPolicy::kSlow && !req.sync) {
-    const double f = static_cast<double>(res.delay_steps) / std::max(1, max_offset_);
-    stretchSuffix(req, std::clamp(f, 1.0, w_.governor.slow_max_factor));
+    // Stretch so that the delay fits both the trained offset and the rows that were left.
+    double f = static_cast<double>(res.delay_steps) / std::max(1, max_offset_);
+    if (res.rows_left >= 0) {
+      f = std::max(f, static_cast<double>(res.delay_steps) /
+                          static_cast<double>(std::max<int64_t>(1, res.rows_left)));
+    }
+    res.stretch = std::clamp(f, 1.0, w_.governor.slow_max_factor);
+    stretchSuffix(req, res.stretch);
   }
   // A synchronous chunk starts where it arrives: its rows were planned from the held state.
   if (req.sync) m.start_step = std::max(req.k0, writer_.currentStep() + 1);
@@ -259,6 +304,10 @@ CompleteResult WorkerCore::complete(WorkerRequest& req) {
     return res;
   }
   last_seq_ = pr.seq;
+  if (req.sync) {
+    sync_seqs_[sync_next_] = pr.seq;
+    sync_next_ = (sync_next_ + 1) % sync_seqs_.size();
+  }
   view_.notePublished(pr.seq, m.start_step, n_rows);
   stats_.published.fetch_add(1, std::memory_order_relaxed);
   res.published = true;
@@ -281,6 +330,26 @@ void WorkerCore::stretchSuffix(const WorkerRequest& req, double factor) {
       stitched_[static_cast<size_t>(i) * d_ + j] = static_cast<float>(va + t * (vb - va));
     }
   }
+}
+
+void WorkerCore::exportGovernor() {
+  constexpr auto r = std::memory_order_relaxed;  // relaxed: single-writer statistics
+  rt::GovernorTelemetry& g = gov_tel_;
+  const auto fallback = static_cast<uint32_t>(w_.governor.on_excess) + 1;  // rt::GovernorMode
+  g.configured.store(1, r);
+  g.on_excess.store(fallback, r);
+  g.mode.store(stats_.governor_engaged.load(r) != 0 ? fallback : 0U, r);
+  g.max_offset_steps.store(static_cast<uint32_t>(max_offset_), r);
+  g.d_est.store(est_.estimate(), r);
+  g.last_trigger.store(stats_.governor_last_trigger.load(r), r);
+  g.last_excess_delay.store(stats_.governor_last_excess_delay.load(r), r);
+  g.last_excess_step.store(stats_.governor_last_excess_step.load(r), r);
+  g.episodes.store(stats_.governor_episodes.load(r), r);
+  g.hold.store(stats_.governor_hold.load(r), r);
+  g.slow.store(stats_.governor_slow.load(r), r);
+  g.sync.store(stats_.governor_sync.load(r), r);
+  g.delay_triggers.store(stats_.governor_delay_triggers.load(r), r);
+  g.expiry_triggers.store(stats_.governor_expiry_triggers.load(r), r);
 }
 
 }  // namespace drift::policy

@@ -43,13 +43,19 @@ struct WorkerStats {
   std::atomic<uint64_t> backoffs{0};         // waits after consecutive failures (see docs)
   std::atomic<uint64_t> adoptions_seen{0};
   // Delay governor (docs/inference.md): chunks held back / stretched / planned in sync while the
-  // delay exceeded the trained maximum offset, and how many episodes of excess began.
+  // delay exceeded the trained maximum offset or the committed prefix expired, how many
+  // episodes of excess began, and which condition triggered (a chunk may count in both).
   std::atomic<uint64_t> governor_hold{0};
   std::atomic<uint64_t> governor_slow{0};
   std::atomic<uint64_t> governor_sync{0};
   std::atomic<uint64_t> governor_episodes{0};
-  std::atomic<uint32_t> governor_engaged{0};  // 1 while the delay is in excess
-  std::atomic<uint32_t> max_offset_steps{0};  // the bound in force
+  std::atomic<uint64_t> governor_delay_triggers{0};
+  std::atomic<uint64_t> governor_expiry_triggers{0};
+  std::atomic<int64_t> governor_last_excess_delay{-1};  // steps, of the last governed chunk
+  std::atomic<int64_t> governor_last_excess_step{-1};   // k at its completion
+  std::atomic<uint32_t> governor_last_trigger{0};       // rt::kGovernorTrigger* bits
+  std::atomic<uint32_t> governor_engaged{0};            // 1 while the delay is in excess
+  std::atomic<uint32_t> max_offset_steps{0};            // the bound in force
   std::atomic<uint32_t> d_est{0};
   std::atomic<uint32_t> last_prefix_len{0};
 };
@@ -64,6 +70,10 @@ struct WorkerRequest {
   uint32_t offset = 0;
   uint32_t d_est = 0;
   bool sync = false;  // governor `sync`: planned at the end of the running chunk with offset 0
+  // End (exclusive step) of what the executor will run, as known at begin(); -1 = nothing
+  // covered k0 (or a sync request). The chunk's committed prefix expires when it arrives at or
+  // after this step.
+  int64_t run_end = -1;
   std::vector<double> q;
   std::vector<float> prefix;  // [L, D]
   std::vector<uint8_t> prefix_mask;
@@ -83,6 +93,9 @@ struct CompleteResult {
   bool excess_began = false;
   bool excess_ended = false;
   int64_t delay_steps = 0;  // the delay measured at completion (k_now - k0)
+  uint32_t trigger = 0;     // rt::kGovernorTrigger* bits of this completion (0 = within bounds)
+  int64_t rows_left = -1;   // rows the running chunk still had at k0 (-1: none covered k0)
+  double stretch = 1.0;     // governor `slow`: the factor the suffix was stretched by
 };
 
 // How long the worker waits after consecutive failed requests (plan error or a refused
@@ -142,11 +155,16 @@ class WorkerCore {
   void syncEpoch(uint64_t epoch);
   float oldRow(int64_t step, uint32_t j) const;
   void stretchSuffix(const WorkerRequest& req, double factor);
+  CompleteResult completeGoverned(WorkerRequest& req);
+  // Stores the governor's counters and state into the shm telemetry block (the worker is its
+  // only writer).
+  void exportGovernor();
 
   WorkerConfig w_;
   uint32_t h_;
   uint32_t d_;
   rt::ChunkWriter& writer_;
+  rt::GovernorTelemetry& gov_tel_;
   bool conditioned_;
   DelayEstimator est_;
   QueueView view_;
@@ -161,6 +179,8 @@ class WorkerCore {
   int max_offset_ = 0;
   bool excess_ = false;  // the last completion measured a delay above max_offset_
   bool sync_ = false;    // governor `sync` engaged: request only at the end of the running chunk
+  std::array<uint64_t, 8> sync_seqs_{};  // seqs of the last sync chunks published
+  size_t sync_next_ = 0;
 };
 
 }  // namespace drift::policy
