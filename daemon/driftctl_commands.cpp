@@ -110,6 +110,30 @@ void printScreen(const rt::ShmSegment& seg, const CtlOptions& o, const Rates& ra
                "  max tracking error %.4f rad  HAL errors read %" PRIu64 " write %" PRIu64 "\n",
                s.safety_clamps, s.nonfinite_blocked, s.max_tracking_error, s.hal_read_errors,
                s.hal_write_errors);
+  if (s.governor.configured) {
+    const rt::GovernorSnapshot& g = s.governor;
+    std::fprintf(out,
+                 "  governor   %s (on excess: %s, max offset %u, d_est %u)  episodes %" PRIu64
+                 "  hold %" PRIu64 "  slow %" PRIu64 "  sync %" PRIu64 "  triggers: delay %" PRIu64
+                 " prefix expiry %" PRIu64 "  last excess %" PRId64 " steps (%s)\n",
+                 rt::toString(g.mode), rt::toString(g.on_excess), g.max_offset_steps, g.d_est,
+                 g.episodes, g.hold, g.slow, g.sync, g.delay_triggers, g.expiry_triggers,
+                 g.last_excess_delay, rt::governorTriggerName(g.last_trigger));
+  }
+  if (!s.hal.counters.empty()) {
+    const std::string anomalies = rt::halAnomalies(s.hal, 1000);
+    std::fprintf(out, "  hal        %s: %zu counters%s%s\n", s.hal.hal.c_str(),
+                 s.hal.counters.size(), anomalies.empty() ? ", none non-zero beyond traffic" : "",
+                 s.hal.refused > 0 ? " (some not exported)" : "");
+    for (const rt::HalCounterValue& c : s.hal.counters) {
+      if (c.value == 0 && c.kind != 3) continue;  // zero anomalies and gauges stay quiet
+      if (c.kind == 1) {
+        std::fprintf(out, "             %-40s %" PRId64 "\n", c.name.c_str(), c.signedValue());
+      } else {
+        std::fprintf(out, "             %-40s %" PRIu64 "\n", c.name.c_str(), c.value);
+      }
+    }
+  }
   rt::StateSnapshot st;
   if (rt::StateBoard(seg.state()).read(st)) {
     std::fprintf(out, "  joints     %-16s %10s %10s %10s\n", "name", "q", "q_cmd", "dq");

@@ -145,6 +145,14 @@ void Supervisor::printStatus(double elapsed_s) {
                 s.lateness.p99_us, s.lateness.max_us, s.adopted, s.underruns, s.overruns, s.faults,
                 s.fault == rt::FaultCode::kNone ? "" : rt::toString(s.fault));
   std::string line = buf;
+  if (s.governor.mode != rt::GovernorMode::kReleased) {
+    line += " governor " + std::string(rt::toString(s.governor.mode)) + " (" +
+            rt::governorTriggerName(s.governor.last_trigger) + ", delay " +
+            std::to_string(s.governor.last_excess_delay) + ")  ";
+  }
+  if (const std::string hal = rt::halAnomalies(s.hal, 3); !hal.empty()) {
+    line += " hal: " + hal + "   ";
+  }
   if (const std::string why = w_.visionRefusal(); !why.empty()) {
     line += " no request: " + why + "   ";
   }

@@ -61,6 +61,16 @@ Result<void> Wiring::build(config::Config cfg) {
   if (!hal) return makeError(hal.error());
   hal_ = std::move(hal.value());
   if (auto r = hal_->configure(); !r) return makeError("HAL '" + hal_->name() + "': " + r.error());
+  const std::vector<std::string> refused = hal_counters_.attach(*seg_->telemetry(), *hal_);
+  if (!refused.empty()) {
+    std::string names;
+    for (const auto& n : refused)
+      names += (names.empty() ? "" : ", ") + n;
+    log_.warning("HAL '" + hal_->name() + "': " + std::to_string(refused.size()) +
+                 " counter(s) not exported to telemetry (name over " +
+                 std::to_string(hal::HalCounterList::kNameMax) +
+                 " characters, duplicate, or no slot left): " + names);
+  }
 
   auto source = policy::makeChunkSource(cfg_, *seg_);
   if (!source) return makeError(source.error());
@@ -146,12 +156,19 @@ void Wiring::deactivateHal() {
   if (!hal_ || !hal_active_) return;
   if (auto r = hal_->deactivate(); !r) log_.error("HAL deactivate: " + r.error());
   hal_active_ = false;
+  exportHalCounters(base::monotonicNs());  // the final values, for the report and driftctl
   log_.info(std::string("lifecycle: ") +
             rt::toString(exec_ ? exec_->lifecycle() : rt::Lifecycle::kInactive) +
             " -> inactive (HAL '" + hal_->name() + "' deactivated)");
 }
 
+void Wiring::exportHalCounters(int64_t now_ns) {
+  for (const auto& r : hal_counters_.update(now_ns))
+    log_.info(rt::HalCounterExport::describe(hal_->name(), r));
+}
+
 void Wiring::beat(int64_t now_ns) {
+  if (hal_) exportHalCounters(now_ns);
   if (vision_) vision_->beat(now_ns);
   if (dds_telemetry_) {
     if (auto r = dds_telemetry_->maybePublish(*seg_, now_ns); !r) log_.warning(r.error());

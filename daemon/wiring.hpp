@@ -16,6 +16,7 @@
 #include "policy/features/board_features.hpp"
 #include "policy/source/chunk_source.hpp"
 #include "rt/executor.hpp"
+#include "rt/hal_counter_export.hpp"
 #include "rt/log_ring.hpp"
 #include "rt/rt_loop.hpp"
 #include "rt/shm_segment.hpp"
@@ -42,7 +43,8 @@ class Wiring {
   // Drops the RT loop (after it stopped).
   void releaseLoop() { loop_.reset(); }
 
-  // Once per supervisor wake-up: observation board heartbeat, DDS telemetry.
+  // Once per supervisor wake-up: observation board heartbeat, DDS telemetry, the HAL counters
+  // into shm (recoveries logged).
   void beat(int64_t now_ns);
   // Why the vision parts refused the last feature request ("" if none or no vision).
   std::string visionRefusal() const;
@@ -65,6 +67,7 @@ class Wiring {
   // them; driftd runs no camera, encoder or bridge.
   Result<void> buildVision();
   Result<void> applyRtSettings();
+  void exportHalCounters(int64_t now_ns);
 
   LogSink& log_;
   rt::LogRing& ring_;
@@ -76,6 +79,7 @@ class Wiring {
   std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
   std::unique_ptr<rt::Executor> exec_;
   std::unique_ptr<rt::RtLoop> loop_;
+  rt::HalCounterExport hal_counters_;  // the HAL's counters -> shm telemetry (this thread)
   rt::RtEnvironment env_;
   rt::RtLoopReport rt_report_;
   bool memory_locked_ = false;

@@ -12,6 +12,8 @@ const char* toString(HalCounterKind k) {
       return "gauge";
     case HalCounterKind::kRecovery:
       return "recovery";
+    case HalCounterKind::kTraffic:
+      return "traffic";
   }
   return "?";
 }

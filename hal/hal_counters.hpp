@@ -9,7 +9,8 @@
 // them there. Nothing in the list allocates or locks after setup: value() is one relaxed load.
 //
 //   void describeCounters(HalCounterList& out) const override {
-//     out.add("dds.bad_crc", ctr_->bad_crc);                           // monotonic count
+//     out.add("dds.bad_crc", ctr_->bad_crc);                           // anomaly count
+//     out.add("dds.samples_received", ctr_->received, HalCounterKind::kTraffic);
 //     out.add("dds.recoveries", ctr_->recoveries, HalCounterKind::kRecovery);
 //   }
 //
@@ -28,10 +29,12 @@
 namespace drift::hal {
 
 enum class HalCounterKind : uint8_t {
-  kCount = 0,     // monotonic event count
-  kGauge = 1,     // a current value or state code (may go down)
+  kCount = 0,     // monotonic count of something going wrong (drops, refusals, errors): shown
+                  // on the status line once non-zero
+  kGauge = 1,     // a current value or state code (may go down; signed)
   kRecovery = 2,  // monotonic count of recoveries the HAL does not log itself: the daemon logs
-                  // each rise once (rate-limited)
+                  // each rise once (rate-limited), the status line shows it
+  kTraffic = 3,   // monotonic count of normal traffic (frames, samples, commands)
 };
 const char* toString(HalCounterKind k);
 

@@ -100,6 +100,22 @@ HalCounters readHalCounters(const TelemetryBlock& t) {
   return out;
 }
 
+std::string halAnomalies(const HalCounters& h, size_t max_items) {
+  std::string out;
+  size_t shown = 0, more = 0;
+  for (const HalCounterValue& c : h.counters) {
+    if ((c.kind != 0 && c.kind != 2) || c.value == 0) continue;  // count / recovery only
+    if (shown == max_items) {
+      ++more;
+      continue;
+    }
+    out += (out.empty() ? "" : " ") + c.name + " " + std::to_string(c.value);
+    ++shown;
+  }
+  if (more > 0) out += " +" + std::to_string(more) + " more";
+  return out;
+}
+
 GovernorSnapshot readGovernor(const TelemetryBlock& t) {
   const GovernorTelemetry& g = t.governor;
   constexpr auto r = std::memory_order_relaxed;  // relaxed: single-writer statistics

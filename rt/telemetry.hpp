@@ -64,6 +64,11 @@ GovernorSnapshot readGovernor(const TelemetryBlock& t);
 // "delay", "prefix_expiry", "delay+prefix_expiry" or "none" for kGovernorTrigger* bits.
 const char* governorTriggerName(uint32_t bits);
 
+// The non-zero anomaly and recovery counters (kinds count/recovery) as "name value" pairs,
+// the first `max_items` in the HAL's order, then "+N more"; "" when all are zero. For the
+// terminal status line and driftctl status.
+std::string halAnomalies(const HalCounters& h, size_t max_items);
+
 struct TelemetrySnapshot {
   uint64_t ticks = 0, overruns = 0, max_consecutive_overruns = 0, underruns = 0, underrun_ticks = 0,
            adopted = 0, late_accepted = 0, late_rejected = 0, hal_read_errors = 0,

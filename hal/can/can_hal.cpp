@@ -577,6 +577,52 @@ Result<void> CanHal::deactivate() {
   return {};
 }
 
+void CanHal::describeCounters(HalCounterList& out) const {
+  const CanHalCounters& c = counters_;
+  constexpr auto kGauge = HalCounterKind::kGauge;
+  out.add("can.ticks", c.ticks, HalCounterKind::kTraffic);
+  out.add("can.faults", c.faults);
+  out.add("can.fault_latched", c.fault_latched, kGauge);
+  out.add("can.log_dropped", c.log_dropped);
+  for (size_t b = 0; b < buses_.size(); ++b) {
+    const CanBusCounters& k = c.buses[b];
+    const std::string p = "can." + can_.buses[b].name + ".";
+    out.add(p + "tx", k.tx, HalCounterKind::kTraffic);
+    out.add(p + "tx_dropped", k.tx_dropped);
+    out.add(p + "tx_errors", k.tx_errors);
+    out.add(p + "rx", k.rx, HalCounterKind::kTraffic);
+    out.add(p + "rx_unknown", k.rx_unknown);
+    out.add(p + "rx_malformed", k.rx_malformed);
+    out.add(p + "rx_errors", k.rx_errors);
+    out.add(p + "error_frames", k.error_frames);
+    out.add(p + "warnings", k.warnings);
+    out.add(p + "error_passive", k.error_passive);
+    out.add(p + "bus_off", k.bus_off);
+    out.add(p + "restarts", k.restarts);    // a restart is logged by the HAL itself
+    out.add(p + "state", k.state, kGauge);  // comms::can::BusState
+  }
+  for (const Motor& m : motors_) {
+    const CanMotorCounters& k = c.motors[m.index];
+    // The joint's name where it fits a telemetry slot, its index otherwise.
+    std::string p = "can." + m.joint->name + ".";
+    if (p.size() + 16 > HalCounterList::kNameMax) p = "can.j" + std::to_string(m.index) + ".";
+    out.add(p + "commands", k.commands, HalCounterKind::kTraffic);
+    out.add(p + "replies", k.replies, HalCounterKind::kTraffic);
+    out.add(p + "missed_replies", k.missed_replies);
+    out.add(p + "timeouts", k.timeouts);
+    out.add(p + "malformed", k.malformed);
+    out.add(p + "saturated", k.saturated);
+    out.add(p + "nonfinite", k.nonfinite);
+    out.add(p + "faults", k.faults);
+    out.add(p + "emcy", k.emcy);
+    out.add(p + "implausible", k.implausible);
+    out.add(p + "fault_cause", k.fault_cause, kGauge);  // CanFaultCause
+    out.add(p + "error_code", k.error_code, kGauge);
+    out.add(p + "drive_state", k.drive_state, kGauge);
+    out.add(p + "temperature", k.temperature, kGauge);  // degC
+  }
+}
+
 Result<std::unique_ptr<RobotHal>> makeCanHal(const config::Config& cfg) {
   if (!cfg.hal.can)
     return makeError(cfg.file + ": hal.type is 'can' but there is no hal.can section");

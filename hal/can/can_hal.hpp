@@ -59,6 +59,8 @@ class CanHal final : public RobotHal {
   HalStatus write(const Command& cmd) noexcept override;  // RT-safe
 
   const CanHalCounters& counters() const { return counters_; }
+  // Every field of counters() as "can.<bus>.<field>" / "can.<joint>.<field>" (hal_counters.hpp).
+  void describeCounters(HalCounterList& out) const override;
   const CanHalConfig& canConfig() const { return can_; }
 
   // Called instead of sleeping while bring-up/shutdown wait for the bus (tests use it to pump

@@ -398,6 +398,33 @@ void DdsHal::checkCommandWriters() {
   c.foreign_present.store(foreign, std::memory_order_relaxed);  // relaxed: see Counters
 }
 
+void DdsHal::describeCounters(HalCounterList& out) const {
+  const Counters& c = *ctr_;
+  out.add("dds.commands_pushed", c.commands_pushed, HalCounterKind::kTraffic);
+  out.add("dds.ring_full_drops", c.ring_full_drops);
+  out.add("dds.stale_events", c.stale_events);
+  out.add("dds.recoveries", c.recoveries, HalCounterKind::kRecovery);
+  out.add("dds.first_stale_age_ns", c.first_stale_age_ns, HalCounterKind::kGauge);
+  out.add("dds.commands_written", c.commands_written, HalCounterKind::kTraffic);
+  out.add("dds.commands_coalesced", c.commands_coalesced, HalCounterKind::kTraffic);
+  out.add("dds.write_errors", c.write_errors);
+  out.add("dds.samples_received", c.received, HalCounterKind::kTraffic);
+  out.add("dds.samples_accepted", c.accepted, HalCounterKind::kTraffic);
+  out.add("dds.bad_crc", c.bad_crc);
+  out.add("dds.bad_header", c.bad_header);
+  out.add("dds.wrong_size", c.wrong_size);
+  out.add("dds.nan", c.nan);
+  out.add("dds.bad_names", c.bad_names);
+  out.add("dds.out_of_order", c.out_of_order);
+  out.add("dds.clock_jumps", c.clock_jumps);
+  out.add("dds.writer_changes", c.writer_changes);
+  out.add("dds.foreign_writer_events", c.foreign_events);
+  out.add("dds.command_topic_writers", c.command_writers, HalCounterKind::kGauge);
+  out.add("dds.last_round_trip_ns", c.last_rtt_ns, HalCounterKind::kGauge);
+  out.add("dds.round_trips", c.round_trips, HalCounterKind::kTraffic);
+  out.add("dds.foreign_writer_present", c.foreign_present, HalCounterKind::kGauge);
+}
+
 DdsHalCounters DdsHal::counters() const {
   const auto& c = *ctr_;
   constexpr auto r = std::memory_order_relaxed;  // relaxed: statistics snapshot

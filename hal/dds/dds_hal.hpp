@@ -77,6 +77,9 @@ class DdsHal final : public RobotHal {
   HalStatus write(const Command& cmd) noexcept override;  // RT-safe
 
   DdsHalCounters counters() const;
+  // Every counter as "dds.<field>" (hal_counters.hpp); recoveries (stale -> fresh) are logged
+  // by the daemon.
+  void describeCounters(HalCounterList& out) const override;
   // One line with every counter (printed to stderr by deactivate()).
   std::string summary() const;
   const DdsHalConfig& config() const { return cfg_; }

@@ -56,7 +56,24 @@ Result<void> SimRobot::deactivate() {
   return {};
 }
 
+namespace {
+// Single-writer increment (RT thread only, see SimRobot::Counters).
+void bump(std::atomic<uint64_t>& c) noexcept {
+  c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+}
+}  // namespace
+
+void SimRobot::describeCounters(HalCounterList& out) const {
+  out.add("sim.reads", ctr_.reads, HalCounterKind::kTraffic);
+  out.add("sim.writes", ctr_.writes, HalCounterKind::kTraffic);
+  out.add("sim.write_errors", ctr_.write_errors);
+  out.add("sim.fault_reads", ctr_.fault_reads);
+  out.add("sim.damp_writes", ctr_.damp_writes, HalCounterKind::kTraffic);
+  out.add("sim.disabled_writes", ctr_.disabled_writes, HalCounterKind::kTraffic);
+}
+
 HalStatus SimRobot::read(RobotState& state) noexcept {
+  bump(ctr_.reads);
   state = truth_;
   state.stamp_ns = base::monotonicNs();
   if (sim_.position_noise > 0.0 || sim_.velocity_noise > 0.0) {
@@ -65,13 +82,21 @@ HalStatus SimRobot::read(RobotState& state) noexcept {
       state.velocity[i] += sim_.velocity_noise * gauss_(rng_);
     }
   }
-  if (fault_) return HalStatus::kFault;
+  if (fault_) {
+    bump(ctr_.fault_reads);
+    return HalStatus::kFault;
+  }
   return HalStatus::kOk;
 }
 
 HalStatus SimRobot::write(const Command& cmd) noexcept {
-  if (!active_) return HalStatus::kError;
-  if (cmd.joints != n_) return HalStatus::kError;
+  if (!active_ || cmd.joints != n_) {
+    bump(ctr_.write_errors);
+    return HalStatus::kError;
+  }
+  bump(ctr_.writes);
+  if (cmd.mode == CommandMode::kDamp) bump(ctr_.damp_writes);
+  if (cmd.mode == CommandMode::kDisabled) bump(ctr_.disabled_writes);
   // Latency ring: slot ticks_ % size holds the command that takes effect now.
   const size_t sz = latency_ring_.size();
   latency_ring_[(ticks_ + sz - 1) % sz] = cmd;

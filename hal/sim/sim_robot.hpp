@@ -9,6 +9,7 @@
 // Thread contract: configure/activate/deactivate from the owner thread; read/write from the RT
 // thread only; the inspection functions (trueState, ...) only when the executor is stopped.
 
+#include <atomic>
 #include <random>
 #include <vector>
 
@@ -38,6 +39,8 @@ class SimRobot final : public RobotHal {
   void setFault(bool on) { fault_ = on; }
   // Resets joints to a pose (non-RT).
   void resetPose(const std::vector<double>& q);
+  // "sim.<field>" (hal_counters.hpp).
+  void describeCounters(HalCounterList& out) const override;
 
  private:
   void integrate(double dt) noexcept;
@@ -52,6 +55,16 @@ class SimRobot final : public RobotHal {
   uint64_t ticks_ = 0;
   bool active_ = false;
   bool fault_ = false;
+  // Telemetry: written by the RT thread only (single writer), read by any thread; relaxed, each
+  // is an independent count.
+  struct Counters {
+    std::atomic<uint64_t> reads{0};
+    std::atomic<uint64_t> writes{0};
+    std::atomic<uint64_t> write_errors{0};  // writes refused (inactive, wrong joint count)
+    std::atomic<uint64_t> fault_reads{0};   // reads that reported kFault (injected)
+    std::atomic<uint64_t> damp_writes{0};   // commands in damp mode
+    std::atomic<uint64_t> disabled_writes{0};
+  } ctr_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
 };
