@@ -4,7 +4,10 @@
 //   - the peer stops publishing state: the HAL reports stale no earlier than the configured
 //     timeout (and promptly after), the executor latches its safe state (hold) and keeps the
 //     robot still; the peer comes back: the HAL recovers, the robot stays held (no automatic
-//     resumption after a fault; a reset is an operator decision).
+//     resumption after a fault; a reset is an operator decision). The recovery is logged once
+//     and its counters are live in shm telemetry, read by `driftctl stats --json`;
+//   - (CRC profiles) every third state with a bad CRC: dropped, counted live in shm telemetry
+//     (driftctl, another process), and the report's counters equal the HAL's own summary.
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -103,6 +106,49 @@ long counter(const std::string& log, const std::string& key) {
   return std::regex_search(log, m, re) ? std::stol(m[1]) : -1;
 }
 
+// `driftctl stats --json` of the segment `shm` (another process), "" on failure.
+std::string driftctlStats(const std::string& shm) {
+  const std::string cmd = kBin + "/daemon/driftctl stats --json --shm-name " + shm + " 2>/dev/null";
+  std::FILE* f = popen(cmd.c_str(), "r");
+  if (f == nullptr) return {};
+  std::string out;
+  char buf[4096];
+  size_t n = 0;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0)
+    out.append(buf, n);
+  pclose(f);
+  return out;
+}
+
+// A HAL counter of a telemetry JSON ("hal_counters": {"counters": {"dds.x": N}}), -1 if absent.
+long halCounter(const std::string& json, const std::string& name) {
+  const std::regex re("\"" + std::regex_replace(name, std::regex("\\."), "\\.") +
+                      "\":\\s*(-?[0-9]+)");
+  std::smatch m;
+  return std::regex_search(json, m, re) ? std::stol(m[1]) : -1;
+}
+
+// Polls driftctl until `pred` holds on its output or driftd exits; returns the last output.
+template <class Pred>
+std::string pollStats(const std::string& shm, pid_t driftd, Pred pred) {
+  std::string last;
+  for (int i = 0; i < 1000; ++i) {
+    const std::string s = driftctlStats(shm);
+    if (!s.empty()) last = s;
+    if (!s.empty() && pred(s)) return s;
+    if (waitpid(driftd, nullptr, WNOHANG) != 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return last;
+}
+
+size_t occurrences(const std::string& hay, const std::string& needle) {
+  size_t n = 0;
+  for (size_t p = hay.find(needle); p != std::string::npos; p = hay.find(needle, p + 1))
+    ++n;
+  return n;
+}
+
 struct Case {
   const char* profile;
   uint32_t domain;
@@ -124,6 +170,10 @@ class DriftdDds : public ::testing::TestWithParam<Case> {
   }
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(dir_);
+  }
+  std::string shmName(uint32_t domain_offset) const {
+    return "/drift-dds-it-" + std::to_string(GetParam().domain + domain_offset) + "-" +
+           std::to_string(getpid());
   }
   fs::path writeConfig(uint32_t domain_offset) {
     const Case& c = GetParam();
@@ -225,12 +275,23 @@ TEST_P(DriftdDds, PeerDisappearsSafeStateThenComesBack) {
   const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "7",
                          "--report-json", (dir_ / "report.json").string(), "--no-status"},
                         dir_ / "driftd.log");
+  // Live, from another process: the stale episode and then the recovery.
+  const std::string live = pollStats(
+      shmName(1), d, [](const std::string& j) { return halCounter(j, "dds.recoveries") >= 1; });
   waitChild(d, 120);
   kill(peer, SIGTERM);
   waitChild(peer, 30);
   const std::string log = slurp(dir_ / "driftd.log");
   const std::string rep = slurp(dir_ / "report.json");
   ASSERT_FALSE(rep.empty()) << log;
+  EXPECT_EQ(halCounter(live, "dds.stale_events"), 1) << live;
+  EXPECT_EQ(halCounter(live, "dds.recoveries"), 1) << live;
+  EXPECT_EQ(jsonString(live, "hal"), std::string("dds/") + GetParam().profile) << live;
+  EXPECT_EQ(halCounter(rep, "dds.stale_events"), 1) << rep;
+  EXPECT_EQ(halCounter(rep, "dds.recoveries"), 1) << rep;
+  // The recovery is logged once.
+  EXPECT_EQ(occurrences(log, "' recovered (dds.recoveries = 1)"), 1U) << log;
+  EXPECT_EQ(occurrences(log, "recovered (dds.recoveries"), 1U) << log;
   EXPECT_EQ(jsonString(rep, "fault"), "hal_stale") << rep;
   EXPECT_EQ(counter(log, "stale_events"), 1) << log;
   EXPECT_EQ(counter(log, "recoveries"), 1) << "the peer came back: " << log;
@@ -268,6 +329,55 @@ TEST_P(DriftdDds, BadStatesDroppedSecondCommanderFaults) {
   // A second writer on the command topic: counted, reported as a HAL fault (default policy).
   EXPECT_GE(counter(log, "foreign_writer_events"), 1) << log;
   EXPECT_EQ(jsonString(rep, "fault"), "hal_fault") << rep;
+}
+
+TEST_P(DriftdDds, BadCrcCountedLiveInTelemetry) {
+  if (std::string(GetParam().profile).rfind("unitree", 0) != 0) {
+    GTEST_SKIP() << "no CRC in the " << GetParam().profile << " profile";
+  }
+  const fs::path cfg = writeConfig(3);
+  const pid_t peer = spawn(
+      {kBin + "/hal/dds/drift-ddspeer", "--config", cfg.string(), "--duration", "60", "--fault",
+       "bad-crc", "--fault-every", "3", "--stats-json", (dir_ / "peer.json").string()},
+      dir_ / "peer.log");
+  const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "3",
+                         "--report-json", (dir_ / "report.json").string(), "--no-status"},
+                        dir_ / "driftd.log");
+  const std::string live = pollStats(
+      shmName(3), d, [](const std::string& j) { return halCounter(j, "dds.bad_crc") >= 100; });
+  waitChild(d, 120);
+  kill(peer, SIGTERM);
+  waitChild(peer, 30);
+  const std::string log = slurp(dir_ / "driftd.log");
+  const std::string rep = slurp(dir_ / "report.json");
+  ASSERT_FALSE(rep.empty()) << log;
+  // Live while driftd ran: the dropped states are counted, and every received state was
+  // accepted or dropped for a counted reason (the receive thread bumps `received` first, so a
+  // snapshot taken between its two increments sees one state in flight).
+  const long received = halCounter(live, "dds.samples_received");
+  const long bad = halCounter(live, "dds.bad_crc");
+  ASSERT_GE(bad, 100) << live;
+  const long unexplained = received - halCounter(live, "dds.samples_accepted") - bad;
+  EXPECT_GE(unexplained, 0) << live;
+  EXPECT_LE(unexplained, 1) << live;
+  EXPECT_EQ(halCounter(live, "dds.nan") + halCounter(live, "dds.wrong_size") +
+                halCounter(live, "dds.bad_header"),
+            0)
+      << live;
+  // Never more bad states counted than the peer injected (it also published before and after).
+  const std::string ps = slurp(dir_ / "peer.json");
+  EXPECT_GE(jsonNumber(ps, "injected"), static_cast<double>(halCounter(rep, "dds.bad_crc"))) << ps;
+  // Nothing executed on a dropped state (a hal_write fault of a loaded machine may still end
+  // the run: its ring_full_drops are in the same table); the final counters in the report are
+  // the HAL's own.
+  EXPECT_EQ(jsonNumber(rep, "nonfinite_blocked"), 0.0) << rep;
+  for (const char* k : {"bad_crc", "samples_received", "samples_accepted", "ring_full_drops",
+                        "stale_events", "write_errors"}) {
+    EXPECT_EQ(halCounter(rep, std::string("dds.") + k), counter(log, k)) << k << "\n"
+                                                                         << rep << "\n"
+                                                                         << log;
+  }
+  EXPECT_GE(halCounter(rep, "dds.bad_crc"), bad);
 }
 
 INSTANTIATE_TEST_SUITE_P(
