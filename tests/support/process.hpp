@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -43,6 +44,13 @@ class Child {
   Child& operator=(const Child&) = delete;
 
   pid_t pid() const { return pid_; }
+  // True until the child exited (it is not reaped here; wait() still returns its status).
+  bool running() const {
+    siginfo_t si{};
+    return pid_ > 0 && !reaped_ &&
+           waitid(P_PID, static_cast<id_t>(pid_), &si, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+           si.si_pid == 0;
+  }
   // Never kill(-1, ...) or kill(0, ...): that would signal every process of the user / group.
   void signal(int sig) const {
     if (pid_ > 0) kill(pid_, sig);
@@ -80,6 +88,44 @@ inline double jsonNumber(const std::string& json, const std::string& key) {
   const auto p = json.find("\"" + key + "\":");
   if (p == std::string::npos) return std::nan("");
   return std::stod(json.substr(p + key.size() + 3));
+}
+
+// `driftctl stats --json --shm-name shm` run as another process: its stdout ("" on failure).
+inline std::string driftctlStats(const std::string& bin_dir, const std::string& shm) {
+  const std::string cmd =
+      bin_dir + "/daemon/driftctl stats --json --shm-name " + shm + " 2>/dev/null";
+  std::FILE* f = popen(cmd.c_str(), "r");
+  if (f == nullptr) return {};
+  std::string out;
+  char buf[4096];
+  size_t n = 0;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0)
+    out.append(buf, n);
+  pclose(f);
+  return out;
+}
+
+// A HAL counter of a telemetry JSON ("hal_counters": {"counters": {"name": N}}); -1 if absent.
+inline long halCounter(const std::string& json, const std::string& name) {
+  const auto p = json.find("\"" + name + "\":");
+  if (p == std::string::npos) return -1;
+  return std::stol(json.substr(p + name.size() + 3));
+}
+
+// Runs driftctlStats until `pred` holds on its output or `alive()` turns false (at most ~50 s);
+// returns the last non-empty output.
+template <class Pred, class Alive>
+std::string pollDriftctlStats(const std::string& bin_dir, const std::string& shm, Pred pred,
+                              Alive alive) {
+  std::string last;
+  for (int i = 0; i < 1000; ++i) {
+    const std::string s = driftctlStats(bin_dir, shm);
+    if (!s.empty()) last = s;
+    if (!s.empty() && pred(s)) return s;
+    if (!alive()) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return last;
 }
 
 inline std::string readFile(const std::string& path) {

@@ -14,12 +14,14 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <thread>
 
 #include "comms/can/cia402.hpp"
 #include "comms/can/frame.hpp"
 #include "comms/can/mit_codec.hpp"
+#include "hal/can/can_counters.hpp"
 #include "hal/can/can_hal_config.hpp"
 #include "tests/support/process.hpp"
 #include "tests/support/test_config.hpp"
@@ -45,13 +47,16 @@ struct ScenarioRun {
   std::string out;                      // driftd stdout + stderr
   std::string report;                   // driftd --report-json
   std::string motors;                   // drift-canmotors --report
+  std::string live;                     // driftctl stats --json while driftd ran (if asked)
   std::vector<cc::LoggedFrame> frames;  // the HAL's frame log
   config::Config cfg;
   hal::CanHalConfig can;
 };
 
+// `live_until`: poll `driftctl stats --json` (another process) while driftd runs until it holds.
 ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& faults,
-                        bool damiao_j7 = false, const std::string& config = "can-mit.yaml") {
+                        bool damiao_j7 = false, const std::string& config = "can-mit.yaml",
+                        const std::function<bool(const std::string&)>& live_until = {}) {
   ScenarioRun run;
   std::string y = test::readFile(test::sourceDir() + "/config/" + config);
   replaceAll(y, "/tmp/drift-can-mit-bus0.sock", tmp(tag + "-bus0.sock"));
@@ -95,10 +100,14 @@ ScenarioRun runScenario(const std::string& tag, const std::vector<std::string>& 
   }
   EXPECT_EQ(::access(ready.c_str(), F_OK), 0) << motors.output();
 
-  test::Child d(
-      {test::binaryDir() + "/daemon/driftd", "--config", cfg_path, "--duration", "4",
-       "--report-json", tmp(tag + ".json"), "--shm-name", test::uniqueShmName(tag), "--no-status"},
-      tmp(tag + "-driftd.log"));
+  const std::string shm = test::uniqueShmName(tag);
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg_path, "--duration", "4",
+                 "--report-json", tmp(tag + ".json"), "--shm-name", shm, "--no-status"},
+                tmp(tag + "-driftd.log"));
+  if (live_until) {
+    run.live =
+        test::pollDriftctlStats(test::binaryDir(), shm, live_until, [&d] { return d.running(); });
+  }
   run.driftd_rc = d.wait(120);
   run.out = d.output();
   motors.signal(SIGTERM);
@@ -290,6 +299,46 @@ TEST_P(CanDriftdFaults, EndsInTheDampSafeStateWithCounterAndLogLine) {
   EXPECT_GT(fc.damp, 0U);
   EXPECT_EQ(fc.unsafe_after_fault, 0U) << "a non-damp command after the fault";
   EXPECT_EQ(fc.out_of_limits, 0U);
+}
+
+// A motor that stops replying: its counters are live in shm telemetry while driftd runs (read by
+// driftctl from another process), exactly one timeout and one latched fault, and the report's
+// final values equal the HAL's own counter summary line.
+TEST(CanDriftd, MotorCountersLiveInTelemetry) {
+  const ScenarioRun run =
+      runScenario("live_counters", {"lost_replies:j3:1.5:1.0"}, false, "can-mit.yaml",
+                  [](const std::string& j) { return test::halCounter(j, "can.j3.timeouts") >= 1; });
+  ASSERT_FALSE(run.live.empty()) << run.out;
+  EXPECT_EQ(test::halCounter(run.live, "can.j3.timeouts"), 1) << run.live;
+  EXPECT_EQ(test::halCounter(run.live, "can.j3.faults"), 1) << run.live;
+  EXPECT_EQ(test::halCounter(run.live, "can.faults"), 1) << run.live;
+  EXPECT_EQ(test::halCounter(run.live, "can.fault_latched"), 1) << run.live;
+  EXPECT_EQ(test::halCounter(run.live, "can.j3.fault_cause"),
+            static_cast<long>(hal::CanFaultCause::kReplyTimeout))
+      << run.live;
+  for (const char* j : {"j1", "j2", "j4", "j5", "j6", "j7"}) {
+    EXPECT_EQ(test::halCounter(run.live, std::string("can.") + j + ".timeouts"), 0) << j;
+    EXPECT_GT(test::halCounter(run.live, std::string("can.") + j + ".replies"), 0) << j;
+  }
+  EXPECT_EQ(test::halCounter(run.live, "can.bus0.bus_off"), 0) << run.live;
+  EXPECT_NE(run.live.find("\"hal\":\"can\""), std::string::npos) << run.live;
+  // Final values: report (from shm) == the HAL's summary at deactivation.
+  for (const char* k : {"timeouts", "missed_replies", "replies", "commands", "faults"}) {
+    const long v = test::halCounter(run.report, std::string("can.j3.") + k);
+    EXPECT_EQ(countLines(run.out, {"can: counters motor 'j3'",
+                                   std::string(" ") + k + " " + std::to_string(v) + " "}),
+              1U)
+        << k << " = " << v << "\n"
+        << run.out;
+  }
+  for (const char* k : {"tx", "rx", "rx_unknown", "tx_errors", "error_frames"}) {
+    const long v = test::halCounter(run.report, std::string("can.bus1.") + k);
+    EXPECT_EQ(countLines(run.out, {"can: counters bus bus1",
+                                   std::string(" ") + k + " " + std::to_string(v) + " "}),
+              1U)
+        << k << " = " << v << "\n"
+        << run.out;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(

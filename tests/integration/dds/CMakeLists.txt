@@ -3,4 +3,4 @@ drift_add_gtest(integration_driftd_dds_test SOURCES driftd_dds_test.cpp LIBS dri
 target_compile_definitions(integration_driftd_dds_test PRIVATE
   DRIFT_BINARY_DIR_STR="${PROJECT_BINARY_DIR}"
   DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
-add_dependencies(integration_driftd_dds_test driftd drift-ddspeer)
+add_dependencies(integration_driftd_dds_test driftd driftctl drift-ddspeer)

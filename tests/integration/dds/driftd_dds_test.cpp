@@ -29,6 +29,7 @@
 #include "comms/dds/participant.hpp"
 #include "comms/dds/qos.hpp"
 #include "drift_msgs.h"
+#include "tests/support/process.hpp"
 
 namespace {
 
@@ -106,41 +107,17 @@ long counter(const std::string& log, const std::string& key) {
   return std::regex_search(log, m, re) ? std::stol(m[1]) : -1;
 }
 
-// `driftctl stats --json` of the segment `shm` (another process), "" on failure.
-std::string driftctlStats(const std::string& shm) {
-  const std::string cmd = kBin + "/daemon/driftctl stats --json --shm-name " + shm + " 2>/dev/null";
-  std::FILE* f = popen(cmd.c_str(), "r");
-  if (f == nullptr) return {};
-  std::string out;
-  char buf[4096];
-  size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0)
-    out.append(buf, n);
-  pclose(f);
-  return out;
-}
-
-// A HAL counter of a telemetry JSON ("hal_counters": {"counters": {"dds.x": N}}), -1 if absent.
-long halCounter(const std::string& json, const std::string& name) {
-  const std::regex re("\"" + std::regex_replace(name, std::regex("\\."), "\\.") +
-                      "\":\\s*(-?[0-9]+)");
-  std::smatch m;
-  return std::regex_search(json, m, re) ? std::stol(m[1]) : -1;
-}
-
-// Polls driftctl until `pred` holds on its output or driftd exits; returns the last output.
+// Polls driftctl (another process) until `pred` holds on its output or driftd exits.
 template <class Pred>
 std::string pollStats(const std::string& shm, pid_t driftd, Pred pred) {
-  std::string last;
-  for (int i = 0; i < 1000; ++i) {
-    const std::string s = driftctlStats(shm);
-    if (!s.empty()) last = s;
-    if (!s.empty() && pred(s)) return s;
-    if (waitpid(driftd, nullptr, WNOHANG) != 0) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return last;
+  return drift::test::pollDriftctlStats(kBin, shm, pred, [driftd] {
+    siginfo_t si{};
+    return waitid(P_PID, static_cast<id_t>(driftd), &si, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+           si.si_pid == 0;
+  });
 }
+
+using drift::test::halCounter;
 
 size_t occurrences(const std::string& hay, const std::string& needle) {
   size_t n = 0;
