@@ -21,5 +21,5 @@ add_custom_command(
   VERBATIM)
 add_custom_target(drift_demo_model DEPENDS ${_demo}/head.safetensors)
 drift_add_gtest(driftd_worker_test SOURCES driftd_worker_test.cpp LIBS drift::rt LABELS integration)
-add_dependencies(driftd_worker_test driftd drift_demo_model)
+add_dependencies(driftd_worker_test driftd driftctl drift_demo_model)
 target_compile_definitions(driftd_worker_test PRIVATE DRIFT_DEMO_MODEL_DIR="${_demo}")

@@ -73,6 +73,56 @@ TEST(DriftdWorker, DrifOvHeadWithInjectedLatencyHasNoUnderrunsAndZeroSeamsInside
   EXPECT_NE(r.find("\"planner\":\"drifov-head\""), std::string::npos);
 }
 
+// A fixed inference latency of 6 steps against a governor bound of 2 (hold): every completed
+// request is held back for its delay. Read live from the shm telemetry block by driftctl (another
+// process) while driftd runs, then from the report.
+TEST(DriftdWorker, GovernorHoldCountersLiveInTelemetry) {
+  const std::string cfg = tmp("governor.yaml");
+  std::ofstream(cfg) << workerConfig("prefix_copy", "{mode: fixed, steps: 6}") +
+                            "    governor: {on_excess: hold, max_offset_steps: 2}\n";
+  const std::string report = tmp("governor.json");
+  const std::string shm = test::uniqueShmName("governor");
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg, "--duration", "6",
+                 "--report-json", report, "--shm-name", shm, "--no-status"},
+                tmp("governor.log"));
+  ASSERT_GT(d.pid(), 0);
+  const std::string live = test::pollDriftctlStats(
+      test::binaryDir(), shm,
+      [](const std::string& j) {
+        const auto g = j.find("\"governor\":");
+        return g != std::string::npos && test::jsonNumber(j.substr(g), "hold") >= 5;
+      },
+      [&d] { return d.running(); });
+  ASSERT_EQ(d.wait(120), 0) << d.output();
+  ASSERT_NE(live.find("\"governor\":"), std::string::npos) << live;
+  const std::string g = live.substr(live.find("\"governor\":"));
+  EXPECT_NE(g.find("\"configured\":true,\"on_excess\":\"hold\",\"mode\":\"hold\""),
+            std::string::npos)
+      << g;
+  EXPECT_EQ(test::jsonNumber(g, "max_offset_steps"), 2);
+  EXPECT_EQ(test::jsonNumber(g, "episodes"), 1);
+  EXPECT_GE(test::jsonNumber(g, "hold"), 5);
+  EXPECT_EQ(test::jsonNumber(g, "hold"), test::jsonNumber(g, "delay_triggers"));
+  EXPECT_EQ(test::jsonNumber(g, "slow") + test::jsonNumber(g, "sync"), 0);
+  // Nothing was ever published, so nothing covered a request: no prefix to expire.
+  EXPECT_EQ(test::jsonNumber(g, "expiry_triggers"), 0);
+  EXPECT_NE(g.find("\"last_trigger\":\"delay\""), std::string::npos) << g;
+  EXPECT_GE(test::jsonNumber(g, "last_excess_delay_steps"), 6);  // 6 injected + the head's time
+  EXPECT_EQ(test::jsonNumber(live, "chunks_adopted"), 0);
+  // The report agrees with the worker's own counters.
+  const std::string r = test::readFile(report);
+  ASSERT_FALSE(r.empty()) << d.output();
+  const std::string rg = r.substr(r.find("\"telemetry\":"));
+  const std::string tg = rg.substr(rg.find("\"governor\":"));
+  const std::string wg = r.substr(r.find("\"worker\":"));
+  const std::string wgov = wg.substr(wg.find("\"governor\":"));
+  EXPECT_EQ(test::jsonNumber(tg, "hold"), test::jsonNumber(wgov, "hold"));
+  EXPECT_EQ(test::jsonNumber(tg, "episodes"), 1);
+  EXPECT_GE(test::jsonNumber(tg, "hold"), test::jsonNumber(g, "hold"));
+  EXPECT_EQ(test::jsonNumber(r, "chunks_published"), 0);
+  EXPECT_NE(d.output().find("governor 'hold' engaged"), std::string::npos) << d.output();
+}
+
 TEST(DriftdWorker, MissingModelFailsAtStartWithThePath) {
   std::string yaml = workerConfig("prefix_copy", "{mode: none}");
   yaml = std::regex_replace(yaml, std::regex("head\\.safetensors"), "nope.safetensors");
