@@ -22,6 +22,7 @@ namespace {
 constexpr uint32_t kH = 16;
 constexpr uint32_t kD = 3;
 constexpr int kTrainedMax = 6;
+constexpr double kSlowMax = config::GovernorConfig{}.slow_max_factor;
 // Latency (steps from request to completion): 3, then 10 over [kExcessFrom, kExcessTo), then 3.
 constexpr int64_t kExcessFrom = 600;
 constexpr int64_t kExcessTo = 1400;
@@ -164,7 +165,7 @@ void expectShmMatches(const LoopResult& r, config::GovernorPolicy policy) {
 }
 
 // Stretch 9 / 6 = 1.5 for the delay, more where the running chunk had fewer rows left than
-// the delay (prefix expiry), capped by slow_max_factor (2 by default): row L + i is the planned
+// the delay (prefix expiry), capped by slow_max_factor (4 by default): row L + i is the planned
 // motion at L + i / factor, linear between planned rows, computed as the worker does.
 void expectStretched(const Published& p) {
   const double f = p.cr.stretch;
@@ -172,7 +173,7 @@ void expectStretched(const Published& p) {
   if (p.cr.rows_left >= 0)
     want = std::max(want, 9.0 / std::max(1.0, static_cast<double>(p.cr.rows_left)));
   if (p.cr.rows_left == 0) want = 9.0;  // the running chunk had ended: the cap
-  EXPECT_EQ(f, std::clamp(want, 1.0, 2.0)) << "k0 " << p.k0;
+  EXPECT_EQ(f, std::clamp(want, 1.0, kSlowMax)) << "k0 " << p.k0;
   const uint32_t L = p.meta.prefix_len;
   for (uint32_t i = L; i < kH; ++i) {
     const double src = L + (i - L) / f;
@@ -327,7 +328,7 @@ TEST(Governor, SlowStretchesByTheRowsThatWereLeftWhenThePrefixExpires) {
     EXPECT_GT(p.cr.stretch, 1.0);
     EXPECT_EQ(p.cr.stretch, std::clamp(static_cast<double>(p.cr.delay_steps) /
                                            std::max(1.0, static_cast<double>(p.cr.rows_left)),
-                                       1.0, 2.0));
+                                       1.0, kSlowMax));
     ++stretched;
   }
   EXPECT_GE(stretched, 1U);
