@@ -11,3 +11,5 @@ drift_add_gtest(rt_shm_name_test SOURCES shm_name_test.cpp LIBS drift::rt LABELS
 drift_add_gtest(rt_log_ring_test SOURCES log_ring_test.cpp LIBS drift::rt LABELS unit tsan)
 drift_add_gtest(incremental_validation_test SOURCES incremental_validation_test.cpp LIBS drift::rt
                 LABELS unit tsan)
+drift_add_gtest(rt_hal_counter_export_test SOURCES hal_counter_export_test.cpp LIBS drift::rt drift::hal_sim
+                LABELS unit)
