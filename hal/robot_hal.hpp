@@ -12,6 +12,7 @@
 
 #include "base/result.hpp"
 #include "config/config.hpp"
+#include "hal/hal_counters.hpp"
 
 namespace drift::hal {
 
@@ -89,6 +90,10 @@ class RobotHal {
     return RecoveryStatus::kIdle;
   }
   virtual void clearFaultFromRT() noexcept {}
+
+  // Non-RT, once after configure(): lists every counter of the HAL (hal_counters.hpp) for the
+  // shm telemetry block. Adding a counter is one out.add() line; the default lists none.
+  virtual void describeCounters(HalCounterList& out) const { (void)out; }
 };
 
 }  // namespace drift::hal
