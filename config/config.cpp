@@ -274,12 +274,13 @@ void checkCamerasForBoards(const YamlNode& list, const std::vector<CameraConfig>
   }
 }
 
-TelemetryConfig parseTelemetry(YamlNode n) {
+TelemetryConfig parseTelemetry(YamlNode n, const Config& cfg) {
   TelemetryConfig t;
   if (n.isNull()) return t;
   t.status_period_s = n.getOr<double>("status_period_s", t.status_period_s);
   require(t.status_period_s > 0.0, n.childOr("status_period_s"), "must be > 0");
   t.delay_log = n.getOr<uint32_t>("delay_log", t.delay_log);
+  if (YamlNode dds = n.childOr("dds"); !dds.isNull()) t.dds = parseDdsTelemetry(dds, cfg);
   n.finish();
   return t;
 }
@@ -319,7 +320,7 @@ Config parseRoot(const YAML::Node& root, const std::string& file, const LoadOpti
   c.cameras = parseCameras(n.childOr("cameras"), c);
   c.policy = parsePolicy(n.child("policy"), c, !c.cameras.empty());
   if (c.policy.features.usesBoards()) checkCamerasForBoards(n.child("cameras"), c.cameras);
-  c.telemetry = parseTelemetry(n.childOr("telemetry"));
+  c.telemetry = parseTelemetry(n.childOr("telemetry"), c);
   c.logging = parseLogging(n.childOr("logging"));
   n.finish();
   return c;

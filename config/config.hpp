@@ -15,6 +15,7 @@
 #include "config/hal_can.hpp"
 #include "config/hal_dds.hpp"
 #include "config/policy_builtin.hpp"
+#include "config/telemetry_dds.hpp"
 
 namespace drift::config {
 
@@ -121,8 +122,9 @@ struct PolicyConfig {
 };
 
 struct TelemetryConfig {
-  double status_period_s = 1.0;  // terminal status line period
-  uint32_t delay_log = 256;      // adoption events kept in shm
+  double status_period_s = 1.0;           // terminal status line period
+  uint32_t delay_log = 256;               // adoption events kept in shm
+  std::optional<DdsTelemetryConfig> dds;  // telemetry.dds: DDS telemetry for every HAL
 };
 
 enum class LogLevelSetting : uint8_t { kDebug, kInfo, kWarning, kError };

@@ -15,5 +15,6 @@ FeatureSourceConfig parseFeatures(YamlNode n, const Config& cfg, bool has_camera
 WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg, const FeatureSourceConfig& features);
 ExternalSourceConfig parsePolicyExternal(YamlNode n);
 std::vector<CameraConfig> parseCameras(YamlNode list, const Config& cfg);
+DdsTelemetryConfig parseDdsTelemetry(YamlNode n, const Config& cfg);
 
 }  // namespace drift::config

@@ -12,6 +12,7 @@ add_library(drift_daemon
   signal_guard.cpp
   config_reload.cpp
   dds_telemetry_bridge.cpp
+  diagnostics.cpp
   log_sink.cpp
   notifier.cpp)
 target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::rt

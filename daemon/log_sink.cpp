@@ -6,6 +6,9 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
+
+#include "base/clock.hpp"
 
 namespace drift::daemon {
 
@@ -25,6 +28,32 @@ bool stderrIsJournal() {
 }
 
 }  // namespace
+
+std::string isoTimestamp(int64_t realtime_ns) {
+  const time_t sec = static_cast<time_t>(realtime_ns / base::kNsPerSec);
+  const int ms = static_cast<int>((realtime_ns % base::kNsPerSec) / 1'000'000);
+  struct tm tm {};
+  ::localtime_r(&sec, &tm);
+  char date[32];
+  std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%S", &tm);
+  const long off_min = tm.tm_gmtoff / 60;
+  const long a = off_min < 0 ? -off_min : off_min;
+  char out[48];
+  std::snprintf(out, sizeof out, "%s.%03d%c%02ld:%02ld", date, ms, off_min < 0 ? '-' : '+', a / 60,
+                a % 60);
+  return out;
+}
+
+std::string formatLogLine(bool journal, rt::LogLevel l, const std::string& msg,
+                          int64_t realtime_ns) {
+  if (journal) {
+    // journald strips "<N>" and stores N as PRIORITY; it stamps the line itself and the
+    // identifier comes from the unit.
+    return "<" + std::to_string(rt::syslogPriority(l)) + ">" + msg + "\n";
+  }
+  const char* tag = l == rt::LogLevel::kInfo ? "" : rt::toString(l);
+  return isoTimestamp(realtime_ns) + " driftd: " + tag + (*tag != '\0' ? ": " : "") + msg + "\n";
+}
 
 rt::LogLevel toLogLevel(config::LogLevelSetting s) {
   switch (s) {
@@ -57,13 +86,8 @@ void LogSink::write(rt::LogLevel l, const std::string& msg) {
     std::fputc('\n', stderr);
     line_open_ = false;
   }
-  if (journal_) {
-    // journald strips "<N>" and stores N as PRIORITY; the identifier comes from the unit.
-    std::fprintf(stderr, "<%d>%s\n", rt::syslogPriority(l), msg.c_str());
-  } else {
-    const char* tag = l == rt::LogLevel::kInfo ? "" : rt::toString(l);
-    std::fprintf(stderr, "driftd: %s%s%s\n", tag, *tag != '\0' ? ": " : "", msg.c_str());
-  }
+  const std::string line = formatLogLine(journal_, l, msg, base::realtimeNs());
+  std::fputs(line.c_str(), stderr);
   std::fflush(stderr);
 }
 

@@ -1,7 +1,10 @@
 #pragma once
 // LogSink: driftd's only writer of log text (non-RT). Lines go to stderr; under systemd
 // (JOURNAL_STREAM names our stderr) each line carries its syslog priority as an sd-daemon
-// "<N>" prefix, so journald stores the level (journalctl -p warning works).
+// "<N>" prefix, so journald stores the level (journalctl -p warning works), and no timestamp
+// (journald keeps its own). Elsewhere (a terminal, a file) each line starts with the wall
+// clock in ISO 8601 with milliseconds and the UTC offset: "2026-12-22T01:13:01.123+01:00
+// driftd: warning: ...".
 //
 // A drain thread empties the executor's rt::LogRing every few milliseconds, formats the
 // records and writes them with their level; records the ring lost are reported as a warning
@@ -71,5 +74,11 @@ class LogSink {
 };
 
 rt::LogLevel toLogLevel(config::LogLevelSetting s);
+
+// CLOCK_REALTIME `realtime_ns` as local ISO 8601 time with milliseconds and the UTC offset.
+std::string isoTimestamp(int64_t realtime_ns);
+// One whole line as LogSink writes it (newline included).
+std::string formatLogLine(bool journal, rt::LogLevel l, const std::string& msg,
+                          int64_t realtime_ns);
 
 }  // namespace drift::daemon

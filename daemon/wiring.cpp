@@ -11,7 +11,9 @@
 namespace drift::daemon {
 
 Wiring::~Wiring() {
-  // Reverse of build(): the writers stop before the loop, the loop before the HAL.
+  // Reverse of build(): the writers stop before the loop, the loop before the HAL. Telemetry
+  // first: its last sample is the state the daemon stopped in.
+  if (dds_telemetry_) dds_telemetry_->stop();
   stopSources();
   loop_.reset();
   deactivateHal();
@@ -67,7 +69,7 @@ Result<void> Wiring::build(config::Config cfg) {
   source_ = std::move(source.value());
   if (auto r = buildVision(); !r) return r;
 
-  auto bridge = DdsTelemetryBridge::create(cfg_);
+  auto bridge = DdsTelemetryBridge::create(cfg_, hal_->name(), log_);
   if (!bridge) return makeError(bridge.error());
   dds_telemetry_ = std::move(bridge.value());
   exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
@@ -129,6 +131,17 @@ Result<void> Wiring::activate() {
     }
     ::usleep(1000);
   }
+  if (dds_telemetry_) {
+    dds_telemetry_->start(*seg_);
+    const config::DdsTelemetryConfig& t = *cfg_.telemetry.dds;
+    std::string topics;
+    for (const std::string* n : {&t.topics.joint_states, &t.topics.joint_commands, &t.topics.status,
+                                 &t.topics.diagnostics}) {
+      if (!n->empty()) topics += (topics.empty() ? "" : ", ") + *n;
+    }
+    log_.info("telemetry.dds: domain " + std::to_string(t.participant.domain_id) + ", " +
+              std::to_string(t.rate_hz) + " Hz: " + topics);
+  }
   // The features must flow before the worker asks for them.
   if (auto r = source_->start(); !r) return makeError(r.error());
   log_.info(std::string("lifecycle: inactive -> ") + rt::toString(exec_->lifecycle()) + " (" +
@@ -153,9 +166,6 @@ void Wiring::deactivateHal() {
 
 void Wiring::beat(int64_t now_ns) {
   if (vision_) vision_->beat(now_ns);
-  if (dds_telemetry_) {
-    if (auto r = dds_telemetry_->maybePublish(*seg_, now_ns); !r) log_.warning(r.error());
-  }
 }
 
 std::string Wiring::visionRefusal() const {

@@ -42,7 +42,7 @@ class Wiring {
   // Drops the RT loop (after it stopped).
   void releaseLoop() { loop_.reset(); }
 
-  // Once per supervisor wake-up: observation board heartbeat, DDS telemetry.
+  // Once per supervisor wake-up: observation board heartbeat (DDS telemetry has its thread).
   void beat(int64_t now_ns);
   // Why the vision parts refused the last feature request ("" if none or no vision).
   std::string visionRefusal() const;
@@ -56,6 +56,7 @@ class Wiring {
   const hal::RobotHal& hal() const { return *hal_; }
   const policy::ChunkSource& source() const { return *source_; }
   const policy::BoardFeatures* vision() const { return vision_.get(); }
+  const DdsTelemetryBridge* ddsTelemetry() const { return dds_telemetry_.get(); }
   const rt::RtEnvironment& env() const { return env_; }
   const rt::RtLoopReport& rtReport() const { return rt_report_; }
   bool memoryLocked() const { return memory_locked_; }
@@ -73,7 +74,7 @@ class Wiring {
   std::unique_ptr<hal::RobotHal> hal_;
   std::unique_ptr<policy::ChunkSource> source_;
   std::unique_ptr<policy::BoardFeatures> vision_;      // camera feature sources only
-  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
+  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // telemetry.dds only
   std::unique_ptr<rt::Executor> exec_;
   std::unique_ptr<rt::RtLoop> loop_;
   rt::RtEnvironment env_;

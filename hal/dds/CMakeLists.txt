@@ -6,8 +6,7 @@ add_library(drift_hal_dds
   unitree_profile.cpp
   ros2_profile.cpp
   native_profile.cpp
-  dds_hal.cpp
-  dds_telemetry.cpp)
+  dds_hal.cpp)
 add_library(drift::hal_dds ALIAS drift_hal_dds)
 target_link_libraries(drift_hal_dds PUBLIC drift::base drift::hal_api drift::comms_dds Threads::Threads)
 drift_target_defaults(drift_hal_dds)

@@ -5,7 +5,6 @@
 
 #include <gtest/gtest.h>
 
-#include "hal/dds/dds_telemetry.hpp"
 #include "tests/unit/hal/dds/dds_test_support.hpp"
 
 namespace drift::hal {
@@ -121,30 +120,6 @@ TEST(DdsExampleConfigs, LoadAndParse) {
               std::string::npos)
         << "examples must not talk to a real network by default: " << file;
   }
-}
-
-}  // namespace
-}  // namespace drift::hal
-
-namespace drift::hal {
-namespace {
-
-TEST(DdsTelemetryConfig, FollowsTheHalAndAvoidsTheRobotsJointStates) {
-  Spec s;
-  s.profile = "ros2_control";
-  s.domain = 7;
-  auto ros = ddsTelemetryConfig(test::makeConfig(s));
-  ASSERT_TRUE(ros.ok()) << ros.error();
-  EXPECT_EQ(ros->participant.domain_id, 7U);
-  EXPECT_EQ(ros->participant.config_file, test::loopbackXml());
-  EXPECT_EQ(ros->joint_states_topic, "rt/drift/joint_states")
-      << "rt/joint_states belongs to the ros2_control robot";
-  EXPECT_EQ(ros->joint_names, (std::vector<std::string>{"j0", "j1", "j2"}));
-  s.profile = "unitree_hg";
-  auto hg = ddsTelemetryConfig(test::makeConfig(s));
-  ASSERT_TRUE(hg.ok()) << hg.error();
-  EXPECT_EQ(hg->joint_states_topic, "rt/joint_states");
-  EXPECT_EQ(hg->status_topic, "rt/drift/status");
 }
 
 }  // namespace
