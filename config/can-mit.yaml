@@ -71,3 +71,4 @@ policy:
 
 telemetry:
   status_period_s: 1.0
+  # dds: {domain_id: 0, rate_hz: 20}   # /diagnostics for ROS 2 tools (docs/telemetry_dds.md)

@@ -53,3 +53,8 @@ policy:
 
 telemetry:
   status_period_s: 1.0
+  dds:
+    domain_id: 0
+    cyclonedds_config: ../tests/dds/cyclonedds-loopback.xml
+    rate_hz: 20
+    topics: {joint_states: true, joint_commands: true}

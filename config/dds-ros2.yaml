@@ -64,3 +64,9 @@ policy:
 
 telemetry:
   status_period_s: 1.0
+  dds:                                # ROS 2 tools see driftd: /diagnostics, /drift/status
+    domain_id: 0                      # the robot's domain: rt/joint_states is the robot's own
+    cyclonedds_config: ../tests/dds/cyclonedds-loopback.xml
+    rate_hz: 20
+    topics:
+      joint_commands: true            # rt/drift/joint_commands (what driftd commands)

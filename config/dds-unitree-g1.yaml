@@ -88,3 +88,7 @@ policy:
 
 telemetry:
   status_period_s: 1.0
+  dds:                                # /diagnostics and /drift/status only: the robot's
+    domain_id: 0                      # domain gets no rt/joint_states unless named here
+    cyclonedds_config: ../tests/dds/cyclonedds-loopback.xml
+    rate_hz: 20

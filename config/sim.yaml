@@ -72,3 +72,10 @@ policy:
 
 telemetry:
   status_period_s: 1.0
+  # DDS telemetry for ROS 2 tools, with any HAL (docs/telemetry_dds.md): uncomment to publish
+  # rt/diagnostics and rt/drift/status (and, when named, the joint states) at rate_hz.
+  # dds:
+  #   domain_id: 0
+  #   cyclonedds_config: ../tests/dds/cyclonedds-loopback.xml
+  #   rate_hz: 20
+  #   topics: {joint_states: true, joint_commands: true, status: true, diagnostics: true}

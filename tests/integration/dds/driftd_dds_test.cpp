@@ -25,7 +25,7 @@
 
 #include "comms/dds/participant.hpp"
 #include "comms/dds/qos.hpp"
-#include "drift_msgs.h"
+#include "ros2_msgs.h"
 
 namespace {
 
@@ -145,7 +145,9 @@ class DriftdDds : public ::testing::TestWithParam<Case> {
       << "    activate_timeout_s: 30\n"
       << c.extra
       << "policy:\n  source: trajectory\n  trajectory: {file: traj.csv, loop: true, "
-         "approach_time_s: 0.5}\n";
+         "approach_time_s: 0.5}\n"
+      << "telemetry:\n  dds: {domain_id: " << c.domain + domain_offset
+      << ", cyclonedds_config: " << kXml << "}\n";
     const fs::path p = dir_ / ("cfg" + std::to_string(domain_offset) + ".yaml");
     std::ofstream(p) << y.str();
     return p;
@@ -169,7 +171,7 @@ TEST_P(DriftdDds, TracksTrajectoryOnThePeer) {
     auto part = drift::comms::dds::Participant::create(
         drift::comms::dds::ParticipantConfig{GetParam().domain, kXml});
     ASSERT_TRUE(part.ok()) << part.error();
-    auto topic = part.value()->topic(&drift_msg_Status_desc, "rt/drift/status");
+    auto topic = part.value()->topic(&drift_msgs_msg_dds__Status__desc, "rt/drift/status");
     ASSERT_TRUE(topic.ok()) << topic.error();
     auto reader = part.value()->reader(
         topic.value(), drift::comms::dds::defaultQos(drift::comms::dds::QosProfile::kTelemetry));
@@ -180,7 +182,7 @@ TEST_P(DriftdDds, TracksTrajectoryOnThePeer) {
       dds_sample_info_t info;
       if (dds_take(reader.value().get(), buf, &info, 1, 1) > 0) {
         if (info.valid_data) {
-          const auto* st = static_cast<const drift_msg_Status*>(buf[0]);
+          const auto* st = static_cast<const drift_msgs_msg_dds__Status_*>(buf[0]);
           ++status_samples;
           last_step = st->step;
           fault_reason = st->fault_reason;
