@@ -67,6 +67,10 @@ void DdsTelemetryBridge::stop() {
   }
   cv_.notify_all();
   thread_.join();
+  const TelemetryThreadStats st = stats();
+  log_.info("telemetry.dds: " + std::to_string(st.published) + " period(s) published, " +
+            std::to_string(st.missed) + " skipped (late), " + std::to_string(st.errors) +
+            " failed");
 }
 
 TelemetryThreadStats DdsTelemetryBridge::stats() const {

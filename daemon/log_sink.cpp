@@ -36,10 +36,11 @@ std::string isoTimestamp(int64_t realtime_ns) {
   ::localtime_r(&sec, &tm);
   char date[32];
   std::strftime(date, sizeof date, "%Y-%m-%dT%H:%M:%S", &tm);
+  // UTC offsets lie within +-18 h (ISO 8601); the modulo only bounds the printed width.
   const long off_min = tm.tm_gmtoff / 60;
-  const long a = off_min < 0 ? -off_min : off_min;
-  char out[48];
-  std::snprintf(out, sizeof out, "%s.%03d%c%02ld:%02ld", date, ms, off_min < 0 ? '-' : '+', a / 60,
+  const int a = static_cast<int>((off_min < 0 ? -off_min : off_min) % (24 * 60));
+  char out[64];
+  std::snprintf(out, sizeof out, "%s.%03d%c%02d:%02d", date, ms, off_min < 0 ? '-' : '+', a / 60,
                 a % 60);
   return out;
 }

@@ -3,6 +3,8 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <cstdio>
+
 #include "base/clock.hpp"
 #include "hal/hal_factory.hpp"
 #include "policy/head/isa.hpp"
@@ -139,8 +141,10 @@ Result<void> Wiring::activate() {
                                  &t.topics.diagnostics}) {
       if (!n->empty()) topics += (topics.empty() ? "" : ", ") + *n;
     }
-    log_.info("telemetry.dds: domain " + std::to_string(t.participant.domain_id) + ", " +
-              std::to_string(t.rate_hz) + " Hz: " + topics);
+    char rate[32];
+    std::snprintf(rate, sizeof rate, "%g", t.rate_hz);
+    log_.info("telemetry.dds: domain " + std::to_string(t.participant.domain_id) + ", " + rate +
+              " Hz: " + topics);
   }
   // The features must flow before the worker asks for them.
   if (auto r = source_->start(); !r) return makeError(r.error());
