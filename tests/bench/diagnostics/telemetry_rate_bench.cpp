@@ -72,7 +72,9 @@ int main(int argc, char** argv) {
       rate, stamps.size(), span_s, static_cast<double>(iv.size()) / span_s, s[s.size() / 2],
       s[std::min(s.size() - 1, s.size() * 99 / 100)], s.front(), s.back());
   const std::string log = d.log();
-  const size_t at = log.find("telemetry.dds:");
-  if (at != std::string::npos) std::printf("%s\n", log.substr(at, log.find('\n', at) - at).c_str());
+  for (size_t at = log.find("telemetry.dds:"); at != std::string::npos;
+       at = log.find("telemetry.dds:", at + 1)) {
+    std::printf("%s\n", log.substr(at, log.find('\n', at) - at).c_str());
+  }
   return 0;
 }
