@@ -14,3 +14,7 @@ drift_add_gtest(integration_diagnostics_test SOURCES diagnostics_test.cpp
 target_compile_definitions(integration_diagnostics_test PRIVATE
   DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
 add_dependencies(integration_diagnostics_test driftd driftctl)
+
+drift_add_gtest(integration_log_timestamps_test SOURCES log_timestamps_test.cpp
+                LIBS drift_ops_test_support LABELS integration)
+add_dependencies(integration_log_timestamps_test driftd)
