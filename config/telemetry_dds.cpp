@@ -35,7 +35,7 @@ std::string parseTopic(YamlNode& topics, const std::string& key, const std::stri
   }
   YamlNode t = topics.child(key);
   if (!t.isScalar()) t.fail("expected true, false or a topic name");
-  const std::string v = t.raw().Scalar();
+  std::string v = t.raw().Scalar();
   if (v == "false") return "";
   if (v == "true") return default_name;
   require(validTopicName(v), t,

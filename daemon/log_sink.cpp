@@ -30,7 +30,7 @@ bool stderrIsJournal() {
 }  // namespace
 
 std::string isoTimestamp(int64_t realtime_ns) {
-  const time_t sec = static_cast<time_t>(realtime_ns / base::kNsPerSec);
+  const auto sec = static_cast<time_t>(realtime_ns / base::kNsPerSec);
   const int ms = static_cast<int>((realtime_ns % base::kNsPerSec) / 1'000'000);
   struct tm tm {};
   ::localtime_r(&sec, &tm);

@@ -30,7 +30,7 @@ Result<std::unique_ptr<TelemetryPublisher>> TelemetryPublisher::create(const Tel
     return {};
   };
   const config::DdsTelemetryTopics& n = cfg.topics;
-  for (auto r :
+  for (const auto& r :
        {make(&sensor_msgs_msg_dds__JointState__desc, n.joint_states, t->joint_topic_,
              t->joint_writer_),
         make(&sensor_msgs_msg_dds__JointState__desc, n.joint_commands, t->command_topic_,
