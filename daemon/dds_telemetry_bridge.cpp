@@ -29,7 +29,13 @@ Result<std::unique_ptr<DdsTelemetryBridge>> DdsTelemetryBridge::create(const con
   tc.topics = d.topics;
   tc.frame_id = d.frame_id;
   auto pub = comms::dds::TelemetryPublisher::create(tc);
-  if (!pub) return makeError("telemetry.dds: " + pub.error());
+  if (!pub) {
+    // The publisher's messages start "telemetry: "; name the config section instead.
+    std::string m = pub.error();
+    if (m.rfind("telemetry: ", 0) == 0) m.erase(0, 11);
+    return makeError("telemetry.dds (domain " + std::to_string(d.participant.domain_id) +
+                     "): " + m);
+  }
   return std::unique_ptr<DdsTelemetryBridge>(
       new DdsTelemetryBridge(std::move(pub.value()), cfg, hal_name, log));
 }
