@@ -18,3 +18,10 @@ add_dependencies(integration_diagnostics_test driftd driftctl)
 drift_add_gtest(integration_log_timestamps_test SOURCES log_timestamps_test.cpp
                 LIBS drift_ops_test_support LABELS integration)
 add_dependencies(integration_log_timestamps_test driftd)
+
+drift_add_gtest(integration_can_diagnostics_test SOURCES can_diagnostics_test.cpp
+                LIBS drift_ops_test_support drift_test_ros2_reader_idl CycloneDDS::ddsc
+                LABELS integration)
+target_compile_definitions(integration_can_diagnostics_test PRIVATE
+  DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
+add_dependencies(integration_can_diagnostics_test driftd drift-canmotors)
