@@ -137,7 +137,7 @@ Result<void> DdsTelemetryBridge::publishOnce(const rt::ShmSegment& seg) {
   }
   s.stamp_ns = base::realtimeNs();
   if (auto r = pub_->publish(s); !r) return r;
-  return pub_->publishDiagnostics(diag_.build(t), s.stamp_ns);
+  return pub_->publishDiagnostics(diag_.build(t, base::monotonicNs()), s.stamp_ns);
 }
 
 }  // namespace drift::daemon

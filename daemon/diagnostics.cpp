@@ -42,13 +42,17 @@ bool isHalFault(rt::FaultCode f) {
          f == rt::FaultCode::kHalWrite;
 }
 
-std::vector<DiagnosticStatusData> DiagnosticsBuilder::build(const rt::TelemetrySnapshot& t) {
-  std::vector<DiagnosticStatusData> out{executor(t), hal(t), writer(t)};
+std::vector<DiagnosticStatusData> DiagnosticsBuilder::build(const rt::TelemetrySnapshot& t,
+                                                            int64_t now_ns) {
+  if (!prev_ || t.ticks != prev_->ticks) ticks_moved_ns_ = now_ns;
+  const bool stuck = now_ns - ticks_moved_ns_ >= kStuckNs;
+  std::vector<DiagnosticStatusData> out{executor(t, stuck), hal(t), writer(t)};
   prev_ = t;
   return out;
 }
 
-DiagnosticStatusData DiagnosticsBuilder::executor(const rt::TelemetrySnapshot& t) const {
+DiagnosticStatusData DiagnosticsBuilder::executor(const rt::TelemetrySnapshot& t,
+                                                  bool stuck) const {
   DiagnosticStatusData d;
   d.name = "driftd: executor";
   d.hardware_id = hardware_id_;
@@ -57,7 +61,7 @@ DiagnosticStatusData DiagnosticsBuilder::executor(const rt::TelemetrySnapshot& t
     raise(d, DiagnosticLevel::kError, std::string("fault latched: ") + rt::toString(t.fault));
   } else if (t.lifecycle != rt::Lifecycle::kActive) {
     raise(d, DiagnosticLevel::kWarn, rt::toString(t.lifecycle));
-  } else if (p != nullptr && t.ticks == p->ticks) {
+  } else if (stuck) {
     raise(d, DiagnosticLevel::kError, "the executor is not ticking");
   }
   if (p != nullptr && t.overruns > p->overruns) {

@@ -60,7 +60,7 @@ std::string value(const comms::dds::DiagnosticStatusData& e, const std::string& 
 
 TEST(DiagnosticsBuilder, ActiveIsOkWithTheCountersAsValues) {
   DiagnosticsBuilder b("arm", "sim");
-  const auto v = b.build(activeSnapshot());
+  const auto v = b.build(activeSnapshot(), 0);
   ASSERT_EQ(v.size(), 3U);
   const auto& ex = entry(v, "driftd: executor");
   EXPECT_EQ(ex.level, DiagnosticLevel::kOk);
@@ -81,26 +81,33 @@ TEST(DiagnosticsBuilder, ActiveIsOkWithTheCountersAsValues) {
 TEST(DiagnosticsBuilder, LevelsFollowTheState) {
   DiagnosticsBuilder b("arm", "dds");
   rt::TelemetrySnapshot t = activeSnapshot();
-  b.build(t);
+  int64_t now = 0;
+  const int64_t period = 20'000'000;  // 50 Hz telemetry
+  b.build(t, now);
   // New overruns and underrun ticks since the previous sample: WARN, with the count.
   t.ticks += 20;
   t.overruns += 2;
   t.underrun_ticks += 5;
-  auto v = b.build(t);
+  auto v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kWarn);
   EXPECT_EQ(entry(v, "driftd: executor").message, "2 overrun(s) since the last report");
   // Nothing new: back to OK.
   t.ticks += 20;
-  v = b.build(t);
+  v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kOk);
-  // Active but the tick count did not move: the RT thread is stuck.
-  v = b.build(t);
+  // Active but the tick count does not move: stuck once it stood still for kStuckNs (4 samples
+  // of 20 ms are not enough, 5 are), not at the first sample that saw no new tick.
+  for (int i = 0; i < 4; ++i) {
+    v = b.build(t, now += period);
+    EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kOk) << i;
+  }
+  v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kError);
   EXPECT_EQ(entry(v, "driftd: executor").message, "the executor is not ticking");
   // HAL errors: WARN on the HAL entry only.
   t.ticks += 20;
   t.hal_read_errors = 1;
-  v = b.build(t);
+  v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: hal").level, DiagnosticLevel::kWarn);
   EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kOk);
   // A latched HAL fault: ERROR on both, naming the fault (and it outranks new overruns).
@@ -108,7 +115,7 @@ TEST(DiagnosticsBuilder, LevelsFollowTheState) {
   t.overruns += 1;
   t.lifecycle = rt::Lifecycle::kFault;
   t.fault = rt::FaultCode::kHalStale;
-  v = b.build(t);
+  v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kError);
   EXPECT_EQ(entry(v, "driftd: executor").message, "fault latched: hal_stale");
   EXPECT_EQ(entry(v, "driftd: hal").level, DiagnosticLevel::kError);
@@ -116,24 +123,24 @@ TEST(DiagnosticsBuilder, LevelsFollowTheState) {
   // Stopped (inactive after the safe stop): WARN.
   t.lifecycle = rt::Lifecycle::kInactive;
   t.fault = rt::FaultCode::kNone;
-  v = b.build(t);
+  v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: executor").level, DiagnosticLevel::kWarn);
   EXPECT_EQ(entry(v, "driftd: executor").message, "inactive");
   // A refused publication: WARN on the chunk writer.
   t.publish_rejected[static_cast<size_t>(rt::RejectReason::kNoLease)] = 3;
-  v = b.build(t);
+  v = b.build(t, now += period);
   EXPECT_EQ(entry(v, "driftd: chunk writer").level, DiagnosticLevel::kWarn);
   EXPECT_EQ(value(entry(v, "driftd: chunk writer"), "publish_refused.no_lease"), "3");
 }
 
 TEST(DiagnosticsBuilder, EveryEntryKeepsItsKeysAcrossStates) {
   DiagnosticsBuilder b("arm", "can");
-  const auto a = b.build(activeSnapshot());
+  const auto a = b.build(activeSnapshot(), 0);
   rt::TelemetrySnapshot t = activeSnapshot();
   t.lifecycle = rt::Lifecycle::kFault;
   t.fault = rt::FaultCode::kEstop;
   t.writer_heartbeat_age_ns = 5'000'000;
-  const auto c = b.build(t);
+  const auto c = b.build(t, 50'000'000);
   ASSERT_EQ(a.size(), c.size());
   for (size_t i = 0; i < a.size(); ++i) {
     ASSERT_EQ(a[i].values.size(), c[i].values.size()) << a[i].name;
