@@ -3,6 +3,8 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <cstdio>
+
 #include "base/clock.hpp"
 #include "hal/hal_factory.hpp"
 #include "policy/head/isa.hpp"
@@ -11,7 +13,9 @@
 namespace drift::daemon {
 
 Wiring::~Wiring() {
-  // Reverse of build(): the writers stop before the loop, the loop before the HAL.
+  // Reverse of build(): the writers stop before the loop, the loop before the HAL. Telemetry
+  // first: its last sample is the state the daemon stopped in.
+  if (dds_telemetry_) dds_telemetry_->stop();
   stopSources();
   loop_.reset();
   deactivateHal();
@@ -77,7 +81,7 @@ Result<void> Wiring::build(config::Config cfg) {
   source_ = std::move(source.value());
   if (auto r = buildVision(); !r) return r;
 
-  auto bridge = DdsTelemetryBridge::create(cfg_);
+  auto bridge = DdsTelemetryBridge::create(cfg_, hal_->name(), log_);
   if (!bridge) return makeError(bridge.error());
   dds_telemetry_ = std::move(bridge.value());
   exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
@@ -139,6 +143,19 @@ Result<void> Wiring::activate() {
     }
     ::usleep(1000);
   }
+  if (dds_telemetry_) {
+    dds_telemetry_->start(*seg_);
+    const config::DdsTelemetryConfig& t = *cfg_.telemetry.dds;
+    std::string topics;
+    for (const std::string* n : {&t.topics.joint_states, &t.topics.joint_commands, &t.topics.status,
+                                 &t.topics.diagnostics}) {
+      if (!n->empty()) topics += (topics.empty() ? "" : ", ") + *n;
+    }
+    char rate[32];
+    std::snprintf(rate, sizeof rate, "%g", t.rate_hz);
+    log_.info("telemetry.dds: domain " + std::to_string(t.participant.domain_id) + ", " + rate +
+              " Hz: " + topics);
+  }
   // The features must flow before the worker asks for them.
   if (auto r = source_->start(); !r) return makeError(r.error());
   log_.info(std::string("lifecycle: inactive -> ") + rt::toString(exec_->lifecycle()) + " (" +
@@ -170,9 +187,6 @@ void Wiring::exportHalCounters(int64_t now_ns) {
 void Wiring::beat(int64_t now_ns) {
   if (hal_) exportHalCounters(now_ns);
   if (vision_) vision_->beat(now_ns);
-  if (dds_telemetry_) {
-    if (auto r = dds_telemetry_->maybePublish(*seg_, now_ns); !r) log_.warning(r.error());
-  }
 }
 
 std::string Wiring::visionRefusal() const {

@@ -43,8 +43,8 @@ class Wiring {
   // Drops the RT loop (after it stopped).
   void releaseLoop() { loop_.reset(); }
 
-  // Once per supervisor wake-up: observation board heartbeat, DDS telemetry, the HAL counters
-  // into shm (recoveries logged).
+  // Once per supervisor wake-up: observation board heartbeat, the HAL counters into shm
+  // (recoveries logged); DDS telemetry has its own thread.
   void beat(int64_t now_ns);
   // Why the vision parts refused the last feature request ("" if none or no vision).
   std::string visionRefusal() const;
@@ -59,6 +59,7 @@ class Wiring {
   hal::RobotHal& hal() { return *hal_; }
   const policy::ChunkSource& source() const { return *source_; }
   const policy::BoardFeatures* vision() const { return vision_.get(); }
+  const DdsTelemetryBridge* ddsTelemetry() const { return dds_telemetry_.get(); }
   const rt::RtEnvironment& env() const { return env_; }
   const rt::RtLoopReport& rtReport() const { return rt_report_; }
   bool memoryLocked() const { return memory_locked_; }
@@ -77,7 +78,7 @@ class Wiring {
   std::unique_ptr<hal::RobotHal> hal_;
   std::unique_ptr<policy::ChunkSource> source_;
   std::unique_ptr<policy::BoardFeatures> vision_;      // camera feature sources only
-  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
+  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // telemetry.dds only
   std::unique_ptr<rt::Executor> exec_;
   std::unique_ptr<rt::RtLoop> loop_;
   rt::HalCounterExport hal_counters_;  // the HAL's counters -> shm telemetry (this thread)
