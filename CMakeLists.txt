@@ -31,6 +31,7 @@ add_subdirectory(hal)
 add_subdirectory(rt)
 add_subdirectory(policy)
 add_subdirectory(vision)
+add_subdirectory(record)
 add_subdirectory(daemon)
 add_subdirectory(tools/shm_atomics)
 

@@ -296,6 +296,32 @@ LoggingConfig parseLogging(YamlNode n) {
   return l;
 }
 
+RecordingConfig parseRecording(YamlNode n, const Config& c) {
+  RecordingConfig r;
+  if (n.isNull()) return r;
+  r.enabled = n.getOr<bool>("enabled", r.enabled);
+  r.dir = c.resolvePath(n.getOr<std::string>("dir", r.dir));
+  require(!r.dir.empty(), n.childOr("dir"), "must not be empty");
+  r.autostart = n.getOr<bool>("autostart", r.autostart);
+  r.max_file_bytes = n.getOr<uint64_t>("max_file_bytes", r.max_file_bytes);
+  require(r.max_file_bytes >= (1U << 20), n.childOr("max_file_bytes"), "must be >= 1 MiB");
+  r.max_dir_bytes = n.getOr<uint64_t>("max_dir_bytes", r.max_dir_bytes);
+  require(r.max_dir_bytes >= r.max_file_bytes, n.childOr("max_dir_bytes"),
+          "must be >= recording.max_file_bytes");
+  r.compression = n.getEnumOr("compression", {"zstd", "none"}, "zstd");
+  r.chunk_bytes = n.getOr<uint64_t>("chunk_bytes", r.chunk_bytes);
+  require(r.chunk_bytes >= 4096 && r.chunk_bytes <= (64U << 20), n.childOr("chunk_bytes"),
+          "must be in [4096, 64 MiB]");
+  r.ring_ticks = n.getOr<uint32_t>("ring_ticks", r.ring_ticks);
+  require(r.ring_ticks >= 64 && r.ring_ticks <= (1U << 20), n.childOr("ring_ticks"),
+          "must be in [64, 1048576]");
+  r.ring_chunks = n.getOr<uint32_t>("ring_chunks", r.ring_chunks);
+  require(r.ring_chunks >= 4 && r.ring_chunks <= 4096, n.childOr("ring_chunks"),
+          "must be in [4, 4096]");
+  n.finish();
+  return r;
+}
+
 Config parseRoot(const YAML::Node& root, const std::string& file, const LoadOptions& opts) {
   YamlNode n(root, "", file);
   if (!root.IsMap()) n.fail("the config must be a YAML map");
@@ -321,6 +347,7 @@ Config parseRoot(const YAML::Node& root, const std::string& file, const LoadOpti
   if (c.policy.features.usesBoards()) checkCamerasForBoards(n.child("cameras"), c.cameras);
   c.telemetry = parseTelemetry(n.childOr("telemetry"));
   c.logging = parseLogging(n.childOr("logging"));
+  c.recording = parseRecording(n.childOr("recording"), c);
   n.finish();
   return c;
 }

@@ -131,6 +131,19 @@ struct LoggingConfig {
   LogLevelSetting level = LogLevelSetting::kInfo;  // lowest level written (SIGHUP-reloadable)
 };
 
+// recording: MCAP files of what the executor did (docs/recording.md). Restart-only keys.
+struct RecordingConfig {
+  bool enabled = false;                    // false: no recorder, `driftctl record` refused
+  std::string dir = "recordings";          // relative to the config file
+  bool autostart = false;                  // the first episode starts at activation
+  uint64_t max_file_bytes = 256ULL << 20;  // an episode file stops growing here
+  uint64_t max_dir_bytes = 2ULL << 30;     // *.mcap in dir; a new episode is refused above it
+  std::string compression = "zstd";        // zstd | none (MCAP chunk compression)
+  uint64_t chunk_bytes = 1ULL << 20;       // uncompressed bytes per MCAP chunk
+  uint32_t ring_ticks = 1024;              // RT -> writer ring (tick records)
+  uint32_t ring_chunks = 64;               // RT -> writer ring (chunk captures)
+};
+
 struct Config {
   std::string file;  // absolute path of the loaded file
   RobotConfig robot;
@@ -143,6 +156,7 @@ struct Config {
   std::vector<CameraConfig> cameras;  // docs/cameras.md; empty if absent
   TelemetryConfig telemetry;
   LoggingConfig logging;
+  RecordingConfig recording;
 
   // Every leaf key path of the file and its text ("cameras[0].fps" -> "30"): what the SIGHUP
   // reload compares, so that no key can change unnoticed (daemon/config_reload.cpp).

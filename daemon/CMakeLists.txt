@@ -14,7 +14,7 @@ add_library(drift_daemon
   dds_telemetry_bridge.cpp
   log_sink.cpp
   notifier.cpp)
-target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::rt
+target_link_libraries(drift_daemon PUBLIC drift::hal drift::hal_dds drift::policy drift::rt drift::record
                       nlohmann_json::nlohmann_json PRIVATE PkgConfig::SYSTEMD)
 drift_target_defaults(drift_daemon)
 
@@ -26,8 +26,9 @@ drift_target_defaults(driftd)
 add_executable(driftctl
   driftctl_main.cpp
   driftctl_commands.cpp
-  driftctl_plot.cpp)
+  driftctl_plot.cpp
+  driftctl_record.cpp)
 target_include_directories(driftctl SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(driftctl PRIVATE drift::base drift::rt drift::config CLI11::CLI11 opencv_core opencv_imgproc
+target_link_libraries(driftctl PRIVATE drift::base drift::rt drift::config drift::record CLI11::CLI11 opencv_core opencv_imgproc
                       opencv_imgcodecs)
 drift_target_defaults(driftctl)

@@ -246,15 +246,14 @@ int cmdDumpChunk(const rt::ShmSegment& seg, const CtlOptions& o, std::FILE* out)
   return 1;
 }
 
-int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o) {
+int postMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const char* what,
+                const CtlOptions& o) {
   rt::SegmentHeader* h = seg.header();
-  const char* what = cmd == rt::MailboxCommand::kEstop ? "estop" : "reset";
   if (!processAlive(h->owner_pid)) {
     std::fprintf(stderr, "driftctl: driftd (pid %u) of %s is not running\n", h->owner_pid,
                  seg.name().c_str());
     return 3;
   }
-  const rt::TelemetrySnapshot before = rt::snapshotTelemetry(seg);
   const int64_t until = base::monotonicNs() + static_cast<int64_t>(o.timeout_s * 1e9);
   // One request at a time: take the mailbox by CAS'ing kNone -> cmd (acq_rel: pairs with the
   // daemon's release store of kNone after it handled the previous command).
@@ -279,6 +278,14 @@ int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o)
     }
     sleepS(0.002);
   }
+  return 0;
+}
+
+int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o) {
+  const char* what = cmd == rt::MailboxCommand::kEstop ? "estop" : "reset";
+  const rt::TelemetrySnapshot before = rt::snapshotTelemetry(seg);
+  const int64_t until = base::monotonicNs() + static_cast<int64_t>(o.timeout_s * 1e9);
+  if (int rc = postMailbox(seg, cmd, what, o); rc != 0) return rc;
   // The daemon has validated it; wait for the executor to act (one tick) and report the effect.
   while (true) {
     const rt::TelemetrySnapshot s = rt::snapshotTelemetry(seg);

@@ -39,6 +39,11 @@ int cmdStats(const rt::ShmSegment& seg, const CtlOptions& o, std::FILE* out);
 int cmdDumpChunk(const rt::ShmSegment& seg, const CtlOptions& o, std::FILE* out);
 // estop / reset through the mailbox; the segment must be mapped writable.
 int cmdMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const CtlOptions& o);
+// Posts `cmd` to the mailbox and waits for driftd's acknowledgement: 0, or the exit code
+// (3 not running, 4 no answer) after printing why. The segment must be mapped writable.
+int postMailbox(rt::ShmSegment& seg, rt::MailboxCommand cmd, const char* what, const CtlOptions& o);
+// driftctl_record.cpp: record start | stop | status (start/stop need a writable mapping).
+int cmdRecord(rt::ShmSegment& seg, const std::string& action, const CtlOptions& o, std::FILE* out);
 // driftctl_plot.cpp
 int cmdPlot(const rt::ShmSegment& seg, const CtlOptions& o);
 

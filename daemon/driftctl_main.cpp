@@ -17,6 +17,7 @@ constexpr const char* kFooter =
     "  estop                  latch the safe state (through the shm mailbox)\n"
     "  reset                  clear a latched fault (driftd refuses it when not in fault)\n"
     "  dump-chunk             the chunk being executed, as CSV\n"
+    "  record start|stop|status [--json]   episodes of driftd's recorder (MCAP files)\n"
     "  plot [--out DIR] [--window S]  PNGs: lateness histogram, measured delays,\n"
     "                         commanded vs measured joint positions over S seconds\n"
     "segment: --shm-name /NAME, --instance NAME (= /driftd-NAME, for driftd@NAME),\n"
@@ -32,7 +33,7 @@ int main(int argc, char** argv) {
   CtlOptions o;
   const char* env = std::getenv("DRIFTCTL_SHM");
   o.shm_name = env != nullptr && *env != '\0' ? env : "/driftd";
-  std::string command, config_path, shm_flag, instance;
+  std::string command, action, config_path, shm_flag, instance;
   double count = 0.0;
 
   CLI::App cli(
@@ -44,6 +45,7 @@ int main(int argc, char** argv) {
   cli.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cli.add_option("command", command, "status | watch | stats | estop | reset | dump-chunk | plot")
       ->option_text("COMMAND");
+  cli.add_option("action", action, "record: start | stop | status")->option_text("ACTION");
   auto* shm_opt =
       cli.add_option("--shm-name", shm_flag, "the segment's shm name")->option_text("/NAME");
   auto* instance_opt =
@@ -51,7 +53,7 @@ int main(int argc, char** argv) {
           ->option_text("NAME");
   cli.add_option("--config", config_path, "the instance's config (shm name, joint names)")
       ->option_text("FILE");
-  cli.add_flag("--json", o.json, "stats: as JSON");
+  cli.add_flag("--json", o.json, "stats, record status: as JSON");
   cli.add_option("--interval", o.interval_s, "watch: refresh period")
       ->check(kPositive)
       ->option_text("S");
@@ -100,8 +102,9 @@ int main(int argc, char** argv) {
   }
   if (!shm_flag.empty()) o.shm_name = shm_flag;
 
-  const bool mailbox = command == "estop" || command == "reset";
-  if (!mailbox && command != "status" && command != "watch" && command != "stats" &&
+  const bool record = command == "record";
+  const bool mailbox = command == "estop" || command == "reset" || (record && action != "status");
+  if (!mailbox && !record && command != "status" && command != "watch" && command != "stats" &&
       command != "dump-chunk" && command != "plot") {
     std::fprintf(stderr, "driftctl: unknown command '%s'\nrun 'driftctl --help' for the commands\n",
                  command.c_str());
@@ -113,6 +116,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "driftctl: %s\n", seg.error().c_str());
     return seg.error().find("No such file") != std::string::npos ? 3 : 1;
   }
+  if (record) return drift::daemon::cmdRecord(*seg, action, o, stdout);
   if (command == "status") return drift::daemon::cmdStatus(*seg, o, stdout);
   if (command == "watch") return drift::daemon::cmdWatch(*seg, o);
   if (command == "stats") return drift::daemon::cmdStats(*seg, o, stdout);

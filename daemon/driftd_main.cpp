@@ -9,6 +9,7 @@
 #include "daemon/app.hpp"
 #include "daemon/config_check.hpp"
 #include "daemon/signal_guard.hpp"
+#include "record/replay.hpp"
 
 namespace {
 
@@ -62,6 +63,29 @@ int checkSignalSetup() {
   return 0;
 }
 
+// --replay: the recorded episode through the real executor, no HAL, no clock (record/replay.hpp).
+// Exit 0 when the replay is bit-identical to the recording (with another --config: when it
+// ran), 4 when commands differ under the recorded config, 1 on an error.
+int replay(const drift::record::ReplayOptions& o) {
+  auto s = drift::record::runReplay(o);
+  if (!s) {
+    std::fprintf(stderr, "driftd: error: %s\n", s.error().c_str());
+    return 1;
+  }
+  std::printf("%s\n", drift::record::toJson(s.value()).c_str());
+  if (!o.config_path.empty()) return 0;
+  if (!s->bitIdentical()) {
+    std::fprintf(stderr,
+                 "driftd: replay: %llu of %llu ticks differ from the recording (first at tick "
+                 "%lld)\n",
+                 static_cast<unsigned long long>(s->differing_ticks),
+                 static_cast<unsigned long long>(s->ticks),
+                 static_cast<long long>(s->first_difference_tick));
+    return 4;
+  }
+  return 0;
+}
+
 const CLI::Validator kPositiveSeconds =
     drift::base::positiveNumber("number of seconds", "SECONDS > 0");
 
@@ -75,10 +99,17 @@ int main(int argc, char** argv) {
   CLI::App cli("driftd: real-time control daemon for one-step drifting robot policies", "driftd");
   // As before CLI11: an option given twice takes its last value.
   cli.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  drift::record::ReplayOptions replay_opts;
   cli.add_option("--config", opts.config_path,
-                 "instance configuration (YAML), e.g. config/sim.yaml")
-      ->required()
+                 "instance configuration (YAML), e.g. config/sim.yaml; with --replay: the "
+                 "config to replay under instead of the recorded one")
       ->option_text("FILE");
+  cli.add_option("--replay", replay_opts.file,
+                 "replay a recording (MCAP) through the executor and compare its commands")
+      ->option_text("FILE.mcap");
+  cli.add_option("--replay-out", replay_opts.out_csv,
+                 "with --replay: per tick, the replayed and recorded positions (CSV)")
+      ->option_text("FILE.csv");
   cli.add_option("--duration", opts.duration_s,
                  "run this long, then stop safely (default: until SIGTERM)")
       ->check(kPositiveSeconds)
@@ -108,6 +139,14 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (!replay_opts.file.empty()) {
+    replay_opts.config_path = opts.config_path;
+    return replay(replay_opts);
+  }
+  if (opts.config_path.empty()) {
+    std::fprintf(stderr, "driftd: --config is required\nrun 'driftd --help' for the options\n");
+    return 2;
+  }
   if (check_only) return checkConfig(opts.config_path, opts.shm_name);
   if (int rc = checkSignalSetup(); rc != 0) return rc;
 

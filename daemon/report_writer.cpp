@@ -83,6 +83,13 @@ Result<void> ReportWriter::write(const Wiring& w, const SupervisorOutcome& out,
     d["vision"] = std::move(j.value());
   }
 
+  d["recording"] = nullptr;
+  if (const auto* rec = w.recorder()) {
+    auto j = parsePart("recording", record::toJson(rec->status()));
+    if (!j) return makeError(j.error());
+    d["recording"] = std::move(j.value());
+  }
+
   Json report;
   report["driftd"] = std::move(d);
   report["rt"] = {{"sched_fifo", w.rtReport().fifo},

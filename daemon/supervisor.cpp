@@ -56,6 +56,10 @@ void Supervisor::pollMailbox() {
         w_.exec().requestReset();
       }
       break;
+    case rt::MailboxCommand::kRecordStart:
+    case rt::MailboxCommand::kRecordStop:
+      handleRecord(cmd == rt::MailboxCommand::kRecordStart);
+      break;
     default:
       log_.warning("ignoring unknown mailbox command " +
                    std::to_string(static_cast<uint32_t>(cmd)));
@@ -65,6 +69,24 @@ void Supervisor::pollMailbox() {
   h->mailbox_cmd.store(static_cast<uint32_t>(rt::MailboxCommand::kNone), std::memory_order_release);
   // release: the requester acquire-loads the ack, then reads the effect in telemetry.
   h->mailbox_ack.store(seq, std::memory_order_release);
+}
+
+void Supervisor::handleRecord(bool start) {
+  record::Recorder* rec = w_.recorder();
+  if (rec == nullptr) {
+    log_.warning(std::string("driftctl record ") + (start ? "start" : "stop") +
+                 " refused: recording.enabled is false in " + w_.cfg().file);
+    return;
+  }
+  // Synchronous (a file open or a drain and close, milliseconds): the acknowledgement that
+  // follows tells driftctl the status block already shows the outcome.
+  auto r = start ? rec->start("driftctl record start") : rec->stop("driftctl record stop");
+  if (!r) {
+    log_.warning(r.error());
+  } else {
+    log_.info(std::string("recording: episode ") + (start ? "started: " : "finished: ") +
+              r.value());
+  }
 }
 
 void Supervisor::pollWatchdog(int64_t now) {
@@ -245,6 +267,10 @@ void Supervisor::safeStop() {
     } else {
       log_.error("the safe state was not reached within " + std::to_string(bound_s) + " s");
     }
+  }
+  if (record::Recorder* rec = w_.recorder(); rec != nullptr && rec->status().episode != 0) {
+    if (auto r = rec->stop("driftd stopping"); r)
+      log_.info("recording: episode finished: " + r.value());
   }
   w_.releaseLoop();
   w_.deactivateHal();

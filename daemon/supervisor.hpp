@@ -52,6 +52,7 @@ class Supervisor {
 
  private:
   void pollMailbox();
+  void handleRecord(bool start);  // driftctl record start|stop
   void pollWatchdog(int64_t now);
   void reload();
   void printStatus(double elapsed_s);

@@ -72,6 +72,15 @@ Result<void> Wiring::build(config::Config cfg) {
   dds_telemetry_ = std::move(bridge.value());
   exec_ = std::make_unique<rt::Executor>(cfg_, *hal_, *seg_);
   exec_->attachLog(&ring_);
+  if (cfg_.recording.enabled) {
+    auto rec = record::Recorder::create(cfg_, *seg_);
+    if (!rec) return makeError(rec.error());
+    recorder_ = std::move(rec.value());
+    exec_->attachObserver(recorder_.get());
+    log_.info("recording: episodes go to " + cfg_.recording.dir +
+              (cfg_.recording.autostart ? " (the first starts at activation)"
+                                        : " (driftctl record start)"));
+  }
   loop_ = std::make_unique<rt::RtLoop>(*exec_, cfg_.rt, cfg_.rates);
   log_.info("lifecycle: unconfigured -> inactive (config " + cfg_.file + ", shm " +
             cfg_.queue.shm_name + ")");
@@ -105,6 +114,14 @@ Result<void> Wiring::activate() {
   if (auto r = hal_->activate(); !r) return makeError("HAL '" + hal_->name() + "': " + r.error());
   hal_active_ = true;
   if (auto r = exec_->activate(); !r) return makeError(r.error());
+  if (recorder_ && cfg_.recording.autostart) {
+    const record::RecorderStatus rs = recorder_->status();
+    if (rs.episode == 0) {
+      log_.warning("recording.autostart: no episode started: " + rs.last_error);
+    } else {
+      log_.info("recording: episode " + std::to_string(rs.episode) + " -> " + rs.path);
+    }
+  }
   log_.startDrain(ring_);
   auto rep = loop_->start(memory_locked_);
   if (!rep) return makeError(rep.error());

@@ -15,6 +15,7 @@
 #include "hal/robot_hal.hpp"
 #include "policy/features/board_features.hpp"
 #include "policy/source/chunk_source.hpp"
+#include "record/recorder.hpp"
 #include "rt/executor.hpp"
 #include "rt/log_ring.hpp"
 #include "rt/rt_loop.hpp"
@@ -56,6 +57,9 @@ class Wiring {
   const hal::RobotHal& hal() const { return *hal_; }
   const policy::ChunkSource& source() const { return *source_; }
   const policy::BoardFeatures* vision() const { return vision_.get(); }
+  // The recorder (recording.enabled), or null.
+  record::Recorder* recorder() { return recorder_.get(); }
+  const record::Recorder* recorder() const { return recorder_.get(); }
   const rt::RtEnvironment& env() const { return env_; }
   const rt::RtLoopReport& rtReport() const { return rt_report_; }
   bool memoryLocked() const { return memory_locked_; }
@@ -74,6 +78,8 @@ class Wiring {
   std::unique_ptr<policy::ChunkSource> source_;
   std::unique_ptr<policy::BoardFeatures> vision_;      // camera feature sources only
   std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // hal.type dds only
+  // Before exec_/loop_: destroyed after them, so the RT thread never calls a dead observer.
+  std::unique_ptr<record::Recorder> recorder_;  // recording.enabled only
   std::unique_ptr<rt::Executor> exec_;
   std::unique_ptr<rt::RtLoop> loop_;
   rt::RtEnvironment env_;

@@ -159,6 +159,8 @@ class ChunkReader {
   void dropFromRT() noexcept;
 
   const ChunkView& current() const { return current_; }
+  // The queue's `latest` value last inspected (adopted, pending or refused); 0 = none yet.
+  uint64_t seenLatest() const { return seen_latest_; }
   uint32_t dims() const { return dims_; }
 
  private:

@@ -82,6 +82,9 @@ Result<void> Executor::activate() {
   tel_->motor_hz.store(motor_hz_, std::memory_order_relaxed);
   tel_->lifecycle.store(static_cast<uint32_t>(Lifecycle::kActive), std::memory_order_relaxed);
   board_.writeFromRT(state_, cmd_.position.data(), 0, 0);
+  if (observer_ != nullptr) {
+    observer_->onActivate(state_, cmd_, seg_.header()->epoch.load(std::memory_order_acquire));
+  }
   return {};
 }
 
@@ -140,9 +143,11 @@ void Executor::latchFault(FaultCode code) noexcept {
 }
 
 void Executor::handleRequests() noexcept {
-  if (estop_req_.exchange(false, std::memory_order_acq_rel)) latchFault(FaultCode::kEstop);
-  if (reset_req_.exchange(false, std::memory_order_acq_rel) && mode_ == Mode::kFault &&
-      !safe_stop_req_.load(std::memory_order_acquire)) {
+  took_estop_ = estop_req_.exchange(false, std::memory_order_acq_rel);
+  if (took_estop_) latchFault(FaultCode::kEstop);
+  took_reset_ = reset_req_.exchange(false, std::memory_order_acq_rel);
+  saw_safe_stop_ = safe_stop_req_.load(std::memory_order_acquire);
+  if (took_reset_ && mode_ == Mode::kFault && !saw_safe_stop_) {
     reader_.dropFromRT();
     filter_.reset(state_.position.data());
     hold();
@@ -158,8 +163,7 @@ void Executor::handleRequests() noexcept {
     logFromRT(LogLevel::kInfo, LogEvent::kLifecycle, static_cast<int64_t>(Lifecycle::kFault),
               static_cast<int64_t>(Lifecycle::kActive), 0);
   }
-  if (safe_stop_req_.load(std::memory_order_acquire) && mode_ != Mode::kStopping &&
-      mode_ != Mode::kFault) {
+  if (saw_safe_stop_ && mode_ != Mode::kStopping && mode_ != Mode::kFault) {
     enterStop(Mode::kStopping);
   }
 }
@@ -168,6 +172,7 @@ void Executor::pollQueue(int64_t k, uint64_t epoch) noexcept {
   // The tick's wake-up time (CLOCK_MONOTONIC) dates the lease heartbeat; 0 (tick-by-tick
   // tests) makes the reader read the clock itself.
   const PollResult p = reader_.pollFromRT(k, epoch, wake_ns_ > 0 ? wake_ns_ : -1);
+  poll_ = p;
   if (p.superseded_seq != 0) countReason(tel_, RejectReason::kSuperseded);
   if (p.event == PollResult::Event::kRejected) {
     countReason(tel_, p.reason);
@@ -332,7 +337,9 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
     tel_->max_lateness_ns.store(late_ns, std::memory_order_relaxed);
   }
 
+  poll_ = PollResult{};
   const hal::HalStatus rs = hal_.read(state_);
+  read_status_ = rs;
   if (rs == hal::HalStatus::kFault) latchFault(FaultCode::kHalFault);
   if (rs == hal::HalStatus::kStale) latchFault(FaultCode::kHalStale);
   if (rs == hal::HalStatus::kError) bump(tel_->hal_read_errors);
@@ -389,22 +396,49 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
   }
 
   const FilterReport rep = filter_.applyFromRT(cmd_);
+  clamps_ = rep.clamps;
   if (rep.clamps != 0) bump(tel_->safety_clamps, rep.clamps);
   if (rep.nonfinite) {
     bump(tel_->nonfinite_blocked);
     latchFault(FaultCode::kNonFinite);
   }
 
-  if (hal_.write(cmd_) != hal::HalStatus::kOk) {
+  write_status_ = hal_.write(cmd_);
+  if (write_status_ != hal::HalStatus::kOk) {
     bump(tel_->hal_write_errors);
     if (++consecutive_write_errors_ >= 10) latchFault(FaultCode::kHalWrite);
   } else {
     consecutive_write_errors_ = 0;
   }
   publish(tick, k);
+  if (observer_ != nullptr) notifyObserver(deadline_ns, epoch);
+}
+
+void Executor::notifyObserver(int64_t deadline_ns, uint64_t epoch) noexcept {
+  TickView v;
+  v.tick = tick_;
+  v.k = k_;
+  v.deadline_ns = deadline_ns;
+  v.wake_ns = wake_ns_;
+  v.read_status = read_status_;
+  v.write_status = write_status_;
+  v.state = &state_;
+  v.cmd = &cmd_;
+  v.poll = &poll_;
+  v.current = &reader_.current();
+  v.seen_latest = reader_.seenLatest();
+  v.epoch = epoch;
+  v.lifecycle = lifecycle();
+  v.fault = fault();
+  v.took_estop = took_estop_;
+  v.took_reset = took_reset_;
+  v.saw_safe_stop = saw_safe_stop_;
+  v.clamps = clamps_;
+  observer_->onTickFromRT(v);
 }
 
 void Executor::noteTimingFromRT(uint64_t missed) noexcept {
+  if (observer_ != nullptr) observer_->onTimingFromRT(tick_, missed);
   if (missed == 0) {
     consecutive_missed_ = 0;
     return;

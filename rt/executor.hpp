@@ -19,6 +19,7 @@
 #include "config/config.hpp"
 #include "hal/robot_hal.hpp"
 #include "rt/chunk_queue.hpp"
+#include "rt/executor_observer.hpp"
 #include "rt/log_ring.hpp"
 #include "rt/safety_filter.hpp"
 #include "rt/shm_segment.hpp"
@@ -54,6 +55,8 @@ class Executor {
   // chunks (rate-limited) and the safe stop are then written to `ring` as fixed-size records (never
   // formatted here).
   void attachLog(LogRing* ring) noexcept { log_ = ring; }
+  // Non-RT, before activate(): `o` sees every tick (rt/executor_observer.hpp); null = none.
+  void attachObserver(ExecutorObserver* o) noexcept { observer_ = o; }
 
   Lifecycle lifecycle() const noexcept;
   FaultCode fault() const noexcept;
@@ -69,6 +72,7 @@ class Executor {
   void hold() noexcept;
   void enterStop(Mode m) noexcept;
   void publish(uint64_t tick, int64_t k) noexcept;
+  void notifyObserver(int64_t deadline_ns, uint64_t epoch) noexcept;
   void logFromRT(LogLevel level, LogEvent ev, int64_t a, int64_t b, int64_t c) noexcept;
 
   const config::ExecutorConfig exec_cfg_;
@@ -100,12 +104,21 @@ class Executor {
   bool damp_now_ = false;
   uint64_t consecutive_missed_ = 0;
   uint32_t consecutive_write_errors_ = 0;
-  uint64_t rejections_ = 0;         // chunks refused at adoption (late ones apart)
-  uint64_t rejections_logged_ = 0;  // value of rejections_ at the last log line
-  LogRing* log_ = nullptr;          // optional; set before the loop starts
-  uint64_t tick_ = 0;               // tick being executed (for log records)
-  int64_t wake_ns_ = 0;             // its wake-up time
-  int64_t k_ = 0;                   // its action step
+  uint64_t rejections_ = 0;               // chunks refused at adoption (late ones apart)
+  uint64_t rejections_logged_ = 0;        // value of rejections_ at the last log line
+  LogRing* log_ = nullptr;                // optional; set before the loop starts
+  ExecutorObserver* observer_ = nullptr;  // optional; set before activate()
+  // This tick's inputs as the observer sees them (TickView).
+  PollResult poll_{};
+  hal::HalStatus read_status_ = hal::HalStatus::kOk;
+  hal::HalStatus write_status_ = hal::HalStatus::kOk;
+  bool took_estop_ = false;
+  bool took_reset_ = false;
+  bool saw_safe_stop_ = false;
+  uint32_t clamps_ = 0;
+  uint64_t tick_ = 0;    // tick being executed (for log records)
+  int64_t wake_ns_ = 0;  // its wake-up time
+  int64_t k_ = 0;        // its action step
 
   // Requests from other threads: exchange()d (acq_rel) by the RT thread once per tick.
   std::atomic<bool> estop_req_{false};

@@ -68,7 +68,14 @@ enum class FaultCode : uint32_t {
 };
 const char* toString(FaultCode f);
 
-enum class MailboxCommand : uint32_t { kNone = 0, kEstop = 1, kReset = 2 };
+// kRecordStart/kRecordStop: driftctl record start|stop (the recorder, docs/recording.md).
+enum class MailboxCommand : uint32_t {
+  kNone = 0,
+  kEstop = 1,
+  kReset = 2,
+  kRecordStart = 3,
+  kRecordStop = 4
+};
 
 struct alignas(kCacheLine) SegmentHeader {
   // --- geometry, written once by the creator before `ready` is released ---

@@ -1,0 +1,62 @@
+#pragma once
+// RecorderStatusBlock: the recorder's counters in a small shm object of their own,
+// "<queue.shm_name>-record", created by driftd when recording.enabled and read by
+// `driftctl record status` (read-only mapping). Kept apart from the telemetry block so that the
+// queue segment's layout does not change with it.
+//
+// Writers: driftd's recorder writer thread and the supervisor (start/stop), relaxed stores of
+// statistics; the path and the last error are strings guarded by a seqlock word (text_gen: odd
+// while being rewritten; release after, acquire by readers before and after copying).
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+
+namespace drift::record {
+
+inline constexpr uint64_t kRecorderStatusMagic = 0x31534552544649ULL;  // "IFTRES1"
+inline constexpr uint32_t kRecorderStatusVersion = 1;
+
+struct RecorderStatusBlock {
+  uint64_t magic;
+  uint32_t version;
+  uint32_t reserved;
+  // Statistics: relaxed stores by the writer thread / supervisor, relaxed loads by observers.
+  std::atomic<uint64_t> episode;            // id of the episode being recorded, 0 = none
+  std::atomic<uint64_t> episodes_started;   // files opened
+  std::atomic<uint64_t> episodes_finished;  // files closed with their summary
+  std::atomic<uint64_t> ticks;              // tick records written (this driftd)
+  std::atomic<uint64_t> chunks;             // chunk captures written
+  std::atomic<uint64_t> messages;           // MCAP messages written
+  std::atomic<uint64_t> file_bytes;         // bytes of the current (or last) file
+  std::atomic<uint64_t> dir_bytes;          // *.mcap bytes in recording.dir at the last check
+  std::atomic<uint64_t> dropped_ticks;      // tick records lost to a full ring
+  std::atomic<uint64_t> dropped_chunks;     // chunk captures lost to a full ring
+  std::atomic<uint64_t> uncaptured_chunks;  // chunks whose rows changed while copied / too big
+  std::atomic<uint64_t> truncated;          // episodes ended by recording.max_file_bytes
+  std::atomic<uint64_t> refused;            // starts refused (max_dir_bytes, I/O error, ...)
+  std::atomic<uint64_t> write_errors;       // I/O errors that ended an episode
+  std::atomic<uint64_t> text_gen;           // seqlock of path/last_error
+  char path[512];                           // current or last file
+  char last_error[512];                     // why the last start was refused / episode ended
+};
+
+static_assert(std::atomic<uint64_t>::is_always_lock_free);
+
+// A consistent copy of the block (non-RT; retries while the strings are rewritten).
+struct RecorderStatus {
+  uint64_t episode = 0, episodes_started = 0, episodes_finished = 0, ticks = 0, chunks = 0,
+           messages = 0, file_bytes = 0, dir_bytes = 0, dropped_ticks = 0, dropped_chunks = 0,
+           uncaptured_chunks = 0, truncated = 0, refused = 0, write_errors = 0;
+  std::string path, last_error;
+};
+RecorderStatus readStatus(const RecorderStatusBlock& b);
+// As a JSON object (the report's "recording", driftctl record status --json).
+std::string toJson(const RecorderStatus& s);
+void writeText(RecorderStatusBlock& b, const std::string& path, const std::string& error);
+
+inline std::string statusShmName(const std::string& queue_shm_name) {
+  return queue_shm_name + "-record";
+}
+
+}  // namespace drift::record
