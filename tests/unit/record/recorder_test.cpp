@@ -1,0 +1,184 @@
+// The recorder on the real executor, tick by tick: the RT hooks allocate nothing, the file
+// holds every tick and chunk, and the replay of it reproduces every command bit for bit.
+#include "record/recorder.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "hal/sim/sim_robot.hpp"
+#include "record/mcap_reader.hpp"
+#include "record/replay.hpp"
+#include "rt/executor.hpp"
+#include "tests/support/alloc_guard.hpp"
+#include "tests/support/test_config.hpp"
+
+namespace drift::record {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RecorderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("drift-recorder-test-" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+    const std::string shm = test::uniqueShmName("rec");
+    std::string yaml = test::smallConfigYaml("  interpolation: cubic\n");
+    yaml.replace(yaml.find("/drift-test"), 11, shm);
+    yaml.replace(yaml.find("  interpolation: linear\n"), 24, "");
+    yaml += "recording: {enabled: true, dir: " + (dir_ / "rec").string() + ", ring_ticks: 4096}\n";
+    const std::string path = (dir_ / "c.yaml").string();
+    std::ofstream(path) << yaml;
+    auto c = config::loadConfig(path);
+    ASSERT_TRUE(c.ok()) << c.error();
+    cfg_ = c.value();
+    auto s = rt::ShmSegment::createAnonymous(rt::segmentSpecFor(cfg_));
+    ASSERT_TRUE(s.ok());
+    seg_.emplace(std::move(s.value()));
+    sim_ = std::make_unique<hal::SimRobot>(cfg_.robot, cfg_.hal.sim, cfg_.rates.motorHz());
+    ASSERT_TRUE(sim_->configure().ok());
+    ASSERT_TRUE(sim_->activate().ok());
+    auto r = Recorder::create(cfg_, *seg_);
+    ASSERT_TRUE(r.ok()) << r.error();
+    rec_ = std::move(r.value());
+    exec_ = std::make_unique<rt::Executor>(cfg_, *sim_, *seg_);
+    exec_->attachObserver(rec_.get());
+    ASSERT_TRUE(exec_->activate().ok());
+    auto w = rt::ChunkWriter::attach(*seg_);
+    ASSERT_TRUE(w.ok());
+    writer_.emplace(std::move(w.value()));
+  }
+  void TearDown() override {
+    exec_.reset();
+    rec_.reset();
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  void ticks(int n) {
+    for (int i = 0; i < n; ++i) {
+      exec_->tickFromRT(tick_, 0, 0);
+      exec_->noteTimingFromRT(0);
+      ++tick_;
+    }
+  }
+  int64_t step() const { return static_cast<int64_t>(tick_ / cfg_.rates.ticks_per_step); }
+  rt::PublishResult publishRamp(int64_t start, double base, uint32_t prefix = 0) {
+    std::vector<float> v(16 * 3);
+    for (uint32_t i = 0; i < 16; ++i)
+      for (uint32_t j = 0; j < 3; ++j)
+        v[i * 3 + j] = static_cast<float>(base + 0.01 * i + 0.001 * j);
+    rt::ChunkMeta m;
+    m.start_step = start;
+    m.obs_step = start - 1;
+    m.prefix_len = prefix;
+    return writer_->publish(m, v, 16, {});
+  }
+
+  fs::path dir_;
+  config::Config cfg_;
+  std::optional<rt::ShmSegment> seg_;
+  std::unique_ptr<hal::SimRobot> sim_;
+  std::unique_ptr<Recorder> rec_;
+  std::unique_ptr<rt::Executor> exec_;
+  std::optional<rt::ChunkWriter> writer_;
+  uint64_t tick_ = 0;
+};
+
+TEST_F(RecorderTest, RecordsEveryTickWithoutAllocatingAndReplaysBitIdentical) {
+  auto started = rec_->start("test");
+  ASSERT_TRUE(started.ok()) << started.error();
+  EXPECT_FALSE(rec_->start("again").ok());  // one episode at a time
+  uint64_t allocs = 0;
+  const bool counting = test::allocCountingAvailable();
+  for (int round = 0; round < 12; ++round) {
+    ASSERT_TRUE(publishRamp(step() + 1, 0.02 * round, round == 0 ? 0 : 2).ok());
+    test::AllocGuard g;  // the calling (RT) thread's allocations only; the writer thread allocates
+    ticks(40);
+    if (round == 6) exec_->requestEstop();
+    if (round == 7) exec_->requestReset();
+    allocs += g.count();
+  }
+  if (counting) {
+    EXPECT_EQ(allocs, 0U);
+  }
+  auto stopped = rec_->stop("test");
+  ASSERT_TRUE(stopped.ok()) << stopped.error();
+  EXPECT_EQ(stopped.value(), started.value());
+  const RecorderStatus st = rec_->status();
+  EXPECT_EQ(st.ticks, tick_);
+  EXPECT_EQ(st.dropped_ticks, 0U);
+  EXPECT_EQ(st.episodes_finished, 1U);
+  EXPECT_EQ(st.refused, 1U);
+
+  uint64_t ticks = 0, chunks = 0, estops = 0;
+  auto c = readMcap(stopped.value(), [&](const McapMessageView& m) {
+    if (m.channel->topic == "/drift/tick") {
+      const auto j = nlohmann::json::parse(m.data);
+      EXPECT_EQ(j.at("tick").get<uint64_t>(), ticks);  // every tick, in order
+      estops += j.at("took_estop").get<bool>() ? 1 : 0;
+      ++ticks;
+    }
+    if (m.channel->topic == "/drift/chunk") {
+      EXPECT_TRUE(nlohmann::json::parse(m.data).at("captured").get<bool>());
+      ++chunks;
+    }
+  });
+  ASSERT_TRUE(c.ok()) << c.error();
+  EXPECT_EQ(ticks, tick_);
+  // The executor inspects no chunk while in fault: the one published in round 7 (after the
+  // e-stop, before the reset) is replaced before it is ever seen, so 11 of 12 are recorded.
+  EXPECT_EQ(chunks, 11U);
+  EXPECT_EQ(estops, 1U);
+
+  ReplayOptions o;
+  o.file = stopped.value();
+  auto r = runReplay(o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_TRUE(r->from_activation);
+  EXPECT_EQ(r->ticks, tick_);
+  EXPECT_EQ(r->differing_ticks, 0U);
+  EXPECT_EQ(r->chunks_published, 11U);
+  EXPECT_EQ(r->faults, 1U);  // the e-stop, re-issued on its tick
+
+  // Another interpolation changes the commands: the replay says by how much.
+  std::string other = (dir_ / "linear.yaml").string();
+  {
+    std::ifstream in(cfg_.file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    std::string y = ss.str();
+    y.replace(y.find("interpolation: cubic"), 20, "interpolation: hold");
+    std::ofstream(other) << y;
+  }
+  o.config_path = other;
+  auto d = runReplay(o);
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_GT(d->differing_ticks, 0U);
+  EXPECT_GT(d->max_abs_position_diff[0], 0.0);
+}
+
+// An episode that would pass recording.max_dir_bytes is refused and counted.
+TEST_F(RecorderTest, DirectoryBudgetRefusesAnEpisode) {
+  const fs::path big = fs::path(cfg_.recording.dir) / "old.mcap";
+  {
+    std::ofstream f(big, std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(cfg_.recording.max_dir_bytes -
+                                        cfg_.recording.max_file_bytes + 1));
+    f.put('x');
+  }
+  auto r = rec_->start("test");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().find("max_dir_bytes"), std::string::npos) << r.error();
+  EXPECT_EQ(rec_->status().refused, 1U);
+  EXPECT_EQ(rec_->status().episode, 0U);
+  ticks(5);  // nothing recorded, nothing breaks
+  fs::remove(big);
+  EXPECT_TRUE(rec_->start("test").ok());
+}
+
+}  // namespace
+}  // namespace drift::record
