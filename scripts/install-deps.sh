@@ -14,7 +14,12 @@ pkgs=(
   rt-tests iproute2 can-utils
   python3-torch python3-numpy python3-yaml python3-matplotlib libopenblas0-pthread
   dpkg-dev file
+  libzstd-dev zlib1g-dev python3-h5py python3-zstandard
 )
+# node + npm for the independent MCAP reader of the recording tests (@mcap/core); a node that is
+# already installed (e.g. from NodeSource, which bundles npm) is kept.
+command -v node >/dev/null 2>&1 || pkgs+=(nodejs)
+command -v npm >/dev/null 2>&1 || pkgs+=(npm)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
@@ -26,10 +31,17 @@ done
 
 if [ "${#missing[@]}" -eq 0 ]; then
   echo "install-deps: all ${#pkgs[@]} packages already installed"
-  exit 0
+else
+  echo "install-deps: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
 fi
 
-echo "install-deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -q
-$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+# @mcap/core (+ its zstd decompressor) into the recording test's folder, from its lock file;
+# node_modules there is ignored by git.
+node_dir="$(dirname "$0")/../tests/integration/record/node"
+if [ ! -d "$node_dir/node_modules/@mcap/core" ] || [ ! -d "$node_dir/node_modules/@foxglove/wasm-zstd" ]; then
+  echo "install-deps: npm ci in tests/integration/record/node"
+  (cd "$node_dir" && npm ci --no-audit --no-fund)
+fi

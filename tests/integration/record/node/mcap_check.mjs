@@ -1,10 +1,9 @@
 // Independent check of an MCAP file with @mcap/core (the reference TypeScript reader): every
 // record through McapStreamReader with CRC validation, every message again through
 // McapIndexedReader (summary, chunk indexes, message indexes), and the data-section and summary
-// CRCs recomputed with Node's zlib. Prints one JSON object; exits 1 on any inconsistency.
+// CRCs recomputed here. Prints one JSON object; exits 1 on any inconsistency.
 //   node mcap_check.mjs FILE.mcap
 import { readFile } from "node:fs/promises";
-import zlib from "node:zlib";
 import { McapIndexedReader, McapStreamReader } from "@mcap/core";
 import zstd from "@foxglove/wasm-zstd";
 
@@ -13,6 +12,18 @@ const bytes = new Uint8Array(await readFile(path));
 await zstd.isLoaded;
 const decompressHandlers = {
   zstd: (buffer, decompressedSize) => zstd.decompress(buffer, Number(decompressedSize)),
+};
+
+// CRC-32 (IEEE 802.3, reflected, as zlib's and MCAP's); Node's zlib.crc32 needs Node >= 20.15.
+const CRC_TABLE = new Uint32Array(256).map((_, n) => {
+  let c = n;
+  for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
+  return c >>> 0;
+});
+const crc32 = (b) => {
+  let c = 0xffffffff;
+  for (let i = 0; i < b.length; i++) c = CRC_TABLE[(c ^ b[i]) & 0xff] ^ (c >>> 8);
+  return (c ^ 0xffffffff) >>> 0;
 };
 
 const fail = (msg) => {
@@ -44,15 +55,15 @@ for (let rec; (rec = stream.nextRecord()); ) {
 if (!stream.done()) fail("the stream reader did not reach the end of a complete file");
 if (!dataEnd || !footer) fail("no DataEnd or Footer record");
 
-// 2. The CRCs of the data section and of the summary (zlib's CRC-32 is MCAP's).
+// 2. The CRCs of the data section and of the summary.
 const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
 const footerStart = bytes.length - 8 - (1 + 8 + 20);
 const summaryStart = Number(footer.summaryStart);
 const dataEndStart = summaryStart - (1 + 8 + 4);
 if (view.getUint8(dataEndStart) !== 0x0f) fail("DataEnd is not right before the summary");
-const dataCrc = zlib.crc32(bytes.subarray(0, dataEndStart));
+const dataCrc = crc32(bytes.subarray(0, dataEndStart));
 if (dataCrc !== dataEnd.dataSectionCrc) fail(`data section CRC ${dataCrc} != ${dataEnd.dataSectionCrc}`);
-const summaryCrc = zlib.crc32(bytes.subarray(summaryStart, footerStart + 1 + 8 + 16));
+const summaryCrc = crc32(bytes.subarray(summaryStart, footerStart + 1 + 8 + 16));
 if (summaryCrc !== footer.summaryCrc) fail(`summary CRC ${summaryCrc} != ${footer.summaryCrc}`);
 
 // 3. Indexed: summary, statistics, chunk and message indexes.
