@@ -1,6 +1,7 @@
 find_package(benchmark REQUIRED)
 add_subdirectory(head)
 add_subdirectory(rt)
+add_subdirectory(record)
 add_subdirectory(dds)
 add_subdirectory(eval)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/sensors/CMakeLists.txt)
