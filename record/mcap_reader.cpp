@@ -5,6 +5,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include "record/mcap_format.hpp"
 
@@ -16,7 +17,7 @@ namespace {
 
 class Cursor {
  public:
-  Cursor(std::string_view b, const std::string& what) : b_(b), what_(what) {}
+  Cursor(std::string_view b, std::string what) : b_(b), what_(std::move(what)) {}
   bool has(size_t n) const { return at_ + n <= b_.size(); }
   template <typename T>
   T num() {
