@@ -70,6 +70,7 @@ McapWriter& McapWriter::operator=(McapWriter&& o) noexcept {
   path_ = std::move(o.path_);
   opts_ = std::move(o.opts_);
   offset_ = o.offset_;
+  summary_bytes_ = o.summary_bytes_;
   data_crc_ = o.data_crc_;
   schema_records_ = std::move(o.schema_records_);
   channel_records_ = std::move(o.channel_records_);
@@ -99,6 +100,21 @@ Result<void> McapWriter::emit(const std::string& bytes) {
   offset_ += bytes.size();
   data_crc_ = crcUpdate(data_crc_, bytes);
   return {};
+}
+
+uint64_t McapWriter::projectedBytes() const {
+  uint64_t schemas = 0;
+  for (const auto& r : schema_records_)
+    schemas += r.size();
+  for (const auto& r : channel_records_)
+    schemas += r.size();
+  // Open chunk: its header (~60) and one MessageIndex per channel (entries of 16 bytes).
+  uint64_t open_chunk = chunk_.empty() ? 0 : chunk_.size() + 64;
+  for (const auto& [ch, entries] : chunk_msg_index_)
+    open_chunk += 15 + 16 * entries.size();
+  // DataEnd 13, Statistics ~60 + 10 per channel, five SummaryOffsets 26 each, footer 29, magic 8.
+  const uint64_t fixed = 13 + 60 + 10 * channel_records_.size() + 5 * 26 + 29 + 8;
+  return offset_ + open_chunk + summary_bytes_ + schemas + fixed;
 }
 
 Result<uint16_t> McapWriter::addSchema(const std::string& name, const std::string& encoding,
@@ -143,6 +159,7 @@ Result<void> McapWriter::addAttachment(const std::string& name, const std::strin
   put<uint32_t>(c, crcUpdate(0, c));  // CRC of the preceding fields
   const std::string rec = record(kAttachment, c);
   attachment_index_.push_back({offset_, rec.size(), log_time, data.size(), name, media_type});
+  summary_bytes_ += 9 + 40 + 8 + name.size() + media_type.size();
   return emit(rec);
 }
 
@@ -211,6 +228,8 @@ Result<void> McapWriter::flushChunk() {
     if (auto r = emit(record(kMessageIndex, m)); !r) return r;
   }
   e.index_length = offset_ - index_start;
+  // The ChunkIndex record close() writes for this chunk (its fixed fields, the map, the name).
+  summary_bytes_ += 9 + 48 + 4 + 10 * e.index_offsets.size() + 4 + opts_.compression.size() + 16;
   chunk_index_.push_back(std::move(e));
   chunk_.clear();
   chunk_msg_index_.clear();

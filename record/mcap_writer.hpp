@@ -62,6 +62,10 @@ class McapWriter {
   // Bytes in the file so far plus the open chunk's uncompressed records (an upper bound of
   // what the file will hold once the chunk is flushed, bar the summary).
   uint64_t bytesSoFar() const { return offset_ + chunk_.size(); }
+  // bytesSoFar() plus what close() will still add for what is written so far (the chunk and
+  // message indexes of the open chunk, the summary, the footer): the size of the file if it
+  // were closed now, to within a few bytes per channel.
+  uint64_t projectedBytes() const;
   uint64_t messageCount() const { return message_count_; }
   uint32_t chunkCount() const { return static_cast<uint32_t>(chunk_index_.size()); }
 
@@ -81,7 +85,8 @@ class McapWriter {
   std::FILE* file_ = nullptr;
   std::string path_;
   McapOptions opts_;
-  uint64_t offset_ = 0;  // bytes written to the file
+  uint64_t offset_ = 0;         // bytes written to the file
+  uint64_t summary_bytes_ = 0;  // ChunkIndex + AttachmentIndex records close() will write
   uint32_t data_crc_ =
       0;  // running CRC32 of every byte written (the data section's, until DataEnd)
   std::vector<std::string> schema_records_;   // serialized, for the summary

@@ -375,6 +375,17 @@ void Recorder::finishLocked(const std::string& why) {
   writeText(*block_, path, "");
 }
 
+bool Recorder::truncateIfFullLocked() {
+  // Projected: with the indexes and the summary close() adds, the file stays within the bound
+  // (give or take the last record's compression).
+  if (!file_ || file_->projectedBytes() < rc_.max_file_bytes) return false;
+  bump(block_->truncated);
+  finishLocked("recording.max_file_bytes (" + std::to_string(rc_.max_file_bytes) +
+               ") reached: episode truncated");
+  writeText(*block_, readStatus(*block_).path, "episode truncated at recording.max_file_bytes");
+  return true;
+}
+
 void Recorder::drainLocked() {
   block_->dropped_ticks.store(rt_drops_ticks_.load(std::memory_order_relaxed),
                               std::memory_order_relaxed);  // relaxed: statistics
@@ -385,7 +396,10 @@ void Recorder::drainLocked() {
   ChunkCapture* c = &drain_capture_;
   TickRecord* t = &drain_tick_;
   // Chunks first: a chunk is pushed before the tick record of the tick that inspected it.
-  while (chunks_.tryPop(*c)) {
+  // At most one ring's worth per call, and the size checked per record: a producer that keeps
+  // the ring busy can neither hold the writer here nor carry the file past max_file_bytes.
+  for (size_t n = chunks_.capacity(); n > 0 && chunks_.tryPop(*c); --n) {
+    if (truncateIfFullLocked()) return;
     if (!file_ || c->episode != open_episode_) continue;
     if (auto r = file_->write(ch_chunk_, static_cast<uint64_t>(c->wake_ns), chunkJson(*c)); !r) {
       return failLocked(r.error());
@@ -393,7 +407,8 @@ void Recorder::drainLocked() {
     bump(block_->chunks);
     bump(block_->messages);
   }
-  while (ticks_.tryPop(*t)) {
+  for (size_t n = ticks_.capacity(); n > 0 && ticks_.tryPop(*t); --n) {
+    if (truncateIfFullLocked()) return;
     if (!file_ || t->episode != open_episode_) continue;
     const auto lt = static_cast<uint64_t>(t->wake_ns);
     if (t->kind == 1) {
@@ -425,12 +440,7 @@ void Recorder::drainLocked() {
   }
   if (file_) {
     block_->file_bytes.store(file_->bytesSoFar(), std::memory_order_relaxed);
-    if (file_->bytesSoFar() >= rc_.max_file_bytes) {
-      bump(block_->truncated);
-      finishLocked("recording.max_file_bytes (" + std::to_string(rc_.max_file_bytes) +
-                   ") reached: episode truncated");
-      writeText(*block_, readStatus(*block_).path, "episode truncated at recording.max_file_bytes");
-    }
+    (void)truncateIfFullLocked();
   }
 }
 

@@ -118,7 +118,8 @@ class Recorder final : public rt::ExecutorObserver {
   void captureFromRT(uint32_t slot, uint64_t seq, const rt::TickView& v, uint64_t ep,
                      bool held) noexcept;
   void writerLoop();
-  void drainLocked();  // mu_ held
+  void drainLocked();           // mu_ held
+  bool truncateIfFullLocked();  // mu_ held; true if it ended the episode
   Result<void> openLocked(const std::string& why);
   void finishLocked(const std::string& why);
   void failLocked(const std::string& what);

@@ -23,14 +23,16 @@ namespace fs = std::filesystem;
 
 class RecorderTest : public ::testing::Test {
  protected:
-  void SetUp() override {
+  void SetUp() override { build(""); }
+  void build(const std::string& extra) {
     dir_ = fs::temp_directory_path() / ("drift-recorder-test-" + std::to_string(::getpid()));
     fs::create_directories(dir_);
     const std::string shm = test::uniqueShmName("rec");
     std::string yaml = test::smallConfigYaml("  interpolation: cubic\n");
     yaml.replace(yaml.find("/drift-test"), 11, shm);
     yaml.replace(yaml.find("  interpolation: linear\n"), 24, "");
-    yaml += "recording: {enabled: true, dir: " + (dir_ / "rec").string() + ", ring_ticks: 4096}\n";
+    yaml += "recording: {enabled: true, dir: " + (dir_ / "rec").string() +
+            (extra.empty() ? ", ring_ticks: 4096" : extra) + "}\n";
     const std::string path = (dir_ / "c.yaml").string();
     std::ofstream(path) << yaml;
     auto c = config::loadConfig(path);
@@ -52,9 +54,12 @@ class RecorderTest : public ::testing::Test {
     ASSERT_TRUE(w.ok());
     writer_.emplace(std::move(w.value()));
   }
-  void TearDown() override {
+  void TearDown() override { reset(); }
+  void reset() {
+    writer_.reset();
     exec_.reset();
     rec_.reset();
+    seg_.reset();
     std::error_code ec;
     fs::remove_all(dir_, ec);
   }
@@ -178,6 +183,63 @@ TEST_F(RecorderTest, DirectoryBudgetRefusesAnEpisode) {
   ticks(5);  // nothing recorded, nothing breaks
   fs::remove(big);
   EXPECT_TRUE(rec_->start("test").ok());
+}
+
+// A file that reaches recording.max_file_bytes ends the episode (truncated, counted) and is a
+// complete MCAP file.
+TEST_F(RecorderTest, MaxFileBytesTruncatesAndTheFileStaysValid) {
+  reset();
+  build(", max_file_bytes: 1048576, chunk_bytes: 4096");
+  auto started = rec_->start("test");
+  ASSERT_TRUE(started.ok()) << started.error();
+  // Until the writer thread has ended the episode (bounded by ticks, not by time): 1 MiB is a
+  // few thousand ticks of 3 joints.
+  for (int i = 0; i < 5000 && rec_->status().episode != 0; ++i) {
+    ASSERT_TRUE(publishRamp(step() + 1, 0.001 * i).ok());
+    ticks(100);
+    ::usleep(1000);
+  }
+  const RecorderStatus st = rec_->status();
+  ASSERT_EQ(st.episode, 0U);
+  EXPECT_EQ(st.truncated, 1U);
+  EXPECT_EQ(st.episodes_finished, 1U);
+  // Within the bound, give or take what one chunk's compression leaves uncertain.
+  EXPECT_LE(st.file_bytes, cfg_.recording.max_file_bytes + cfg_.recording.chunk_bytes);
+  EXPECT_GT(st.file_bytes, cfg_.recording.max_file_bytes - 2 * cfg_.recording.chunk_bytes);
+  uint64_t n = 0;
+  auto c = readMcap(started.value(), [&](const McapMessageView& m) {
+    n += m.channel->topic == "/drift/tick" ? 1 : 0;
+  });
+  ASSERT_TRUE(c.ok()) << c.error();
+  EXPECT_EQ(n, st.ticks);
+  EXPECT_LT(n, tick_);  // the later ticks were not recorded
+}
+
+// A ring too small for the writer's pace drops records: every tick is either written or
+// counted as dropped, and a replay of a file with gaps says so.
+TEST_F(RecorderTest, DroppedTicksAreCountedAndTheReplaySeesTheGaps) {
+  reset();
+  build(", ring_ticks: 64");
+  auto started = rec_->start("test");
+  ASSERT_TRUE(started.ok()) << started.error();
+  for (int i = 0; i < 50; ++i) {
+    ASSERT_TRUE(publishRamp(step() + 1, 0.001 * i).ok());
+    ticks(100);
+  }
+  ASSERT_TRUE(rec_->stop("test").ok());
+  const RecorderStatus st = rec_->status();
+  EXPECT_EQ(st.ticks + st.dropped_ticks, tick_);
+  ReplayOptions o;
+  o.file = started.value();
+  auto r = runReplay(o);
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(r->ticks, st.ticks);
+  if (r->tick_gaps > 0) {
+    EXPECT_GT(st.dropped_ticks, 0U);
+  }
+  if (st.dropped_ticks == 0) {
+    EXPECT_TRUE(r->bitIdentical());
+  }
 }
 
 }  // namespace
