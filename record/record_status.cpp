@@ -31,7 +31,8 @@ RecorderStatus readStatus(const RecorderStatusBlock& b) {
   auto ld = [](const std::atomic<uint64_t>& a) {
     return a.load(std::memory_order_relaxed);  // relaxed: statistics
   };
-  s.episode = ld(b.episode);
+  // acquire: pairs with the release store that ends an episode (its counters are visible).
+  s.episode = b.episode.load(std::memory_order_acquire);
   s.episodes_started = ld(b.episodes_started);
   s.episodes_finished = ld(b.episodes_finished);
   s.ticks = ld(b.ticks);

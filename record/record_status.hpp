@@ -22,7 +22,9 @@ struct RecorderStatusBlock {
   uint32_t version;
   uint32_t reserved;
   // Statistics: relaxed stores by the writer thread / supervisor, relaxed loads by observers.
-  std::atomic<uint64_t> episode;            // id of the episode being recorded, 0 = none
+  // episode: id of the episode being recorded, 0 = none; release-stored after the counters and
+  // text of a start or an end, acquire-loaded first by readStatus().
+  std::atomic<uint64_t> episode;
   std::atomic<uint64_t> episodes_started;   // files opened
   std::atomic<uint64_t> episodes_finished;  // files closed with their summary
   std::atomic<uint64_t> ticks;              // tick records written (this driftd)

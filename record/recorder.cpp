@@ -306,7 +306,7 @@ Result<void> Recorder::openLocked(const std::string& why) {
   bump(block_->episodes_started);
   block_->file_bytes.store(file_->bytesSoFar(), std::memory_order_relaxed);
   writeText(*block_, path, "");
-  block_->episode.store(ep, std::memory_order_relaxed);  // relaxed: statistic
+  block_->episode.store(ep, std::memory_order_release);  // release: the counters above first
   // release: the open file (and everything above) before the RT thread records into it.
   episode_.store(ep, std::memory_order_release);
   return {};
@@ -348,11 +348,11 @@ void Recorder::failLocked(const std::string& what) {
   const std::string path = file_->path();
   file_.reset();  // closes what it can
   open_episode_ = 0;
-  block_->episode.store(0, std::memory_order_relaxed);
   writeText(*block_, path, "recording: episode ended by an I/O error: " + what);
+  block_->episode.store(0, std::memory_order_release);  // release: the counters above first
 }
 
-void Recorder::finishLocked(const std::string& why) {
+void Recorder::finishLocked(const std::string& why, const std::string& note) {
   if (!file_) return;
   const auto t = static_cast<uint64_t>(base::monotonicNs());
   Result<void> r = file_->write(ch_event_, t, eventJson("recording_stop", 0, 0, why));
@@ -363,16 +363,17 @@ void Recorder::finishLocked(const std::string& why) {
   file_.reset();
   open_episode_ = 0;
   episode_.store(0, std::memory_order_release);  // release: pairs with the RT acquire
-  block_->episode.store(0, std::memory_order_relaxed);
   block_->file_bytes.store(bytes, std::memory_order_relaxed);
   block_->dir_bytes.store(dirBytes(), std::memory_order_relaxed);
   if (!r) {
     bump(block_->write_errors);
     writeText(*block_, path, r.error());
-    return;
+  } else {
+    bump(block_->episodes_finished);
+    writeText(*block_, path, note);
   }
-  bump(block_->episodes_finished);
-  writeText(*block_, path, "");
+  // Last: an observer that sees the episode over also sees its counters and text.
+  block_->episode.store(0, std::memory_order_release);  // release: the counters above first
 }
 
 bool Recorder::truncateIfFullLocked() {
@@ -381,8 +382,8 @@ bool Recorder::truncateIfFullLocked() {
   if (!file_ || file_->projectedBytes() < rc_.max_file_bytes) return false;
   bump(block_->truncated);
   finishLocked("recording.max_file_bytes (" + std::to_string(rc_.max_file_bytes) +
-               ") reached: episode truncated");
-  writeText(*block_, readStatus(*block_).path, "episode truncated at recording.max_file_bytes");
+                   ") reached: episode truncated",
+               "episode truncated at recording.max_file_bytes");
   return true;
 }
 

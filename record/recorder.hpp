@@ -121,7 +121,7 @@ class Recorder final : public rt::ExecutorObserver {
   void drainLocked();           // mu_ held
   bool truncateIfFullLocked();  // mu_ held; true if it ended the episode
   Result<void> openLocked(const std::string& why);
-  void finishLocked(const std::string& why);
+  void finishLocked(const std::string& why, const std::string& note = "");
   void failLocked(const std::string& what);
   uint64_t dirBytes() const;
 

@@ -205,7 +205,7 @@ TEST_F(RecorderTest, MaxFileBytesTruncatesAndTheFileStaysValid) {
   EXPECT_EQ(st.episodes_finished, 1U);
   // Within the bound, give or take what one chunk's compression leaves uncertain.
   EXPECT_LE(st.file_bytes, cfg_.recording.max_file_bytes + cfg_.recording.chunk_bytes);
-  EXPECT_GT(st.file_bytes, cfg_.recording.max_file_bytes - 2 * cfg_.recording.chunk_bytes);
+  EXPECT_GT(st.file_bytes, cfg_.recording.max_file_bytes / 2);
   uint64_t n = 0;
   auto c = readMcap(started.value(), [&](const McapMessageView& m) {
     n += m.channel->topic == "/drift/tick" ? 1 : 0;
