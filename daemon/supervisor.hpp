@@ -55,6 +55,7 @@ class Supervisor {
   // The outcome of a reset whose HAL recovery runs (mailbox_result kPending until then).
   void pollPendingReset();
   void ackMailbox(uint64_t seq, rt::MailboxResult result);
+  void handleRecord(bool start);  // driftctl record start|stop
   void pollWatchdog(int64_t now);
   void reload();
   void printStatus(double elapsed_s);

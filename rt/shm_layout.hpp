@@ -78,7 +78,14 @@ const char* toString(GovernorMode m);
 inline constexpr uint32_t kGovernorTriggerDelay = 1;   // delay above the trained maximum offset
 inline constexpr uint32_t kGovernorTriggerExpiry = 2;  // the committed prefix would expire
 
-enum class MailboxCommand : uint32_t { kNone = 0, kEstop = 1, kReset = 2 };
+// kRecordStart/kRecordStop: driftctl record start|stop (the recorder, docs/recording.md).
+enum class MailboxCommand : uint32_t {
+  kNone = 0,
+  kEstop = 1,
+  kReset = 2,
+  kRecordStart = 3,
+  kRecordStop = 4
+};
 // kRefused: a reset the HAL could not back (its fault's cause persists); the reason is in the
 // daemon's log ("reset refused: ...").
 // kPending: acknowledged, the outcome follows (a reset waiting for the HAL's recovery).
