@@ -99,6 +99,7 @@ Result<DrifOvHead> DrifOvHead::load(const HeadLoadOptions& o) {
   d.max_vl_tokens = o.max_vl_tokens;
   d.prefix_conditioning = cfg->prefix_conditioning;
   d.max_offset_steps = cfg->max_offset_steps;
+  d.dtype = o.dtype;
   impl->prepare(o.max_vl_tokens);
   return DrifOvHead(std::move(impl));
 }

@@ -6,6 +6,7 @@
 // Thread contract: load() on any setup thread; predict() and invalidateFeatureCache() from
 // one thread at a time (the inference thread). The intra-op workers are owned by the head.
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -13,6 +14,7 @@
 #include <vector>
 
 #include "base/result.hpp"
+#include "policy/head/weight_type.hpp"
 
 namespace drift::policy {
 
@@ -23,6 +25,7 @@ struct HeadLoadOptions {
   int threads = 1;           // intra-op worker threads
   std::vector<int> cpus;     // worker i pinned to cpus[i % size]; empty: not pinned
   int max_vl_tokens = 512;   // capacity for backbone tokens per request (buffers sized here)
+  WeightType dtype = WeightType::kF32;  // see weight_type.hpp
 };
 
 // Dimensions as read from the weight file metadata and the stats file.
@@ -40,6 +43,9 @@ struct HeadDims {
   int max_vl_tokens = 0;
   bool prefix_conditioning = true;  // false: the unconditioned baseline
   int max_offset_steps = -1;        // trained execution offsets 0 .. this; -1 = not stated
+  WeightType dtype = WeightType::kF32;
+  bool bf16_dot = false;         // bf16 weights multiplied with VDPBF16PS (else FP32 kernels)
+  std::size_t weight_bytes = 0;  // linear weights as held after packing
 };
 
 // One request. Every array is in physical units (the head normalizes inside) and row-major.

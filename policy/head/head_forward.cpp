@@ -1,6 +1,7 @@
 // The DrifOv forward pass on preallocated buffers (see head_impl.hpp for the layout).
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 
 #include "policy/head/head_impl.hpp"
 
@@ -14,6 +15,12 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   const Index d = cfg.d_model, H = cfg.horizon, T = cfg.tokens();
   const Index S = max_vl_tokens, A = cfg.max_action_dim;
 
+  if (dims.dtype == WeightType::kBf16) {
+    // The action encoder is evaluated here, in FP32, on the bf16-rounded weights that a bf16
+    // head stands for.
+    for (LinearWeights* l : {&w.action1, &w.action2, &w.action3})
+      l->w = l->w.unaryExpr([](float v) { return roundToBf16(v); });
+  }
   // Zero action seed and t = 0 (seed eq. one_step_inference) make the action encoder's
   // output one constant vector, identical for every position: compute it once here.
   Vec a0 = Vec::Zero(A);
@@ -27,7 +34,12 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   base_query = w.pos_emb;
   base_query.colwise() += a_enc;
   // After the last direct use of the unpacked matrices above.
-  const Index scratch_floats = packHeadWeights(w, T, S);
+  const Index scratch_floats = packHeadWeights(w, T, S, dims.dtype);
+  // Only needed above: not resident.
+  for (LinearWeights* l : {&w.action1, &w.action2, &w.action3})
+    *l = LinearWeights();
+  dims.weight_bytes = headWeightBytes(w);
+  dims.bf16_dot = dims.dtype == WeightType::kBf16 && bf16DotEnabled();
 
   vl_packed.setZero(cfg.vl_dim, S);
   vl_normed.setZero(cfg.vl_dim, S);
@@ -45,8 +57,12 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   hid.setZero(cfg.ffn_dim, T);
   dec_h.setZero(cfg.decoder_hidden, H);
   out_n.setZero(A, H);
-  scores.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(std::max(S, T), T));
-  xn_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
+  const auto workers = static_cast<std::size_t>(pool->size());
+  scores.assign(workers, Mat::Zero(std::max(S, T), T));
+  x_worker.assign(workers, Mat::Zero(d, T));
+  for (auto& p : partial)
+    p.assign(workers, Mat::Zero(d, T));
+  xn_worker.assign(workers, Mat::Zero(d, T));
   ctx_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
   gemm_scratch.assign(static_cast<std::size_t>(pool->size()),
                       Vec::Zero(std::max<Index>(1, scratch_floats)));
@@ -147,69 +163,97 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
   pool->forEach(stage2);
 }
 
-void DrifOvHead::Impl::runBlock(int b) noexcept {
-  // allocation-free. Six dispatches (barriers) per block: each worker normalizes all
-  // columns into its own xn buffer right before its slice of the next product, instead of a
-  // separate LayerNorm dispatch, because on a shared machine every barrier waits for the
-  // slowest worker.
-  const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
-  const Index d = cfg.d_model;
+void DrifOvHead::Impl::reducePartials(int index, int count, int parity, const Vec& bias) noexcept {
+  // allocation-free. Every worker adds the same values in the same order (partial 0, 1, ..,
+  // then the bias), so all residual copies stay bit-identical.
+  Mat& xi = x_worker[static_cast<std::size_t>(index)];
+  Mat& sum = xn_worker[static_cast<std::size_t>(index)];  // free until the next LayerNorm
+  const auto& p = partial[parity];
+  sum = p[0];
+  for (int j = 1; j < count; ++j)
+    sum += p[static_cast<std::size_t>(j)];
+  xi += sum;
+  xi.colwise() += bias;
+}
+
+void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
+  // allocation-free. All blocks in one dispatch, split the tensor-parallel way so that a
+  // block needs 3 barriers instead of 6 dispatches: worker i owns whole heads (its rows of
+  // Q, K, V, its attention heads) and a slice of the FFN's hidden units, and multiplies its
+  // slice of the next projection's K (the output projection's columns of its heads, fc2's
+  // columns of its hidden units) into its own partial. After the barrier every worker adds
+  // all partials to its own copy of x and normalizes that copy itself (LayerNorm is cheap
+  // next to a barrier on a shared machine). Attention is no longer computed twice.
+  //
+  // Partials alternate between two buffers: a worker writes partial[p][i] only in the step
+  // after the barrier that ended the last reads of partial[p] (the reduction before it).
+  const auto ui = static_cast<std::size_t>(i);
+  const Index d = cfg.d_model, hd = cfg.headDim();
   const float eps = cfg.ln_eps;
-  auto qkv_op = [&](int i, int c) noexcept {
-    Mat& xi = xn_worker[static_cast<std::size_t>(i)];
-    layerNormCols(x, bw.norm1, eps, xi, 0, 1);
-    linearRows(bw.self_qkv, xi, qkv, Activation::kNone, false, i, c, scratch(i));
+  Mat& xi = x_worker[ui];
+  Mat& xn_i = xn_worker[ui];
+  Mat& ctx = ctx_worker[ui];
+  Mat& sc = scores[ui];
+  float* scr = scratch(i);
+  xi = x;
+  // Heads in groups whose rows are whole 32-row panels (hd = 16: pairs of heads).
+  const Index group = kPanelRows / std::gcd<Index>(hd, kPanelRows);
+  const Range groups = splitRange((cfg.n_heads + group - 1) / group, i, c, 1);
+  const Range heads{std::min<Index>(cfg.n_heads, groups.begin * group),
+                    std::min<Index>(cfg.n_heads, groups.end * group)};
+  const Range hrows{heads.begin * hd, heads.end * hd};
+  const Range all_d{0, d};
+  const Range frows = splitRange(cfg.ffn_dim, i, c, kPanelRows);
+  int par = 0;
+  // y = this worker's partial of the projection `l` over its K-slice `ks` of `in`.
+  const auto project = [&](const LinearWeights& l, const Mat& in, Range ks) noexcept {
+    Mat& p = partial[par][ui];
+    if (ks.size() > 0) {
+      linearBlock(l, in, p, all_d, ks, false, false, Activation::kNone, scr);
+    } else {
+      p.setZero();  // more workers than head groups: this one contributes nothing
+    }
+    pool->barrier();
+    reducePartials(i, c, par, l.b);
+    par ^= 1;
   };
-  pool->forEach(qkv_op);
-  // Attention is ~1-4 % of a block's FLOPs: every worker computes all heads into its own
-  // ctx and goes straight on to its rows of the output projection, saving a barrier.
-  auto self_attn_out = [&](int i, int c) noexcept {
-    Mat& ci = ctx_worker[static_cast<std::size_t>(i)];
-    attentionHeads(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ci,
-                   scores[static_cast<std::size_t>(i)], 0, 1);
-    linearRows(bw.self_out, ci, x, Activation::kNone, true, i, c, scratch(i));
-  };
-  pool->forEach(self_attn_out);
+  for (int b = 0; b < cfg.n_blocks; ++b) {
+    const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
+    layerNormCols(xi, bw.norm1, eps, xn_i, 0, 1);
+    linearBlock(bw.self_q, xn_i, qkv.topRows(d), hrows, all_d, true, false, Activation::kNone, scr);
+    linearBlock(bw.self_k, xn_i, qkv.middleRows(d, d), hrows, all_d, true, false, Activation::kNone,
+                scr);
+    linearBlock(bw.self_v, xn_i, qkv.bottomRows(d), hrows, all_d, true, false, Activation::kNone,
+                scr);
+    attentionHeadRange(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
+                       sc, heads);
+    project(bw.self_out, ctx, hrows);
 
-  const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
-  if (nb > 0) {
-    auto q_op = [&](int i, int c) noexcept {
-      Mat& xi = xn_worker[static_cast<std::size_t>(i)];
-      layerNormCols(x, bw.norm2, eps, xi, 0, 1);
-      linearRows(bw.cross_q, xi, q, Activation::kNone, false, i, c, scratch(i));
-    };
-    pool->forEach(q_op);
-    const Mat& kvb = kv[static_cast<std::size_t>(b)];
-    auto cross_attn_out = [&](int i, int c) noexcept {
-      Mat& ci = ctx_worker[static_cast<std::size_t>(i)];
-      attentionHeads(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads, ci,
-                     scores[static_cast<std::size_t>(i)], 0, 1);
-      linearRows(bw.cross_out, ci, x, Activation::kNone, true, i, c, scratch(i));
-    };
-    pool->forEach(cross_attn_out);
-  } else {
-    // No memory token of this kind: attention contributes zeros, so only the output
-    // projection's bias remains (the reference does the same).
-    x.colwise() += bw.cross_out.b;
+    const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
+    if (nb > 0) {
+      const Mat& kvb = kv[static_cast<std::size_t>(b)];
+      layerNormCols(xi, bw.norm2, eps, xn_i, 0, 1);
+      linearBlock(bw.cross_q, xn_i, q, hrows, all_d, true, false, Activation::kNone, scr);
+      attentionHeadRange(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads, ctx,
+                         sc, heads);
+      project(bw.cross_out, ctx, hrows);
+    } else {
+      // No memory token of this kind: attention contributes zeros, so only the output
+      // projection's bias remains (the reference does the same).
+      xi.colwise() += bw.cross_out.b;
+    }
+
+    layerNormCols(xi, bw.norm3, eps, xn_i, 0, 1);
+    linearBlock(bw.ffn1, xn_i, hid, frows, all_d, true, false, Activation::kGeluTanh, scr);
+    project(bw.ffn2, hid, frows);
   }
-
-  auto ffn1 = [&](int i, int c) noexcept {
-    Mat& xi = xn_worker[static_cast<std::size_t>(i)];
-    layerNormCols(x, bw.norm3, eps, xi, 0, 1);
-    linearRows(bw.ffn1, xi, hid, Activation::kGeluTanh, false, i, c, scratch(i));
-  };
-  pool->forEach(ffn1);
-  auto ffn2 = [&](int i, int c) noexcept {
-    linearRows(bw.ffn2, hid, x, Activation::kNone, true, i, c, scratch(i));
-  };
-  pool->forEach(ffn2);
 }
 
 void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexcept {
   // allocation-free
   const Index H = cfg.horizon;
   auto ln = [&](int i, int c) noexcept {
-    layerNormCols(x.rightCols(H), w.final_norm, cfg.ln_eps, xn.rightCols(H), i, c);
+    layerNormCols(x_worker[0].rightCols(H), w.final_norm, cfg.ln_eps, xn.rightCols(H), i, c);
   };
   pool->forEach(ln);
   auto d1 = [&](int i, int c) noexcept {
@@ -243,8 +287,8 @@ void DrifOvHead::Impl::forward(const HeadRequest& r, std::span<float> out) noexc
     ++cache_hits;
   }
   buildTokens(r);
-  for (int b = 0; b < cfg.n_blocks; ++b)
-    runBlock(b);
+  auto blocks = [&](int i, int c) noexcept { runBlocks(i, c); };
+  pool->forEach(blocks);
   decode(r, out);
 }
 

@@ -39,17 +39,23 @@ struct DrifOvHead::Impl {
   std::uint64_t cache_misses = 0;  // requests that recomputed it
 
   // Per-request scratch.
-  Vec state_n;                    // [max_state_dim]
-  Vec state_h;                    // [state_hidden]
-  Mat prefix_in;                  // [A, H]: m * normalized prefix
-  Mat mask_in;                    // [A, H]: m
-  Mat prefix_h;                   // [d, H]
-  Mat x;                          // [d, 1 + H]: state token, then H action queries
-  Mat xn;                         // [d, 1 + H]
+  Vec state_n;    // [max_state_dim]
+  Vec state_h;    // [state_hidden]
+  Mat prefix_in;  // [A, H]: m * normalized prefix
+  Mat mask_in;    // [A, H]: m
+  Mat prefix_h;   // [d, H]
+  Mat x;          // [d, 1 + H]: state token, then H action queries
+  Mat xn;         // [d, 1 + H]
+  // The blocks run as one dispatch with 3 barriers per block (runBlocks): every worker keeps
+  // its own identical copy of the residual stream x and adds the K-split partial products of
+  // all workers to it after each barrier.
+  std::vector<Mat> x_worker;      // per worker [d, 1 + H]
   std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm fused into the GEMMs
-  Mat qkv;                        // [3d, 1 + H]
+  std::vector<Mat> partial[2];    // [parity][worker] [d, 1 + H]: this worker's K-slice of an
+                                  // output projection, double-buffered (see runBlocks)
+  Mat qkv;                        // [3d, 1 + H]: rows of each worker's heads written by it
   Mat q;                          // [d, 1 + H]
-  std::vector<Mat> ctx_worker;    // per worker [d, 1 + H]: attention output, all heads
+  std::vector<Mat> ctx_worker;    // per worker [d, 1 + H]: attention output, its heads' rows
   Mat hid;                        // [ffn, 1 + H]
   Mat dec_h;                      // [decoder_hidden, H]
   Mat out_n;                      // [A, H]
@@ -60,7 +66,7 @@ struct DrifOvHead::Impl {
     return gemm_scratch[static_cast<std::size_t>(worker)].data();
   }
 
-  // Fills base_query and sizes every buffer. Setup only.
+  // Fills base_query, packs the weights as dims.dtype and sizes every buffer. Setup only.
   void prepare(int max_vl_tokens);
   // The forward pass after validation. Allocation-free.
   void forward(const HeadRequest& r, std::span<float> out) noexcept;
@@ -68,7 +74,10 @@ struct DrifOvHead::Impl {
  private:
   void updateFeatureCache(const HeadRequest& r) noexcept;
   void buildTokens(const HeadRequest& r) noexcept;
-  void runBlock(int b) noexcept;
+  void runBlocks(int index, int count) noexcept;
+  // Worker `index`'s slice of an output projection's K-split done: after the barrier, add
+  // every worker's partial (and the bias) to this worker's residual copy.
+  void reducePartials(int index, int count, int parity, const Vec& bias) noexcept;
   void decode(const HeadRequest& r, std::span<float> out) noexcept;
 };
 

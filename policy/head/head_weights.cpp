@@ -99,24 +99,33 @@ Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfi
   for (int b = 0; b < cfg.n_blocks && rs.empty(); ++b) {
     const std::string p = "blocks." + std::to_string(b) + ".";
     BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
-    check(ld.norm(p + "norm1", bw.norm1)) && check(ld.linear(p + "self_attn.qkv", bw.self_qkv)) &&
+    LinearWeights qkv;
+    check(ld.norm(p + "norm1", bw.norm1)) && check(ld.linear(p + "self_attn.qkv", qkv)) &&
         check(ld.linear(p + "self_attn.out", bw.self_out)) &&
         check(ld.norm(p + "norm2", bw.norm2)) && check(ld.linear(p + "cross_attn.q", bw.cross_q)) &&
         check(ld.linear(p + "cross_attn.kv", bw.cross_kv)) &&
         check(ld.linear(p + "cross_attn.out", bw.cross_out)) &&
         check(ld.norm(p + "norm3", bw.norm3)) && check(ld.linear(p + "ffn.fc1", bw.ffn1)) &&
         check(ld.linear(p + "ffn.fc2", bw.ffn2));
+    if (!rs.empty()) break;
+    const Eigen::Index d = cfg.d_model;
+    LinearWeights* parts[] = {&bw.self_q, &bw.self_k, &bw.self_v};
+    for (Eigen::Index j = 0; j < 3; ++j) {
+      parts[j]->w = qkv.w.middleRows(j * d, d);
+      parts[j]->b = qkv.b.segment(j * d, d);
+    }
   }
   if (!rs.empty()) return makeError(rs.front().error());
   return w;
 }
 
-Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::Index memory_cols) {
+Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::Index memory_cols,
+                             WeightType type) {
   Eigen::Index scratch = 0;
   const auto pack = [&](LinearWeights& l, Eigen::Index cols) {
     if (l.w.size() == 0) return;  // absent module (unconditioned head)
     scratch = std::max(scratch, packedScratchSize(l.in(), cols));
-    l.pack();
+    l.pack(type);
   };
   for (LinearWeights* l :
        {&w.state1, &w.state2, &w.prefix1, &w.prefix2, &w.prefix_mask, &w.dec1, &w.dec2}) {
@@ -125,13 +134,38 @@ Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::I
   // The memory-token layers (once per feature frame, up to max_vl_tokens columns).
   pack(w.vl_proj, memory_cols);
   for (BlockWeights& b : w.blocks) {
-    for (LinearWeights* l :
-         {&b.self_qkv, &b.self_out, &b.cross_q, &b.cross_out, &b.ffn1, &b.ffn2}) {
+    for (LinearWeights* l : {&b.self_q, &b.self_k, &b.self_v, &b.self_out, &b.cross_q, &b.cross_out,
+                             &b.ffn1, &b.ffn2}) {
       pack(*l, request_cols);
     }
     pack(b.cross_kv, memory_cols);
   }
   return scratch;
+}
+
+}  // namespace drift::policy
+
+namespace drift::policy {
+
+std::size_t headWeightBytes(const HeadWeights& w) {
+  std::size_t bytes = 0;
+  const auto add = [&](const LinearWeights& l) {
+    bytes +=
+        l.packed.rows > 0 ? l.packed.bytes() : static_cast<std::size_t>(l.w.size()) * sizeof(float);
+    bytes += static_cast<std::size_t>(l.b.size()) * sizeof(float);
+  };
+  for (const LinearWeights* l :
+       {&w.vl_proj, &w.state1, &w.state2, &w.action1, &w.action2, &w.action3, &w.prefix1,
+        &w.prefix2, &w.prefix_mask, &w.dec1, &w.dec2}) {
+    add(*l);
+  }
+  for (const BlockWeights& b : w.blocks) {
+    for (const LinearWeights* l : {&b.self_q, &b.self_k, &b.self_v, &b.self_out, &b.cross_q,
+                                   &b.cross_kv, &b.cross_out, &b.ffn1, &b.ffn2}) {
+      add(*l);
+    }
+  }
+  return bytes;
 }
 
 }  // namespace drift::policy

@@ -14,7 +14,9 @@ namespace drift::policy {
 
 struct BlockWeights {
   NormWeights norm1;
-  LinearWeights self_qkv;  // [3d, d]: q, k, v stacked as torch's chunk(3)
+  // self_attn.qkv [3d, d] (q, k, v stacked as torch's chunk(3)) as three [d, d] layers, so
+  // that a worker's heads are whole panels of each (head-aligned splits, head_forward.cpp).
+  LinearWeights self_q, self_k, self_v;
   LinearWeights self_out;
   NormWeights norm2;
   LinearWeights cross_q;
@@ -44,11 +46,15 @@ struct HeadWeights {
 Result<HeadWeights> loadHeadWeights(const SafetensorsFile& file, const HeadConfig& cfg,
                                     int embodiment);
 
-// Packs every linear layer for packedGemm() (see packed_gemm.hpp; a no-op on the baseline
-// ISA path): the per-request layers multiply `request_cols` token columns, the layers
-// applied to the memory tokens (vl_proj, cross_attn.kv, once per feature frame)
+// Packs every linear layer for packedGemm() as `type` (see packed_gemm.hpp; on the baseline
+// ISA path bf16 only rounds the weights): the per-request layers multiply `request_cols` token
+// columns, the layers applied to the memory tokens (vl_proj, cross_attn.kv, once per feature frame)
 // `memory_cols`. Returns the per-worker scratch, in floats, the largest of them needs.
 // Setup only.
-Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::Index memory_cols);
+Eigen::Index packHeadWeights(HeadWeights& w, Eigen::Index request_cols, Eigen::Index memory_cols,
+                             WeightType type);
+
+// Bytes of linear weights the head holds once packed (the resident weights).
+std::size_t headWeightBytes(const HeadWeights& w);
 
 }  // namespace drift::policy

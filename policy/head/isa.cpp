@@ -13,13 +13,17 @@ const char* isaName(Isa isa) noexcept {
       return "avx2";
     case Isa::kAvx512:
       return "avx512";
+    case Isa::kAvx512Bf16:
+      return "avx512_bf16";
   }
   return "?";
 }
 
 Isa detectedIsa() noexcept {
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("avx512f")) return Isa::kAvx512;
+  if (__builtin_cpu_supports("avx512f")) {
+    return __builtin_cpu_supports("avx512bf16") ? Isa::kAvx512Bf16 : Isa::kAvx512;
+  }
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Isa::kAvx2;
   return Isa::kBaseline;
 }
@@ -37,8 +41,11 @@ IsaChoice choose() {
     want = Isa::kAvx2;
   } else if (std::strcmp(env, "avx512") == 0) {
     want = Isa::kAvx512;
+  } else if (std::strcmp(env, "avx512_bf16") == 0) {
+    want = Isa::kAvx512Bf16;
   } else {
-    c.note = std::string("DRIFT_ISA=") + env + " is not baseline, avx2 or avx512: ignored";
+    c.note =
+        std::string("DRIFT_ISA=") + env + " is not baseline, avx2, avx512 or avx512_bf16: ignored";
     return c;
   }
   c.forced = true;

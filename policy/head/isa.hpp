@@ -8,14 +8,16 @@
 // symbol with two bodies: the linker keeps either, and a baseline CPU could run the AVX-512
 // one). The rest of the head's Eigen code is baseline.
 //
-// DRIFT_ISA=baseline|avx2|avx512 forces a path (tests run the parity cases on each); a path
-// the CPU lacks falls back to the best it has, and the choice says so.
+// DRIFT_ISA=baseline|avx2|avx512|avx512_bf16 forces a path (tests run the parity cases on
+// each); a path the CPU lacks falls back to the best it has, and the choice says so. The
+// paths are ordered: avx512_bf16 is avx512 plus VDPBF16PS for heads loaded as bf16 (an FP32
+// head runs the same kernels on avx512 and avx512_bf16).
 
 #include <string>
 
 namespace drift::policy {
 
-enum class Isa { kBaseline, kAvx2, kAvx512 };
+enum class Isa { kBaseline, kAvx2, kAvx512, kAvx512Bf16 };
 
 const char* isaName(Isa isa) noexcept;
 
@@ -36,9 +38,15 @@ inline Isa activeIsa() {
   return isaChoice().isa;
 }
 
-// Whether linear layers take the packed kernels (packed_gemm.hpp): avx2 or avx512.
+// Whether linear layers take the packed kernels (packed_gemm.hpp): avx2 or wider.
 inline bool packedGemmEnabled() {
   return activeIsa() != Isa::kBaseline;
+}
+
+// Whether a head loaded as bf16 multiplies with VDPBF16PS (otherwise: FP32 kernels on the
+// bf16-rounded weights).
+inline bool bf16DotEnabled() {
+  return activeIsa() == Isa::kAvx512Bf16;
 }
 
 // One line for the start-up log, e.g. "avx512 (cpu: avx512, DRIFT_ISA unset)".

@@ -50,6 +50,15 @@ void applyActivation(MatView y, Activation act) noexcept {
   }
 }
 
+void LinearWeights::pack(WeightType type) {
+  if (!packedGemmEnabled()) {
+    if (type == WeightType::kBf16) w = w.unaryExpr([](float v) { return roundToBf16(v); });
+    return;
+  }
+  packed.pack(w, type);
+  w = Mat();
+}
+
 Range linearRowRange(const LinearWeights& l, int index, int count) noexcept {
   if (l.packed.rows > 0) {
     // Whole panels per worker, so that no two workers write the same output row.
@@ -66,7 +75,8 @@ void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation
   auto out = y.middleRows(r.begin, r.size());
   if (l.packed.rows > 0) {
     packedGemm(l.packed, l.b.data(), x.data(), x.outerStride(), x.cols(), y.data(), y.outerStride(),
-               r.begin / kPanelRows, (r.end + kPanelRows - 1) / kPanelRows, accumulate, scratch);
+               r.begin / kPanelRows, (r.end + kPanelRows - 1) / kPanelRows, 0, l.in(), accumulate,
+               scratch);
   } else {
     auto w = l.w.middleRows(r.begin, r.size());
     if (accumulate) {
@@ -79,13 +89,38 @@ void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation
   applyActivation(out, act);
 }
 
+void linearBlock(const LinearWeights& l, const CMatView& x, MatView y, Range rows, Range ks,
+                 bool with_bias, bool accumulate, Activation act, float* scratch) noexcept {
+  if (rows.size() <= 0) return;
+  auto out = y.middleRows(rows.begin, rows.size());
+  if (l.packed.rows > 0) {
+    packedGemm(l.packed, with_bias ? l.b.data() : nullptr, x.data() + ks.begin, x.outerStride(),
+               x.cols(), y.data(), y.outerStride(), rows.begin / kPanelRows,
+               (rows.end + kPanelRows - 1) / kPanelRows, ks.begin, ks.end, accumulate, scratch);
+  } else {
+    auto w = l.w.block(rows.begin, ks.begin, rows.size(), ks.size());
+    auto xs = x.middleRows(ks.begin, ks.size());
+    if (accumulate) {
+      out.noalias() += w * xs;
+    } else {
+      out.noalias() = w * xs;
+    }
+    if (with_bias) out.colwise() += l.b.segment(rows.begin, rows.size());
+  }
+  applyActivation(out, act);
+}
+
 void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
                     MatView ctx, MatView scores, int index, int count) noexcept {
+  attentionHeadRange(q, k, v, n_heads, ctx, scores, splitRange(n_heads, index, count, 1));
+}
+
+void attentionHeadRange(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
+                        MatView ctx, MatView scores, Range r) noexcept {
   const Eigen::Index hd = q.rows() / n_heads;
   const Eigen::Index tq = q.cols();
   const Eigen::Index tk = k.cols();
   const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
-  const Range r = splitRange(n_heads, index, count, 1);
   auto s = scores.topLeftCorner(tk, tq);
   for (Eigen::Index h = r.begin; h < r.end; ++h) {
     s.noalias() = k.middleRows(h * hd, hd).transpose() * q.middleRows(h * hd, hd);

@@ -24,13 +24,9 @@ struct LinearWeights {
   PackedMatrix packed;  // the layout linearRows() multiplies with, once packed
   Eigen::Index in() const { return packed.rows > 0 ? packed.cols : w.cols(); }
   Eigen::Index out() const { return packed.rows > 0 ? packed.rows : w.rows(); }
-  // Packs w for packedGemm() and frees it (the weights are not kept twice); a no-op
-  // on the baseline ISA path. Setup only.
-  void pack() {
-    if (!packedGemmEnabled()) return;
-    packed.pack(w);
-    w = Mat();
-  }
+  // Packs w for packedGemm() and frees it (the weights are not kept twice). On the
+  // baseline ISA path nothing is packed: kBf16 then only rounds w to bf16 values. Setup only.
+  void pack(WeightType type = WeightType::kF32);
 };
 
 struct NormWeights {
@@ -63,11 +59,21 @@ Range linearRowRange(const LinearWeights& l, int index, int count) noexcept;
 void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation act,
                 bool accumulate, int index, int count, float* scratch) noexcept;
 
+// y rows [rows.begin, rows.end) (+)= W[rows, ks] x[ks, :] (+ b[rows] when with_bias), then
+// act on those rows (act must be kNone when accumulating). rows.begin is a multiple of
+// kPanelRows (whole panels per caller, so that no two workers write one output row); on bf16
+// weights ks.begin is even. x and y are the full operands. RT-safe.
+void linearBlock(const LinearWeights& l, const CMatView& x, MatView y, Range rows, Range ks,
+                 bool with_bias, bool accumulate, Activation act, float* scratch) noexcept;
+
 // Multi-head attention for this worker's heads: ctx rows of head h = V_h softmax(K_h^T Q_h /
 // sqrt(hd)). q [d, Tq], k and v [d, Tk] with Tk >= 1; scores is per-worker scratch with at
 // least Tk rows and Tq columns. RT-safe.
 void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
                     MatView ctx, MatView scores, int index, int count) noexcept;
+// The same for heads [heads.begin, heads.end) only.
+void attentionHeadRange(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
+                        MatView ctx, MatView scores, Range heads) noexcept;
 
 // In-place activation of a block. RT-safe.
 void applyActivation(MatView y, Activation act) noexcept;

@@ -10,15 +10,22 @@
 // stays in 28 zmm registers; the token columns are packed per call into [tile][in][14] so
 // that the broadcasts read contiguous memory.
 //
+// BF16 weights (WeightType::kBf16): with AVX512_BF16 (bf16DotEnabled()) W is stored as bf16
+// pairs of consecutive k ([panel][in/2][32] pairs) and the tokens are rounded to bf16 when
+// they are packed, so that each VDPBF16PS multiplies two k at once with FP32 accumulation.
+// Without it the FP32 kernels run on the bf16-rounded weights (same values, FP32 storage).
+//
 // On the baseline path (packedGemmEnabled() false: a CPU without AVX2 + FMA, or
 // DRIFT_ISA=baseline) pack() is a no-op and Eigen's GEMM is used instead.
 
 #include <Eigen/Core>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 
 #include "policy/head/isa.hpp"
 #include "policy/head/packed_kernels.hpp"
+#include "policy/head/weight_type.hpp"
 
 namespace drift::policy {
 
@@ -26,34 +33,54 @@ inline constexpr Eigen::Index kPanelRows = kernels::kPanelRows;    // two zmm of
 inline constexpr Eigen::Index kTileTokens = kernels::kTileTokens;  // 28 accumulators of 32 zmm
 inline constexpr Eigen::Index kBlockK = kernels::kBlockK;
 
+// Round to the nearest bf16, ties to even (the rounding of VCVTNE2PS2BF16 and of torch's
+// .to(torch.bfloat16)), as the upper 16 bits of a float. NaN stays NaN.
+std::uint16_t toBf16Bits(float v) noexcept;
+// The float with those upper 16 bits (exact).
+float fromBf16Bits(std::uint16_t b) noexcept;
+inline float roundToBf16(float v) noexcept {
+  return fromBf16Bits(toBf16Bits(v));
+}
+
 struct AlignedFree {
-  void operator()(float* p) const noexcept;
+  void operator()(void* p) const noexcept;
 };
 
 struct PackedMatrix {
   Eigen::Index rows = 0;  // out
   Eigen::Index cols = 0;  // in
-  // [ceil(rows / 32)][cols][32], padding rows zero; 64-byte aligned (the baseline build's
-  // Eigen aligns to 16 only, and a 64-byte load across two cache lines costs).
+  // True: `pairs` holds [ceil(rows / 32)][ceil(cols / 2)][32] bf16 pairs for the VDPBF16PS
+  // kernel; false: `data` holds [ceil(rows / 32)][cols][32] floats. Padding is zero; both
+  // 64-byte aligned (the baseline build's Eigen aligns to 16 only, and a 64-byte load across
+  // two cache lines costs).
+  bool bf16 = false;
   std::unique_ptr<float[], AlignedFree> data;
+  std::unique_ptr<std::uint32_t[], AlignedFree> pairs;
 
   Eigen::Index panels() const { return (rows + kPanelRows - 1) / kPanelRows; }
-  // Setup only (allocates).
-  void pack(const Eigen::MatrixXf& w);
+  Eigen::Index pairCols() const { return (cols + 1) / 2; }
+  // Bytes of packed weights held.
+  std::size_t bytes() const;
+  // Setup only (allocates). kBf16 stores bf16 pairs when bf16DotEnabled(), else the
+  // bf16-rounded values as floats.
+  void pack(const Eigen::MatrixXf& w, WeightType type = WeightType::kF32);
 };
 
 // Floats of per-worker scratch that packedGemm needs for n token columns of depth k.
 inline Eigen::Index packedScratchSize(Eigen::Index k, Eigen::Index n) {
-  return ((n + kTileTokens - 1) / kTileTokens) * kTileTokens * k;
+  return ((n + kTileTokens - 1) / kTileTokens) * kTileTokens * (k + 1);
 }
 
-// For output rows of panels [panel_begin, panel_end):
-//   y(r, t) = (accumulate ? y(r, t) : 0) + sum_k W(r, k) x(k, t) + bias(r),  t < n.
-// x and y are column-major with leading dimensions ldx and ldy; scratch holds at least
-// packedScratchSize(w.cols, n) floats, 64-byte aligned, owned by the calling worker.
-// RT-safe, allocation-free. Only when packedGemmEnabled().
+// For output rows of panels [panel_begin, panel_end) and W's columns [k_begin, k_end):
+//   y(r, t) = (accumulate ? y(r, t) : 0) + sum_{k in range} W(r, k) x(k - k_begin, t)
+//             + bias(r),  t < n   (no bias term when bias is null).
+// x holds the k_end - k_begin rows of the range; x and y are column-major with leading
+// dimensions ldx and ldy; scratch holds at least packedScratchSize(k_end - k_begin, n)
+// floats, 64-byte aligned, owned by the calling worker. On bf16 weights k_begin must be
+// even. RT-safe, allocation-free. Only when packedGemmEnabled().
 void packedGemm(const PackedMatrix& w, const float* bias, const float* x, Eigen::Index ldx,
                 Eigen::Index n, float* y, Eigen::Index ldy, Eigen::Index panel_begin,
-                Eigen::Index panel_end, bool accumulate, float* scratch) noexcept;
+                Eigen::Index panel_end, Eigen::Index k_begin, Eigen::Index k_end, bool accumulate,
+                float* scratch) noexcept;
 
 }  // namespace drift::policy

@@ -72,7 +72,7 @@ __attribute__((target("avx2,fma"))) void panelsAvx2(const PanelArgs& a) noexcept
   for (Index p = a.panel_begin; p < a.panel_end; ++p) {
     const Index r0 = p * kPanelRows;
     const Index nr = minIndex(kPanelRows, a.rows - r0);
-    const float* wp = a.w + p * K * kPanelRows;
+    const float* wp = a.w + p * a.panel_stride;
     for (Index half = 0; half < 2; ++half) {
       const Index vr = minIndex(16, nr - 16 * half);
       if (vr <= 0) break;
@@ -81,7 +81,7 @@ __attribute__((target("avx2,fma"))) void panelsAvx2(const PanelArgs& a) noexcept
         const Index kc = minIndex(kBlockK, K - k0);
         const bool first = k0 == 0;
         const float* wk = wp + k0 * kPanelRows + 16 * half;
-        const float* bias = first ? a.bias + rh : nullptr;
+        const float* bias = first && a.bias != nullptr ? a.bias + rh : nullptr;
         const bool load_y = a.accumulate || !first;
         for (Index tile = 0; tile < tiles; ++tile) {
           const Index t0 = tile * kTileTokens;

@@ -68,7 +68,7 @@ __attribute__((target("avx512f"))) void panelsAvx512(const PanelArgs& a) noexcep
     const Index r0 = p * kPanelRows;
     const Index nr = minIndex(kPanelRows, a.rows - r0);
     const __mmask16 m0 = rowMask(nr), m1 = rowMask(nr - 16);
-    const float* wp = a.w + p * K * kPanelRows;
+    const float* wp = a.w + p * a.panel_stride;
     for (Index k0 = 0; k0 < K; k0 += kBlockK) {
       const Index kc = minIndex(kBlockK, K - k0);
       const bool first = k0 == 0;
@@ -76,7 +76,8 @@ __attribute__((target("avx512f"))) void panelsAvx512(const PanelArgs& a) noexcep
         const Index t0 = tile * kTileTokens;
         microKernel(wp + k0 * kPanelRows, a.xp + tile * K * kTileTokens + k0 * kTileTokens, kc,
                     a.y + t0 * a.ldy + r0, a.ldy, static_cast<int>(minIndex(kTileTokens, a.n - t0)),
-                    m0, m1, first ? a.bias + r0 : nullptr, a.accumulate || !first);
+                    m0, m1, first && a.bias != nullptr ? a.bias + r0 : nullptr,
+                    a.accumulate || !first);
       }
     }
   }

@@ -96,6 +96,27 @@ void ThreadPool::workerLoop(int index) noexcept {
   }
 }
 
+void ThreadPool::barrier() noexcept {  // allocation-free
+  const std::uint32_t phase = barrier_phase_.load(std::memory_order_acquire);
+  if (barrier_arrived_.fetch_add(1, std::memory_order_acq_rel) + 1 == size()) {
+    // Reset before the release below: a worker that sees the new phase and arrives at the
+    // next barrier must find the count at zero.
+    barrier_arrived_.store(0, std::memory_order_relaxed);
+    barrier_phase_.fetch_add(1, std::memory_order_release);
+    barrier_phase_.notify_all();
+    return;
+  }
+  std::uint32_t p = barrier_phase_.load(std::memory_order_acquire);
+  for (int spin = 0; p == phase && spin < kSpinIterations; ++spin) {
+    cpuRelax();
+    p = barrier_phase_.load(std::memory_order_acquire);
+  }
+  while (p == phase) {
+    barrier_phase_.wait(phase, std::memory_order_acquire);
+    p = barrier_phase_.load(std::memory_order_acquire);
+  }
+}
+
 void ThreadPool::run(Task task, void* ctx) noexcept {  // allocation-free
   task_ = task;
   ctx_ = ctx;

@@ -5,6 +5,9 @@
 // CPUs (never the RT executor's), created once at load (no allocation or thread creation
 // on the hot path), and split work statically so that results do not depend on timing.
 // Each parallel op calls `run(fn, ctx)`: every worker executes fn(ctx, index, count) once.
+// A task may call barrier() to wait for the other workers inside one run(): a pass with many
+// dependent steps then costs one dispatch (two futex round trips through the caller) instead
+// of one per step.
 //
 // Thread contract: run() is called by one thread at a time (the inference thread).
 
@@ -35,6 +38,12 @@ class ThreadPool {
   // Runs task on every worker and returns when all have finished. Allocation-free, noexcept.
   void run(Task task, void* ctx) noexcept;
 
+  // Called by every worker of the running task the same number of times: returns once all
+  // of them have called it (their writes before it are visible after it). Spins briefly,
+  // then sleeps. Allocation-free, RT-safe in the sense of the workers (no syscall unless
+  // a worker is late).
+  void barrier() noexcept;
+
   // Convenience: f(index, count) on every worker; f lives on the caller's stack.
   template <typename F>
   void forEach(F& f) noexcept {  // allocation-free
@@ -61,6 +70,11 @@ class ThreadPool {
   alignas(64) std::atomic<int> remaining_{0};
   // Set (release) to the finished generation; run() acquires it so workers' writes are seen.
   alignas(64) std::atomic<std::uint32_t> done_{0};
+  // barrier(): arrivals in the current phase (acq_rel, so the last arrival sees every
+  // worker's writes), and the phase, bumped (release) by the last arrival after it reset
+  // the count; waiters acquire it.
+  alignas(64) std::atomic<int> barrier_arrived_{0};
+  alignas(64) std::atomic<std::uint32_t> barrier_phase_{0};
   // Set once by the destructor (release) and read after a generation change (acquire).
   std::atomic<bool> stop_{false};
 };
