@@ -127,6 +127,8 @@ WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg,
       w.threads = model.getOr<int>("threads", 1);
       require(w.threads >= 1 && w.threads <= 64, model.childOr("threads"), "must be in [1, 64]");
       w.head_cpus = model.getOr<std::vector<int>>("cpus", {});
+      w.head_dtype = model.getEnumOr("dtype", {"f32", "bf16"}, "f32") == "bf16" ? HeadDType::kBf16
+                                                                                : HeadDType::kF32;
       model.finish();
     }
     YamlNode feat = n.childOr("features");

@@ -59,6 +59,10 @@ struct SceneConfig {
   int task_id = 0;
 };
 
+// policy.builtin.model.dtype: how the head stores and multiplies its linear weights
+// (policy/head/weight_type.hpp).
+enum class HeadDType : uint8_t { kF32, kBf16 };
+
 struct WorkerConfig {
   std::string planner = "head";  // head | scripted
   // head
@@ -67,6 +71,7 @@ struct WorkerConfig {
   int embodiment = 0;
   int threads = 1;
   std::vector<int> head_cpus;
+  HeadDType head_dtype = HeadDType::kF32;
   FeatureSourceConfig features;  // policy.features
   int maxVlTokens() const {
     return features.kind == FeatureSourceKind::kSim ? features.image_tokens + features.text_tokens

@@ -7,7 +7,8 @@ include(GoogleTest)
 #   targets listed in the global property DRIFT_TSAN_TARGETS (the target `tsan_tests`) in a
 #   ThreadSanitizer tree and runs `ctest -L tsan` there. The label is the only list.
 # - ISA_PATHS: the tests are registered once per kernel path of policy/head (isa.hpp), as
-#   isa_baseline.*, isa_avx2.* and isa_avx512.* with DRIFT_ISA set accordingly.
+#   isa_baseline.*, isa_avx2.*, isa_avx512.* and isa_avx512_bf16.* with DRIFT_ISA set
+#   accordingly (a path the CPU lacks falls back to the best it has, see isa.hpp).
 function(drift_add_gtest name)
   cmake_parse_arguments(T "ISA_PATHS" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
@@ -22,7 +23,7 @@ function(drift_add_gtest name)
   target_compile_definitions(${name} PRIVATE DRIFT_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                                              DRIFT_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}")
   if(T_ISA_PATHS)
-    foreach(isa baseline avx2 avx512)
+    foreach(isa baseline avx2 avx512 avx512_bf16)
       _drift_discover(${name} "${T_LABELS}" "DRIFT_ISA=${isa}" isa_${isa}.)
     endforeach()
   else()

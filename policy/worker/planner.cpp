@@ -63,6 +63,7 @@ Result<std::unique_ptr<HeadPlanner>> HeadPlanner::create(const WorkerConfig& w,
   o.embodiment_id = w.embodiment;
   o.threads = w.threads;
   o.cpus = w.head_cpus;
+  o.dtype = w.head_dtype == config::HeadDType::kBf16 ? WeightType::kBf16 : WeightType::kF32;
   o.max_vl_tokens = w.maxVlTokens();
   auto head = DrifOvHead::load(o);
   if (!head) return makeError("policy.builtin.model: " + head.error());

@@ -8,6 +8,7 @@ Every case is computed by the PyTorch reference: normalize -> head -> unnormaliz
 hard prefix copy in physical units.
 """
 import argparse
+import copy
 import json
 import math
 import os
@@ -57,6 +58,19 @@ def randomize(model, gen):
             elif isinstance(mod, ref.EmbodimentLinear):
                 mod.w.copy_(torch.randn(mod.w.shape, generator=gen) / math.sqrt(mod.w.shape[1]))
                 mod.b.copy_(0.2 * torch.randn(mod.b.shape, generator=gen))
+
+
+def round_linear_weights_bf16(model):
+    """What the C++ head computes with when it loads an F32 file with `dtype: bf16`: the
+    weight matrices of the linear layers rounded to bf16 (nearest, ties to even); biases,
+    LayerNorm and embeddings stay float32."""
+    with torch.no_grad():
+        for mod in model.modules():
+            w = mod.weight if isinstance(mod, torch.nn.Linear) else (
+                mod.w if isinstance(mod, ref.EmbodimentLinear) else None)
+            if w is not None:
+                w.copy_(w.to(torch.bfloat16).to(torch.float32))
+    return model
 
 
 def dims(groups):
@@ -136,6 +150,7 @@ def main():
         export_head(model, os.path.join(args.out, name + ".safetensors"), dtype)
         round_like_export(model, dtype)  # the reference now holds exactly the stored weights
         models[name] = model
+    models["head_f32@bf16"] = round_linear_weights_bf16(copy.deepcopy(models["head_f32"]))
 
     H = SMALL["horizon"]
     cases = [
@@ -147,12 +162,14 @@ def main():
         ("uncond_prefix", "head_uncond", 3, 1, True),
         ("bf16_no_prefix", "head_bf16", 0, 0, False),
         ("bf16_partial_prefix", "head_bf16", 5, 3, True),
+        # head_f32.safetensors loaded with dtype bf16 (rounded at load).
+        ("f32_file_as_bf16", "head_f32@bf16", 4, 2, True),
     ]
     for case, model_name, L, offset, coord_mask in cases:
         inp = make_inputs(rng, models[model_name].c, L, offset, coord_mask)
         expected = run_case(models[model_name], inp)
         save_case(os.path.join(args.out, f"case_{case}.safetensors"), inp, expected,
-                  model_name + ".safetensors")
+                  model_name.split("@")[0] + ".safetensors")
     with open(os.path.join(args.out, "cases.txt"), "w") as f:
         f.write("\n".join(c[0] for c in cases) + "\n")
 

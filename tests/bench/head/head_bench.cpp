@@ -63,8 +63,8 @@ struct BenchHead {
   }
 };
 
-BenchHead& benchHead() {
-  static BenchHead b = [] {
+BenchHead loadBenchHead(WeightType dtype) {
+  {
     BenchHead h;
     const char* dir = std::getenv("DRIFT_HEAD_BENCH_DIR");
     if (dir == nullptr) {
@@ -76,6 +76,7 @@ BenchHead& benchHead() {
     o.stats_path = std::string(dir) + "/stats.json";
     o.threads = envInt("DRIFT_HEAD_BENCH_THREADS", 2);
     o.cpus = envCpus();
+    o.dtype = dtype;
     auto loaded = DrifOvHead::load(o);
     if (!loaded) {
       h.error = loaded.error();
@@ -105,13 +106,22 @@ BenchHead& benchHead() {
       v = 0.5f * nd(rng);
     h.out.resize(static_cast<std::size_t>(d.horizon * d.action_dim));
     return h;
-  }();
-  return b;
+  }
+}
+
+// Loaded on first use, so that a filtered run loads only the heads it times.
+BenchHead& benchHead(WeightType dtype) {
+  if (dtype == WeightType::kBf16) {
+    static BenchHead bf16 = loadBenchHead(WeightType::kBf16);
+    return bf16;
+  }
+  static BenchHead f32 = loadBenchHead(WeightType::kF32);
+  return f32;
 }
 
 // A new feature frame on every call: memory projection and all K/V are recomputed.
-void BM_HeadNewFeatures(benchmark::State& state) {
-  BenchHead& b = benchHead();
+void newFeatures(benchmark::State& state, WeightType dtype) {
+  BenchHead& b = benchHead(dtype);
   if (!b.head) {
     state.SkipWithError(b.error.c_str());
     return;
@@ -126,8 +136,8 @@ void BM_HeadNewFeatures(benchmark::State& state) {
 }
 
 // The same feature frame (cached memory K/V): the steady state between backbone frames.
-void BM_HeadCachedFeatures(benchmark::State& state) {
-  BenchHead& b = benchHead();
+void cachedFeatures(benchmark::State& state, WeightType dtype) {
+  BenchHead& b = benchHead(dtype);
   if (!b.head) {
     state.SkipWithError(b.error.c_str());
     return;
@@ -140,8 +150,23 @@ void BM_HeadCachedFeatures(benchmark::State& state) {
   }
 }
 
+void BM_HeadNewFeatures(benchmark::State& state) {
+  newFeatures(state, WeightType::kF32);
+}
+void BM_HeadCachedFeatures(benchmark::State& state) {
+  cachedFeatures(state, WeightType::kF32);
+}
+// The same head with `dtype: bf16` (VDPBF16PS where the CPU has it, see weight_type.hpp).
+void BM_HeadNewFeaturesBf16(benchmark::State& state) {
+  newFeatures(state, WeightType::kBf16);
+}
+void BM_HeadCachedFeaturesBf16(benchmark::State& state) {
+  cachedFeatures(state, WeightType::kBf16);
+}
+
 // Y[m, n] = W[m, k] X[k, n] on the head's pool, split by rows exactly as the head's linear
-// layers are. Args: m, k, n, kernel (0: Eigen's GEMM, 1: the head's packed kernel).
+// layers are. Args: m, k, n, kernel (0: Eigen's GEMM, 1: the head's packed kernel, 2: the
+// packed kernel on bf16 weights, VDPBF16PS where the CPU has it).
 void BM_Gemm(benchmark::State& state) {
   const auto m = static_cast<Eigen::Index>(state.range(0));
   const auto k = static_cast<Eigen::Index>(state.range(1));
@@ -155,6 +180,7 @@ void BM_Gemm(benchmark::State& state) {
   l.w = Mat::Random(m, k);
   l.b = Vec::Zero(m);
   if (state.range(3) == 1) l.pack();
+  if (state.range(3) == 2) l.pack(WeightType::kBf16);
   Mat x = Mat::Random(k, n);
   Mat y = Mat::Zero(m, n);
   std::vector<Vec> scratch(static_cast<std::size_t>((*pool)->size()),
@@ -174,11 +200,13 @@ void BM_Gemm(benchmark::State& state) {
 
 BENCHMARK(BM_HeadNewFeatures)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_HeadCachedFeatures)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_HeadNewFeaturesBf16)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_HeadCachedFeaturesBf16)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_Gemm)
-    ->ArgsProduct({{4096}, {1024}, {41}, {0, 1}})    // FFN up-projection of the 41 tokens
-    ->ArgsProduct({{1024}, {4096}, {41}, {0, 1}})    // FFN down-projection
-    ->ArgsProduct({{3072}, {1024}, {41}, {0, 1}})    // fused self-attention QKV
-    ->ArgsProduct({{1024}, {1024}, {1024}, {0, 1}})  // square GEMM
+    ->ArgsProduct({{4096}, {1024}, {41}, {0, 1, 2}})  // FFN up-projection of the 41 tokens
+    ->ArgsProduct({{1024}, {4096}, {41}, {0, 1, 2}})  // FFN down-projection
+    ->ArgsProduct({{3072}, {1024}, {41}, {0, 1, 2}})  // fused self-attention QKV
+    ->ArgsProduct({{1024}, {1024}, {1024}, {0, 1}})   // square GEMM
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

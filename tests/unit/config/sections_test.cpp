@@ -65,6 +65,9 @@ TEST(ConfigSections, PolicyBuiltinMalformed) {
        "policy.builtin.governor.on_excess", "on_excess: stop", "hold"},
       {withPolicy(head + "    scene: {goals: [[0, 0, 0]]}\n    governor: {slow_max_factor: 0.5}\n"),
        "policy.builtin.governor.slow_max_factor", "slow_max_factor", "must be in [1, 64]"},
+      {withPolicy("policy:\n  source: builtin\n  builtin:\n    model: {weights: h.safetensors, "
+                  "stats: s.json, dtype: fp16}\n    scene: {goals: [[0, 0, 0]]}\n"),
+       "policy.builtin.model.dtype", "dtype: fp16", "'fp16' is not one of: f32, bf16"},
       // Features that feed the head with a planner that ignores them.
       {withPolicy(head + "    scene: {goals: [[0, 0, 0]]}\n  features: {source: shm}\n", kCamera),
        "policy.builtin.planner", "planner: scripted", "ignores features"},
@@ -94,6 +97,24 @@ TEST(ConfigSections, PolicyBuiltinIsTyped) {
   ASSERT_EQ(c->policy.builtin->scene.goals.size(), 1U);
   EXPECT_DOUBLE_EQ(c->policy.builtin->scene.goals[0][0], 0.5);
   EXPECT_EQ(c->policy.builtin->features.kind, FeatureSourceKind::kSim);
+}
+
+TEST(ConfigSections, PolicyBuiltinHeadDType) {
+  const auto parse = [](const std::string& model) {
+    return parseConfig(withPolicy("policy:\n  source: builtin\n  builtin:\n    model: {weights: "
+                                  "h.safetensors, stats: s.json" +
+                                  model + "}\n    scene: {goals: [[0.5, 0, 0]]}\n"),
+                       "/cfg/s.yaml");
+  };
+  auto def = parse("");
+  ASSERT_TRUE(def.ok()) << def.error();
+  EXPECT_EQ(def->policy.builtin->head_dtype, HeadDType::kF32);
+  auto bf16 = parse(", dtype: bf16");
+  ASSERT_TRUE(bf16.ok()) << bf16.error();
+  EXPECT_EQ(bf16->policy.builtin->head_dtype, HeadDType::kBf16);
+  auto f32 = parse(", dtype: f32");
+  ASSERT_TRUE(f32.ok()) << f32.error();
+  EXPECT_EQ(f32->policy.builtin->head_dtype, HeadDType::kF32);
 }
 
 TEST(ConfigSections, PolicyExternalHasNoKeys) {

@@ -22,6 +22,13 @@ drift_add_gtest(policy_normalizer_test
   LIBS drift::policy_head
   LABELS unit)
 
+# The packed FP32/BF16 kernels against exact products, on every kernel path.
+drift_add_gtest(policy_packed_gemm_test
+  SOURCES packed_gemm_test.cpp
+  LIBS drift::policy_head
+  LABELS unit ISA_PATHS)
+drift_head_eigen_settings(policy_packed_gemm_test)
+
 # The shipped head against the expected chunks the trainer recorded (no torch needed).
 drift_add_gtest(train_trained_head_test
   SOURCES trained_head_test.cpp

@@ -6,6 +6,8 @@
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <string>
+#include <tuple>
 
 #include "tests/support/alloc_guard.hpp"
 
@@ -25,14 +27,16 @@ TEST(HeadAllocations, CounterSeesNewAndMalloc) {
             3U);  // the counter catches new and malloc
 }
 
-class HeadAllocationsThreads : public ::testing::TestWithParam<int> {};
+class HeadAllocationsThreads : public ::testing::TestWithParam<std::tuple<int, WeightType>> {};
 
 TEST_P(HeadAllocationsThreads, ForwardAfterWarmupAllocatesNothing) {
   DRIFT_SKIP_UNDER_SANITIZERS();
   auto a = test::loadGoldenCase("partial_prefix");
   auto b = test::loadGoldenCase("offset_zero");
   ASSERT_TRUE(a.ok() && b.ok());
-  auto head = DrifOvHead::load(test::goldenLoadOptions(a->model_path, a->embodiment, GetParam()));
+  auto opts = test::goldenLoadOptions(a->model_path, a->embodiment, std::get<0>(GetParam()));
+  opts.dtype = std::get<1>(GetParam());
+  auto head = DrifOvHead::load(opts);
   ASSERT_TRUE(head.ok()) << head.error();
   std::vector<float> out(a->expected.size());
   ASSERT_EQ(head->predict(a->request(1), out), HeadStatus::kOk);  // warm-up
@@ -62,7 +66,13 @@ TEST_P(HeadAllocationsThreads, ForwardAfterWarmupAllocatesNothing) {
   EXPECT_EQ(rejected, 0);
 }
 
-INSTANTIATE_TEST_SUITE_P(Threads, HeadAllocationsThreads, ::testing::Values(1, 2));
+INSTANTIATE_TEST_SUITE_P(Threads, HeadAllocationsThreads,
+                         ::testing::Combine(::testing::Values(1, 2),
+                                            ::testing::Values(WeightType::kF32, WeightType::kBf16)),
+                         [](const auto& p) {
+                           return "t" + std::to_string(std::get<0>(p.param)) + "_" +
+                                  weightTypeName(std::get<1>(p.param));
+                         });
 
 }  // namespace
 }  // namespace drift::policy

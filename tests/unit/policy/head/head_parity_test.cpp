@@ -25,6 +25,19 @@ using test::loadGoldenCase;
 // over 2 blocks; 2e-5 of the output scale (~170 eps) is 10x what the baseline and AVX paths
 // show, and 100x below a one-row bias or mask error.
 constexpr drift::test::ScaledTolerance kTolerance{2e-5f, 256};
+// VDPBF16PS path (avx512_bf16): every product rounds its input activations to bf16, whose
+// unit roundoff is u = 2^-9 (8 significant bits). One product y = sum_k w_k x_k (1 + d_k),
+// |d_k| <= u, with d_k independent and about uniform, errs by sqrt(sum w_k^2 x_k^2) u / sqrt(3)
+// ~ |y| u / sqrt(3) for the goldens' random weights (N(0, 1/in)) and LayerNorm-scaled inputs,
+// independent of the dot length; the FP32 accumulation adds ~k * 2^-24, negligible. The
+// longest chain has 16 products (state encoder 2, six per block x 2 blocks, decoder 2); their
+// errors add in quadrature: sqrt(16) u / sqrt(3) = 4.5e-3 relative standard error, and the
+// largest of the 120 outputs of a case lies within ~3 standard errors: rtol = 1.35e-2 of the
+// output scale (observed: 5-7e-3). Smaller errors of the bf16 kernel itself are caught by
+// packed_gemm_test.cpp (exact to FP32 rounding on bf16-rounded inputs) and the FP32 paths of
+// the same cases at kTolerance.
+constexpr float kBf16Unit = 1.0f / 512.0f;
+constexpr drift::test::ScaledTolerance kBf16DotTolerance{3.0f * 4.0f * kBf16Unit / 1.7320508f, 256};
 
 GoldenCase mustLoadCase(const std::string& name) {
   auto c = loadGoldenCase(name);
@@ -32,8 +45,10 @@ GoldenCase mustLoadCase(const std::string& name) {
   return c.ok() ? std::move(c.value()) : GoldenCase{};
 }
 
-DrifOvHead mustLoadHead(const GoldenCase& c, int threads) {
-  auto h = DrifOvHead::load(test::goldenLoadOptions(c.model_path, c.embodiment, threads));
+DrifOvHead mustLoadHead(const GoldenCase& c, int threads, WeightType dtype = WeightType::kF32) {
+  auto opts = test::goldenLoadOptions(c.model_path, c.embodiment, threads);
+  opts.dtype = dtype;
+  auto h = DrifOvHead::load(opts);
   if (!h.ok()) {
     ADD_FAILURE() << h.error();
     std::abort();
@@ -92,10 +107,65 @@ INSTANTIATE_TEST_SUITE_P(
       return std::get<0>(p.param) + "_t" + std::to_string(std::get<1>(p.param));
     });
 
+// A head loaded with dtype bf16, against the reference run on the same bf16-rounded weights
+// in float32 (the bf16 files hold exactly those weights; f32_file_as_bf16 is rounded at
+// load, and the generator rounded its reference the same way).
+class HeadParityBf16 : public ::testing::TestWithParam<std::tuple<std::string, int>> {};
+
+TEST_P(HeadParityBf16, MatchesReferenceOnRoundedWeights) {
+  const auto& [name, threads] = GetParam();
+  const GoldenCase c = mustLoadCase(name);
+  DrifOvHead head = mustLoadHead(c, threads, WeightType::kBf16);
+  EXPECT_EQ(head.dims().dtype, WeightType::kBf16);
+  // The path is the CPU's and DRIFT_ISA's choice: VDPBF16PS on avx512_bf16 only.
+  EXPECT_EQ(head.dims().bf16_dot, activeIsa() == Isa::kAvx512Bf16) << describeIsa();
+  std::vector<float> out(c.expected.size(), std::nanf(""));
+  ASSERT_EQ(head.predict(c.request(1), out), HeadStatus::kOk);
+  const drift::test::ScaledTolerance tol = head.dims().bf16_dot ? kBf16DotTolerance : kTolerance;
+  const drift::test::Closeness cl = drift::test::closeness(out, c.expected, tol);
+  std::printf("[ parity   ] %-20s t%d %s max |C++ - PyTorch| = %.3g, max|ref| = %.3g, bound %.3g\n",
+              name.c_str(), threads, head.dims().bf16_dot ? "vdpbf16ps" : "fp32     ",
+              static_cast<double>(cl.max_err), static_cast<double>(cl.scale),
+              static_cast<double>(cl.bound));
+  EXPECT_TRUE(drift::test::allCloseScaled(out, c.expected, tol)) << name << " t" << threads;
+  std::vector<float> again(out.size());
+  ASSERT_EQ(head.predict(c.request(1), again), HeadStatus::kOk);
+  EXPECT_EQ(std::memcmp(out.data(), again.data(), out.size() * sizeof(float)), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Goldens, HeadParityBf16,
+                         ::testing::Combine(::testing::Values("bf16_no_prefix",
+                                                              "bf16_partial_prefix",
+                                                              "f32_file_as_bf16"),
+                                            ::testing::Values(1, 2)),
+                         [](const ::testing::TestParamInfo<HeadParityBf16::ParamType>& p) {
+                           return std::get<0>(p.param) + "_t" +
+                                  std::to_string(std::get<1>(p.param));
+                         });
+
+TEST(HeadParityBf16, F32FileLoadedAsBf16DiffersFromF32) {
+  // The rounding at load must really happen: the F32 head's own chunk is farther from the
+  // rounded reference than the bf16 head's (bf16 rounding of every weight moves outputs by
+  // ~1e-3 of their scale, far above kTolerance).
+  const GoldenCase c = mustLoadCase("f32_file_as_bf16");
+  DrifOvHead f32 = mustLoadHead(c, 1, WeightType::kF32);
+  DrifOvHead bf16 = mustLoadHead(c, 1, WeightType::kBf16);
+  std::vector<float> a(c.expected.size()), b(c.expected.size());
+  ASSERT_EQ(f32.predict(c.request(1), a), HeadStatus::kOk);
+  ASSERT_EQ(bf16.predict(c.request(1), b), HeadStatus::kOk);
+  EXPECT_FALSE(drift::test::allCloseScaled(a, c.expected, kTolerance));
+  EXPECT_LT(maxAbsErr(b, c.expected), maxAbsErr(a, c.expected));
+  if (bf16.dims().bf16_dot) {
+    EXPECT_LT(bf16.dims().weight_bytes, f32.dims().weight_bytes * 6 / 10);  // half, + biases
+  } else {
+    EXPECT_EQ(bf16.dims().weight_bytes, f32.dims().weight_bytes);  // rounded, stored FP32
+  }
+}
+
 TEST(HeadParity, EveryGeneratedCaseIsCovered) {
-  // The generator's case list and the instantiation above must not drift apart.
+  // The generator's case list and the instantiations above must not drift apart.
   const auto names = test::goldenCaseNames();
-  EXPECT_EQ(names.size(), 8u);
+  EXPECT_EQ(names.size(), 9u);
 }
 
 TEST(HeadPrefix, CommittedCoordinatesAreBitIdentical) {

@@ -2,6 +2,7 @@
 // configured CPUs, and bad configurations are rejected with a message.
 #include <gtest/gtest.h>
 #include <sched.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <vector>
@@ -23,6 +24,32 @@ TEST(HeadThreadPool, RunsEveryWorkerOncePerTask) {
   }
   for (auto& h : hits)
     EXPECT_EQ(h.load(), 200);
+}
+
+TEST(HeadThreadPool, BarrierSeparatesThePhasesOfOneTask) {
+  // Each worker writes its slot of phase p, waits at the barrier, then reads every slot of
+  // phase p: with a broken barrier some worker reads a slot not yet written (plain ints, so
+  // ThreadSanitizer reports the race too). Workers sleep at random points so that the
+  // futex side of the barrier is exercised as well as the spin.
+  constexpr int kWorkers = 3, kPhases = 300;
+  auto pool = ThreadPool::create(kWorkers, {});
+  ASSERT_TRUE(pool.ok()) << pool.error();
+  std::vector<int> slots(static_cast<std::size_t>(kWorkers * kPhases), -1);
+  std::vector<int> bad(kWorkers, 0);
+  auto f = [&](int i, int n) noexcept {
+    for (int p = 0; p < kPhases; ++p) {
+      if ((p * 7 + i) % 50 == 0) usleep(2000);
+      slots[static_cast<std::size_t>(p * n + i)] = p;
+      (*pool)->barrier();
+      for (int j = 0; j < n; ++j) {
+        if (slots[static_cast<std::size_t>(p * n + j)] != p) ++bad[static_cast<std::size_t>(i)];
+      }
+    }
+  };
+  (*pool)->forEach(f);
+  (*pool)->forEach(f);  // the barrier's state carries over from one task to the next
+  for (int i = 0; i < kWorkers; ++i)
+    EXPECT_EQ(bad[static_cast<std::size_t>(i)], 0) << "worker " << i;
 }
 
 TEST(HeadThreadPool, WorkersArePinnedToConfiguredCpus) {
