@@ -1,6 +1,8 @@
 // Load, validation and the public API of the head; the forward pass is in head_forward.cpp.
 #include "policy/head/drifov_head.hpp"
 
+#include <malloc.h>
+
 #include <cmath>
 
 #include "policy/head/head_impl.hpp"
@@ -101,6 +103,11 @@ Result<DrifOvHead> DrifOvHead::load(const HeadLoadOptions& o) {
   d.max_offset_steps = cfg->max_offset_steps;
   d.dtype = o.dtype;
   impl->prepare(o.max_vl_tokens);
+  // The weights were read as FP32 matrices and freed one by one as they were packed; glibc
+  // keeps such freed blocks in its heap (its mmap threshold grows after the first large
+  // free), which left the resident size at 1.2x (f32) and 2.1x (bf16) of the packed weights.
+  // Hand them back now; setup only.
+  malloc_trim(0);
   return DrifOvHead(std::move(impl));
 }
 

@@ -9,9 +9,13 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
+#include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <random>
+
+#include <malloc.h>
+#include <unistd.h>
 #include <string>
 #include <vector>
 
@@ -164,6 +168,59 @@ void BM_HeadCachedFeaturesBf16(benchmark::State& state) {
   cachedFeatures(state, WeightType::kBf16);
 }
 
+std::size_t residentBytes() {
+  long pages = 0, resident = 0;
+  if (FILE* f = std::fopen("/proc/self/statm", "r")) {
+    if (std::fscanf(f, "%ld %ld", &pages, &resident) != 2) resident = 0;
+    std::fclose(f);
+  }
+  return static_cast<std::size_t>(resident) * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+}
+
+// Start to ready: DrifOvHead::load() (read and check the file, pack the weights, size the
+// buffers, start the workers) plus the first predict(); and the process's resident memory
+// that the loaded head adds, against the bytes of its linear weights. Arg: 0 f32, 1 bf16.
+void BM_HeadLoad(benchmark::State& state) {
+  const char* dir = std::getenv("DRIFT_HEAD_BENCH_DIR");
+  if (dir == nullptr) {
+    state.SkipWithError("set DRIFT_HEAD_BENCH_DIR (run tests/bench/head/run_head_bench.py)");
+    return;
+  }
+  HeadLoadOptions o;
+  o.weights_path = std::string(dir) + "/head.safetensors";
+  o.stats_path = std::string(dir) + "/stats.json";
+  o.threads = envInt("DRIFT_HEAD_BENCH_THREADS", 2);
+  o.cpus = envCpus();
+  o.max_vl_tokens = envInt("DRIFT_HEAD_BENCH_IMAGE", 256) + envInt("DRIFT_HEAD_BENCH_TEXT", 64);
+  o.dtype = state.range(0) == 1 ? WeightType::kBf16 : WeightType::kF32;
+  double weights = 0.0, added = 0.0;
+  for (auto _ : state) {
+    malloc_trim(0);  // what an earlier head left in the heap must not count as ours
+    const std::size_t before = residentBytes();
+    auto head = DrifOvHead::load(o);
+    if (!head) {
+      state.SkipWithError(head.error().c_str());
+      return;
+    }
+    const HeadDims& d = head->dims();
+    std::vector<float> vl(static_cast<std::size_t>(d.vl_dim), 0.5f),
+        st(static_cast<std::size_t>(d.state_dim), 0.0f),
+        out(static_cast<std::size_t>(d.horizon * d.action_dim));
+    const std::vector<std::uint8_t> img{1}, valid{1};
+    HeadRequest r;
+    r.vl_tokens = vl;
+    r.is_image = img;
+    r.token_valid = valid;
+    r.state = st;
+    if (head->predict(r, out) != HeadStatus::kOk) state.SkipWithError("first predict failed");
+    weights = static_cast<double>(d.weight_bytes);
+    added = static_cast<double>(residentBytes()) - static_cast<double>(before);
+  }
+  state.counters["weights_MB"] = weights * 1e-6;
+  state.counters["resident_MB"] = added * 1e-6;
+  state.counters["resident_per_weight"] = added / weights;
+}
+
 // Y[m, n] = W[m, k] X[k, n] on the head's pool, split by rows exactly as the head's linear
 // layers are. Args: m, k, n, kernel (0: Eigen's GEMM, 1: the head's packed kernel, 2: the
 // packed kernel on bf16 weights, VDPBF16PS where the CPU has it).
@@ -202,6 +259,7 @@ BENCHMARK(BM_HeadNewFeatures)->Unit(benchmark::kMillisecond)->Iterations(1)->Use
 BENCHMARK(BM_HeadCachedFeatures)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_HeadNewFeaturesBf16)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_HeadCachedFeaturesBf16)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
+BENCHMARK(BM_HeadLoad)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(1)->UseRealTime();
 BENCHMARK(BM_Gemm)
     ->ArgsProduct({{4096}, {1024}, {41}, {0, 1, 2}})  // FFN up-projection of the 41 tokens
     ->ArgsProduct({{1024}, {4096}, {41}, {0, 1, 2}})  // FFN down-projection
