@@ -44,7 +44,27 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   vl_packed.setZero(cfg.vl_dim, S);
   vl_normed.setZero(cfg.vl_dim, S);
   mem.setZero(d, S);
-  kv.assign(static_cast<std::size_t>(cfg.n_blocks), Mat::Zero(2 * d, S));
+  const auto workers = static_cast<std::size_t>(pool->size());
+  const Index hd = cfg.headDim();
+  const auto pad = [](Index n) { return (n + kPanelRows - 1) / kPanelRows * kPanelRows; };
+  packed_attention = packedGemmEnabled() && d % kPanelRows == 0;
+  kv.clear();
+  kv_packed.clear();
+  kv_stage.clear();
+  self_packed.clear();
+  if (packed_attention) {
+    kt_floats = pad(S) * hd;
+    v_floats = pad(hd) * S;
+    for (int b = 0; b < cfg.n_blocks; ++b)
+      kv_packed.push_back(
+          alignedFloatZeros(static_cast<std::size_t>(cfg.n_heads * (kt_floats + v_floats))));
+    kv_stage.assign(workers, Mat::Zero(2 * d, S));
+    for (std::size_t i = 0; i < workers; ++i)
+      self_packed.push_back(
+          alignedFloatZeros(static_cast<std::size_t>((pad(T) + pad(hd)) * hd + pad(hd) * T)));
+  } else {
+    kv.assign(static_cast<std::size_t>(cfg.n_blocks), Mat::Zero(2 * d, S));
+  }
   state_n.setZero(cfg.max_state_dim);
   state_h.setZero(cfg.state_hidden);
   prefix_in.setZero(A, H);
@@ -57,15 +77,15 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   hid.setZero(cfg.ffn_dim, T);
   dec_h.setZero(cfg.decoder_hidden, H);
   out_n.setZero(A, H);
-  const auto workers = static_cast<std::size_t>(pool->size());
   scores.assign(workers, Mat::Zero(std::max(S, T), T));
   x_worker.assign(workers, Mat::Zero(d, T));
   for (auto& p : partial)
     p.assign(workers, Mat::Zero(d, T));
   xn_worker.assign(workers, Mat::Zero(d, T));
   ctx_worker.assign(static_cast<std::size_t>(pool->size()), Mat::Zero(d, T));
-  gemm_scratch.assign(static_cast<std::size_t>(pool->size()),
-                      Vec::Zero(std::max<Index>(1, scratch_floats)));
+  // Packed attention multiplies depth hd and depth nb <= S_max products of 1 + H columns.
+  const Index attn_floats = packed_attention ? packedScratchSize(std::max({S, T, hd}), T) : 0;
+  gemm_scratch.assign(workers, Vec::Zero(std::max<Index>({1, scratch_floats, attn_floats})));
   cache_valid = false;
 }
 
@@ -96,6 +116,30 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
                  scratch(i));
     };
     pool->forEach(proj);
+    auto kvs_packed = [&](int i, int c) noexcept {
+      const Index d = cfg.d_model, hd = cfg.headDim();
+      const Range heads = headRange(i, c);
+      if (heads.size() <= 0) return;
+      Mat& st = kv_stage[static_cast<std::size_t>(i)];
+      const Range krows{heads.begin * hd, heads.end * hd};
+      const Range vrows{d + krows.begin, d + krows.end};
+      for (int b = 0; b < cfg.n_blocks; ++b) {
+        const bool image = b % 2 == 0;
+        const Index c0 = image ? 0 : n_img;
+        const Index nb = image ? n_img : n_txt;
+        if (nb == 0) continue;
+        const LinearWeights& l = w.blocks[static_cast<std::size_t>(b)].cross_kv;
+        for (const Range rows : {krows, vrows}) {
+          linearBlock(l, mem.middleCols(c0, nb), st.leftCols(nb), rows, Range{0, d}, true, false,
+                      Activation::kNone, scratch(i));
+        }
+        for (Index h = heads.begin; h < heads.end; ++h) {
+          float* base = kv_packed[static_cast<std::size_t>(b)].get() + h * (kt_floats + v_floats);
+          packPanels(st.data() + h * hd, st.outerStride(), 1, nb, hd, base);
+          packPanels(st.data() + d + h * hd, 1, st.outerStride(), hd, nb, base + kt_floats);
+        }
+      }
+    };
     auto kvs = [&](int i, int c) noexcept {
       for (int b = 0; b < cfg.n_blocks; ++b) {
         const bool image = b % 2 == 0;  // block 0 attends image tokens, block 1 text, ...
@@ -107,7 +151,11 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
                    scratch(i));
       }
     };
-    pool->forEach(kvs);
+    if (packed_attention) {
+      pool->forEach(kvs_packed);
+    } else {
+      pool->forEach(kvs);
+    }
   }
   cache_seq = r.feature_seq;
   cache_valid = true;
@@ -163,6 +211,13 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
   pool->forEach(stage2);
 }
 
+Range DrifOvHead::Impl::headRange(int index, int count) const noexcept {
+  const Index group = kPanelRows / std::gcd<Index>(cfg.headDim(), kPanelRows);
+  const Range groups = splitRange((cfg.n_heads + group - 1) / group, index, count, 1);
+  return Range{std::min<Index>(cfg.n_heads, groups.begin * group),
+               std::min<Index>(cfg.n_heads, groups.end * group)};
+}
+
 void DrifOvHead::Impl::reducePartials(int index, int count, int parity, const Vec& bias) noexcept {
   // allocation-free. Every worker adds the same values in the same order (partial 0, 1, ..,
   // then the bias), so all residual copies stay bit-identical.
@@ -196,11 +251,7 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
   Mat& sc = scores[ui];
   float* scr = scratch(i);
   xi = x;
-  // Heads in groups whose rows are whole 32-row panels (hd = 16: pairs of heads).
-  const Index group = kPanelRows / std::gcd<Index>(hd, kPanelRows);
-  const Range groups = splitRange((cfg.n_heads + group - 1) / group, i, c, 1);
-  const Range heads{std::min<Index>(cfg.n_heads, groups.begin * group),
-                    std::min<Index>(cfg.n_heads, groups.end * group)};
+  const Range heads = headRange(i, c);
   const Range hrows{heads.begin * hd, heads.end * hd};
   const Range all_d{0, d};
   const Range frows = splitRange(cfg.ffn_dim, i, c, kPanelRows);
@@ -225,17 +276,38 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
                 scr);
     linearBlock(bw.self_v, xn_i, qkv.bottomRows(d), hrows, all_d, true, false, Activation::kNone,
                 scr);
-    attentionHeadRange(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
-                       sc, heads);
+    if (packed_attention) {
+      const Index T = qkv.cols(), ld = qkv.outerStride();
+      float* kt = self_packed[ui].get();
+      float* vp = kt + (T + kPanelRows - 1) / kPanelRows * kPanelRows * hd;
+      for (Index h = heads.begin; h < heads.end; ++h) {
+        packPanels(qkv.data() + d + h * hd, ld, 1, T, hd, kt);
+        packPanels(qkv.data() + 2 * d + h * hd, 1, ld, hd, T, vp);
+        attentionHeadPacked(kt, vp, T, hd, qkv.data() + h * hd, ld, T, ctx.data() + h * hd,
+                            ctx.outerStride(), sc, scr);
+      }
+    } else {
+      attentionHeadRange(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
+                         sc, heads);
+    }
     project(bw.self_out, ctx, hrows);
 
     const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
     if (nb > 0) {
-      const Mat& kvb = kv[static_cast<std::size_t>(b)];
       layerNormCols(xi, bw.norm2, eps, xn_i, 0, 1);
       linearBlock(bw.cross_q, xn_i, q, hrows, all_d, true, false, Activation::kNone, scr);
-      attentionHeadRange(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads, ctx,
-                         sc, heads);
+      if (packed_attention) {
+        for (Index h = heads.begin; h < heads.end; ++h) {
+          const float* base =
+              kv_packed[static_cast<std::size_t>(b)].get() + h * (kt_floats + v_floats);
+          attentionHeadPacked(base, base + kt_floats, nb, hd, q.data() + h * hd, q.outerStride(),
+                              q.cols(), ctx.data() + h * hd, ctx.outerStride(), sc, scr);
+        }
+      } else {
+        const Mat& kvb = kv[static_cast<std::size_t>(b)];
+        attentionHeadRange(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads,
+                           ctx, sc, heads);
+      }
       project(bw.cross_out, ctx, hrows);
     } else {
       // No memory token of this kind: attention contributes zeros, so only the output

@@ -30,7 +30,18 @@ struct DrifOvHead::Impl {
   Mat vl_packed;        // [vl_dim, S_max]
   Mat vl_normed;        // [vl_dim, S_max]
   Mat mem;              // [d, S_max]
-  std::vector<Mat> kv;  // per block [2d, S_max]: K rows then V rows
+  std::vector<Mat> kv;  // per block [2d, S_max]: K rows then V rows (unpacked attention only)
+  // Packed attention (packedGemmEnabled() and d a multiple of 32): every block's memory K and
+  // V are kept packed per head for packedGemmF32 (K_h^T as [ceil(S_max/32)][hd][32] panels,
+  // then V_h as [ceil(hd/32)][nb][32]), packed by the worker that owns the head, which is
+  // the only one reading them.
+  bool packed_attention = false;
+  Eigen::Index kt_floats = 0;                                      // per head: K_h^T panels
+  Eigen::Index v_floats = 0;                                       // per head: V_h panels
+  std::vector<std::unique_ptr<float[], AlignedFree>> kv_packed;    // per block, head after head
+  std::vector<Mat> kv_stage;                                       // per worker [2d, S_max]
+  std::vector<std::unique_ptr<float[], AlignedFree>> self_packed;  // per worker: one head's
+                                                                   // K^T and V over 1 + H tokens
   Eigen::Index n_img = 0;
   Eigen::Index n_txt = 0;
   bool cache_valid = false;
@@ -61,6 +72,10 @@ struct DrifOvHead::Impl {
   Mat out_n;                      // [A, H]
   std::vector<Mat> scores;        // per worker [max(S_max, 1 + H), 1 + H]
   std::vector<Vec> gemm_scratch;  // per worker, packed token columns for packedGemm()
+
+  // The heads worker `index` of `count` owns in the blocks: groups whose Q/K/V rows are whole
+  // 32-row panels (hd = 16: pairs of heads).
+  Range headRange(int index, int count) const noexcept;
 
   float* scratch(int worker) noexcept {
     return gemm_scratch[static_cast<std::size_t>(worker)].data();

@@ -5,6 +5,18 @@
 
 namespace drift::policy {
 
+namespace {
+// Column-wise softmax(scale * s) in place, as torch: exp(scale (s - max)) / sum.
+void softmaxCols(MatView s, float scale) noexcept {
+  for (Eigen::Index c = 0; c < s.cols(); ++c) {
+    auto col = s.col(c).array();
+    const float m = col.maxCoeff();
+    col = ((col - m) * scale).exp();
+    col *= 1.0f / col.sum();
+  }
+}
+}  // namespace
+
 Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexcept {
   const Eigen::Index blocks = (n + align - 1) / align;
   const Eigen::Index per = blocks / count;
@@ -124,14 +136,21 @@ void attentionHeadRange(const CMatView& q, const CMatView& k, const CMatView& v,
   auto s = scores.topLeftCorner(tk, tq);
   for (Eigen::Index h = r.begin; h < r.end; ++h) {
     s.noalias() = k.middleRows(h * hd, hd).transpose() * q.middleRows(h * hd, hd);
-    for (Eigen::Index c = 0; c < tq; ++c) {
-      auto col = s.col(c).array();
-      const float m = col.maxCoeff();
-      col = ((col - m) * scale).exp();
-      col *= 1.0f / col.sum();
-    }
+    softmaxCols(s, scale);
     ctx.middleRows(h * hd, hd).noalias() = v.middleRows(h * hd, hd) * s;
   }
+}
+
+void attentionHeadPacked(const float* kt, const float* vp, Eigen::Index tk, Eigen::Index hd,
+                         const float* q_h, Eigen::Index ldq, Eigen::Index tq, float* ctx_h,
+                         Eigen::Index ldc, MatView scores, float* scratch) noexcept {
+  auto s = scores.topLeftCorner(tk, tq);
+  const Eigen::Index tk_panels = (tk + kPanelRows - 1) / kPanelRows;
+  packedGemmF32(kt, hd * kPanelRows, tk, nullptr, q_h, ldq, hd, tq, s.data(), s.outerStride(), 0,
+                tk_panels, false, scratch);
+  softmaxCols(s, 1.0f / std::sqrt(static_cast<float>(hd)));
+  packedGemmF32(vp, tk * kPanelRows, hd, nullptr, s.data(), s.outerStride(), tk, tq, ctx_h, ldc, 0,
+                (hd + kPanelRows - 1) / kPanelRows, false, scratch);
 }
 
 void sinusoidalTime(float t, Eigen::Ref<Vec> out) noexcept {

@@ -75,6 +75,15 @@ void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int
 void attentionHeadRange(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
                         MatView ctx, MatView scores, Range heads) noexcept;
 
+// One head of attention on packed operands (packed_gemm.hpp, packedGemmEnabled() only):
+// ctx_h [hd, tq] = V_h softmax(K_h^T Q_h / sqrt(hd)), with kt = K_h^T packed as
+// packPanels(rows tk, k hd) and vp = V_h packed as packPanels(rows hd, k tk); q_h [hd, tq]
+// with leading dimension ldq, ctx_h with ldc; scores as for attentionHeads(); scratch as
+// for packedGemm() with depth max(hd, tk). RT-safe.
+void attentionHeadPacked(const float* kt, const float* vp, Eigen::Index tk, Eigen::Index hd,
+                         const float* q_h, Eigen::Index ldq, Eigen::Index tq, float* ctx_h,
+                         Eigen::Index ldc, MatView scores, float* scratch) noexcept;
+
 // In-place activation of a block. RT-safe.
 void applyActivation(MatView y, Activation act) noexcept;
 

@@ -33,6 +33,10 @@ std::unique_ptr<T[], AlignedFree> alignedZeros(std::size_t n) {
 }
 }  // namespace
 
+std::unique_ptr<float[], AlignedFree> alignedFloatZeros(std::size_t n) {
+  return alignedZeros<float>(n);
+}
+
 std::size_t PackedMatrix::bytes() const {
   const auto panel_rows = static_cast<std::size_t>(panels() * kPanelRows);
   return bf16 ? panel_rows * static_cast<std::size_t>(pairCols()) * sizeof(std::uint32_t)
@@ -148,24 +152,38 @@ void packedGemm(const PackedMatrix& w, const float* bias, const float* x, Index 
     kernels::panelsAvx512Bf16(a);
     return;
   }
-  packTokens(x, ldx, K, n, scratch);
-  const kernels::PanelArgs a{w.data.get() + k_begin * kPanelRows,
-                             w.cols * kPanelRows,
-                             K,
-                             w.rows,
-                             bias,
-                             scratch,
-                             n,
-                             y,
-                             ldy,
-                             panel_begin,
-                             panel_end,
-                             accumulate};
+  packedGemmF32(w.data.get() + k_begin * kPanelRows, w.cols * kPanelRows, w.rows, bias, x, ldx, K,
+                n, y, ldy, panel_begin, panel_end, accumulate, scratch);
+}
+
+void packedGemmF32(const float* wp, Index panel_stride, Index rows, const float* bias,
+                   const float* x, Index ldx, Index k, Index n, float* y, Index ldy,
+                   Index panel_begin, Index panel_end, bool accumulate, float* scratch) noexcept {
+  packTokens(x, ldx, k, n, scratch);
+  const kernels::PanelArgs a{wp, panel_stride, k,           rows,      bias,      scratch, n,
+                             y,  ldy,          panel_begin, panel_end, accumulate};
   // activeIsa() is decided once at load (pack() asked first), so this reads a constant.
   if (activeIsa() >= Isa::kAvx512) {
     kernels::panelsAvx512(a);
   } else {
     kernels::panelsAvx2(a);
+  }
+}
+
+void packPanels(const float* a, Index rs, Index cs, Index rows, Index k, float* dst) noexcept {
+  const Index panels = (rows + kPanelRows - 1) / kPanelRows;
+  for (Index p = 0; p < panels; ++p) {
+    float* d = dst + p * k * kPanelRows;
+    const Index r0 = p * kPanelRows;
+    const Index nr = std::min(kPanelRows, rows - r0);
+    for (Index kk = 0; kk < k; ++kk) {
+      const float* src = a + r0 * rs + kk * cs;
+      float* out = d + kk * kPanelRows;
+      for (Index r = 0; r < nr; ++r)
+        out[r] = src[r * rs];
+      for (Index r = nr; r < kPanelRows; ++r)
+        out[r] = 0.0f;
+    }
   }
 }
 

@@ -46,6 +46,9 @@ struct AlignedFree {
   void operator()(void* p) const noexcept;
 };
 
+// n zero floats, 64-byte aligned. Setup only (allocates).
+std::unique_ptr<float[], AlignedFree> alignedFloatZeros(std::size_t n);
+
 struct PackedMatrix {
   Eigen::Index rows = 0;  // out
   Eigen::Index cols = 0;  // in
@@ -82,5 +85,19 @@ void packedGemm(const PackedMatrix& w, const float* bias, const float* x, Eigen:
                 Eigen::Index n, float* y, Eigen::Index ldy, Eigen::Index panel_begin,
                 Eigen::Index panel_end, Eigen::Index k_begin, Eigen::Index k_end, bool accumulate,
                 float* scratch) noexcept;
+
+// The FP32 kernel on operands packed by the caller (attention: K^T and V of a head, packed
+// once per feature frame): wp is [panel][k][32] with panel_stride floats between panels and
+// `rows` valid rows; otherwise as packedGemm(). Only when packedGemmEnabled().
+void packedGemmF32(const float* wp, Eigen::Index panel_stride, Eigen::Index rows, const float* bias,
+                   const float* x, Eigen::Index ldx, Eigen::Index k, Eigen::Index n, float* y,
+                   Eigen::Index ldy, Eigen::Index panel_begin, Eigen::Index panel_end,
+                   bool accumulate, float* scratch) noexcept;
+
+// dst[p][k][32] = A(32 p + r, k) for r < rows (zero beyond), A(r, k) = a[r * rs + k * cs]:
+// panels with a stride of k * 32 floats. dst holds ceil(rows / 32) * 32 * k floats.
+// RT-safe, allocation-free.
+void packPanels(const float* a, Eigen::Index rs, Eigen::Index cs, Eigen::Index rows, Eigen::Index k,
+                float* dst) noexcept;
 
 }  // namespace drift::policy

@@ -4,7 +4,10 @@
 One run: generates full-size random weights (never committed) into --work-dir, then for
 --rounds rounds runs the PyTorch reference and the C++ benchmark alternately (each with
 --calls timed calls per variant), and prints medians over all calls, the C++/PyTorch
-ratio, the measured SGEMM rates and the fraction of the GEMM rate the head achieves.
+ratio, the measured SGEMM rates (the square 1024^3 SGEMM of the same run is the machine
+rate) and the fraction of it the head achieves, the same for the head loaded with
+`dtype: bf16` and its speed-up over the FP32 head, and finally (once, after the rounds) the
+time from load to the first chunk and the resident memory per dtype.
 
     /usr/bin/python3 tests/bench/head/run_head_bench.py --build-dir build-head --threads 2
 
@@ -31,6 +34,10 @@ FULL = dict(n_blocks=12, d_model=1024, n_heads=16, ffn_dim=4096, horizon=40, max
             max_action_dim=132, vl_dim=2048, n_embodiments=32, state_hidden=1024,
             decoder_hidden=1024)
 N_IMAGE, N_TEXT, L, OFFSET, EMBODIMENT = 256, 64, 10, 4, 0
+# Timed series of the C++ benchmark: key -> Google Benchmark name.
+CPP_SERIES = {"new_features_ms": "BM_HeadNewFeatures", "cached_features_ms": "BM_HeadCachedFeatures",
+              "bf16_new_features_ms": "BM_HeadNewFeaturesBf16",
+              "bf16_cached_features_ms": "BM_HeadCachedFeaturesBf16"}
 OPENBLAS_DIR = "/usr/lib/x86_64-linux-gnu/openblas-pthread"
 
 
@@ -150,22 +157,41 @@ def run_cpp(args):
         env["DRIFT_HEAD_BENCH_CPUS"] = args.cpus
     exe = os.path.join(args.build_dir, "tests", "bench", "head", "drift_head_bench")
     cmd = [exe, f"--benchmark_repetitions={args.calls}", "--benchmark_format=json",
-           "--benchmark_min_time=0.2"]
+           "--benchmark_min_time=0.2", "--benchmark_filter=^BM_(Head(New|Cached)|Gemm)"]
     res = json.loads(subprocess.run(cmd, env=env, check=True, capture_output=True,
                                     text=True).stdout)
-    out = {"new_features_ms": [], "cached_features_ms": [], "gemm": {}}
+    out = {k: [] for k in CPP_SERIES}
+    out["gemm"] = {}
+    kernels = {"0": "eigen", "1": "packed", "2": "packed-bf16"}
     for b in res["benchmarks"]:
         if b.get("run_type") != "iteration":
             continue
-        if b["name"].startswith("BM_HeadNewFeatures"):
-            out["new_features_ms"].append(b["real_time"])
-        elif b["name"].startswith("BM_HeadCachedFeatures"):
-            out["cached_features_ms"].append(b["real_time"])
-        elif b["name"].startswith("BM_Gemm"):
-            parts = b["name"].split("/")
-            kernel = "packed" if parts[4] == "1" else "eigen"
-            out["gemm"].setdefault(kernel + ":" + "x".join(parts[1:4]), []).append(b["GFLOPS"])
+        parts = b["name"].split("/")
+        if parts[0] in CPP_SERIES.values():
+            out[next(k for k, v in CPP_SERIES.items() if v == parts[0])].append(b["real_time"])
+        elif parts[0] == "BM_Gemm":
+            out["gemm"].setdefault(kernels[parts[4]] + ":" + "x".join(parts[1:4]),
+                                   []).append(b["GFLOPS"])
     out["gemm"] = {k: statistics.median(v) for k, v in out["gemm"].items()}
+    return out
+
+
+def run_cpp_load(args):
+    """Start to ready and resident memory, one fresh process per dtype."""
+    env = dict(os.environ, DRIFT_HEAD_BENCH_DIR=args.work_dir,
+               DRIFT_HEAD_BENCH_THREADS=str(args.threads),
+               DRIFT_HEAD_BENCH_IMAGE=str(N_IMAGE), DRIFT_HEAD_BENCH_TEXT=str(N_TEXT))
+    if args.cpus:
+        env["DRIFT_HEAD_BENCH_CPUS"] = args.cpus
+    exe = os.path.join(args.build_dir, "tests", "bench", "head", "drift_head_bench")
+    out = {}
+    for arg, name in (("0", "f32"), ("1", "bf16")):
+        cmd = [exe, "--benchmark_format=json", f"--benchmark_filter=^BM_HeadLoad/{arg}/"]
+        res = json.loads(subprocess.run(cmd, env=env, check=True, capture_output=True,
+                                        text=True).stdout)
+        b = res["benchmarks"][0]
+        out[name] = {"ready_ms": b["real_time"], "weights_MB": b["weights_MB"],
+                     "resident_MB": b["resident_MB"]}
     return out
 
 
@@ -179,6 +205,8 @@ def main():
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--torch-blas", choices=["openblas", "default"], default="openblas")
     ap.add_argument("--torch-worker", action="store_true")
+    ap.add_argument("--skip-load", action="store_true",
+                    help="do not measure start-to-ready time and resident memory")
     args = ap.parse_args()
     if args.work_dir is None:
         args.work_dir = os.path.join(args.build_dir, "bench_head")
@@ -196,17 +224,24 @@ def main():
           f"rounds={args.rounds}; torch env: OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset, "
           f"BLAS={args.torch_blas}" + (f" (LD_LIBRARY_PATH={OPENBLAS_DIR})"
                                        if args.torch_blas == "openblas" else ""))
-    cpp = {"new_features_ms": [], "cached_features_ms": [], "gemm": []}
+    cpp = {k: [] for k in CPP_SERIES}
+    cpp["gemm"] = []
     pt = {"new_features_ms": [], "cached_features_ms": [], "gemm": []}
     for r in range(args.rounds):
         for side, fn in (("torch", lambda: run_torch(args, env)), ("cpp", lambda: run_cpp(args))):
             res = fn()
             acc = pt if side == "torch" else cpp
-            acc["new_features_ms"] += res["new_features_ms"]
-            acc["cached_features_ms"] += res["cached_features_ms"]
+            for k in acc:
+                if k != "gemm":
+                    acc[k] += res[k]
             acc["gemm"].append(res["gemm"])
+            extra = ""
+            if side == "cpp":
+                extra = (f"; bf16 new {statistics.median(res['bf16_new_features_ms']):.1f} ms, "
+                         f"cached {statistics.median(res['bf16_cached_features_ms']):.1f} ms")
             print(f"round {r} {side}: new {statistics.median(res['new_features_ms']):.1f} ms, "
-                  f"cached {statistics.median(res['cached_features_ms']):.1f} ms", flush=True)
+                  f"cached {statistics.median(res['cached_features_ms']):.1f} ms{extra}",
+                  flush=True)
 
     def gemm_median(acc):
         keys = acc["gemm"][0].keys()
@@ -214,12 +249,14 @@ def main():
 
     gemm = dict(gemm_median(cpp), **gemm_median(pt))
     machine_rate = max(v for k, v in gemm.items() if k.endswith("1024x1024x1024"))
-    head_shape_rate = max(v for k, v in gemm.items() if k.endswith("4096x1024x41"))
-    print("\nmedian per call (ms)        C++      PyTorch   PyTorch/C++")
+    head_shape_rate = max(v for k, v in gemm.items()
+                          if k.endswith("4096x1024x41") and "bf16" not in k)
+    print("\nmedian per call (ms)        C++      PyTorch   PyTorch/C++   C++ bf16   bf16 speed-up")
     for key, label in (("new_features_ms", "new feature frame"),
                        ("cached_features_ms", "cached memory K/V")):
         c, p = statistics.median(cpp[key]), statistics.median(pt[key])
-        print(f"  {label:22s} {c:8.1f} {p:10.1f} {p / c:10.2f}x")
+        b = statistics.median(cpp["bf16_" + key])
+        print(f"  {label:22s} {c:8.1f} {p:10.1f} {p / c:10.2f}x {b:12.1f} {c / b:10.2f}x")
     print(f"\nSGEMM GFLOP/s, {args.threads} threads (median; m x k x n, n = tokens)")
     for k in sorted(gemm):
         print(f"  {k:28s} {gemm[k]:8.1f}")
@@ -231,6 +268,17 @@ def main():
         print(f"  head {key[:-3]}: {fl / 1e9:.2f} GFLOP/call, {rate:.1f} GFLOP/s = "
               f"{100 * rate / machine_rate:.0f}% of the machine rate, "
               f"{100 * rate / head_shape_rate:.0f}% of the head-shape rate")
+    for key, cached in (("new_features_ms", False), ("cached_features_ms", True)):
+        fl = head_flops(FULL, N_IMAGE, N_TEXT, cached)
+        rate = fl / (statistics.median(cpp["bf16_" + key]) * 1e-3) * 1e-9
+        print(f"  bf16 head {key[:-3]}: {rate:.1f} GFLOP/s = "
+              f"{100 * rate / machine_rate:.0f}% of the FP32 machine rate")
+    if not args.skip_load:
+        print("\nstart to ready (load + first chunk) and resident memory, fresh process each")
+        for name, m in run_cpp_load(args).items():
+            print(f"  {name:5s} ready in {m['ready_ms']:8.0f} ms; linear weights "
+                  f"{m['weights_MB']:7.1f} MB, resident added by the head {m['resident_MB']:7.1f} MB"
+                  f" = {m['resident_MB'] / m['weights_MB']:.2f}x")
 
 
 if __name__ == "__main__":
