@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace drift::policy {
 
@@ -124,7 +125,8 @@ void linearBlock(const LinearWeights& l, const CMatView& x, MatView y, Range row
 
 void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
                     MatView ctx, MatView scores, int index, int count) noexcept {
-  attentionHeadRange(q, k, v, n_heads, ctx, scores, splitRange(n_heads, index, count, 1));
+  attentionHeadRange(q, k, v, n_heads, std::move(ctx), std::move(scores),
+                     splitRange(n_heads, index, count, 1));
 }
 
 void attentionHeadRange(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
