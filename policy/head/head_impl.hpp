@@ -30,7 +30,18 @@ struct DrifOvHead::Impl {
   Mat vl_packed;        // [vl_dim, S_max]
   Mat vl_normed;        // [vl_dim, S_max]
   Mat mem;              // [d, S_max]
-  std::vector<Mat> kv;  // per block [2d, S_max]: K rows then V rows
+  std::vector<Mat> kv;  // per block [2d, S_max]: K rows then V rows (unpacked attention only)
+  // Packed attention (packedGemmEnabled() and d a multiple of 32): every block's memory K and
+  // V are kept packed per head for packedGemmF32 (K_h^T as [ceil(S_max/32)][hd][32] panels,
+  // then V_h as [ceil(hd/32)][nb][32]), packed by the worker that owns the head, which is
+  // the only one reading them.
+  bool packed_attention = false;
+  Eigen::Index kt_floats = 0;                                      // per head: K_h^T panels
+  Eigen::Index v_floats = 0;                                       // per head: V_h panels
+  std::vector<std::unique_ptr<float[], AlignedFree>> kv_packed;    // per block, head after head
+  std::vector<Mat> kv_stage;                                       // per worker [2d, S_max]
+  std::vector<std::unique_ptr<float[], AlignedFree>> self_packed;  // per worker: one head's
+                                                                   // K^T and V over 1 + H tokens
   Eigen::Index n_img = 0;
   Eigen::Index n_txt = 0;
   bool cache_valid = false;
@@ -39,28 +50,38 @@ struct DrifOvHead::Impl {
   std::uint64_t cache_misses = 0;  // requests that recomputed it
 
   // Per-request scratch.
-  Vec state_n;                    // [max_state_dim]
-  Vec state_h;                    // [state_hidden]
-  Mat prefix_in;                  // [A, H]: m * normalized prefix
-  Mat mask_in;                    // [A, H]: m
-  Mat prefix_h;                   // [d, H]
-  Mat x;                          // [d, 1 + H]: state token, then H action queries
-  Mat xn;                         // [d, 1 + H]
+  Vec state_n;    // [max_state_dim]
+  Vec state_h;    // [state_hidden]
+  Mat prefix_in;  // [A, H]: m * normalized prefix
+  Mat mask_in;    // [A, H]: m
+  Mat prefix_h;   // [d, H]
+  Mat x;          // [d, 1 + H]: state token, then H action queries
+  Mat xn;         // [d, 1 + H]
+  // The blocks run as one dispatch with 3 barriers per block (runBlocks): every worker keeps
+  // its own identical copy of the residual stream x and adds the K-split partial products of
+  // all workers to it after each barrier.
+  std::vector<Mat> x_worker;      // per worker [d, 1 + H]
   std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm fused into the GEMMs
-  Mat qkv;                        // [3d, 1 + H]
+  std::vector<Mat> partial[2];    // [parity][worker] [d, 1 + H]: this worker's K-slice of an
+                                  // output projection, double-buffered (see runBlocks)
+  Mat qkv;                        // [3d, 1 + H]: rows of each worker's heads written by it
   Mat q;                          // [d, 1 + H]
-  std::vector<Mat> ctx_worker;    // per worker [d, 1 + H]: attention output, all heads
+  std::vector<Mat> ctx_worker;    // per worker [d, 1 + H]: attention output, its heads' rows
   Mat hid;                        // [ffn, 1 + H]
   Mat dec_h;                      // [decoder_hidden, H]
   Mat out_n;                      // [A, H]
   std::vector<Mat> scores;        // per worker [max(S_max, 1 + H), 1 + H]
   std::vector<Vec> gemm_scratch;  // per worker, packed token columns for packedGemm()
 
+  // The heads worker `index` of `count` owns in the blocks: groups whose Q/K/V rows are whole
+  // 32-row panels (hd = 16: pairs of heads).
+  Range headRange(int index, int count) const noexcept;
+
   float* scratch(int worker) noexcept {
     return gemm_scratch[static_cast<std::size_t>(worker)].data();
   }
 
-  // Fills base_query and sizes every buffer. Setup only.
+  // Fills base_query, packs the weights as dims.dtype and sizes every buffer. Setup only.
   void prepare(int max_vl_tokens);
   // The forward pass after validation. Allocation-free.
   void forward(const HeadRequest& r, std::span<float> out) noexcept;
@@ -68,7 +89,10 @@ struct DrifOvHead::Impl {
  private:
   void updateFeatureCache(const HeadRequest& r) noexcept;
   void buildTokens(const HeadRequest& r) noexcept;
-  void runBlock(int b) noexcept;
+  void runBlocks(int index, int count) noexcept;
+  // Worker `index`'s slice of an output projection's K-split done: after the barrier, add
+  // every worker's partial (and the bias) to this worker's residual copy.
+  void reducePartials(int index, int count, int parity, const Vec& bias) noexcept;
   void decode(const HeadRequest& r, std::span<float> out) noexcept;
 };
 

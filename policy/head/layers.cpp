@@ -2,8 +2,21 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace drift::policy {
+
+namespace {
+// Column-wise softmax(scale * s) in place, as torch: exp(scale (s - max)) / sum.
+void softmaxCols(MatView s, float scale) noexcept {
+  for (Eigen::Index c = 0; c < s.cols(); ++c) {
+    auto col = s.col(c).array();
+    const float m = col.maxCoeff();
+    col = ((col - m) * scale).exp();
+    col *= 1.0f / col.sum();
+  }
+}
+}  // namespace
 
 Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexcept {
   const Eigen::Index blocks = (n + align - 1) / align;
@@ -50,6 +63,15 @@ void applyActivation(MatView y, Activation act) noexcept {
   }
 }
 
+void LinearWeights::pack(WeightType type) {
+  if (!packedGemmEnabled()) {
+    if (type == WeightType::kBf16) w = w.unaryExpr([](float v) { return roundToBf16(v); });
+    return;
+  }
+  packed.pack(w, type);
+  w = Mat();
+}
+
 Range linearRowRange(const LinearWeights& l, int index, int count) noexcept {
   if (l.packed.rows > 0) {
     // Whole panels per worker, so that no two workers write the same output row.
@@ -66,7 +88,8 @@ void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation
   auto out = y.middleRows(r.begin, r.size());
   if (l.packed.rows > 0) {
     packedGemm(l.packed, l.b.data(), x.data(), x.outerStride(), x.cols(), y.data(), y.outerStride(),
-               r.begin / kPanelRows, (r.end + kPanelRows - 1) / kPanelRows, accumulate, scratch);
+               r.begin / kPanelRows, (r.end + kPanelRows - 1) / kPanelRows, 0, l.in(), accumulate,
+               scratch);
   } else {
     auto w = l.w.middleRows(r.begin, r.size());
     if (accumulate) {
@@ -79,24 +102,57 @@ void linearRows(const LinearWeights& l, const CMatView& x, MatView y, Activation
   applyActivation(out, act);
 }
 
+void linearBlock(const LinearWeights& l, const CMatView& x, MatView y, Range rows, Range ks,
+                 bool with_bias, bool accumulate, Activation act, float* scratch) noexcept {
+  if (rows.size() <= 0) return;
+  auto out = y.middleRows(rows.begin, rows.size());
+  if (l.packed.rows > 0) {
+    packedGemm(l.packed, with_bias ? l.b.data() : nullptr, x.data() + ks.begin, x.outerStride(),
+               x.cols(), y.data(), y.outerStride(), rows.begin / kPanelRows,
+               (rows.end + kPanelRows - 1) / kPanelRows, ks.begin, ks.end, accumulate, scratch);
+  } else {
+    auto w = l.w.block(rows.begin, ks.begin, rows.size(), ks.size());
+    auto xs = x.middleRows(ks.begin, ks.size());
+    if (accumulate) {
+      out.noalias() += w * xs;
+    } else {
+      out.noalias() = w * xs;
+    }
+    if (with_bias) out.colwise() += l.b.segment(rows.begin, rows.size());
+  }
+  applyActivation(out, act);
+}
+
 void attentionHeads(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
                     MatView ctx, MatView scores, int index, int count) noexcept {
+  attentionHeadRange(q, k, v, n_heads, std::move(ctx), std::move(scores),
+                     splitRange(n_heads, index, count, 1));
+}
+
+void attentionHeadRange(const CMatView& q, const CMatView& k, const CMatView& v, int n_heads,
+                        MatView ctx, MatView scores, Range r) noexcept {
   const Eigen::Index hd = q.rows() / n_heads;
   const Eigen::Index tq = q.cols();
   const Eigen::Index tk = k.cols();
   const float scale = 1.0f / std::sqrt(static_cast<float>(hd));
-  const Range r = splitRange(n_heads, index, count, 1);
   auto s = scores.topLeftCorner(tk, tq);
   for (Eigen::Index h = r.begin; h < r.end; ++h) {
     s.noalias() = k.middleRows(h * hd, hd).transpose() * q.middleRows(h * hd, hd);
-    for (Eigen::Index c = 0; c < tq; ++c) {
-      auto col = s.col(c).array();
-      const float m = col.maxCoeff();
-      col = ((col - m) * scale).exp();
-      col *= 1.0f / col.sum();
-    }
+    softmaxCols(s, scale);
     ctx.middleRows(h * hd, hd).noalias() = v.middleRows(h * hd, hd) * s;
   }
+}
+
+void attentionHeadPacked(const float* kt, const float* vp, Eigen::Index tk, Eigen::Index hd,
+                         const float* q_h, Eigen::Index ldq, Eigen::Index tq, float* ctx_h,
+                         Eigen::Index ldc, MatView scores, float* scratch) noexcept {
+  auto s = scores.topLeftCorner(tk, tq);
+  const Eigen::Index tk_panels = (tk + kPanelRows - 1) / kPanelRows;
+  packedGemmF32(kt, hd * kPanelRows, tk, nullptr, q_h, ldq, hd, tq, s.data(), s.outerStride(), 0,
+                tk_panels, false, scratch);
+  softmaxCols(s, 1.0f / std::sqrt(static_cast<float>(hd)));
+  packedGemmF32(vp, tk * kPanelRows, hd, nullptr, s.data(), s.outerStride(), tk, tq, ctx_h, ldc, 0,
+                (hd + kPanelRows - 1) / kPanelRows, false, scratch);
 }
 
 void sinusoidalTime(float t, Eigen::Ref<Vec> out) noexcept {
