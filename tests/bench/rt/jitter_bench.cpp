@@ -70,19 +70,21 @@ void pin(pid_t tid, int cpu) {
     die("cannot pin to cpu " + std::to_string(cpu));
 }
 
-Hist executorHist(drift::rt::ShmSegment& seg) {
-  const auto s = drift::rt::snapshotTelemetry(seg);
-  return {s.lateness_hist.begin(), s.lateness_hist.end()};
-}
+struct Block {
+  Hist hist;
+  double max_us = 0;  // exact
+};
 
-// One cyclictest run of `loops` 1 ms periods pinned to `cpu`; its 1 us histogram.
-Hist runCyclictest(const Args& a, long loops, int cpu) {
+// One cyclictest run of `loops` 1 ms periods pinned to `cpu`: its 1 us histogram and maximum.
+Block runCyclictest(const Args& a, long loops, int cpu) {
   const std::string cmd = "cyclictest -q -m -p " + std::to_string(a.priority) +
                           " -i 1000 -t 1 -h 1023 -l " + std::to_string(loops) + " -a " +
                           std::to_string(cpu) + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) die("cannot run cyclictest (apt-get install rt-tests)");
-  Hist bins(drift::rt::kLatencyBins, 0);
+  Block out;
+  Hist& bins = out.hist;
+  bins.assign(drift::rt::kLatencyBins, 0);
   char line[512];
   bool any = false;
   while (std::fgets(line, sizeof line, p) != nullptr) {
@@ -94,23 +96,33 @@ Hist runCyclictest(const Args& a, long loops, int cpu) {
       any = true;
     } else if (std::sscanf(line, "# Histogram Overflows: %llu", &count) == 1) {
       bins.back() += count;
+    } else if (std::sscanf(line, "# Max Latencies: %lu", &us) == 1) {
+      out.max_us = static_cast<double>(us);
     }
   }
   const int rc = pclose(p);
   if (!any || rc != 0) die("cyclictest failed (rc " + std::to_string(rc) + "): " + cmd);
-  return bins;
+  return out;
 }
 
-// Summary of a 1 us histogram; max is the upper edge of the highest non-empty bin.
-LatencySummary summarize(const Hist& h) {
-  double max_us = 0;
-  for (size_t i = h.size(); i-- > 0;) {
-    if (h[i] != 0) {
-      max_us = static_cast<double>(i + 1);
-      break;
-    }
-  }
+LatencySummary summarize(const Hist& h, double max_us) {
   return drift::rt::summarizeHistogram(h.data(), static_cast<uint32_t>(h.size()), max_us);
+}
+
+// The executor's lateness histogram and its running maximum.
+Block executorBlock(drift::rt::ShmSegment& seg) {
+  const auto s = drift::rt::snapshotTelemetry(seg);
+  return {{s.lateness_hist.begin(), s.lateness_hist.end()}, s.lateness.max_us};
+}
+
+// A block's maximum: the running maximum if it rose during the block (exact), else the upper
+// edge of the block's highest non-empty bin (the maximum of an earlier block is larger).
+double blockMax(const Block& before, const Block& after, const Hist& h) {
+  if (after.max_us > before.max_us) return after.max_us;
+  for (size_t i = h.size(); i-- > 0;) {
+    if (h[i] != 0) return static_cast<double>(i + 1);
+  }
+  return 0;
 }
 
 double quantile(std::vector<double> v, double q) {
@@ -173,6 +185,8 @@ int main(int argc, char** argv) {
   std::vector<double> by_cpu[2];
   Hist all_exec(drift::rt::kLatencyBins, 0);
   Hist all_cyc(drift::rt::kLatencyBins, 0);
+  double max_exec = 0;
+  double max_cyc = 0;
   std::printf("\n%5s %4s %4s %9s %9s %9s %9s %7s\n", "block", "exec", "cyc", "exec p99", "cyc p99",
               "exec max", "cyc max", "ratio");
   for (int b = 0; b < a.blocks; ++b) {
@@ -180,15 +194,18 @@ int main(int argc, char** argv) {
     const int cc = a.cpus[(b + 1) % 2];
     pin(exec_tid, ce);
     usleep(20000);  // let the migration settle before the block's samples count
-    const Hist before = executorHist(*seg);
-    const Hist cyc = runCyclictest(a, loops, cc);
-    Hist ex = executorHist(*seg);
+    const Block before = executorBlock(*seg);
+    const Block cyc = runCyclictest(a, loops, cc);
+    const Block after = executorBlock(*seg);
+    Hist ex = after.hist;
     for (size_t i = 0; i < ex.size(); ++i)
-      ex[i] -= before[i];
+      ex[i] -= before.hist[i];
     add(all_exec, ex);
-    add(all_cyc, cyc);
-    const LatencySummary se = summarize(ex);
-    const LatencySummary sc = summarize(cyc);
+    add(all_cyc, cyc.hist);
+    const LatencySummary se = summarize(ex, blockMax(before, after, ex));
+    const LatencySummary sc = summarize(cyc.hist, cyc.max_us);
+    max_exec = std::max(max_exec, se.max_us);
+    max_cyc = std::max(max_cyc, sc.max_us);
     const double r = se.p99_us / sc.p99_us;
     ratios.push_back(r);
     by_cpu[b % 2].push_back(r);
@@ -199,8 +216,8 @@ int main(int argc, char** argv) {
   src.value()->stop();
   loop.abort();
   const auto t = drift::rt::snapshotTelemetry(*seg);
-  const LatencySummary pe = summarize(all_exec);
-  const LatencySummary pc = summarize(all_cyc);
+  const LatencySummary pe = summarize(all_exec, max_exec);
+  const LatencySummary pc = summarize(all_cyc, max_cyc);
   std::printf("\nexecutor: %llu ticks, %llu chunks adopted, %llu overruns\n",
               static_cast<unsigned long long>(t.ticks), static_cast<unsigned long long>(t.adopted),
               static_cast<unsigned long long>(t.overruns));
@@ -212,8 +229,11 @@ int main(int argc, char** argv) {
   std::printf("  executor on cpu %d: median %.2f; on cpu %d: median %.2f\n", a.cpus[0],
               quantile(by_cpu[0], 0.5), a.cpus[1], quantile(by_cpu[1], 0.5));
   std::printf(
-      "pooled: executor p50 %.0f p99 %.0f us, cyclictest p50 %.0f p99 %.0f us "
-      "(ratio p99 %.2f)\n",
-      pe.p50_us, pe.p99_us, pc.p50_us, pc.p99_us, pe.p99_us / pc.p99_us);
+      "pooled: executor p50 %.0f p99 %.0f max %.0f us, cyclictest p50 %.0f p99 %.0f "
+      "max %.0f us (ratio p99 %.2f)\n",
+      pe.p50_us, pe.p99_us, pe.max_us, pc.p50_us, pc.p99_us, pc.max_us, pe.p99_us / pc.p99_us);
+  std::printf(
+      "(an executor max of 1024 is the overflow bin, >= 1023 us; exact when it set the "
+      "run's maximum)\n");
   return 0;
 }
