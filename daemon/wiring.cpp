@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include "base/clock.hpp"
+#include "config/yaml_load.hpp"
 #include "hal/hal_factory.hpp"
 #include "policy/head/isa.hpp"
 #include "policy/worker/inference_worker.hpp"
@@ -34,15 +35,25 @@ Result<void> Wiring::applyRtSettings() {
       log_.warning(r.error());
     }
   }
-  if (!cfg_.rt.nonrt_cpus.empty()) {
+  // Every thread created from here on inherits the main thread's affinity: the inference
+  // worker and the head's pool included. With the executor pinned and nonrt_cpus not given,
+  // they get the CPUs the executor does not use, so that no inference work runs between the
+  // executor's timer and its wake-up on its CPU.
+  const std::vector<int> nonrt = rt::nonRtCpus(cfg_.rt, config::onlineCpus());
+  if (!nonrt.empty()) {
     cpu_set_t set;
     CPU_ZERO(&set);
-    for (int c : cfg_.rt.nonrt_cpus)
+    for (int c : nonrt)
       CPU_SET(c, &set);
     if (sched_setaffinity(0, sizeof set, &set) != 0) {
-      auto e = errnoError("cannot pin non-RT threads to rt.nonrt_cpus");
+      auto e = errnoError(
+          "cannot pin non-RT threads to CPUs " + config::describeCpus(nonrt) +
+          (cfg_.rt.nonrt_cpus.empty() ? " (the CPUs not in rt.cpus)" : " (rt.nonrt_cpus)"));
       if (cfg_.rt.enforce) return e;
       log_.warning(e.message);
+    } else if (cfg_.rt.nonrt_cpus.empty()) {
+      log_.info("non-RT threads on CPUs " + config::describeCpus(nonrt) +
+                " (the online CPUs not in rt.cpus; rt.nonrt_cpus overrides)");
     }
   }
   return {};

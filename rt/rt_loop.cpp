@@ -7,6 +7,7 @@
 #include <sys/utsname.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -68,6 +69,15 @@ std::string RtEnvironment::describe() const {
      << "  online CPUs:    " << online_cpus << "\n"
      << "  CPU governor:   " << (governor.empty() ? "unknown (not readable)" : governor);
   return os.str();
+}
+
+std::vector<int> nonRtCpus(const config::RtConfig& rt, const std::vector<int>& online) {
+  if (!rt.nonrt_cpus.empty() || rt.cpus.empty()) return rt.nonrt_cpus;
+  std::vector<int> out;
+  for (int c : online) {
+    if (std::find(rt.cpus.begin(), rt.cpus.end(), c) == rt.cpus.end()) out.push_back(c);
+  }
+  return out;
 }
 
 Result<void> lockMemory() {

@@ -31,6 +31,10 @@ struct RtEnvironment {
 };
 RtEnvironment probeRtEnvironment();
 
+// The CPUs for driftd's non-RT threads: rt.nonrt_cpus if given; else, with rt.cpus given, the
+// `online` CPUs not in rt.cpus (none left: empty); else empty (no pinning).
+std::vector<int> nonRtCpus(const config::RtConfig& rt, const std::vector<int>& online);
+
 // Locks current and future pages (process-wide). Returns an error naming what is missing.
 Result<void> lockMemory();
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "rt/interpolation.hpp"
+#include "rt/rt_loop.hpp"
 #include "rt/safety_filter.hpp"
 #include "rt/telemetry.hpp"
 #include "tests/support/test_config.hpp"
@@ -147,3 +148,18 @@ TEST(Telemetry, HistogramPercentiles) {
 
 }  // namespace
 }  // namespace drift::rt
+
+TEST(RtCpus, NonRtThreadsDefaultToTheCpusTheExecutorLeaves) {
+  const std::vector<int> online{0, 1, 2, 3};
+  drift::config::RtConfig rt;
+  EXPECT_EQ(drift::rt::nonRtCpus(rt, online), std::vector<int>{});  // nothing pinned
+  rt.cpus = {3};
+  EXPECT_EQ(drift::rt::nonRtCpus(rt, online), (std::vector<int>{0, 1, 2}));
+  rt.cpus = {1, 3};
+  EXPECT_EQ(drift::rt::nonRtCpus(rt, online), (std::vector<int>{0, 2}));
+  rt.nonrt_cpus = {1};  // given: taken as it is, even on an RT CPU
+  EXPECT_EQ(drift::rt::nonRtCpus(rt, online), std::vector<int>{1});
+  rt.nonrt_cpus.clear();
+  rt.cpus = online;  // no CPU left: no pinning rather than an empty mask
+  EXPECT_EQ(drift::rt::nonRtCpus(rt, online), std::vector<int>{});
+}
