@@ -14,7 +14,11 @@ pkgs=(
   rt-tests iproute2 can-utils
   python3-torch python3-numpy python3-yaml python3-matplotlib libopenblas0-pthread
   dpkg-dev file
+  linux-perf
 )
+# tests/bench/ort runs ONNX Runtime through onnxruntime-node (npm); a Node.js that brings its
+# own npm (e.g. NodeSource's) is used as it is.
+command -v npm >/dev/null 2>&1 || pkgs+=(nodejs npm)
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
