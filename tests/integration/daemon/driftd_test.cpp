@@ -9,8 +9,12 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
+#include <vector>
 
+#include "config/yaml_load.hpp"
 #include "rt/chunk_queue.hpp"
 #include "rt/telemetry.hpp"
 #include "tests/support/process.hpp"
@@ -202,6 +206,55 @@ TEST(Driftd, ForeignFileAtTheShmNameIsRefusedAndKept) {
   const std::string after = test::readFile("/dev/shm" + shm);
   EXPECT_EQ(after, text) << "the foreign file must not be deleted or changed";
   ::shm_unlink(shm.c_str());
+}
+
+// With the executor pinned (rt.cpus) and rt.nonrt_cpus not given, every other thread of driftd
+// (here the trajectory writer) runs on the CPUs the executor does not use; read from outside,
+// in /proc, the way an operator would check it.
+TEST(Driftd, PinnedExecutorKeepsTheOtherThreadsOffItsCpu) {
+  const std::vector<int> online = config::onlineCpus();
+  if (online.size() < 2) GTEST_SKIP() << "needs two online CPUs";
+  const int rt_cpu = online.back();
+  std::string yaml = test::readFile(test::sourceDir() + "/config/sim-trajectory.yaml");
+  const std::string pin = "  cpus: []";
+  ASSERT_NE(yaml.find(pin), std::string::npos);
+  yaml.replace(yaml.find(pin), pin.size(), "  cpus: [" + std::to_string(rt_cpu) + "]");
+  const std::string rel = "file: trajectories/";
+  ASSERT_NE(yaml.find(rel), std::string::npos);
+  yaml.replace(yaml.find(rel), rel.size(), "file: " + test::sourceDir() + "/config/trajectories/");
+  const std::string cfg_path = tmp("pinned.yaml");
+  std::ofstream(cfg_path) << yaml;
+  test::Child d(
+      {driftd(), "--config", cfg_path, "--no-status", "--shm-name", test::uniqueShmName("pinned")},
+      tmp("pinned.log"));
+  ASSERT_GT(d.pid(), 0);
+  for (int i = 0; i < 3000 && d.output().find("driftd: ready") == std::string::npos; ++i)
+    ::usleep(10000);
+  ASSERT_NE(d.output().find("driftd: ready"), std::string::npos) << d.output();
+  std::vector<int> rest;
+  for (int c : online)
+    if (c != rt_cpu) rest.push_back(c);
+  std::map<std::string, std::string> allowed;  // thread name -> Cpus_allowed_list
+  const std::string task_dir = "/proc/" + std::to_string(d.pid()) + "/task";
+  for (const auto& t : std::filesystem::directory_iterator(task_dir)) {
+    std::string comm = test::readFile(t.path().string() + "/comm");
+    while (!comm.empty() && comm.back() == '\n')
+      comm.pop_back();
+    std::istringstream status(test::readFile(t.path().string() + "/status"));
+    for (std::string line; std::getline(status, line);) {
+      if (line.rfind("Cpus_allowed_list:", 0) == 0) {
+        allowed[comm] = line.substr(line.find_first_not_of(" \t", 18));
+      }
+    }
+  }
+  d.signal(SIGTERM);
+  EXPECT_EQ(d.wait(30), 0) << d.output();
+  EXPECT_EQ(allowed["drift-exec"], std::to_string(rt_cpu));
+  EXPECT_EQ(allowed["drift-traj"], config::describeCpus(rest));
+  EXPECT_EQ(allowed["driftd"], config::describeCpus(rest));  // the main thread
+  EXPECT_NE(d.output().find("non-RT threads on CPUs " + config::describeCpus(rest)),
+            std::string::npos)
+      << d.output();
 }
 
 }  // namespace
