@@ -72,10 +72,14 @@ std::string RtEnvironment::describe() const {
 }
 
 std::vector<int> nonRtCpus(const config::RtConfig& rt, const std::vector<int>& online) {
-  if (!rt.nonrt_cpus.empty() || rt.cpus.empty()) return rt.nonrt_cpus;
+  if (!rt.nonrt_cpus.empty() || rt.cpus.empty()) {
+    return rt.nonrt_cpus;
+  }
   std::vector<int> out;
   for (int c : online) {
-    if (std::find(rt.cpus.begin(), rt.cpus.end(), c) == rt.cpus.end()) out.push_back(c);
+    if (std::find(rt.cpus.begin(), rt.cpus.end(), c) == rt.cpus.end()) {
+      out.push_back(c);
+    }
   }
   return out;
 }

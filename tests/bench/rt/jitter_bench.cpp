@@ -50,13 +50,19 @@ struct Args {
 // The kernel thread id of this process's thread named `name` (pthread_setname_np), or -1.
 pid_t findThread(const char* name) {
   DIR* d = opendir("/proc/self/task");
-  if (d == nullptr) return -1;
+  if (d == nullptr) {
+    return -1;
+  }
   pid_t found = -1;
   while (dirent* e = readdir(d)) {
-    if (e->d_name[0] == '.') continue;
+    if (e->d_name[0] == '.') {
+      continue;
+    }
     std::ifstream in(std::string("/proc/self/task/") + e->d_name + "/comm");
     std::string comm;
-    if (std::getline(in, comm) && comm == name) found = static_cast<pid_t>(std::atoi(e->d_name));
+    if (std::getline(in, comm) && comm == name) {
+      found = static_cast<pid_t>(std::atoi(e->d_name));
+    }
   }
   closedir(d);
   return found;
@@ -66,8 +72,9 @@ void pin(pid_t tid, int cpu) {
   cpu_set_t set;
   CPU_ZERO(&set);
   CPU_SET(cpu, &set);
-  if (sched_setaffinity(tid, sizeof set, &set) != 0)
+  if (sched_setaffinity(tid, sizeof set, &set) != 0) {
     die("cannot pin to cpu " + std::to_string(cpu));
+  }
 }
 
 struct Block {
@@ -81,7 +88,9 @@ Block runCyclictest(const Args& a, long loops, int cpu) {
                           " -i 1000 -t 1 -h 1023 -l " + std::to_string(loops) + " -a " +
                           std::to_string(cpu) + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) die("cannot run cyclictest (apt-get install rt-tests)");
+  if (p == nullptr) {
+    die("cannot run cyclictest (apt-get install rt-tests)");
+  }
   Block out;
   Hist& bins = out.hist;
   bins.assign(drift::rt::kLatencyBins, 0);
@@ -101,7 +110,9 @@ Block runCyclictest(const Args& a, long loops, int cpu) {
     }
   }
   const int rc = pclose(p);
-  if (!any || rc != 0) die("cyclictest failed (rc " + std::to_string(rc) + "): " + cmd);
+  if (!any || rc != 0) {
+    die("cyclictest failed (rc " + std::to_string(rc) + "): " + cmd);
+  }
   return out;
 }
 
@@ -118,9 +129,13 @@ Block executorBlock(drift::rt::ShmSegment& seg) {
 // A block's maximum: the running maximum if it rose during the block (exact), else the upper
 // edge of the block's highest non-empty bin (the maximum of an earlier block is larger).
 double blockMax(const Block& before, const Block& after, const Hist& h) {
-  if (after.max_us > before.max_us) return after.max_us;
+  if (after.max_us > before.max_us) {
+    return after.max_us;
+  }
   for (size_t i = h.size(); i-- > 0;) {
-    if (h[i] != 0) return static_cast<double>(i + 1);
+    if (h[i] != 0) {
+      return static_cast<double>(i + 1);
+    }
   }
   return 0;
 }
@@ -134,8 +149,9 @@ double quantile(std::vector<double> v, double q) {
 }
 
 void add(Hist& into, const Hist& h) {
-  for (size_t i = 0; i < into.size(); ++i)
+  for (size_t i = 0; i < into.size(); ++i) {
     into[i] += h[i];
+  }
 }
 
 }  // namespace
@@ -155,7 +171,9 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   auto loaded = drift::config::loadConfig(a.config);
-  if (!loaded) die(loaded.error());
+  if (!loaded) {
+    die(loaded.error());
+  }
   drift::config::Config cfg = loaded.value();
   cfg.rt.priority = a.priority;
   cfg.rt.cpus = {a.cpus[0]};
@@ -163,17 +181,29 @@ int main(int argc, char** argv) {
   const bool locked = cfg.rt.lock_memory && drift::rt::lockMemory().ok();
   auto seg = drift::rt::ShmSegment::createAnonymous(drift::rt::segmentSpecFor(cfg));
   drift::hal::SimRobot sim(cfg.robot, cfg.hal.sim, cfg.rates.motorHz());
-  if (!sim.configure() || !sim.activate()) die("sim HAL failed to start");
+  if (!sim.configure() || !sim.activate()) {
+    die("sim HAL failed to start");
+  }
   drift::rt::Executor exec(cfg, sim, *seg);
-  if (auto r = exec.activate(); !r) die(r.error());
+  if (auto r = exec.activate(); !r) {
+    die(r.error());
+  }
   auto src = drift::policy::makeChunkSource(cfg, *seg);
-  if (!src) die(src.error());
+  if (!src) {
+    die(src.error());
+  }
   drift::rt::RtLoop loop(exec, cfg.rt, cfg.rates);
   auto rep = loop.start(locked);
-  if (!rep) die(rep.error());
-  if (auto r = src.value()->start(); !r) die(r.error());
+  if (!rep) {
+    die(rep.error());
+  }
+  if (auto r = src.value()->start(); !r) {
+    die(r.error());
+  }
   const pid_t exec_tid = findThread("drift-exec");
-  if (exec_tid < 0) die("no drift-exec thread");
+  if (exec_tid < 0) {
+    die("no drift-exec thread");
+  }
   std::printf("jitter: %s (source %s), 1 kHz, SCHED_FIFO %d%s%s, %d blocks x %.1f s, CPUs %d/%d\n",
               a.config.c_str(), cfg.policy.source.c_str(), a.priority, rep->fifo ? "" : " REFUSED",
               locked ? ", memory locked" : ", memory NOT locked", a.blocks, a.block_s, a.cpus[0],
@@ -198,8 +228,9 @@ int main(int argc, char** argv) {
     const Block cyc = runCyclictest(a, loops, cc);
     const Block after = executorBlock(*seg);
     Hist ex = after.hist;
-    for (size_t i = 0; i < ex.size(); ++i)
+    for (size_t i = 0; i < ex.size(); ++i) {
       ex[i] -= before.hist[i];
+    }
     add(all_exec, ex);
     add(all_cyc, cyc.hist);
     const LatencySummary se = summarize(ex, blockMax(before, after, ex));

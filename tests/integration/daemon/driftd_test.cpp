@@ -228,18 +228,21 @@ TEST(Driftd, PinnedExecutorKeepsTheOtherThreadsOffItsCpu) {
       {driftd(), "--config", cfg_path, "--no-status", "--shm-name", test::uniqueShmName("pinned")},
       tmp("pinned.log"));
   ASSERT_GT(d.pid(), 0);
-  for (int i = 0; i < 3000 && d.output().find("driftd: ready") == std::string::npos; ++i)
+  for (int i = 0; i < 3000 && d.output().find("driftd: ready") == std::string::npos; ++i) {
     ::usleep(10000);
+  }
   ASSERT_NE(d.output().find("driftd: ready"), std::string::npos) << d.output();
   std::vector<int> rest;
-  for (int c : online)
+  for (int c : online) {
     if (c != rt_cpu) rest.push_back(c);
+  }
   std::map<std::string, std::string> allowed;  // thread name -> Cpus_allowed_list
   const std::string task_dir = "/proc/" + std::to_string(d.pid()) + "/task";
   for (const auto& t : std::filesystem::directory_iterator(task_dir)) {
     std::string comm = test::readFile(t.path().string() + "/comm");
-    while (!comm.empty() && comm.back() == '\n')
+    while (!comm.empty() && comm.back() == '\n') {
       comm.pop_back();
+    }
     std::istringstream status(test::readFile(t.path().string() + "/status"));
     for (std::string line; std::getline(status, line);) {
       if (line.rfind("Cpus_allowed_list:", 0) == 0) {
