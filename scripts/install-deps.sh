@@ -15,9 +15,11 @@ pkgs=(
   python3-torch python3-numpy python3-yaml python3-matplotlib libopenblas0-pthread
   dpkg-dev file
   libzstd-dev zlib1g-dev python3-h5py python3-zstandard
+  linux-perf
 )
-# node + npm for the independent MCAP reader of the recording tests (@mcap/core); a node that is
-# already installed (e.g. from NodeSource, which bundles npm) is kept.
+# node + npm for the independent MCAP reader of the recording tests (@mcap/core) and for
+# tests/bench/ort (onnxruntime-node); a node that is already installed (e.g. from NodeSource,
+# which bundles npm) is kept.
 command -v node >/dev/null 2>&1 || pkgs+=(nodejs)
 command -v npm >/dev/null 2>&1 || pkgs+=(npm)
 
