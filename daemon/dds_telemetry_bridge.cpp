@@ -119,6 +119,8 @@ Result<void> DdsTelemetryBridge::publishOnce(const rt::ShmSegment& seg) {
   s.tick_jitter.max_ns = static_cast<int64_t>(t.lateness.max_us * 1000.0);
   s.overruns = t.overruns;
   s.underruns = t.underruns;
+  // The DDS HAL's stale episodes from the shm counter table (0 for HALs without the counter).
+  s.hal_stale_events = t.hal.get("dds.stale_events");
   s.fault_state = t.lifecycle == rt::Lifecycle::kFault    ? comms::dds::FaultState::kLatchedFault
                   : t.lifecycle == rt::Lifecycle::kActive ? comms::dds::FaultState::kRunning
                                                           : comms::dds::FaultState::kSafeState;

@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "hal/hal_counters.hpp"
+
 namespace drift::daemon {
 
 using comms::dds::DiagnosticLevel;
@@ -116,12 +118,28 @@ DiagnosticStatusData DiagnosticsBuilder::hal(const rt::TelemetrySnapshot& t) con
       (t.hal_read_errors > p->hal_read_errors || t.hal_write_errors > p->hal_write_errors)) {
     raise(d, DiagnosticLevel::kWarn, "HAL errors since the last report");
   }
+  // A problem counter of the HAL (bad CRC, ring-full drops, timeouts, ...) that rose since the
+  // last report is a warning, named; traffic, gauges and recoveries are not.
+  if (p != nullptr) {
+    for (const rt::HalCounterValue& c : t.hal.counters) {
+      if (c.kind == static_cast<uint32_t>(hal::HalCounterKind::kCount) &&
+          c.value > p->hal.get(c.name)) {
+        raise(d, DiagnosticLevel::kWarn, c.name + " rose since the last report");
+      }
+    }
+  }
   if (d.message.empty()) d.message = "ok";
   put(d, "hal", hal_name_);
   put(d, "read_errors", t.hal_read_errors);
   put(d, "write_errors", t.hal_write_errors);
-  // The HAL's own named counters (bad CRC, stale events, ring-full drops, recoveries, ...) are
-  // one loop over the shm counter table here once the telemetry block carries it.
+  // Every named counter of the HAL from the shm table (hal_counters.hpp), gauges signed.
+  for (const rt::HalCounterValue& c : t.hal.counters) {
+    if (c.kind == static_cast<uint32_t>(hal::HalCounterKind::kGauge)) {
+      put(d, c.name, static_cast<int64_t>(c.value));
+    } else {
+      put(d, c.name, c.value);
+    }
+  }
   return d;
 }
 

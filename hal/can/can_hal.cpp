@@ -460,6 +460,9 @@ void CanHal::describeCounters(HalCounterList& out) const {
   out.add("can.faults", c.faults);
   out.add("can.fault_latched", c.fault_latched, kGauge);
   out.add("can.log_dropped", c.log_dropped);
+  // Recoveries are logged by the HAL itself (not kRecovery, which would log them twice).
+  out.add("can.recoveries", c.recoveries, HalCounterKind::kTraffic);
+  out.add("can.recovery_refused", c.recovery_refused);
   for (size_t b = 0; b < buses_.size(); ++b) {
     const CanBusCounters& k = c.buses[b];
     const std::string p = "can." + can_.buses[b].name + ".";
@@ -481,7 +484,7 @@ void CanHal::describeCounters(HalCounterList& out) const {
     const CanMotorCounters& k = c.motors[m.index];
     // The joint's name where it fits a telemetry slot, its index otherwise.
     std::string p = "can." + m.joint->name + ".";
-    if (p.size() + 16 > HalCounterList::kNameMax) p = "can.j" + std::to_string(m.index) + ".";
+    if (p.size() + 20 > HalCounterList::kNameMax) p = "can.j" + std::to_string(m.index) + ".";
     out.add(p + "commands", k.commands, HalCounterKind::kTraffic);
     out.add(p + "replies", k.replies, HalCounterKind::kTraffic);
     out.add(p + "missed_replies", k.missed_replies);
@@ -496,6 +499,11 @@ void CanHal::describeCounters(HalCounterList& out) const {
     out.add(p + "error_code", k.error_code, kGauge);
     out.add(p + "drive_state", k.drive_state, kGauge);
     out.add(p + "temperature", k.temperature, kGauge);  // degC
+    out.add(p + "temp_warnings", k.temp_warnings);
+    out.add(p + "step_clamped", k.step_clamped);
+    out.add(p + "quick_stops", k.quick_stops, HalCounterKind::kTraffic);
+    out.add(p + "quick_stop_timeouts", k.quick_stop_timeouts);
+    out.add(p + "recoveries", k.recoveries, HalCounterKind::kTraffic);
   }
 }
 
