@@ -91,6 +91,49 @@ DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg) {
   c.foreign_command_writer =
       fw == "fault" ? ForeignWriterPolicy::kFault : ForeignWriterPolicy::kCount;
 
+  if (YamlNode fb = n.childOr("feedback"); !fb.isNull()) {
+    auto& f = c.feedback;
+    f.position_margin = fb.getOr<double>("position_margin", f.position_margin);
+    require(f.position_margin >= 0.0 && f.position_margin <= 10.0, fb.childOr("position_margin"),
+            "must be in [0, 10] rad");
+    f.velocity_factor = fb.getOr<double>("velocity_factor", f.velocity_factor);
+    require(f.velocity_factor >= 1.0 && f.velocity_factor <= 100.0, fb.childOr("velocity_factor"),
+            "must be in [1, 100]");
+    f.command_bound = fb.getOr<double>("command_bound", f.command_bound);
+    require(f.command_bound > 0.0 && f.command_bound <= 10.0, fb.childOr("command_bound"),
+            "must be in (0, 10] rad");
+    fb.finish();
+  }
+  if (n.has("state_interfaces")) {
+    YamlNode si = n.child("state_interfaces");
+    c.interfaces = DdsStateInterfaces{true, false, false};
+    bool position = false;
+    for (const auto& name : n.get<std::vector<std::string>>("state_interfaces")) {
+      require(name == "position" || name == "velocity" || name == "effort", si,
+              "unknown state interface '" + name + "' (position, velocity, effort)");
+      position = position || name == "position";
+      if (name == "velocity") c.interfaces.velocity = true;
+      if (name == "effort") c.interfaces.effort = true;
+    }
+    require(position, si, "must include position (drift always uses it)");
+  }
+  c.threads.priority = std::max(1, cfg.rt.priority - 1);
+  if (YamlNode th = n.childOr("threads"); !th.isNull()) {
+    c.threads.priority = th.getOr<int>("priority", c.threads.priority);
+    require(c.threads.priority >= 0 && c.threads.priority <= 99, th.childOr("priority"),
+            "must be in [0, 99] (0 = SCHED_OTHER)");
+    if (th.has("cpus")) {
+      YamlNode cl = th.child("cpus");
+      c.threads.cpus = th.get<std::vector<int>>("cpus");
+      std::set<int> seen;
+      for (int cpu : c.threads.cpus) {
+        require(cpu >= 0 && cpu < 1024, cl, "CPU ids must be in [0, 1024)");
+        require(seen.insert(cpu).second, cl, "CPU " + std::to_string(cpu) + " is listed twice");
+      }
+    }
+    th.finish();
+  }
+
   // QoS: the defaults; ros2_control commands default to reliable because a reliable
   // reader (the controller's subscription) never matches a best-effort writer.
   c.command_qos = defaultDdsQos(QosProfile::kCommand);

@@ -32,6 +32,33 @@ struct DdsParticipantConfig {
 };
 
 enum class WireProfileKind : uint8_t { kUnitreeHg, kUnitreeGo, kRos2Control, kDriftNative };
+
+// `hal.dds.feedback`: what a plausible state is (docs/safety.md). A state outside these bounds
+// latches a fault naming the joint (and refuses activation) before any position command goes out.
+struct DdsFeedbackLimits {
+  double position_margin = 0.2;  // rad allowed beyond [position_min, position_max]
+  double velocity_factor = 3.0;  // |velocity| may reach this * the joint's velocity_limit
+  // rad: the first command after activation and after a stale robot returns must lie this close
+  // to the measured position; farther ones are withheld (never a step).
+  double command_bound = 0.1;
+};
+
+// `hal.dds.state_interfaces`: the state interfaces drift uses. A non-finite value in a used one
+// drops the sample (and latches a fault); in an unused one it is ignored (ros2_control's
+// joint_state_broadcaster fills interfaces a robot does not have with NaN).
+struct DdsStateInterfaces {
+  bool position = true;  // always used
+  bool velocity = true;
+  bool effort = false;
+  bool operator==(const DdsStateInterfaces&) const = default;
+};
+
+// `hal.dds.threads`: scheduling of the DDS send thread and of the Cyclone receive thread that
+// delivers our state samples (docs/dds.md). priority 0 = SCHED_OTHER.
+struct DdsThreadConfig {
+  int priority = 79;      // SCHED_FIFO; default rt.priority - 1 (below the executor)
+  std::vector<int> cpus;  // CPU affinity; empty = inherit (rt.nonrt_cpus or all)
+};
 enum class ForeignWriterPolicy : uint8_t { kFault, kCount };
 
 struct DdsHalConfig {
@@ -46,6 +73,9 @@ struct DdsHalConfig {
   uint32_t command_ring = 8;        // RT -> DDS thread ring slots
   double max_clock_jump_s = 0.1;    // source-vs-local clock disagreement counted as a jump
   ForeignWriterPolicy foreign_command_writer = ForeignWriterPolicy::kFault;
+  DdsFeedbackLimits feedback;
+  DdsStateInterfaces interfaces;
+  DdsThreadConfig threads;
   // unitree_hg / unitree_go
   std::vector<uint32_t> motor_index;  // wire motor slot of each robot joint (default 0..N-1)
   uint8_t mode_pr = 0;                // hg: 0 = PR (pitch/roll) ankle mode

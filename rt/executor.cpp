@@ -334,7 +334,16 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
 
   const hal::HalStatus rs = hal_.read(state_);
   if (rs == hal::HalStatus::kFault) latchFault(FaultCode::kHalFault);
-  if (rs == hal::HalStatus::kStale) latchFault(FaultCode::kHalStale);
+  if (rs == hal::HalStatus::kStale) {
+    latchFault(FaultCode::kHalStale);
+    hal_was_stale_ = true;
+  } else if (rs == hal::HalStatus::kOk && hal_was_stale_) {
+    // A robot that comes back (a restarted one may stand anywhere): the hold pose is re-seeded
+    // from its measured state, never the pose held when it vanished (docs/safety.md).
+    hal_was_stale_ = false;
+    filter_.reset(state_.position.data());
+    decel_v0_.fill(0.0);
+  }
   if (rs == hal::HalStatus::kError) bump(tel_->hal_read_errors);
 
   handleRequests();

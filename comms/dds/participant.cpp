@@ -97,8 +97,13 @@ Result<Entity> Participant::writer(const Entity& topic, const QosSpec& qos) {
 }
 
 Result<Entity> Participant::reader(const Entity& topic, const QosSpec& qos) {
+  return reader(topic, qos, nullptr);
+}
+
+Result<Entity> Participant::reader(const Entity& topic, const QosSpec& qos,
+                                   const dds_listener_t* listener) {
   const QosPtr q = makeQos(qos);
-  const dds_entity_t r = dds_create_reader(participant_.get(), topic.get(), q.get(), nullptr);
+  const dds_entity_t r = dds_create_reader(participant_.get(), topic.get(), q.get(), listener);
   if (r < 0) return ddsError("dds_create_reader", r);
   return Entity(r);
 }

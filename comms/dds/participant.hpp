@@ -39,6 +39,9 @@ class Participant {
   Result<Entity> topic(const dds_topic_descriptor_t* type, const std::string& name);
   Result<Entity> writer(const Entity& topic, const QosSpec& qos);
   Result<Entity> reader(const Entity& topic, const QosSpec& qos);
+  // A reader whose listener callbacks run on the Cyclone thread that delivers the data (no
+  // thread hop of ours); Cyclone copies `listener`, the caller keeps ownership.
+  Result<Entity> reader(const Entity& topic, const QosSpec& qos, const dds_listener_t* listener);
 
  private:
   explicit Participant(uint32_t domain_id) : domain_id_(domain_id) {}

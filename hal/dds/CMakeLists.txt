@@ -7,6 +7,7 @@ add_library(drift_hal_dds
   ros2_profile.cpp
   native_profile.cpp
   dds_hal.cpp
+  dds_hal_rx.cpp
   dds_telemetry.cpp)
 add_library(drift::hal_dds ALIAS drift_hal_dds)
 target_link_libraries(drift_hal_dds PUBLIC drift::base drift::hal_api drift::comms_dds Threads::Threads)

@@ -1,62 +1,24 @@
 #include "hal/dds/dds_hal.hpp"
 
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 
 #include "base/clock.hpp"
+#include "hal/dds/dds_hal_counters.hpp"
 
 namespace drift::hal {
 
 namespace {
 
-bool finiteState(const RobotState& s) noexcept {
-  for (uint32_t i = 0; i < s.joints; ++i) {
-    if (!std::isfinite(s.position[i]) || !std::isfinite(s.velocity[i]) ||
-        !std::isfinite(s.effort[i])) {
-      return false;
-    }
-  }
-  return true;
-}
-
 constexpr size_t kRttCapacity = 1U << 20;
 
 }  // namespace
-
-// Statistics counters. Every one is written by exactly one thread (named on its group) and
-// read by the owner; relaxed throughout: they are statistics and order no other memory.
-struct DdsHal::Counters {
-  // RT thread.
-  std::atomic<uint64_t> commands_pushed{0};    // relaxed: statistic
-  std::atomic<uint64_t> ring_full_drops{0};    // relaxed: statistic
-  std::atomic<uint64_t> stale_events{0};       // relaxed: statistic
-  std::atomic<uint64_t> recoveries{0};         // relaxed: statistic
-  std::atomic<int64_t> first_stale_age_ns{0};  // relaxed: statistic
-  // Send thread.
-  std::atomic<uint64_t> commands_written{0};    // relaxed: statistic
-  std::atomic<uint64_t> commands_coalesced{0};  // relaxed: statistic
-  std::atomic<uint64_t> write_errors{0};        // relaxed: statistic
-  // Receive thread.
-  std::atomic<uint64_t> received{0};         // relaxed: statistic
-  std::atomic<uint64_t> accepted{0};         // relaxed: statistic
-  std::atomic<uint64_t> bad_crc{0};          // relaxed: statistic
-  std::atomic<uint64_t> bad_header{0};       // relaxed: statistic
-  std::atomic<uint64_t> wrong_size{0};       // relaxed: statistic
-  std::atomic<uint64_t> nan{0};              // relaxed: statistic
-  std::atomic<uint64_t> bad_names{0};        // relaxed: statistic
-  std::atomic<uint64_t> out_of_order{0};     // relaxed: statistic
-  std::atomic<uint64_t> clock_jumps{0};      // relaxed: statistic
-  std::atomic<uint64_t> writer_changes{0};   // relaxed: statistic
-  std::atomic<uint64_t> foreign_events{0};   // relaxed: statistic
-  std::atomic<uint32_t> command_writers{0};  // relaxed: statistic
-  std::atomic<int64_t> last_rtt_ns{0};       // relaxed: statistic
-  std::atomic<uint64_t> round_trips{0};      // relaxed: statistic
-  // relaxed: a stand-alone flag (another writer is on the command topic) read by the RT
-  // thread; no other data is published with it.
-  std::atomic<bool> foreign_present{false};
-};
 
 DdsHal::DdsHal(DdsHalConfig cfg, config::RobotConfig robot)
     : cfg_(std::move(cfg)),
@@ -67,8 +29,6 @@ DdsHal::DdsHal(DdsHalConfig cfg, config::RobotConfig robot)
 
 DdsHal::~DdsHal() {
   stopThreads();
-  waitset_.reset();
-  read_cond_.reset();
   writer_.reset();
   reader_.reset();
   monitor_.reset();
@@ -100,29 +60,22 @@ Result<void> DdsHal::configure() {
   auto w = participant_->writer(command_topic_, cfg_.command_qos);
   if (!w) return makeError("dds: command writer on '" + cfg_.command_topic + "': " + w.error());
   writer_ = std::move(w.value());
-  auto r = participant_->reader(state_topic_, cfg_.state_qos);
+  // Samples are taken in a data-available listener, on the Cyclone thread that received them.
+  dds_listener_t* l = dds_create_listener(this);
+  dds_lset_data_available(l, &DdsHal::onDataAvailable);
+  auto r = participant_->reader(state_topic_, cfg_.state_qos, l);
+  dds_delete_listener(l);
   if (!r) return makeError("dds: state reader on '" + cfg_.state_topic + "': " + r.error());
   reader_ = std::move(r.value());
   // Best-effort monitor on our own command topic: it matches every writer there (ours
   // included), so more than one matched writer means somebody else commands the robot.
-  auto m = participant_->reader(command_topic_,
-                                comms::dds::defaultQos(comms::dds::QosProfile::kCommand));
+  dds_listener_t* ml = dds_create_listener(this);
+  dds_lset_subscription_matched(ml, &DdsHal::onCommandTopicMatched);
+  auto m = participant_->reader(
+      command_topic_, comms::dds::defaultQos(comms::dds::QosProfile::kCommand), ml);
+  dds_delete_listener(ml);
   if (!m) return makeError("dds: command topic monitor: " + m.error());
   monitor_ = std::move(m.value());
-
-  const dds_entity_t ws = dds_create_waitset(participant_->get());
-  if (ws < 0) return comms::dds::ddsError("dds: dds_create_waitset", ws);
-  waitset_ = comms::dds::Entity(ws);
-  const dds_entity_t rc = dds_create_readcondition(reader_.get(), DDS_ANY_STATE);
-  if (rc < 0) return comms::dds::ddsError("dds: dds_create_readcondition", rc);
-  read_cond_ = comms::dds::Entity(rc);
-  if (const dds_return_t a = dds_waitset_attach(ws, rc, 0); a != DDS_RETCODE_OK) {
-    return comms::dds::ddsError("dds: dds_waitset_attach", a);
-  }
-  dds_set_status_mask(monitor_.get(), DDS_SUBSCRIPTION_MATCHED_STATUS);
-  if (const dds_return_t a = dds_waitset_attach(ws, monitor_.get(), 1); a != DDS_RETCODE_OK) {
-    return comms::dds::ddsError("dds: dds_waitset_attach(monitor)", a);
-  }
   const size_t words = (profile_->stateType()->m_size + sizeof(uint64_t) - 1) / sizeof(uint64_t);
   rx_buf_.assign(words, 0);
   ring_ = std::make_unique<base::SpscRing<TxEntry>>(cfg_.command_ring);
@@ -133,36 +86,72 @@ Result<void> DdsHal::configure() {
 Result<void> DdsHal::activate() {
   if (!participant_) return makeError("dds: activate() before configure()");
   if (active_) return {};
+  feedback_fault_.store(false, std::memory_order_relaxed);  // relaxed: no receiver runs yet
+  have_prev_q_ = false;
   // relaxed: the threads are started after this store (thread creation synchronises).
   running_.store(true, std::memory_order_relaxed);
-  rx_thread_ = std::thread([this] { receiveLoop(); });
+  logger_running_.store(true, std::memory_order_relaxed);
+  logger_ = std::thread([this] { loggerLoop(); });
   tx_thread_ = std::thread([this] { sendLoop(); });
+  // release: the receive-thread state reset above is visible to the next listener callback.
+  receiving_.store(true, std::memory_order_release);
+  // The matched status may have changed before the listener was ours to act on.
+  dds_subscription_matched_status_t ms{};
+  if (dds_get_subscription_matched_status(monitor_.get(), &ms) == DDS_RETCODE_OK) {
+    setCommandWriters(ms.current_count);
+  }
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::duration<double>(cfg_.activate_timeout_s);
-  while (board_.version() == 0) {
+  auto fail = [this](const std::string& msg) -> Result<void> {
+    stopThreads();
+    return makeError(msg);
+  };
+  while (board_.version() == 0 || feedback_fault_.load(std::memory_order_acquire)) {
+    // acquire: pairs with the receive path's release store; fault_event_ is complete.
+    if (feedback_fault_.load(std::memory_order_acquire)) {
+      return fail("dds: refusing activation: " + describe(fault_event_) +
+                  " (no command has been sent)");
+    }
     if (ctr_->bad_names.load(std::memory_order_relaxed) > 0) {  // relaxed: statistic
-      const std::string err = profile_->mappingError();
-      stopThreads();
-      return makeError("dds: " + cfg_.state_topic + ": " + err);
+      return fail("dds: " + cfg_.state_topic + ": " + profile_->mappingError());
     }
     if (std::chrono::steady_clock::now() > deadline) {
       const DdsHalCounters c = counters();
-      stopThreads();
-      return makeError("dds: no valid state on '" + cfg_.state_topic + "' within " +
-                       std::to_string(cfg_.activate_timeout_s) + " s (received " +
-                       std::to_string(c.samples_received) + ", bad_crc " +
-                       std::to_string(c.bad_crc) + ", bad_header " + std::to_string(c.bad_header) +
-                       ", wrong_size " + std::to_string(c.wrong_size) + ", nan " +
-                       std::to_string(c.nan) +
-                       "): is the robot (or drift-ddspeer) running on domain " +
-                       std::to_string(cfg_.participant.domain_id) + "?");
+      std::string msg = "dds: no valid state on '" + cfg_.state_topic + "' within " +
+                        std::to_string(cfg_.activate_timeout_s) + " s: ";
+      if (c.samples_received == 0) {
+        msg += "nothing received: is the robot (or drift-ddspeer) publishing on domain " +
+               std::to_string(cfg_.participant.domain_id) + "?";
+      } else {
+        // Samples arrive but every one was refused: the robot is there, its data is not usable.
+        msg += std::to_string(c.samples_received) + " samples received, all dropped (bad_crc " +
+               std::to_string(c.bad_crc) + ", bad_header " + std::to_string(c.bad_header) +
+               ", wrong_size " + std::to_string(c.wrong_size) + ", nan " +
+               std::to_string(c.nan) + "; see the log lines above for the joint and field)";
+      }
+      return fail(msg);
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   last_version_ = 0;
   last_fresh_ns_ = base::monotonicNs();
   stale_ = false;
+  guard_ = true;
+  {
+    RxEntry first;
+    uint64_t v = 0;
+    seen_writer_epoch_ = board_.readFromRT(first, v) ? first.writer_epoch : 0;
+  }
   active_ = true;
+  const DdsHalCounters c = counters();
+  if (c.receive_sched_error != 0 || c.send_sched_error != 0) {
+    const int err = c.receive_sched_error != 0 ? c.receive_sched_error : c.send_sched_error;
+    std::fprintf(stderr,
+                 "dds: warning: cannot give the DDS %s thread SCHED_FIFO priority %d%s: %s; it "
+                 "runs with normal scheduling (hal.dds.threads)\n",
+                 c.receive_sched_error != 0 ? "receive" : "send", cfg_.threads.priority,
+                 cfg_.threads.cpus.empty() ? "" : " / its CPUs", std::strerror(err));
+  }
   return {};
 }
 
@@ -197,18 +186,41 @@ std::string DdsHal::summary() const {
   add("stale_events", c.stale_events);
   add("recoveries", c.recoveries);
   add("first_stale_age_us", c.first_stale_age_ns / 1000);
+  add("nan_ignored", c.nan_ignored);
+  add("implausible", c.implausible);
+  add("plausibility_faults", c.plausibility_faults);
+  add("extra_joints", c.extra_joints);
+  add("commands_withheld", c.commands_withheld);
   add("state_timeout_us", timeout_ns_ / 1000);
   return s;
 }
 
 void DdsHal::stopThreads() {
-  // release: pairs with the loops' acquire loads; they exit at their next check.
+  // release: pairs with the listener's acquire load. Then swap the listener out: Cyclone waits
+  // for a callback in progress, so none runs (or touches rx_buf_) after this.
+  receiving_.store(false, std::memory_order_release);
+  if (reader_.valid()) {
+    dds_listener_t* l = dds_create_listener(this);
+    dds_set_listener(reader_.get(), l);
+    dds_delete_listener(l);
+    if (cfg_.profile == WireProfileKind::kRos2Control && !rx_buf_.empty()) {
+      dds_sample_free(rx_buf_.data(), profile_->stateType(), DDS_FREE_CONTENTS);
+    }
+    std::fill(rx_buf_.begin(), rx_buf_.end(), 0);
+    dds_listener_t* again = dds_create_listener(this);
+    dds_lset_data_available(again, &DdsHal::onDataAvailable);
+    dds_set_listener(reader_.get(), again);
+    dds_delete_listener(again);
+  }
+  // release: pairs with the send loop's acquire load; it exits at its next check.
   running_.store(false, std::memory_order_release);
   // release: wakes the send thread out of its futex wait.
   tx_wake_.fetch_add(1, std::memory_order_release);
   tx_wake_.notify_one();
   if (tx_thread_.joinable()) tx_thread_.join();
-  if (rx_thread_.joinable()) rx_thread_.join();
+  logger_running_.store(false, std::memory_order_relaxed);  // relaxed: join() orders the rest
+  if (logger_.joinable()) logger_.join();
+  flushLog();
 }
 
 // RT-safe
@@ -217,12 +229,19 @@ HalStatus DdsHal::read(RobotState& state) noexcept {
   RxEntry e;
   uint64_t version = 0;
   bool fresh = false;
+  bool restarted = false;
   if (board_.readFromRT(e, version) && version != last_version_) {
     last_version_ = version;
     if (now - e.state.stamp_ns <= timeout_ns_) {
       state = e.state;
       last_fresh_ns_ = e.state.stamp_ns;
       fresh = true;
+      restarted = e.writer_epoch != seen_writer_epoch_ && active_;
+      seen_writer_epoch_ = e.writer_epoch;
+      for (uint32_t i = 0; i < n_; ++i) {
+        const auto& j = robot_.joints[i];
+        measured_[i] = std::clamp(e.state.position[i], j.position_min, j.position_max);
+      }
     }
   }
   HalStatus status = HalStatus::kNoData;
@@ -231,15 +250,32 @@ HalStatus DdsHal::read(RobotState& state) noexcept {
   } else if (now - last_fresh_ns_ > timeout_ns_) {
     status = HalStatus::kStale;
   }
+  const int64_t age = now - last_fresh_ns_;
+  if (restarted) {
+    // A robot restarted faster than state_timeout: as good as stale (it may stand anywhere);
+    // the executor takes its safe state and re-seeds its hold pose from the next state.
+    status = HalStatus::kStale;
+    rtEvent({.kind = DdsEventKind::kRestart,
+             .count = ctr_->writer_changes.load(std::memory_order_relaxed)});  // statistic
+  }
   if (status == HalStatus::kStale && !stale_) {
     stale_ = true;
     if (ctr_->first_stale_age_ns.load(std::memory_order_relaxed) == 0) {  // relaxed: statistic
-      ctr_->first_stale_age_ns.store(now - last_fresh_ns_, std::memory_order_relaxed);
+      ctr_->first_stale_age_ns.store(age, std::memory_order_relaxed);
     }
-    ctr_->stale_events.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-  } else if (fresh && stale_) {
+    const uint64_t n = ctr_->stale_events.fetch_add(1, std::memory_order_relaxed) + 1;  // stat
+    if (!restarted) {
+      rtEvent({.kind = DdsEventKind::kStale, .value = static_cast<double>(age) * 1e-9, .count = n});
+    }
+  } else if (fresh && stale_ && !restarted) {
     stale_ = false;
-    ctr_->recoveries.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+    guard_ = true;
+    const uint64_t n = ctr_->recoveries.fetch_add(1, std::memory_order_relaxed) + 1;  // stat
+    rtEvent({.kind = DdsEventKind::kRecovery, .count = n});
+  }
+  // acquire: pairs with the receive path's release store (a latched feedback fault).
+  if (feedback_fault_.load(std::memory_order_acquire) && status != HalStatus::kStale) {
+    status = HalStatus::kFault;
   }
   // relaxed: stand-alone flag, see Counters.
   if (cfg_.foreign_command_writer == ForeignWriterPolicy::kFault &&
@@ -252,6 +288,30 @@ HalStatus DdsHal::read(RobotState& state) noexcept {
 // RT-safe
 HalStatus DdsHal::write(const Command& cmd) noexcept {
   if (!active_ || cmd.joints != n_) return HalStatus::kError;
+  if (stale_) {
+    // Nobody to deliver to, or a robot whose position is unknown: a command now could only be
+    // a step once it is back. Withheld (counted); the robot's own watchdog sees silence.
+    ctr_->commands_withheld.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+    return HalStatus::kOk;
+  }
+  if (guard_ && cmd.mode == CommandMode::kPosition) {
+    // The first position command after activation or a recovery must start where the robot is.
+    for (uint32_t i = 0; i < n_; ++i) {
+      const double d = std::abs(cmd.position[i] - measured_[i]);
+      if (!(d <= cfg_.feedback.command_bound)) {
+        ctr_->commands_withheld.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+        if (logOccurrence(++withheld_events_)) {
+          rtEvent({.kind = DdsEventKind::kWithheld,
+                   .joint = i,
+                   .value = cmd.position[i] - measured_[i],
+                   .bound = cfg_.feedback.command_bound,
+                   .count = withheld_events_});
+        }
+        return HalStatus::kError;
+      }
+    }
+  }
+  guard_ = false;
   TxEntry e;
   e.cmd = cmd;
   e.seq = ++tx_seq_;
@@ -268,6 +328,8 @@ HalStatus DdsHal::write(const Command& cmd) noexcept {
 }
 
 void DdsHal::sendLoop() {
+  pthread_setname_np(pthread_self(), "drift-dds-tx");
+  applySchedToThisThread(tx_sched_);
   auto latest = std::make_unique<TxEntry>();
   auto tmp = std::make_unique<TxEntry>();
   for (;;) {
@@ -293,109 +355,6 @@ void DdsHal::sendLoop() {
       ctr_->write_errors.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
     }
   }
-}
-
-void DdsHal::receiveLoop() {
-  const dds_topic_descriptor_t* desc = profile_->stateType();
-  const bool flat = cfg_.profile != WireProfileKind::kRos2Control;  // no sequences or strings
-  checkCommandWriters();
-  // acquire: pairs with stopThreads()' release store.
-  while (running_.load(std::memory_order_acquire)) {
-    dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(20));
-    checkCommandWriters();
-    for (;;) {
-      // Flat (pointer-free) types are zeroed before each take so that struct padding is zero
-      // for the CRC; types with sequences keep their buffers between takes.
-      if (flat) std::memset(rx_buf_.data(), 0, rx_buf_.size() * sizeof(uint64_t));
-      void* samples[1] = {rx_buf_.data()};
-      dds_sample_info_t info{};
-      const dds_return_t n = dds_take(reader_.get(), samples, &info, 1, 1);
-      if (n <= 0) break;
-      if (!info.valid_data) continue;
-      handleState(rx_buf_.data(), info, base::monotonicNs());
-    }
-  }
-  if (!flat) dds_sample_free(rx_buf_.data(), desc, DDS_FREE_CONTENTS);
-  std::fill(rx_buf_.begin(), rx_buf_.end(), 0);
-}
-
-void DdsHal::handleState(const void* sample, const dds_sample_info_t& info, int64_t now) {
-  auto& c = *ctr_;
-  c.received.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-  RxEntry e{};
-  StateMeta meta;
-  Verdict v = profile_->decodeState(sample, e.state, meta);
-  if (v == Verdict::kOk && !finiteState(e.state)) v = Verdict::kNan;
-  switch (v) {
-    case Verdict::kOk:
-      break;
-    case Verdict::kBadCrc:
-      c.bad_crc.fetch_add(1, std::memory_order_relaxed);
-      return;
-    case Verdict::kBadHeader:
-      c.bad_header.fetch_add(1, std::memory_order_relaxed);
-      return;
-    case Verdict::kWrongSize:
-      c.wrong_size.fetch_add(1, std::memory_order_relaxed);
-      return;
-    case Verdict::kNan:
-      c.nan.fetch_add(1, std::memory_order_relaxed);
-      return;
-    case Verdict::kBadNames:
-      c.bad_names.fetch_add(1, std::memory_order_relaxed);
-      return;
-  }
-  if (info.publication_handle != last_writer_) {
-    // A new robot process (or a restarted one): its sequence and clock start afresh.
-    if (last_writer_ != 0) c.writer_changes.fetch_add(1, std::memory_order_relaxed);
-    last_writer_ = info.publication_handle;
-    have_seq_ = false;
-    have_stamp_ = false;
-  }
-  if (meta.has_seq) {
-    if (have_seq_ && meta.seq <= last_seq_) {
-      c.out_of_order.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-      return;
-    }
-    have_seq_ = true;
-    last_seq_ = meta.seq;
-  }
-  if (meta.has_stamp) {
-    // The source clock must advance like ours between two samples; a step either way is a
-    // clock jump. Counted only: staleness is judged on our own reception clock.
-    if (have_stamp_) {
-      const int64_t dsrc = meta.source_stamp_ns - last_src_ns_;
-      const int64_t dloc = now - last_local_ns_;
-      if (dsrc < 0 || std::llabs(dsrc - dloc) > static_cast<int64_t>(cfg_.max_clock_jump_s * 1e9)) {
-        c.clock_jumps.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-      }
-    }
-    have_stamp_ = true;
-    last_src_ns_ = meta.source_stamp_ns;
-    last_local_ns_ = now;
-  }
-  if (meta.command_stamp_ns > 0 && meta.command_seq != last_echo_seq_) {
-    last_echo_seq_ = meta.command_seq;
-    const int64_t rtt = now - meta.command_stamp_ns;
-    c.last_rtt_ns.store(rtt, std::memory_order_relaxed);    // relaxed: statistic
-    c.round_trips.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-    if (rtt_.size() < rtt_.capacity()) rtt_.push_back(rtt);
-  }
-  e.state.stamp_ns = now;
-  e.fault = meta.fault;
-  board_.writeFromNonRT(e);
-  c.accepted.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-}
-
-void DdsHal::checkCommandWriters() {
-  dds_subscription_matched_status_t st{};
-  if (dds_get_subscription_matched_status(monitor_.get(), &st) != DDS_RETCODE_OK) return;
-  auto& c = *ctr_;
-  c.command_writers.store(st.current_count, std::memory_order_relaxed);  // relaxed: statistic
-  const bool foreign = st.current_count > 1;
-  if (foreign && !foreign_) c.foreign_events.fetch_add(1, std::memory_order_relaxed);
-  foreign_ = foreign;
-  c.foreign_present.store(foreign, std::memory_order_relaxed);  // relaxed: see Counters
 }
 
 DdsHalCounters DdsHal::counters() const {
@@ -424,6 +383,13 @@ DdsHalCounters DdsHal::counters() const {
   o.last_round_trip_ns = c.last_rtt_ns.load(r);
   o.round_trips = c.round_trips.load(r);
   o.first_stale_age_ns = c.first_stale_age_ns.load(r);
+  o.nan_ignored = c.nan_ignored.load(r);
+  o.implausible = c.implausible.load(r);
+  o.plausibility_faults = c.plausibility_faults.load(r);
+  o.extra_joints = c.extra_joints.load(r);
+  o.commands_withheld = c.commands_withheld.load(r);
+  o.send_sched_error = std::max(0, tx_sched_.load(r));
+  o.receive_sched_error = std::max(0, rx_sched_.load(r));
   return o;
 }
 

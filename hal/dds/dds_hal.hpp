@@ -4,7 +4,11 @@
 //
 // Threads and hand-offs (no DDS call ever runs on the RT thread):
 //   RT executor --write()--> SpscRing<TxEntry> --> send thread: encode + dds_write
-//   receive thread: waitset -> dds_take -> validate -> LatestBoard<RxEntry> --read()--> RT
+//   Cyclone receive thread: data-available listener -> dds_take -> validate, plausibility
+//     -> LatestBoard<RxEntry> --read()--> RT
+// The listener runs on the Cyclone thread that received the sample (no extra hop); the send
+// thread and that receive thread get hal.dds.threads' priority and CPUs. Log lines go through
+// an event ring to a logger thread (per-sample messages at the 1st, 2nd, 4th, 8th ... time).
 // write() pushes into the lock-free ring and wakes the send thread with an atomic notify (a
 // non-blocking FUTEX_WAKE, skipped by libstdc++ when the send thread is not waiting); a full
 // ring drops the command and counts it. read() copies the newest validated state from the
@@ -20,11 +24,13 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "base/spsc_ring.hpp"
+#include "hal/dds/dds_events.hpp"
 #include "comms/dds/latest_board.hpp"
 #include "comms/dds/participant.hpp"
 #include "hal/dds/dds_hal_config.hpp"
@@ -59,6 +65,15 @@ struct DdsHalCounters {
   int64_t last_round_trip_ns = 0;      // native: command write -> echoing state received
   uint64_t round_trips = 0;            // native: states that echoed a new command
   int64_t first_stale_age_ns = 0;      // age of the newest state when kStale was first reported
+  // Feedback checks (docs/safety.md).
+  uint64_t nan_ignored = 0;        // samples with a non-finite value in an unused interface
+  uint64_t implausible = 0;        // samples refused: position, velocity or jump out of bounds
+  uint64_t plausibility_faults = 0;  // faults latched by the checks (nan or implausible)
+  uint32_t extra_joints = 0;       // joints in the state message the robot config does not have
+  uint64_t commands_withheld = 0;  // not sent: robot stale, or a step beyond command_bound
+  // Scheduling of the DDS threads (0 = applied or not asked for, else the errno).
+  int send_sched_error = 0;
+  int receive_sched_error = 0;
 };
 
 class DdsHal final : public RobotHal {
@@ -79,6 +94,8 @@ class DdsHal final : public RobotHal {
   DdsHalCounters counters() const;
   // One line with every counter (printed to stderr by deactivate()).
   std::string summary() const;
+  // Formats and emits the queued log events now (the logger thread does it every 10 ms).
+  void flushLog();
   const DdsHalConfig& config() const { return cfg_; }
   // Native profile: command round-trip samples in ns (valid after deactivate()).
   const std::vector<int64_t>& roundTripSamples() const { return rtt_; }
@@ -92,13 +109,26 @@ class DdsHal final : public RobotHal {
   struct RxEntry {
     RobotState state;  // stamp_ns = CLOCK_MONOTONIC at reception
     uint32_t fault;
+    uint32_t writer_epoch;  // writer changes before this sample (a restarted robot bumps it)
   };
   struct Counters;
 
   void sendLoop();
-  void receiveLoop();
+  static void onDataAvailable(dds_entity_t reader, void* arg);
+  static void onCommandTopicMatched(dds_entity_t reader,
+                                    const dds_subscription_matched_status_t status, void* arg);
+  void takeStates();
   void handleState(const void* sample, const dds_sample_info_t& info, int64_t now);
-  void checkCommandWriters();
+  // Receive thread: false = the sample is refused (counted, logged, fault latched).
+  bool checkFeedback(RobotState& s, int64_t now);
+  void refuseFeedback(DdsEventKind kind, uint32_t joint, uint8_t iface, double value,
+                      double bound, int64_t now);
+  void rxEvent(const DdsEvent& e);
+  void rtEvent(const DdsEvent& e) noexcept;
+  void setCommandWriters(uint32_t current);
+  void applySchedToThisThread(std::atomic<int>& result) const;
+  void loggerLoop();
+  std::string describe(const DdsEvent& e) const;
   void stopThreads();
 
   DdsHalConfig cfg_;
@@ -107,22 +137,42 @@ class DdsHal final : public RobotHal {
   std::unique_ptr<WireProfile> profile_;
   std::unique_ptr<comms::dds::Participant> participant_;
   comms::dds::Entity command_topic_, state_topic_, writer_, reader_, monitor_;
-  comms::dds::Entity waitset_, read_cond_;
   std::vector<uint64_t> rx_buf_;  // zeroed deserialisation target (receive thread)
   std::unique_ptr<base::SpscRing<TxEntry>> ring_;
   comms::dds::LatestBoard<RxEntry> board_;
   std::unique_ptr<Counters> ctr_;
   std::vector<int64_t> rtt_;  // receive thread while running; owner after deactivate()
 
-  std::thread tx_thread_, rx_thread_;
+  DdsEventRing rx_events_{64};  // receive thread -> logger
+  DdsEventRing rt_events_{64};  // RT thread -> logger
+  std::mutex log_mu_;           // serialises the two consumers (logger, flushLog)
+
+  std::thread tx_thread_, logger_;
+  // relaxed: stop flag of the logger thread; join() orders everything else.
+  std::atomic<bool> logger_running_{false};
+  // release/acquire: set by the receive path before it publishes the first state of a run,
+  // cleared by the owner; guards the listener against callbacks outside activate..deactivate.
+  std::atomic<bool> receiving_{false};
+  // release/acquire: a feedback check latched a fault; fault_* below are written before it.
+  std::atomic<bool> feedback_fault_{false};
+  DdsEvent fault_event_{};  // receive thread before feedback_fault_, owner after it
   // release/acquire: the owner's stop request; pairs with the DDS threads' loads.
   std::atomic<bool> running_{false};
   // Bumped by the RT thread after every push (release: the pushed slot is visible to the send
   // thread's acquire load); the send thread futex-waits on it.
   std::atomic<uint32_t> tx_wake_{0};
 
-  // Receive-thread state.
+  // Receive-thread state (listener callbacks of one reader are serialised by Cyclone).
   dds_instance_handle_t last_writer_ = 0;
+  bool first_writer_seen_ = false;
+  bool have_prev_q_ = false;
+  std::array<double, kMaxJoints> prev_q_{};
+  int64_t prev_q_ns_ = 0;
+  uint32_t writer_epoch_ = 0;
+  uint64_t nan_events_ = 0, implausible_events_ = 0, nan_logged_ = 0, implausible_logged_ = 0;
+  bool extra_logged_ = false;
+  std::atomic<int> rx_sched_{-1};  // relaxed: errno of the receive thread's scheduling (-1 = not yet)
+  std::atomic<int> tx_sched_{-1};  // relaxed: errno of the send thread's scheduling (-1 = not yet)
   bool have_seq_ = false;
   uint64_t last_seq_ = 0;
   bool have_stamp_ = false;
@@ -136,6 +186,10 @@ class DdsHal final : public RobotHal {
   uint64_t last_version_ = 0;
   int64_t last_fresh_ns_ = 0;
   bool stale_ = false;
+  bool guard_ = false;  // the next position command must lie within command_bound
+  std::array<double, kMaxJoints> measured_{};  // last fresh position (clamped to the limits)
+  uint64_t withheld_events_ = 0;
+  uint32_t seen_writer_epoch_ = 0;
   int64_t timeout_ns_;
 };
 

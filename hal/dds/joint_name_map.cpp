@@ -5,7 +5,8 @@
 namespace drift::hal {
 
 Result<JointNameMap> JointNameMap::build(const std::vector<std::string>& wanted,
-                                         const std::vector<std::string_view>& wire) {
+                                         const std::vector<std::string_view>& wire,
+                                         bool allow_extra) {
   std::map<std::string_view, uint32_t> pos;
   std::string dup;
   for (uint32_t k = 0; k < wire.size(); ++k) {
@@ -24,8 +25,14 @@ Result<JointNameMap> JointNameMap::build(const std::vector<std::string>& wanted,
     pos.erase(it);
   }
   std::string extra;
-  for (const auto& [name, k] : pos)
-    extra += (extra.empty() ? "" : ", ") + std::string(name);
+  if (allow_extra) {
+    for (auto w : wire) {
+      if (pos.count(w) != 0) m.extras_.emplace_back(w);
+    }
+  } else {
+    for (const auto& [name, k] : pos)
+      extra += (extra.empty() ? "" : ", ") + std::string(name);
+  }
   if (!missing.empty() || !extra.empty()) {
     std::string msg = "joint names do not match the configured robot:";
     if (!missing.empty()) msg += " missing from the message: " + missing + ";";

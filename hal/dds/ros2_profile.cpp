@@ -2,7 +2,9 @@
 // rt/<controller>/commands (in the controller's joint order), sensor_msgs/JointState on
 // rt/joint_states (matched to the robot's joints by name, never by position).
 
+#include <atomic>
 #include <cstring>
+#include <limits>
 #include <mutex>
 #include <string_view>
 
@@ -83,7 +85,9 @@ class Ros2Profile final : public WireProfile {
       wire_view_.emplace_back(js.name._buffer[k] ? js.name._buffer[k] : "");
     }
     if (!have_map_ || !map_.sameWire(wire_view_)) {
-      auto r = JointNameMap::build(names_, wire_view_);
+      // Extra joints (a gripper the broadcaster publishes too) are ignored; missing ones are an
+      // error naming them.
+      auto r = JointNameMap::build(names_, wire_view_, true);
       if (!r) {
         std::lock_guard lock(err_mutex_);
         error_ = r.error();
@@ -92,6 +96,13 @@ class Ros2Profile final : public WireProfile {
       }
       map_ = std::move(r.value());
       have_map_ = true;
+      std::string extras;
+      for (const auto& x : map_.extras())
+        extras += (extras.empty() ? "" : ", ") + x;
+      std::lock_guard lock(err_mutex_);
+      extra_names_ = extras;
+      // relaxed: a stand-alone count; the names are published under err_mutex_.
+      extra_count_.store(static_cast<uint32_t>(map_.extras().size()), std::memory_order_relaxed);
     }
     out.joints = n_;
     for (uint32_t i = 0; i < n_; ++i) {
@@ -109,6 +120,13 @@ class Ros2Profile final : public WireProfile {
   std::string mappingError() const override {
     std::lock_guard lock(err_mutex_);
     return error_;
+  }
+  uint32_t extraJoints() const override {
+    return extra_count_.load(std::memory_order_relaxed);  // relaxed: stand-alone count
+  }
+  std::string extraJointNames() const override {
+    std::lock_guard lock(err_mutex_);
+    return extra_names_;
   }
 
   Verdict decodeCommand(const void* sample, Command& out, CommandMeta&) override {
@@ -133,7 +151,9 @@ class Ros2Profile final : public WireProfile {
       const uint32_t i = wire_from_robot_[k];
       st_q_[k] = i == UINT32_MAX ? 0.0 : st.position[i];
       st_dq_[k] = i == UINT32_MAX ? 0.0 : st.velocity[i];
-      st_tau_[k] = i == UINT32_MAX ? 0.0 : st.effort[i];
+      // A joint the robot config does not have (a gripper): no effort sensing, so NaN, as
+      // joint_state_broadcaster publishes it.
+      st_tau_[k] = i == UINT32_MAX ? std::numeric_limits<double>::quiet_NaN() : st.effort[i];
     }
     std::memset(&js_, 0, sizeof(js_));
     js_.header.stamp.sec = static_cast<int32_t>(meta.source_stamp_ns / 1'000'000'000LL);
@@ -167,6 +187,8 @@ class Ros2Profile final : public WireProfile {
   bool have_map_ = false;
   mutable std::mutex err_mutex_;
   std::string error_;
+  std::string extra_names_;
+  std::atomic<uint32_t> extra_count_{0};  // relaxed: stand-alone count (see extraJoints())
   // Robot side (peer thread only).
   std::vector<std::string> wire_names_;
   std::vector<uint32_t> wire_from_robot_;

@@ -57,6 +57,10 @@ class WireProfile {
   virtual Verdict decodeState(const void* sample, RobotState& out, StateMeta& meta) = 0;
   // Last by-name mapping error (ros2_control), empty if none.
   virtual std::string mappingError() const { return {}; }
+  // Joints the state message names that the robot config does not have (ros2_control: the
+  // broadcaster publishes every joint, a gripper's too). They are ignored. Any thread.
+  virtual uint32_t extraJoints() const { return 0; }
+  virtual std::string extraJointNames() const { return {}; }
 
   // Robot side.
   virtual Verdict decodeCommand(const void* sample, Command& out, CommandMeta& meta) = 0;

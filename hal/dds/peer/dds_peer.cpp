@@ -1,5 +1,6 @@
 #include "hal/dds/peer/dds_peer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -29,8 +30,14 @@ Result<PeerFault> parsePeerFault(const std::string& s) {
   if (s == "wrong-size") return PeerFault::kWrongSize;
   if (s == "nan") return PeerFault::kNan;
   if (s == "clock-jump") return PeerFault::kClockJump;
+  if (s == "bad-position") return PeerFault::kBadPosition;
+  if (s == "bad-velocity") return PeerFault::kBadVelocity;
+  if (s == "jump") return PeerFault::kJump;
+  if (s == "nan-velocity") return PeerFault::kNanVelocity;
+  if (s == "nan-effort") return PeerFault::kNanEffort;
   return makeError("unknown fault '" + s +
-                   "' (none, bad-crc, bad-header, wrong-size, nan, clock-jump)");
+                   "' (none, bad-crc, bad-header, wrong-size, nan, clock-jump, bad-position, "
+                   "bad-velocity, jump, nan-velocity, nan-effort)");
 }
 
 Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
@@ -46,11 +53,18 @@ Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
   p->sim_ = std::make_unique<SimRobot>(cfg.robot, cfg.hal.sim, p->motor_hz_);
   if (auto r = p->sim_->configure(); !r) return makeError("peer: " + r.error());
   if (auto r = p->sim_->activate(); !r) return makeError("peer: " + r.error());
+  if (opt.fault_joint >= p->n_) return makeError("peer: --fault-joint is not a robot joint");
   std::vector<std::string> wire;
-  if (p->dds_.profile == WireProfileKind::kRos2Control && opt.reverse_names) {
-    for (auto it = cfg.robot.joints.rbegin(); it != cfg.robot.joints.rend(); ++it) {
-      wire.push_back(it->name);
-    }
+  if (p->dds_.profile == WireProfileKind::kRos2Control) {
+    for (const auto& j : cfg.robot.joints)
+      wire.push_back(j.name);
+    if (opt.reverse_names) std::reverse(wire.begin(), wire.end());
+    for (const auto& d : opt.drop_joints)
+      wire.erase(std::remove(wire.begin(), wire.end(), d), wire.end());
+    // Extra joints go first, as a broadcaster listing a gripper before the arm would.
+    wire.insert(wire.begin(), opt.extra_joints.begin(), opt.extra_joints.end());
+  } else if (!opt.extra_joints.empty() || !opt.drop_joints.empty()) {
+    return makeError("peer: --extra-joint and --drop-joint need the ros2_control profile");
   }
   p->profile_ = makeWireProfile(p->dds_, cfg.robot, wire);
   p->setFault(opt.fault, opt.fault_every);
@@ -132,6 +146,16 @@ void DdsPeer::takeCommands() {
     cmd_ = c;
     cmd_meta_ = meta;
     ++counters_.commands;
+    if (first_command_ns_ == 0) first_command_ns_ = base::monotonicNs();
+    if (counters_.recorded_commands < opt_.record_commands && c.mode == CommandMode::kPosition) {
+      // What a position-interface robot would do with it: step from where it stands.
+      const RobotState now = sim_->trueState();
+      for (uint32_t i = 0; i < n_; ++i) {
+        counters_.first_commands_max_offset = std::max(
+            counters_.first_commands_max_offset, std::abs(c.position[i] - now.position[i]));
+      }
+      ++counters_.recorded_commands;
+    }
   }
 }
 
@@ -169,7 +193,13 @@ void DdsPeer::publishState() {
   meta.fault = opt_.native_fault_bits;
   const auto fault = static_cast<PeerFault>(fault_.load(std::memory_order_relaxed));  // switch
   const uint32_t every = fault_every_.load(std::memory_order_relaxed);                // switch
-  const bool inject = fault != PeerFault::kNone && (++publish_count_ % every) == 0;
+  const bool started =
+      opt_.fault_after_s <= 0.0 ||
+      (first_command_ns_ != 0 &&
+       static_cast<double>(base::monotonicNs() - first_command_ns_) * 1e-9 >= opt_.fault_after_s);
+  const bool inject = fault != PeerFault::kNone && started && (++publish_count_ % every) == 0;
+  const uint32_t fj = opt_.fault_joint;
+  if (jumped_) s.position[fj] += 1.0;
   Injection inj = Injection::kNone;
   if (inject) {
     switch (fault) {
@@ -183,7 +213,24 @@ void DdsPeer::publishState() {
         inj = Injection::kWrongSize;
         break;
       case PeerFault::kNan:
-        s.position[0] = std::numeric_limits<double>::quiet_NaN();
+        s.position[fj] = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case PeerFault::kBadPosition:
+        s.position[fj] = robot_.joints[fj].position_max + 10.0;
+        break;
+      case PeerFault::kBadVelocity:
+        s.velocity[fj] = 10.0 * robot_.joints[fj].velocity_max;
+        break;
+      case PeerFault::kJump:
+        if (!jumped_) s.position[fj] += 1.0;
+        jumped_ = true;
+        break;
+      case PeerFault::kNanVelocity:
+        s.velocity[fj] = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case PeerFault::kNanEffort:
+        for (uint32_t i = 0; i < n_; ++i)
+          s.effort[i] = std::numeric_limits<double>::quiet_NaN();
         break;
       case PeerFault::kClockJump:
         clock_offset_ns_ += static_cast<int64_t>(opt_.clock_jump_s * 1e9);

@@ -26,7 +26,19 @@
 
 namespace drift::hal {
 
-enum class PeerFault : uint8_t { kNone, kBadCrc, kBadHeader, kWrongSize, kNan, kClockJump };
+enum class PeerFault : uint8_t {
+  kNone,
+  kBadCrc,
+  kBadHeader,
+  kWrongSize,
+  kNan,  // NaN position
+  kClockJump,
+  kBadPosition,  // position 10 rad beyond the joint's upper limit
+  kBadVelocity,  // velocity 10 x the joint's velocity limit
+  kJump,         // position offset by +1 rad from the first injected sample on
+  kNanVelocity,
+  kNanEffort,  // like joint_state_broadcaster on a robot without effort sensing
+};
 Result<PeerFault> parsePeerFault(const std::string& s);
 
 struct PeerOptions {
@@ -37,6 +49,11 @@ struct PeerOptions {
   double clock_jump_s = 10.0;      // size of each injected source clock jump
   bool second_publisher = false;   // once locked on, also write commands from a second writer
   uint32_t native_fault_bits = 0;  // drift_native: fault word published in every state
+  uint32_t fault_joint = 0;        // robot joint (config order) the value faults go into
+  double fault_after_s = 0.0;      // inject only from this long after the first command on
+  std::vector<std::string> extra_joints;  // ros2_control: joints published beyond the robot's
+  std::vector<std::string> drop_joints;   // ros2_control: robot joints left out of the state
+  uint32_t record_commands = 0;  // remember how far the first N commands are from the pose
 };
 
 struct PeerCounters {
@@ -46,6 +63,10 @@ struct PeerCounters {
   uint64_t states_published = 0;
   uint64_t injected = 0;
   uint64_t second_publisher_writes = 0;
+  // The first `record_commands` position commands: the largest |command - measured position|
+  // over their joints (the pose when each command arrived), and how many were recorded.
+  uint64_t recorded_commands = 0;
+  double first_commands_max_offset = 0.0;
 };
 
 class DdsPeer {
@@ -90,6 +111,8 @@ class DdsPeer {
   uint64_t state_seq_ = 0;
   int64_t clock_offset_ns_ = 0;
   uint64_t publish_count_ = 0;
+  int64_t first_command_ns_ = 0;
+  bool jumped_ = false;
 
   // relaxed: stand-alone switches set by a controlling thread, read by the loop.
   std::atomic<bool> publishing_{true};

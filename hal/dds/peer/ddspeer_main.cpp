@@ -3,7 +3,8 @@
 //   drift-ddspeer --config FILE [--duration S] [--echo] [--keep-name-order]
 //                 [--fault none|bad-crc|bad-header|wrong-size|nan|clock-jump] [--fault-every N]
 //                 [--second-publisher] [--fault-bits N] [--pause-after S --pause-for S]
-//                 [--stats-json FILE]
+//                 [--fault-joint I] [--fault-after S] [--extra-joint NAME]... [--drop-joint NAME]...
+//                 [--zero-pose] [--record-commands N] [--stats-json FILE]
 // It reads the same YAML as driftd (robot, rates, hal.sim for the dynamics, hal.dds for the
 // profile, domain and Cyclone config). SIGUSR1 stops publishing state, SIGUSR2 resumes it,
 // SIGINT/SIGTERM end it.
@@ -70,6 +71,22 @@ int main(int argc, char** argv) {
       ->option_text("S");
   cli.add_option("--pause-for", pause_for, "resume S seconds later")->option_text("S");
   cli.add_option("--stats-json", stats_path, "counters at exit")->option_text("FILE");
+  cli.add_option("--fault-joint", opt.fault_joint, "robot joint (config order) of value faults")
+      ->option_text("I");
+  cli.add_option("--fault-after", opt.fault_after_s, "inject from S seconds after the first command")
+      ->option_text("S");
+  cli.add_option("--extra-joint", opt.extra_joints,
+                 "ros2_control: also publish this joint (position 0, NaN effort)")
+      ->option_text("NAME")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  cli.add_option("--drop-joint", opt.drop_joints, "ros2_control: leave this robot joint out")
+      ->option_text("NAME")
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  bool zero_pose = false;
+  cli.add_flag("--zero-pose", zero_pose, "start at position 0 (a robot restarted at its zero)");
+  cli.add_option("--record-commands", opt.record_commands,
+                 "record how far the first N position commands are from the pose")
+      ->option_text("N");
   try {
     cli.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
@@ -98,6 +115,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "drift-ddspeer: %s\n", cfg.error().c_str());
     return 1;
   }
+  if (zero_pose) cfg.value().hal.sim.initial_position.assign(cfg->robot.joints.size(), 0.0);
   auto peer = drift::hal::DdsPeer::create(cfg.value(), opt);
   if (!peer) {
     std::fprintf(stderr, "drift-ddspeer: %s\n", peer.error().c_str());
@@ -157,6 +175,8 @@ int main(int argc, char** argv) {
         << ", \"bad_commands\": " << c.bad_commands
         << ", \"states_published\": " << c.states_published << ", \"injected\": " << c.injected
         << ", \"second_publisher_writes\": " << c.second_publisher_writes
+        << ", \"recorded_commands\": " << c.recorded_commands
+        << ", \"first_commands_max_offset\": " << c.first_commands_max_offset
         << ", \"max_excursion\": " << max_excursion << ", \"position\": [";
     for (uint32_t i = 0; i < s.joints; ++i)
       out << (i ? ", " : "") << s.position[i];

@@ -31,7 +31,9 @@ TEST_P(DdsHalAlloc, ReadAndWriteAllocateNothing) {
   for (int i = 0; i < 2000; ++i) {
     drift::test::AllocGuard guard;
     if (hal->read(st) == HalStatus::kOk) ++ok;
-    cmd.position[0] = 0.001 * i;
+    // Around the measured pose: the HAL withholds a first command that would be a step.
+    for (uint32_t k = 0; k < cmd.joints; ++k)
+      cmd.position[k] = st.position[k] + (k == 0 ? 1e-5 * (i % 100) : 0.0);
     (void)hal->write(cmd);
     allocs += guard.count();
     if (i % 4 == 0) std::this_thread::sleep_for(std::chrono::microseconds(500));

@@ -91,7 +91,8 @@ TEST_P(DdsHalProfile, StaleWithinTimeoutThenRecovers) {
   auto st = test::drive(*hal, cfg, 20.0, hold, [&](const test::DriveStats& d) {
     if (d.stale > 0 && first_stale_ns == 0) {
       first_stale_ns = base::monotonicNs();
-      last_fresh = d.last;
+      // No fresh state in this drive at all: the newest one read is the warm-up's.
+      last_fresh = d.ok > 0 ? d.last : warm.last;
     }
     return d.stale > 0;
   });

@@ -5,6 +5,7 @@
 // that tests running in parallel never see each other.
 
 #include <atomic>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -104,7 +105,9 @@ struct DriveStats {
   RobotState last{};
 };
 
-// Plays the executor: every ~2 ms read() then write() a position command to target(t).
+// Plays the executor: every ~2 ms read() then write() a position command to target(t), reached
+// by a 0.5 s ramp from the first measured position (the HAL withholds a first command that
+// would step away from the measured pose, as the executor never sends one).
 inline DriveStats drive(DdsHal& hal, const config::Config& cfg, double seconds,
                         const std::function<double(uint32_t, double)>& target,
                         const std::function<bool(const DriveStats&)>& until = nullptr) {
@@ -118,6 +121,9 @@ inline DriveStats drive(DdsHal& hal, const config::Config& cfg, double seconds,
     cmd.kd[i] = cfg.robot.joints[i].kd;
   }
   const auto t0 = std::chrono::steady_clock::now();
+  bool have_start = false;
+  double t_start = 0.0;
+  RobotState start{};
   for (;;) {
     const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (t > seconds) break;
@@ -141,9 +147,15 @@ inline DriveStats drive(DdsHal& hal, const config::Config& cfg, double seconds,
         st.last = s;
         break;
     }
+    if (!have_start && st.ok + st.fault > 0) {
+      have_start = true;
+      start = st.last;
+      t_start = t;
+    }
+    const double a = have_start ? std::min(1.0, (t - t_start) / 0.5) : 0.0;
     for (uint32_t i = 0; i < n; ++i)
-      cmd.position[i] = target(i, t);
-    if (hal.write(cmd) != HalStatus::kOk) ++st.error;
+      cmd.position[i] = start.position[i] + a * (target(i, t) - start.position[i]);
+    if (have_start && hal.write(cmd) != HalStatus::kOk) ++st.error;
     if (until && until(st)) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }

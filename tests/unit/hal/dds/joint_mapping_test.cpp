@@ -37,6 +37,12 @@ TEST(JointNameMap, MissingExtraAndDuplicateNamesAreErrors) {
   auto extra = JointNameMap::build({"a", "b"}, {"b", "x", "a"});
   ASSERT_FALSE(extra.ok());
   EXPECT_NE(extra.error().find("not configured (extra): x"), std::string::npos) << extra.error();
+  // Allowed extras are listed in message order; the mapping skips them.
+  auto subset = JointNameMap::build({"a", "b"}, {"y", "b", "x", "a"}, true);
+  ASSERT_TRUE(subset.ok()) << subset.error();
+  EXPECT_EQ(subset->wireIndex(0), 3U);
+  EXPECT_EQ(subset->wireIndex(1), 1U);
+  EXPECT_EQ(subset->extras(), (std::vector<std::string>{"y", "x"}));
   auto dup = JointNameMap::build({"a", "b"}, {"a", "a", "b"});
   ASSERT_FALSE(dup.ok());
   EXPECT_NE(dup.error().find("more than once"), std::string::npos) << dup.error();
@@ -64,7 +70,7 @@ TEST(Ros2Activation, MissingJointIsAnActivationError) {
   EXPECT_NE(err.find("missing from the message: c"), std::string::npos) << err;
 }
 
-TEST(Ros2Activation, ExtraJointIsAnActivationError) {
+TEST(Ros2Activation, ExtraJointIsIgnoredAndCounted) {
   test::useLoopbackEnv();
   Spec h;
   h.profile = "ros2_control";
@@ -72,8 +78,14 @@ TEST(Ros2Activation, ExtraJointIsAnActivationError) {
   h.names = {"a", "b"};
   Spec p = h;
   p.names = {"a", "b", "z"};
-  const std::string err = activationError(h, p);
-  EXPECT_NE(err.find("not configured (extra): z"), std::string::npos) << err;
+  const auto hal_cfg = test::makeConfig(h);
+  PeerRunner peer(test::makeConfig(p), PeerOptions{});
+  auto hal = test::makeHal(hal_cfg);
+  ASSERT_TRUE(hal->configure().ok());
+  auto r = hal->activate();
+  ASSERT_TRUE(r.ok()) << r.error();
+  EXPECT_EQ(hal->counters().extra_joints, 1U);
+  ASSERT_TRUE(hal->deactivate().ok());
 }
 
 config::Config cfgFor(const char* profile, const std::string& extra) {
