@@ -100,7 +100,7 @@ class Executor {
   bool damp_now_ = false;
   uint64_t consecutive_missed_ = 0;
   uint32_t consecutive_write_errors_ = 0;
-  bool hal_was_stale_ = false;  // the HAL reported kStale and no fresh state since
+  bool hal_was_stale_ = false;      // the HAL reported kStale and no fresh state since
   uint64_t rejections_ = 0;         // chunks refused at adoption (late ones apart)
   uint64_t rejections_logged_ = 0;  // value of rejections_ at the last log line
   LogRing* log_ = nullptr;          // optional; set before the loop starts

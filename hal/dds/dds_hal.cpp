@@ -71,8 +71,8 @@ Result<void> DdsHal::configure() {
   // included), so more than one matched writer means somebody else commands the robot.
   dds_listener_t* ml = dds_create_listener(this);
   dds_lset_subscription_matched(ml, &DdsHal::onCommandTopicMatched);
-  auto m = participant_->reader(
-      command_topic_, comms::dds::defaultQos(comms::dds::QosProfile::kCommand), ml);
+  auto m = participant_->reader(command_topic_,
+                                comms::dds::defaultQos(comms::dds::QosProfile::kCommand), ml);
   dds_delete_listener(ml);
   if (!m) return makeError("dds: command topic monitor: " + m.error());
   monitor_ = std::move(m.value());
@@ -126,8 +126,8 @@ Result<void> DdsHal::activate() {
         // Samples arrive but every one was refused: the robot is there, its data is not usable.
         msg += std::to_string(c.samples_received) + " samples received, all dropped (bad_crc " +
                std::to_string(c.bad_crc) + ", bad_header " + std::to_string(c.bad_header) +
-               ", wrong_size " + std::to_string(c.wrong_size) + ", nan " +
-               std::to_string(c.nan) + "; see the log lines above for the joint and field)";
+               ", wrong_size " + std::to_string(c.wrong_size) + ", nan " + std::to_string(c.nan) +
+               "; see the log lines above for the joint and field)";
       }
       return fail(msg);
     }

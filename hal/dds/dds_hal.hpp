@@ -30,9 +30,9 @@
 #include <vector>
 
 #include "base/spsc_ring.hpp"
-#include "hal/dds/dds_events.hpp"
 #include "comms/dds/latest_board.hpp"
 #include "comms/dds/participant.hpp"
+#include "hal/dds/dds_events.hpp"
 #include "hal/dds/dds_hal_config.hpp"
 #include "hal/dds/wire_profile.hpp"
 #include "hal/robot_hal.hpp"
@@ -66,11 +66,11 @@ struct DdsHalCounters {
   uint64_t round_trips = 0;            // native: states that echoed a new command
   int64_t first_stale_age_ns = 0;      // age of the newest state when kStale was first reported
   // Feedback checks (docs/safety.md).
-  uint64_t nan_ignored = 0;        // samples with a non-finite value in an unused interface
-  uint64_t implausible = 0;        // samples refused: position, velocity or jump out of bounds
+  uint64_t nan_ignored = 0;          // samples with a non-finite value in an unused interface
+  uint64_t implausible = 0;          // samples refused: position, velocity or jump out of bounds
   uint64_t plausibility_faults = 0;  // faults latched by the checks (nan or implausible)
-  uint32_t extra_joints = 0;       // joints in the state message the robot config does not have
-  uint64_t commands_withheld = 0;  // not sent: robot stale, or a step beyond command_bound
+  uint32_t extra_joints = 0;         // joints in the state message the robot config does not have
+  uint64_t commands_withheld = 0;    // not sent: robot stale, or a step beyond command_bound
   // Scheduling of the DDS threads (0 = applied or not asked for, else the errno).
   int send_sched_error = 0;
   int receive_sched_error = 0;
@@ -121,8 +121,8 @@ class DdsHal final : public RobotHal {
   void handleState(const void* sample, const dds_sample_info_t& info, int64_t now);
   // Receive thread: false = the sample is refused (counted, logged, fault latched).
   bool checkFeedback(RobotState& s, int64_t now);
-  void refuseFeedback(DdsEventKind kind, uint32_t joint, uint8_t iface, double value,
-                      double bound, int64_t now);
+  void refuseFeedback(DdsEventKind kind, uint32_t joint, uint8_t iface, double value, double bound,
+                      int64_t now);
   void rxEvent(const DdsEvent& e);
   void rtEvent(const DdsEvent& e) noexcept;
   void setCommandWriters(uint32_t current);
@@ -171,7 +171,8 @@ class DdsHal final : public RobotHal {
   uint32_t writer_epoch_ = 0;
   uint64_t nan_events_ = 0, implausible_events_ = 0, nan_logged_ = 0, implausible_logged_ = 0;
   bool extra_logged_ = false;
-  std::atomic<int> rx_sched_{-1};  // relaxed: errno of the receive thread's scheduling (-1 = not yet)
+  std::atomic<int> rx_sched_{
+      -1};  // relaxed: errno of the receive thread's scheduling (-1 = not yet)
   std::atomic<int> tx_sched_{-1};  // relaxed: errno of the send thread's scheduling (-1 = not yet)
   bool have_seq_ = false;
   uint64_t last_seq_ = 0;

@@ -22,20 +22,20 @@ struct DdsHal::Counters {
   std::atomic<uint64_t> commands_coalesced{0};  // relaxed: statistic
   std::atomic<uint64_t> write_errors{0};        // relaxed: statistic
   // Receive thread.
-  std::atomic<uint64_t> received{0};         // relaxed: statistic
-  std::atomic<uint64_t> accepted{0};         // relaxed: statistic
-  std::atomic<uint64_t> bad_crc{0};          // relaxed: statistic
-  std::atomic<uint64_t> bad_header{0};       // relaxed: statistic
-  std::atomic<uint64_t> wrong_size{0};       // relaxed: statistic
-  std::atomic<uint64_t> nan{0};              // relaxed: statistic
-  std::atomic<uint64_t> bad_names{0};        // relaxed: statistic
-  std::atomic<uint64_t> out_of_order{0};     // relaxed: statistic
-  std::atomic<uint64_t> clock_jumps{0};      // relaxed: statistic
-  std::atomic<uint64_t> writer_changes{0};   // relaxed: statistic
-  std::atomic<uint64_t> foreign_events{0};   // relaxed: statistic
-  std::atomic<uint32_t> command_writers{0};  // relaxed: statistic
-  std::atomic<int64_t> last_rtt_ns{0};       // relaxed: statistic
-  std::atomic<uint64_t> round_trips{0};      // relaxed: statistic
+  std::atomic<uint64_t> received{0};             // relaxed: statistic
+  std::atomic<uint64_t> accepted{0};             // relaxed: statistic
+  std::atomic<uint64_t> bad_crc{0};              // relaxed: statistic
+  std::atomic<uint64_t> bad_header{0};           // relaxed: statistic
+  std::atomic<uint64_t> wrong_size{0};           // relaxed: statistic
+  std::atomic<uint64_t> nan{0};                  // relaxed: statistic
+  std::atomic<uint64_t> bad_names{0};            // relaxed: statistic
+  std::atomic<uint64_t> out_of_order{0};         // relaxed: statistic
+  std::atomic<uint64_t> clock_jumps{0};          // relaxed: statistic
+  std::atomic<uint64_t> writer_changes{0};       // relaxed: statistic
+  std::atomic<uint64_t> foreign_events{0};       // relaxed: statistic
+  std::atomic<uint32_t> command_writers{0};      // relaxed: statistic
+  std::atomic<int64_t> last_rtt_ns{0};           // relaxed: statistic
+  std::atomic<uint64_t> round_trips{0};          // relaxed: statistic
   std::atomic<uint64_t> nan_ignored{0};          // relaxed: statistic
   std::atomic<uint64_t> implausible{0};          // relaxed: statistic
   std::atomic<uint64_t> plausibility_faults{0};  // relaxed: statistic

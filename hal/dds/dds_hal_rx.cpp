@@ -280,14 +280,13 @@ std::string DdsHal::describe(const DdsEvent& e) const {
       e.joint < n_ ? "joint '" + robot_.joints[e.joint].name + "'" : std::string("a joint");
   switch (e.kind) {
     case DdsEventKind::kNonFinite:
-      return joint + " reported a non-finite " +
-             toString(static_cast<DdsInterface>(e.iface)) + " (" + num(e.value, false) +
-             "), an interface drift uses (hal.dds.state_interfaces)";
+      return joint + " reported a non-finite " + toString(static_cast<DdsInterface>(e.iface)) +
+             " (" + num(e.value, false) + "), an interface drift uses (hal.dds.state_interfaces)";
     case DdsEventKind::kPosition: {
       const auto& j = robot_.joints[e.joint];
       return joint + " reported position " + num(e.value, true) + " rad, outside [" +
-             num(j.position_min, true) + ", " + num(j.position_max, true) +
-             "] by more than " + num(e.bound, false) + " rad (feedback.position_margin)";
+             num(j.position_min, true) + ", " + num(j.position_max, true) + "] by more than " +
+             num(e.bound, false) + " rad (feedback.position_margin)";
     }
     case DdsEventKind::kVelocity:
       return joint + " reported velocity " + num(e.value, true) + " rad/s, beyond " +

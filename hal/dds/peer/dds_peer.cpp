@@ -151,8 +151,8 @@ void DdsPeer::takeCommands() {
       // What a position-interface robot would do with it: step from where it stands.
       const RobotState now = sim_->trueState();
       for (uint32_t i = 0; i < n_; ++i) {
-        counters_.first_commands_max_offset = std::max(
-            counters_.first_commands_max_offset, std::abs(c.position[i] - now.position[i]));
+        counters_.first_commands_max_offset = std::max(counters_.first_commands_max_offset,
+                                                       std::abs(c.position[i] - now.position[i]));
       }
       ++counters_.recorded_commands;
     }

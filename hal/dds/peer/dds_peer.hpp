@@ -53,7 +53,7 @@ struct PeerOptions {
   double fault_after_s = 0.0;      // inject only from this long after the first command on
   std::vector<std::string> extra_joints;  // ros2_control: joints published beyond the robot's
   std::vector<std::string> drop_joints;   // ros2_control: robot joints left out of the state
-  uint32_t record_commands = 0;  // remember how far the first N commands are from the pose
+  uint32_t record_commands = 0;           // remember how far the first N commands are from the pose
 };
 
 struct PeerCounters {

@@ -3,7 +3,8 @@
 //   drift-ddspeer --config FILE [--duration S] [--echo] [--keep-name-order]
 //                 [--fault none|bad-crc|bad-header|wrong-size|nan|clock-jump] [--fault-every N]
 //                 [--second-publisher] [--fault-bits N] [--pause-after S --pause-for S]
-//                 [--fault-joint I] [--fault-after S] [--extra-joint NAME]... [--drop-joint NAME]...
+//                 [--fault-joint I] [--fault-after S] [--extra-joint NAME]... [--drop-joint
+//                 NAME]...
 //                 [--zero-pose] [--record-commands N] [--stats-json FILE]
 // It reads the same YAML as driftd (robot, rates, hal.sim for the dynamics, hal.dds for the
 // profile, domain and Cyclone config). SIGUSR1 stops publishing state, SIGUSR2 resumes it,
@@ -73,7 +74,8 @@ int main(int argc, char** argv) {
   cli.add_option("--stats-json", stats_path, "counters at exit")->option_text("FILE");
   cli.add_option("--fault-joint", opt.fault_joint, "robot joint (config order) of value faults")
       ->option_text("I");
-  cli.add_option("--fault-after", opt.fault_after_s, "inject from S seconds after the first command")
+  cli.add_option("--fault-after", opt.fault_after_s,
+                 "inject from S seconds after the first command")
       ->option_text("S");
   cli.add_option("--extra-joint", opt.extra_joints,
                  "ros2_control: also publish this joint (position 0, NaN effort)")

@@ -4,3 +4,11 @@ target_compile_definitions(integration_driftd_dds_test PRIVATE
   DRIFT_BINARY_DIR_STR="${PROJECT_BINARY_DIR}"
   DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
 add_dependencies(integration_driftd_dds_test driftd drift-ddspeer)
+
+# The DDS robot boundary (docs/safety.md): faults injected by drift-ddspeer into the state.
+drift_add_gtest(integration_driftd_dds_safety_test SOURCES driftd_dds_safety_test.cpp LABELS integration)
+target_compile_definitions(integration_driftd_dds_safety_test PRIVATE
+  DRIFT_BINARY_DIR_STR="${PROJECT_BINARY_DIR}"
+  DRIFT_SOURCE_DIR_STR="${PROJECT_SOURCE_DIR}"
+  DRIFT_DDS_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/tests/dds/cyclonedds-loopback.xml")
+add_dependencies(integration_driftd_dds_safety_test driftd drift-ddspeer)

@@ -26,82 +26,21 @@
 #include "comms/dds/participant.hpp"
 #include "comms/dds/qos.hpp"
 #include "drift_msgs.h"
+#include "tests/integration/dds/process_support.hpp"
 
 namespace {
 
+using drift::test::counter;
+using drift::test::jsonArray;
+using drift::test::jsonNumber;
+using drift::test::jsonString;
+using drift::test::slurp;
+using drift::test::spawn;
+using drift::test::waitChild;
 namespace fs = std::filesystem;
 
 const std::string kBin = DRIFT_BINARY_DIR_STR;
 const std::string kXml = DRIFT_DDS_LOOPBACK_XML;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// Spawns argv with stdout and stderr redirected to `log`.
-pid_t spawn(const std::vector<std::string>& argv, const fs::path& log) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    std::vector<char*> a;
-    for (const auto& s : argv)
-      a.push_back(const_cast<char*>(s.c_str()));
-    a.push_back(nullptr);
-    execv(a[0], a.data());
-    _exit(127);
-  }
-  return pid;
-}
-
-// Waits for a child with a generous limit; kills it (and fails) past the limit.
-int waitChild(pid_t pid, double limit_s) {
-  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(limit_s);
-  int status = 0;
-  while (std::chrono::steady_clock::now() < end) {
-    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  kill(pid, SIGKILL);
-  waitpid(pid, &status, 0);
-  ADD_FAILURE() << "child " << pid << " did not exit within " << limit_s << " s";
-  return -1;
-}
-
-double jsonNumber(const std::string& json, const std::string& key) {
-  const std::regex re("\"" + key + "\":\\s*(-?[0-9.eE+-]+)");
-  std::smatch m;
-  if (!std::regex_search(json, m, re)) return std::nan("");
-  return std::stod(m[1]);
-}
-
-std::string jsonString(const std::string& json, const std::string& key) {
-  const std::regex re("\"" + key + "\":\\s*\"([^\"]*)\"");
-  std::smatch m;
-  return std::regex_search(json, m, re) ? std::string(m[1]) : std::string();
-}
-
-std::vector<double> jsonArray(const std::string& json, const std::string& key) {
-  const std::regex re("\"" + key + "\":\\s*\\[([^\\]]*)\\]");
-  std::smatch m;
-  std::vector<double> out;
-  if (!std::regex_search(json, m, re)) return out;
-  std::stringstream ss(m[1]);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    out.push_back(std::stod(item));
-  return out;
-}
-
-long counter(const std::string& log, const std::string& key) {
-  const std::regex re(" " + key + "=(-?[0-9]+)");
-  std::smatch m;
-  return std::regex_search(log, m, re) ? std::stol(m[1]) : -1;
-}
 
 struct Case {
   const char* profile;

@@ -49,6 +49,35 @@ TEST(DdsHalConfig, DefaultsPerProfile) {
   EXPECT_EQ(native->command_qos.depth, 2U);
 }
 
+TEST(DdsHalConfig, FeedbackInterfacesAndThreads) {
+  auto d = parseWith("ros2_control", "");
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_DOUBLE_EQ(d->feedback.position_margin, 0.2);
+  EXPECT_DOUBLE_EQ(d->feedback.velocity_factor, 3.0);
+  EXPECT_DOUBLE_EQ(d->feedback.command_bound, 0.1);
+  EXPECT_EQ(d->interfaces, (config::DdsStateInterfaces{true, true, false}));
+  EXPECT_EQ(d->threads.priority, 79) << "SCHED_FIFO one below the executor's default 80";
+  EXPECT_TRUE(d->threads.cpus.empty());
+  auto e =
+      parseWith("ros2_control",
+                "    state_interfaces: [position]\n"
+                "    feedback: {position_margin: 0.05, velocity_factor: 2, command_bound: 0.02}\n"
+                "    threads: {priority: 0, cpus: [0]}\n");
+  ASSERT_TRUE(e.ok()) << e.error();
+  EXPECT_EQ(e->interfaces, (config::DdsStateInterfaces{true, false, false}));
+  EXPECT_DOUBLE_EQ(e->feedback.command_bound, 0.02);
+  EXPECT_EQ(e->threads.priority, 0);
+  EXPECT_EQ(e->threads.cpus, std::vector<int>{0});
+  auto no_pos = parseWith("ros2_control", "    state_interfaces: [velocity]\n");
+  ASSERT_FALSE(no_pos.ok());
+  EXPECT_NE(no_pos.error().find("state_interfaces"), std::string::npos) << no_pos.error();
+  auto bad_if = parseWith("ros2_control", "    state_interfaces: [position, torque]\n");
+  ASSERT_FALSE(bad_if.ok());
+  EXPECT_NE(bad_if.error().find("torque"), std::string::npos) << bad_if.error();
+  EXPECT_FALSE(parseWith("ros2_control", "    threads: {priority: 100}\n").ok());
+  EXPECT_FALSE(parseWith("ros2_control", "    feedback: {command_bound: 0}\n").ok());
+}
+
 TEST(DdsHalConfig, UnknownKeyNamesPathAndLine) {
   auto r = parseWith("drift_native", "    state_timeout: 5\n");
   ASSERT_FALSE(r.ok());
@@ -110,6 +139,7 @@ TEST(DdsExampleConfigs, LoadAndParse) {
   const std::pair<const char*, WireProfileKind> files[] = {
       {"config/dds-unitree-g1.yaml", WireProfileKind::kUnitreeHg},
       {"config/dds-ros2.yaml", WireProfileKind::kRos2Control},
+      {"config/dds-ros2-gripper.yaml", WireProfileKind::kRos2Control},
       {"config/dds-native.yaml", WireProfileKind::kDriftNative}};
   for (const auto& [file, kind] : files) {
     auto cfg = config::loadConfig(src + "/" + file);

@@ -4,8 +4,8 @@
 // loopback-only XML (tests/dds/cyclonedds-loopback.xml); each test uses its own domain id so
 // that tests running in parallel never see each other.
 
-#include <atomic>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
