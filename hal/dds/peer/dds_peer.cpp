@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <chrono>
 #include <limits>
+#include <thread>
 
 #include "base/clock.hpp"
 
@@ -78,8 +80,25 @@ Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
   if (!st) return makeError("peer: " + st.error());
   p->state_topic_ = std::move(st.value());
   // The robot side subscribes best-effort (matches best-effort and reliable command writers).
-  auto r = p->participant_->reader(p->command_topic_,
-                                   comms::dds::defaultQos(comms::dds::QosProfile::kCommand));
+  // Echo mode answers in a data-available listener, on the Cyclone thread that received the
+  // command (as `ddsperf pong` does): the round trip has no thread hop of the peer's own.
+  dds_listener_t* l = nullptr;
+  if (opt.echo) {
+    l = dds_create_listener(p.get());
+    dds_lset_data_available(l, [](dds_entity_t, void* arg) {
+      auto* self = static_cast<DdsPeer*>(arg);
+      std::lock_guard lock(self->echo_mu_);
+      if (!self->echo_ready_) return;
+      const uint64_t before = self->counters().commands;
+      self->takeCommands();
+      if (self->counters().commands == before) return;
+      self->step();
+      self->publishState();
+    });
+  }
+  auto r = p->participant_->reader(
+      p->command_topic_, comms::dds::defaultQos(comms::dds::QosProfile::kCommand), l);
+  if (l != nullptr) dds_delete_listener(l);
   if (!r) return makeError("peer: " + r.error());
   p->cmd_reader_ = std::move(r.value());
   auto w = p->participant_->writer(p->state_topic_, p->dds_.state_qos);
@@ -257,14 +276,16 @@ void DdsPeer::run(const std::atomic<bool>& stop) {
   // relaxed: a stop request; the loop only needs to see it eventually.
   while (!stop.load(std::memory_order_relaxed)) {
     if (opt_.echo) {
-      // One simulated tick per command, answered at once; with no command for 20 ms, an idle
-      // state (so that the daemon can activate before it sends anything).
-      const dds_return_t woke = dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(20));
-      const uint64_t before = counters().commands;
-      takeCommands();
-      if (counters().commands == before && woke > 0) continue;
-      step();
-      publishState();
+      // The listener answers commands; with none for 20 ms, an idle state (so that the daemon
+      // can activate before it sends anything).
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::lock_guard lock(echo_mu_);
+      echo_ready_ = true;
+      if (counters().commands == idle_commands_) {
+        step();
+        publishState();
+      }
+      idle_commands_ = counters().commands;
       continue;
     }
     takeCommands();
@@ -276,6 +297,8 @@ void DdsPeer::run(const std::atomic<bool>& stop) {
     // Far behind (a paused process, a loaded machine): resynchronise instead of bursting.
     if (now - next > 100 * period_ns) next = now;
   }
+  std::lock_guard lock(echo_mu_);
+  echo_ready_ = false;
 }
 
 }  // namespace drift::hal

@@ -112,6 +112,10 @@ class DdsPeer {
   int64_t clock_offset_ns_ = 0;
   uint64_t publish_count_ = 0;
   int64_t first_command_ns_ = 0;
+  // Echo mode: the listener and the idle publisher of run() take turns (loop state above).
+  std::mutex echo_mu_;
+  bool echo_ready_ = false;  // set by run(): the listener answers only while run() runs
+  uint64_t idle_commands_ = 0;
   bool jumped_ = false;
 
   // relaxed: stand-alone switches set by a controlling thread, read by the loop.

@@ -4,7 +4,8 @@
 //   - the peer stops publishing state: the HAL reports stale no earlier than the configured
 //     timeout (and promptly after), the executor latches its safe state (hold) and keeps the
 //     robot still; the peer comes back: the HAL recovers, the robot stays held (no automatic
-//     resumption after a fault; a reset is an operator decision).
+//     resumption after a fault; a reset is an operator decision);
+//   - NaN in an unused state interface is ignored, a second commander latches hal_fault.
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -189,9 +190,10 @@ TEST_P(DriftdDds, PeerDisappearsSafeStateThenComesBack) {
 
 TEST_P(DriftdDds, BadStatesDroppedSecondCommanderFaults) {
   const fs::path cfg = writeConfig(2);
-  const pid_t peer = spawn({kBin + "/hal/dds/drift-ddspeer", "--config", cfg.string(), "--duration",
-                            "60", "--fault", "nan", "--fault-every", "3", "--second-publisher"},
-                           dir_ / "peer.log");
+  const pid_t peer =
+      spawn({kBin + "/hal/dds/drift-ddspeer", "--config", cfg.string(), "--duration", "60",
+             "--fault", "nan-effort", "--fault-every", "3", "--second-publisher"},
+            dir_ / "peer.log");
   const pid_t d = spawn({kBin + "/daemon/driftd", "--config", cfg.string(), "--duration", "3",
                          "--report-json", (dir_ / "report.json").string(), "--no-status"},
                         dir_ / "driftd.log");
@@ -201,8 +203,10 @@ TEST_P(DriftdDds, BadStatesDroppedSecondCommanderFaults) {
   const std::string log = slurp(dir_ / "driftd.log");
   const std::string rep = slurp(dir_ / "report.json");
   ASSERT_FALSE(rep.empty()) << log;
-  // Every third state carries a NaN: dropped and counted, never executed on.
-  EXPECT_GT(counter(log, "nan"), 10) << log;
+  // Every third state carries NaN efforts, an interface drift does not use: ignored and
+  // counted (a NaN in a used interface is a fault: driftd_dds_safety_test).
+  EXPECT_GT(counter(log, "nan_ignored"), 10) << log;
+  EXPECT_EQ(counter(log, "nan"), 0) << log;
   EXPECT_EQ(jsonNumber(rep, "nonfinite_blocked"), 0.0) << rep;
   // A second writer on the command topic: counted, reported as a HAL fault (default policy).
   EXPECT_GE(counter(log, "foreign_writer_events"), 1) << log;
