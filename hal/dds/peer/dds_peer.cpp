@@ -1,9 +1,9 @@
 #include "hal/dds/peer/dds_peer.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
-#include <chrono>
 #include <limits>
 #include <thread>
 
@@ -96,8 +96,8 @@ Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
       self->publishState();
     });
   }
-  auto r = p->participant_->reader(
-      p->command_topic_, comms::dds::defaultQos(comms::dds::QosProfile::kCommand), l);
+  auto r = p->participant_->reader(p->command_topic_,
+                                   comms::dds::defaultQos(comms::dds::QosProfile::kCommand), l);
   if (l != nullptr) dds_delete_listener(l);
   if (!r) return makeError("peer: " + r.error());
   p->cmd_reader_ = std::move(r.value());

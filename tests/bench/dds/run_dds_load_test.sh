@@ -7,6 +7,7 @@
 # and every hal_write error, ring-full drop and withheld command.
 #
 #   tests/bench/dds/run_dds_load_test.sh [BUILD_DIR] [RUNS] [SECONDS]     (default 20 runs, 20 s)
+# DDS_THREADS_PRIORITY=0 runs the DDS threads SCHED_OTHER instead (the comparison).
 # Needs root (or RLIMIT_RTPRIO) for the FIFO priorities; without it everything runs SCHED_OTHER
 # and the result says nothing about the RT path.
 set -euo pipefail
@@ -25,6 +26,9 @@ sed -e "s#domain_id: 0 #domain_id: 152 #" \
     -e "s#shm_name: /driftd-g1#shm_name: /drift-dds-load-$$#" \
     -e "s#file: trajectories/g1_arms.csv#file: $src/config/trajectories/g1_arms.csv#" \
     "$src/config/dds-unitree-g1.yaml" > "$cfg"
+if [ -n "${DDS_THREADS_PRIORITY:-}" ]; then
+  sed -i "s#^    profile: unitree_hg#    profile: unitree_hg\n    threads: {priority: $DDS_THREADS_PRIORITY}#" "$cfg"
+fi
 
 hogs=()
 cleanup() {
@@ -33,7 +37,7 @@ cleanup() {
 }
 trap cleanup EXIT
 
-echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $runs runs x $secs s"
+echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $runs runs x $secs s; DDS threads priority ${DDS_THREADS_PRIORITY:-default (rt.priority - 1)}"
 faulted=0; write_errors=0; ring_full=0; withheld=0
 for r in $(seq 1 "$runs"); do
   hogs=()

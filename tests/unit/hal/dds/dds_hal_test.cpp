@@ -175,5 +175,37 @@ TEST(DdsHal, PeerRestartIsAcceptedAsNewWriter) {
   ASSERT_TRUE(hal->deactivate().ok());
 }
 
+// The first position command after activation must start at the measured pose: one that would
+// step farther than feedback.command_bound (0.1 rad) is withheld and reported as kError; once
+// a command within the bound went out, the HAL leaves the motion to the executor.
+TEST(DdsHal, FirstCommandFartherThanTheBoundIsWithheld) {
+  test::useLoopbackEnv();
+  Spec s;
+  s.domain = 22;
+  const auto cfg = test::makeConfig(s);
+  PeerRunner peer(cfg, PeerOptions{});
+  auto hal = test::makeHal(cfg);
+  ASSERT_TRUE(hal->configure().ok());
+  ASSERT_TRUE(hal->activate().ok());
+  RobotState st{};
+  ASSERT_EQ(hal->read(st), HalStatus::kOk);
+  Command cmd{};
+  cmd.joints = st.joints;
+  cmd.mode = CommandMode::kPosition;
+  for (uint32_t i = 0; i < cmd.joints; ++i)
+    cmd.position[i] = st.position[i];
+  cmd.position[1] = st.position[1] + 0.5;
+  EXPECT_EQ(hal->write(cmd), HalStatus::kError);
+  EXPECT_EQ(hal->counters().commands_withheld, 1U);
+  EXPECT_EQ(hal->counters().commands_pushed, 0U);
+  cmd.position[1] = st.position[1] + 0.05;
+  EXPECT_EQ(hal->write(cmd), HalStatus::kOk);
+  cmd.position[1] = st.position[1] + 0.5;  // the guard is off once a command went out
+  EXPECT_EQ(hal->write(cmd), HalStatus::kOk);
+  EXPECT_EQ(hal->counters().commands_withheld, 1U);
+  EXPECT_EQ(hal->counters().commands_pushed, 2U);
+  ASSERT_TRUE(hal->deactivate().ok());
+}
+
 }  // namespace
 }  // namespace drift::hal
