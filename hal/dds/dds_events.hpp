@@ -19,6 +19,7 @@ enum class DdsEventKind : uint8_t {
   kRecovery,     // fresh state again after stale (count)
   kRestart,      // state from a new writer: a restarted robot (count)
   kWithheld,     // a command farther than command_bound from the measured position (joint, ...)
+  kDropped,      // a malformed sample dropped (iface = the Verdict: bad CRC, header, size, names)
 };
 
 enum class DdsInterface : uint8_t { kPosition, kVelocity, kEffort };

@@ -124,6 +124,7 @@ class DdsHal final : public RobotHal {
   void refuseFeedback(DdsEventKind kind, uint32_t joint, uint8_t iface, double value, double bound,
                       int64_t now);
   void rxEvent(const DdsEvent& e);
+  void dropped(Verdict v);
   void rtEvent(const DdsEvent& e) noexcept;
   void setCommandWriters(uint32_t current);
   void applySchedToThisThread(std::atomic<int>& result) const;
@@ -169,6 +170,7 @@ class DdsHal final : public RobotHal {
   std::array<double, kMaxJoints> prev_q_{};
   int64_t prev_q_ns_ = 0;
   uint32_t writer_epoch_ = 0;
+  std::array<uint64_t, 6> dropped_events_{}, dropped_logged_{};  // per Verdict
   uint64_t nan_events_ = 0, implausible_events_ = 0, nan_logged_ = 0, implausible_logged_ = 0;
   bool extra_logged_ = false;
   std::atomic<int> rx_sched_{

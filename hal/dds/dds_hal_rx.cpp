@@ -124,18 +124,23 @@ void DdsHal::handleState(const void* sample, const dds_sample_info_t& info, int6
       break;
     case Verdict::kBadCrc:
       c.bad_crc.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+      dropped(Verdict::kBadCrc);
       return;
     case Verdict::kBadHeader:
       c.bad_header.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+      dropped(Verdict::kBadHeader);
       return;
     case Verdict::kWrongSize:
       c.wrong_size.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+      dropped(Verdict::kWrongSize);
       return;
     case Verdict::kNan:
       c.nan.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+      dropped(Verdict::kNan);
       return;
     case Verdict::kBadNames:
       c.bad_names.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+      dropped(Verdict::kBadNames);
       return;
   }
   if (const uint32_t extra = profile_->extraJoints(); extra != 0) {
@@ -266,6 +271,17 @@ void DdsHal::refuseFeedback(DdsEventKind kind, uint32_t joint, uint8_t iface, do
   rxEvent(l);
 }
 
+void DdsHal::dropped(Verdict v) {
+  const auto k = static_cast<size_t>(v);
+  const uint64_t n = ++dropped_events_[k];
+  if (!logOccurrence(n)) return;
+  rxEvent({.kind = DdsEventKind::kDropped,
+           .iface = static_cast<uint8_t>(v),
+           .count = n,
+           .suppressed = n - dropped_logged_[k] - 1});
+  dropped_logged_[k] = n;
+}
+
 void DdsHal::rxEvent(const DdsEvent& e) {
   (void)rx_events_.tryPush(e);  // a full ring loses the line, never blocks the receive path
 }
@@ -315,6 +331,12 @@ std::string DdsHal::describe(const DdsEvent& e) const {
       return "command withheld: " + joint + " would step " + num(e.value, true) +
              " rad from its measured position (feedback.command_bound " + num(e.bound, false) +
              " rad)";
+    case DdsEventKind::kDropped: {
+      const auto v = static_cast<Verdict>(e.iface);
+      std::string why = toString(v);
+      if (v == Verdict::kBadNames) why += " (" + profile_->mappingError() + ")";
+      return "dropped a state sample on '" + cfg_.state_topic + "': " + why;
+    }
   }
   return "?";
 }
@@ -327,10 +349,12 @@ void DdsHal::flushLog() {
     const bool per_sample = ev.kind == DdsEventKind::kNonFinite ||
                             ev.kind == DdsEventKind::kPosition ||
                             ev.kind == DdsEventKind::kVelocity || ev.kind == DdsEventKind::kJump ||
-                            ev.kind == DdsEventKind::kWithheld;
-    if (per_sample && ev.count == 1 && ev.kind != DdsEventKind::kWithheld) {
+                            ev.kind == DdsEventKind::kWithheld || ev.kind == DdsEventKind::kDropped;
+    const bool feedback =
+        per_sample && ev.kind != DdsEventKind::kWithheld && ev.kind != DdsEventKind::kDropped;
+    if (feedback && ev.count == 1) {
       line += "FAULT implausible feedback: ";
-    } else if (ev.kind != DdsEventKind::kWithheld && per_sample) {
+    } else if (feedback) {
       line += "refused state: ";
     }
     line += describe(ev);

@@ -220,6 +220,11 @@ TEST_F(DriftdDdsSafety, ActivationHintWhenEverySampleIsDropped) {
             std::string::npos)
       << log_;
   EXPECT_EQ(log_.find("is the robot"), std::string::npos) << log_;
+  // One line per dropped sample would be ~1000 here: logged at the 1st, 2nd, 4th, 8th ... only.
+  const size_t lines =
+      occurrences(log_, "dds: dropped a state sample on 'rt/joint_states': wrong_size;");
+  EXPECT_GE(lines, 5U) << log_;
+  EXPECT_LE(lines, 12U) << log_;
 }
 
 // The restart: the robot dies mid-run and comes back at pose 0, far from the pose that
