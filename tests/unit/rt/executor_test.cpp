@@ -24,6 +24,11 @@ class RecordingHal final : public hal::RobotHal {
   Result<void> deactivate() override { return inner_.deactivate(); }
   hal::HalStatus read(hal::RobotState& s) noexcept override {
     const auto st = inner_.read(s);
+    if (moved_) {
+      for (uint32_t j = 0; j < s.joints; ++j)
+        s.position[j] += move_by_;
+    }
+    last_read_ = s;
     return force_status_ != hal::HalStatus::kOk ? force_status_ : st;
   }
   hal::HalStatus write(const hal::Command& c) noexcept override {
@@ -35,7 +40,10 @@ class RecordingHal final : public hal::RobotHal {
     return inner_.write(c);
   }
   hal::HalStatus force_status_ = hal::HalStatus::kOk;
+  bool moved_ = false;  // the robot reports its position shifted by move_by_ (a restarted robot)
+  double move_by_ = 0.0;
   hal::Command last_{};
+  hal::RobotState last_read_{};
   bool nonfinite_ = false;
   uint64_t writes_ = 0;
 
@@ -250,6 +258,27 @@ TEST_F(ExecutorTest, HalFaultAndStaleLatchFaults) {
   tick();
   EXPECT_EQ(exec_->fault(), FaultCode::kHalFault);
   EXPECT_EQ(tel().faults.load(), 2U);
+}
+
+// A robot that comes back after being stale (restarted elsewhere) is held where it stands, not
+// told to return to the pose held when it vanished; it stays in the fault until a reset.
+TEST_F(ExecutorTest, HoldPoseIsReseededWhenAStaleRobotReturns) {
+  build([](config::Config& c) { c.executor.fault_state = config::SafeState::kHold; });
+  ticks(5);
+  const double held = hal_->last_.position[0];
+  hal_->force_status_ = hal::HalStatus::kStale;
+  ticks(3);
+  EXPECT_EQ(exec_->fault(), FaultCode::kHalStale);
+  EXPECT_DOUBLE_EQ(hal_->last_.position[0], held) << "while stale the hold pose stays";
+  hal_->force_status_ = hal::HalStatus::kOk;
+  hal_->moved_ = true;
+  hal_->move_by_ = 0.4;
+  tick();
+  // The command of the first fresh tick is the position measured in that tick (exactly: the
+  // hold copies it); the old pose is about 0.4 away.
+  EXPECT_DOUBLE_EQ(hal_->last_.position[0], hal_->last_read_.position[0]);
+  EXPECT_GT(std::abs(hal_->last_.position[0] - held), 0.3);
+  EXPECT_EQ(exec_->fault(), FaultCode::kHalStale) << "motion resumes only on a reset";
 }
 
 TEST_F(ExecutorTest, ConsecutiveOverrunsLatchAFault) {
