@@ -190,6 +190,9 @@ TEST_F(DriftdDdsSafety, Ros2GripperAndNanEffortExampleTracks) {
           "file: " + kSrc + "/config/trajectories/sim_reach.csv");
   replace("priority: 80", "priority: 10");
   replace("priority: 79", "priority: 9");
+  // This test is about mapping and NaN, not timing: a deep command ring keeps a test machine's
+  // load from turning into a hal_write fault (that is run_dds_load_test.sh's business).
+  replace("state_timeout_ms: 100", "state_timeout_ms: 300\n    command_ring: 256");
   const fs::path cfg = dir_ / "gripper.yaml";
   std::ofstream(cfg) << y;
   const int rc = run(cfg, {"--extra-joint", "gripper_finger_joint", "--fault", "nan-effort"}, 4);
