@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <system_error>
 
 #include "base/clock.hpp"
 #include "hal/dds/dds_hal_counters.hpp"
@@ -150,7 +151,8 @@ Result<void> DdsHal::activate() {
                  "dds: warning: cannot give the DDS %s thread SCHED_FIFO priority %d%s: %s; it "
                  "runs with normal scheduling (hal.dds.threads)\n",
                  c.receive_sched_error != 0 ? "receive" : "send", cfg_.threads.priority,
-                 cfg_.threads.cpus.empty() ? "" : " / its CPUs", std::strerror(err));
+                 cfg_.threads.cpus.empty() ? "" : " / its CPUs",
+                 std::error_code(err, std::generic_category()).message().c_str());
   }
   return {};
 }
