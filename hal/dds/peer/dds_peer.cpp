@@ -1,8 +1,11 @@
 #include "hal/dds/peer/dds_peer.hpp"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <thread>
 
 #include "base/clock.hpp"
 
@@ -29,8 +32,14 @@ Result<PeerFault> parsePeerFault(const std::string& s) {
   if (s == "wrong-size") return PeerFault::kWrongSize;
   if (s == "nan") return PeerFault::kNan;
   if (s == "clock-jump") return PeerFault::kClockJump;
+  if (s == "bad-position") return PeerFault::kBadPosition;
+  if (s == "bad-velocity") return PeerFault::kBadVelocity;
+  if (s == "jump") return PeerFault::kJump;
+  if (s == "nan-velocity") return PeerFault::kNanVelocity;
+  if (s == "nan-effort") return PeerFault::kNanEffort;
   return makeError("unknown fault '" + s +
-                   "' (none, bad-crc, bad-header, wrong-size, nan, clock-jump)");
+                   "' (none, bad-crc, bad-header, wrong-size, nan, clock-jump, bad-position, "
+                   "bad-velocity, jump, nan-velocity, nan-effort)");
 }
 
 Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
@@ -46,11 +55,18 @@ Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
   p->sim_ = std::make_unique<SimRobot>(cfg.robot, cfg.hal.sim, p->motor_hz_);
   if (auto r = p->sim_->configure(); !r) return makeError("peer: " + r.error());
   if (auto r = p->sim_->activate(); !r) return makeError("peer: " + r.error());
+  if (opt.fault_joint >= p->n_) return makeError("peer: --fault-joint is not a robot joint");
   std::vector<std::string> wire;
-  if (p->dds_.profile == WireProfileKind::kRos2Control && opt.reverse_names) {
-    for (auto it = cfg.robot.joints.rbegin(); it != cfg.robot.joints.rend(); ++it) {
-      wire.push_back(it->name);
-    }
+  if (p->dds_.profile == WireProfileKind::kRos2Control) {
+    for (const auto& j : cfg.robot.joints)
+      wire.push_back(j.name);
+    if (opt.reverse_names) std::reverse(wire.begin(), wire.end());
+    for (const auto& d : opt.drop_joints)
+      wire.erase(std::remove(wire.begin(), wire.end(), d), wire.end());
+    // Extra joints go first, as a broadcaster listing a gripper before the arm would.
+    wire.insert(wire.begin(), opt.extra_joints.begin(), opt.extra_joints.end());
+  } else if (!opt.extra_joints.empty() || !opt.drop_joints.empty()) {
+    return makeError("peer: --extra-joint and --drop-joint need the ros2_control profile");
   }
   p->profile_ = makeWireProfile(p->dds_, cfg.robot, wire);
   p->setFault(opt.fault, opt.fault_every);
@@ -64,8 +80,25 @@ Result<std::unique_ptr<DdsPeer>> DdsPeer::create(const config::Config& cfg,
   if (!st) return makeError("peer: " + st.error());
   p->state_topic_ = std::move(st.value());
   // The robot side subscribes best-effort (matches best-effort and reliable command writers).
+  // Echo mode answers in a data-available listener, on the Cyclone thread that received the
+  // command (as `ddsperf pong` does): the round trip has no thread hop of the peer's own.
+  dds_listener_t* l = nullptr;
+  if (opt.echo) {
+    l = dds_create_listener(p.get());
+    dds_lset_data_available(l, [](dds_entity_t, void* arg) {
+      auto* self = static_cast<DdsPeer*>(arg);
+      std::lock_guard lock(self->echo_mu_);
+      if (!self->echo_ready_) return;
+      const uint64_t before = self->counters().commands;
+      self->takeCommands();
+      if (self->counters().commands == before) return;
+      self->step();
+      self->publishState();
+    });
+  }
   auto r = p->participant_->reader(p->command_topic_,
-                                   comms::dds::defaultQos(comms::dds::QosProfile::kCommand));
+                                   comms::dds::defaultQos(comms::dds::QosProfile::kCommand), l);
+  if (l != nullptr) dds_delete_listener(l);
   if (!r) return makeError("peer: " + r.error());
   p->cmd_reader_ = std::move(r.value());
   auto w = p->participant_->writer(p->state_topic_, p->dds_.state_qos);
@@ -132,6 +165,16 @@ void DdsPeer::takeCommands() {
     cmd_ = c;
     cmd_meta_ = meta;
     ++counters_.commands;
+    if (first_command_ns_ == 0) first_command_ns_ = base::monotonicNs();
+    if (counters_.recorded_commands < opt_.record_commands && c.mode == CommandMode::kPosition) {
+      // What a position-interface robot would do with it: step from where it stands.
+      const RobotState now = sim_->trueState();
+      for (uint32_t i = 0; i < n_; ++i) {
+        counters_.first_commands_max_offset = std::max(counters_.first_commands_max_offset,
+                                                       std::abs(c.position[i] - now.position[i]));
+      }
+      ++counters_.recorded_commands;
+    }
   }
 }
 
@@ -169,7 +212,13 @@ void DdsPeer::publishState() {
   meta.fault = opt_.native_fault_bits;
   const auto fault = static_cast<PeerFault>(fault_.load(std::memory_order_relaxed));  // switch
   const uint32_t every = fault_every_.load(std::memory_order_relaxed);                // switch
-  const bool inject = fault != PeerFault::kNone && (++publish_count_ % every) == 0;
+  const bool started =
+      opt_.fault_after_s <= 0.0 ||
+      (first_command_ns_ != 0 &&
+       static_cast<double>(base::monotonicNs() - first_command_ns_) * 1e-9 >= opt_.fault_after_s);
+  const bool inject = fault != PeerFault::kNone && started && (++publish_count_ % every) == 0;
+  const uint32_t fj = opt_.fault_joint;
+  if (jumped_) s.position[fj] += 1.0;
   Injection inj = Injection::kNone;
   if (inject) {
     switch (fault) {
@@ -183,7 +232,24 @@ void DdsPeer::publishState() {
         inj = Injection::kWrongSize;
         break;
       case PeerFault::kNan:
-        s.position[0] = std::numeric_limits<double>::quiet_NaN();
+        s.position[fj] = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case PeerFault::kBadPosition:
+        s.position[fj] = robot_.joints[fj].position_max + 10.0;
+        break;
+      case PeerFault::kBadVelocity:
+        s.velocity[fj] = 10.0 * robot_.joints[fj].velocity_max;
+        break;
+      case PeerFault::kJump:
+        if (!jumped_) s.position[fj] += 1.0;
+        jumped_ = true;
+        break;
+      case PeerFault::kNanVelocity:
+        s.velocity[fj] = std::numeric_limits<double>::quiet_NaN();
+        break;
+      case PeerFault::kNanEffort:
+        for (uint32_t i = 0; i < n_; ++i)
+          s.effort[i] = std::numeric_limits<double>::quiet_NaN();
         break;
       case PeerFault::kClockJump:
         clock_offset_ns_ += static_cast<int64_t>(opt_.clock_jump_s * 1e9);
@@ -210,14 +276,16 @@ void DdsPeer::run(const std::atomic<bool>& stop) {
   // relaxed: a stop request; the loop only needs to see it eventually.
   while (!stop.load(std::memory_order_relaxed)) {
     if (opt_.echo) {
-      // One simulated tick per command, answered at once; with no command for 20 ms, an idle
-      // state (so that the daemon can activate before it sends anything).
-      const dds_return_t woke = dds_waitset_wait(waitset_.get(), nullptr, 0, DDS_MSECS(20));
-      const uint64_t before = counters().commands;
-      takeCommands();
-      if (counters().commands == before && woke > 0) continue;
-      step();
-      publishState();
+      // The listener answers commands; with none for 20 ms, an idle state (so that the daemon
+      // can activate before it sends anything).
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      std::lock_guard lock(echo_mu_);
+      echo_ready_ = true;
+      if (counters().commands == idle_commands_) {
+        step();
+        publishState();
+      }
+      idle_commands_ = counters().commands;
       continue;
     }
     takeCommands();
@@ -229,6 +297,8 @@ void DdsPeer::run(const std::atomic<bool>& stop) {
     // Far behind (a paused process, a loaded machine): resynchronise instead of bursting.
     if (now - next > 100 * period_ns) next = now;
   }
+  std::lock_guard lock(echo_mu_);
+  echo_ready_ = false;
 }
 
 }  // namespace drift::hal
