@@ -4,6 +4,7 @@ add_library(drift_config
   yaml_load.cpp
   hal_can.cpp
   hal_dds.cpp
+  hal_mujoco.cpp
   features.cpp
   policy_builtin.cpp
   cameras.cpp)

@@ -217,12 +217,17 @@ SimConfig parseSim(YamlNode n, const RobotConfig& robot) {
 
 HalConfig parseHal(YamlNode n, const Config& cfg) {
   HalConfig h;
-  h.type = n.getEnum("type", {"sim", "can", "dds"});
+  h.type = n.getEnum("type", {"sim", "can", "dds", "mujoco"});
   h.sim = parseSim(n.childOr("sim"), cfg.robot);
   YamlNode can = n.childOr("can");
   if (!can.isNull()) h.can = parseCanHal(can, cfg);
   YamlNode dds = n.childOr("dds");
   if (!dds.isNull()) h.dds = parseDdsHal(dds, cfg);
+  YamlNode mj = n.childOr("mujoco");
+  if (!mj.isNull()) h.mujoco = parseMujocoHal(mj, cfg);
+  if (h.type == "mujoco" && !h.mujoco) {
+    n.fail("hal.type is 'mujoco' but there is no hal.mujoco section");
+  }
   if (h.type == "can" && !h.can) n.fail("hal.type is 'can' but there is no hal.can section");
   if (h.type == "dds" && !h.dds) n.fail("hal.type is 'dds' but there is no hal.dds section");
   n.finish();
@@ -231,7 +236,12 @@ HalConfig parseHal(YamlNode n, const Config& cfg) {
 
 PolicyConfig parsePolicy(YamlNode n, const Config& cfg, bool has_cameras) {
   PolicyConfig p;
-  p.source = n.getEnum("source", {"trajectory", "builtin", "external"});
+  p.source = n.getEnum("source", {"trajectory", "builtin", "external", "mujoco_expert"});
+  p.mujoco_expert = parseMujocoExpert(n.childOr("mujoco_expert"), cfg);
+  if (p.source == "mujoco_expert" && cfg.hal.type != "mujoco") {
+    n.child("source").fail(
+        "'mujoco_expert' plans from the MuJoCo scene's ground truth: it needs hal.type mujoco");
+  }
   YamlNode t = n.childOr("trajectory");
   if (!t.isNull()) {
     p.trajectory.file = t.get<std::string>("file");
@@ -315,7 +325,12 @@ Config parseRoot(const YAML::Node& root, const std::string& file, const LoadOpti
   require(c.queue.horizon * 1.0 / c.rates.action_hz >= 0.04, n.child("queue"),
           "the chunk horizon must cover at least 40 ms");
   c.executor = parseExecutor(n.childOr("executor"));
+  c.rates.sim_speed = opts.sim_speed;
   c.hal = parseHal(n.child("hal"), c);
+  if (c.rates.sim_speed != 1.0 && c.hal.type != "sim" && c.hal.type != "mujoco") {
+    throw ConfigError("--sim-speed " + std::to_string(c.rates.sim_speed) + ": hal.type '" +
+                      c.hal.type + "' runs in real time (only sim and mujoco advance per tick)");
+  }
   c.cameras = parseCameras(n.childOr("cameras"), c);
   c.policy = parsePolicy(n.child("policy"), c, !c.cameras.empty());
   if (c.policy.features.usesBoards()) checkCamerasForBoards(n.child("cameras"), c.cameras);

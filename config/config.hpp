@@ -14,6 +14,7 @@
 #include "config/features.hpp"
 #include "config/hal_can.hpp"
 #include "config/hal_dds.hpp"
+#include "config/hal_mujoco.hpp"
 #include "config/policy_builtin.hpp"
 
 namespace drift::config {
@@ -39,6 +40,9 @@ struct RobotConfig {
 struct RatesConfig {
   double action_hz = 50.0;       // action steps per second (one chunk row per step)
   uint32_t ticks_per_step = 20;  // executor ticks per action step (r)
+  // Simulated seconds per wall second (driftd --sim-speed; not a YAML key): the RT loop's period
+  // is tickPeriodNs() / sim_speed. Only for HALs whose time advances per tick (sim, mujoco).
+  double sim_speed = 1.0;
   double motorHz() const { return action_hz * ticks_per_step; }
   int64_t tickPeriodNs() const;
 };
@@ -97,8 +101,9 @@ struct SimConfig {
 };
 
 struct HalConfig {
-  std::string type = "sim";  // sim | can | dds
+  std::string type = "sim";  // sim | can | dds | mujoco
   SimConfig sim;
+  std::optional<MujocoHalConfig> mujoco;
   // Parsed whenever present, whatever hal.type selects (drift-canmotors and drift-ddspeer read
   // the robot side from the same file).
   std::optional<CanHalConfig> can;
@@ -113,8 +118,9 @@ struct TrajectorySourceConfig {
 };
 
 struct PolicyConfig {
-  std::string source = "trajectory";  // trajectory | builtin | external
+  std::string source = "trajectory";  // trajectory | builtin | external | mujoco_expert
   TrajectorySourceConfig trajectory;
+  MujocoExpertConfig mujoco_expert;
   std::optional<WorkerConfig> builtin;
   std::optional<ExternalSourceConfig> external;
   FeatureSourceConfig features;  // policy.features: sim (the default) | builtin | shm | dds
@@ -156,6 +162,8 @@ struct LoadOptions {
   // Replaces queue.shm_name before the sections that derive names from it (the vision boards)
   // are parsed (driftd --shm-name).
   std::string shm_name;
+  // Sets rates.sim_speed (driftd --sim-speed); != 1 needs hal.type sim or mujoco.
+  double sim_speed = 1.0;
 };
 
 // The one entry point: reads the file (a regular file of at most kMaxConfigBytes, see

@@ -10,6 +10,8 @@ namespace drift::config {
 
 CanHalConfig parseCanHal(YamlNode n, const Config& cfg);
 DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg);
+MujocoHalConfig parseMujocoHal(YamlNode n, const Config& cfg);
+MujocoExpertConfig parseMujocoExpert(YamlNode n, const Config& cfg);
 DdsQos parseDdsQos(YamlNode n, DdsQos base);
 FeatureSourceConfig parseFeatures(YamlNode n, const Config& cfg, bool has_cameras);
 WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg, const FeatureSourceConfig& features);

@@ -17,7 +17,7 @@ App::~App() {
 
 SupervisorOptions App::supervisorOptions() const {
   return SupervisorOptions{opts_.config_path, opts_.shm_name, opts_.duration_s, opts_.status_line,
-                           opts_.test_hang_after_s};
+                           opts_.test_hang_after_s, opts_.sim_speed};
 }
 
 Result<void> App::configure() {
@@ -28,7 +28,7 @@ Result<void> App::configure() {
     report_.emplace(std::move(r.value()));
   }
   // The same checks as --check-config and the SIGHUP reload (daemon/config_check.hpp).
-  auto cfg = validateAll(opts_.config_path, {opts_.shm_name});
+  auto cfg = validateAll(opts_.config_path, {opts_.shm_name, opts_.sim_speed});
   if (!cfg) return makeError(cfg.error());
   log_.setLevel(toLogLevel(cfg->logging.level));
   wiring_.emplace(log_, ring_);

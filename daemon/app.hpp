@@ -30,6 +30,7 @@ struct AppOptions {
   bool status_line = false;        // one-line status each status period (on a terminal)
   std::string shm_name;            // overrides queue.shm_name if not empty
   double test_hang_after_s = 0.0;  // see SupervisorOptions
+  double sim_speed = 1.0;          // --sim-speed: rates.sim_speed (sim and mujoco HALs)
 };
 
 // driftd exit status: 0 safe stop reached with no fault, 1 error / safe state not reached,

@@ -25,9 +25,9 @@ __attribute__((constructor(101))) void guardSignalsBeforeMain() {
 }
 
 // --check-config: the start-up checks without starting anything.
-int checkConfig(const std::string& path, const std::string& shm_name) {
+int checkConfig(const std::string& path, const std::string& shm_name, double sim_speed) {
   // The same checks as start-up (App::configure), in the same order, with the same messages.
-  auto cfg = drift::daemon::validateAll(path, {shm_name});
+  auto cfg = drift::daemon::validateAll(path, {shm_name, sim_speed});
   if (!cfg) {
     std::fprintf(stderr, "driftd: error: %s\n", cfg.error().c_str());
     return 1;
@@ -85,6 +85,10 @@ int main(int argc, char** argv) {
       ->option_text("SECONDS");
   cli.add_option("--report-json", opts.report_json, "write the final telemetry as JSON")
       ->option_text("FILE");
+  cli.add_option("--sim-speed", opts.sim_speed,
+                 "simulated seconds per wall second for hal.type sim and mujoco (default 1)")
+      ->check(CLI::Range(0.01, 100.0))
+      ->option_text("FACTOR");
   cli.add_option("--shm-name", opts.shm_name, "override queue.shm_name")->option_text("/NAME");
   // The last of --status / --no-status wins.
   cli.add_flag_callback(
@@ -108,7 +112,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  if (check_only) return checkConfig(opts.config_path, opts.shm_name);
+  if (check_only) return checkConfig(opts.config_path, opts.shm_name, opts.sim_speed);
   if (int rc = checkSignalSetup(); rc != 0) return rc;
 
   drift::daemon::App app(opts);

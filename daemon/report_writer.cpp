@@ -76,6 +76,7 @@ Result<void> ReportWriter::write(const Wiring& w, const SupervisorOutcome& out,
   d["trajectory_chunks_published"] = 0;
   d["worker"] = nullptr;
   w.source().addToReport(d);
+  d["mujoco"] = w.mujocoReport();
   d["vision"] = nullptr;
   if (const auto* v = w.vision()) {
     auto j = parsePart("vision", v->statsJson());

@@ -94,7 +94,7 @@ void Supervisor::pollWatchdog(int64_t now) {
 
 void Supervisor::reload() {
   notify_.reloading("reloading " + w_.cfg().file);
-  auto loaded = validateAll(opts_.config_path, {opts_.shm_name});
+  auto loaded = validateAll(opts_.config_path, {opts_.shm_name, opts_.sim_speed});
   if (!loaded) {
     log_.error("SIGHUP: reload failed, keeping the running configuration: " + loaded.error());
     notify_.ready(summary());

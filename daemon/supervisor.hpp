@@ -25,6 +25,7 @@ struct SupervisorOptions {
   // TEST ONLY (hidden --test-hang-executor-after): freeze the executor's loop after this many
   // seconds (RtLoop::setHangForTest) to prove the watchdog stops pinging. 0 = never.
   double test_hang_after_s = 0.0;
+  double sim_speed = 1.0;  // the --sim-speed override, re-applied on reload
 };
 
 // What the run did, for the report and the exit code.

@@ -5,7 +5,9 @@
 
 #include "base/clock.hpp"
 #include "hal/hal_factory.hpp"
+#include "hal/mujoco/mujoco_hal.hpp"
 #include "policy/head/isa.hpp"
+#include "policy/source/mujoco_expert_source.hpp"
 #include "policy/worker/inference_worker.hpp"
 
 namespace drift::daemon {
@@ -65,6 +67,13 @@ Result<void> Wiring::build(config::Config cfg) {
   auto source = policy::makeChunkSource(cfg_, *seg_);
   if (!source) return makeError(source.error());
   source_ = std::move(source.value());
+  // The expert plans from the scene's ground truth, which only the MuJoCo HAL has.
+  if (auto* ex = dynamic_cast<policy::MujocoExpertSource*>(source_.get())) {
+    const auto* mj = dynamic_cast<const hal::MujocoHal*>(hal_.get());
+    if (mj == nullptr)
+      return makeError(cfg_.file + ": policy.source mujoco_expert needs hal.type mujoco");
+    ex->attachTruth(&mj->truth());
+  }
   if (auto r = buildVision(); !r) return r;
 
   auto bridge = DdsTelemetryBridge::create(cfg_);
@@ -156,6 +165,27 @@ void Wiring::beat(int64_t now_ns) {
   if (dds_telemetry_) {
     if (auto r = dds_telemetry_->maybePublish(*seg_, now_ns); !r) log_.warning(r.error());
   }
+}
+
+nlohmann::ordered_json Wiring::mujocoReport() const {
+  const auto* mj = dynamic_cast<const hal::MujocoHal*>(hal_.get());
+  if (mj == nullptr) return nullptr;
+  hal::SceneTruth t;
+  nlohmann::ordered_json j;
+  if (!mj->truth().read(t)) return j;
+  j["sim_time_s"] = t.sim_time;
+  j["ticks"] = t.ticks;
+  j["success"] = t.success != 0;
+  j["succeeded_during_run"] = t.succeeded != 0;
+  j["first_success_s"] = t.first_success_time;
+  j["cube_position"] = t.cube_pos;
+  j["contacts"] = {{"max_active", t.max_contacts},
+                   {"finger_cube_ticks", t.contact_ticks},
+                   {"grasp_ticks", t.grasp_ticks},
+                   {"cube_support_ticks", t.cube_table_ticks}};
+  const hal::MujocoRenderStats r = mj->renderStats();
+  j["render"] = {{"frames", r.frames}, {"dropped", r.dropped}, {"mean_ms", r.mean_render_ms}};
+  return j;
 }
 
 std::string Wiring::visionRefusal() const {

@@ -46,6 +46,8 @@ class Wiring {
   void beat(int64_t now_ns);
   // Why the vision parts refused the last feature request ("" if none or no vision).
   std::string visionRefusal() const;
+  // hal.type mujoco: task success, contact counters and render statistics (null otherwise).
+  nlohmann::ordered_json mujocoReport() const;
 
   config::Config& cfg() { return cfg_; }
   const config::Config& cfg() const { return cfg_; }

@@ -2,6 +2,7 @@
 
 #include "hal/can/can_hal.hpp"
 #include "hal/dds/dds_hal.hpp"
+#include "hal/mujoco/mujoco_hal.hpp"
 #include "hal/sim/sim_robot.hpp"
 
 namespace drift::hal {
@@ -16,6 +17,11 @@ Result<std::unique_ptr<RobotHal>> makeHal(const config::Config& cfg) {
     if (!cfg.hal.dds)
       return makeError(cfg.file + ": hal.type is 'dds' but there is no hal.dds section");
     return std::unique_ptr<RobotHal>(std::make_unique<DdsHal>(*cfg.hal.dds, cfg.robot));
+  }
+  if (cfg.hal.type == "mujoco") {
+    if (!cfg.hal.mujoco)
+      return makeError(cfg.file + ": hal.type is 'mujoco' but there is no hal.mujoco section");
+    return std::unique_ptr<RobotHal>(std::make_unique<MujocoHal>(cfg));
   }
   return makeError(cfg.file + ": hal.type '" + cfg.hal.type + "' is not available in this build");
 }

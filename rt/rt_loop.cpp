@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -80,7 +81,10 @@ Result<void> lockMemory() {
 }
 
 RtLoop::RtLoop(Executor& exec, const config::RtConfig& rt, const config::RatesConfig& rates)
-    : exec_(exec), rt_(rt), period_ns_(rates.tickPeriodNs()) {}
+    : exec_(exec),
+      rt_(rt),
+      period_ns_(static_cast<int64_t>(
+          std::llround(static_cast<double>(rates.tickPeriodNs()) / rates.sim_speed))) {}
 
 RtLoop::~RtLoop() {
   abort();

@@ -3,6 +3,8 @@
 // prefaulted stack, and clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) on absolute deadlines.
 // A missed deadline is counted and the loop skips to the next future period (no burst of
 // catch-up ticks); the executor latches a fault after rt.overrun_limit consecutive misses.
+// The period is the motor period divided by rates.sim_speed (driftd --sim-speed): a HAL whose
+// time advances per tick (sim, mujoco) then runs faster than real time.
 
 #include <atomic>
 #include <cstdint>

@@ -13,6 +13,7 @@ pkgs=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   rt-tests iproute2 can-utils
   python3-torch python3-numpy python3-yaml python3-matplotlib libopenblas0-pthread
+  libmujoco-dev libegl-dev libegl1-mesa libgl1-mesa-dri
   dpkg-dev file
 )
 

@@ -1,6 +1,7 @@
 #include "policy/source/chunk_source.hpp"
 
 #include "policy/source/external_source.hpp"
+#include "policy/source/mujoco_expert_source.hpp"
 #include "policy/source/trajectory_source.hpp"
 #include "policy/worker/inference_worker.hpp"
 
@@ -15,13 +16,14 @@ static Result<std::unique_ptr<ChunkSource>> upcast(Result<std::unique_ptr<T>> r)
 Result<std::unique_ptr<ChunkSource>> makeChunkSource(const config::Config& cfg,
                                                      rt::ShmSegment& seg) {
   // The one place that maps policy.source to a type; config validation already limited the
-  // value to these three.
+  // value to these four.
   const std::string& s = cfg.policy.source;
   if (s == "trajectory") return upcast(TrajectorySource::create(cfg, seg));
   if (s == "builtin") return upcast(InferenceWorker::create(cfg, seg));
+  if (s == "mujoco_expert") return upcast(MujocoExpertSource::create(cfg, seg));
   if (s == "external") return std::unique_ptr<ChunkSource>(std::make_unique<ExternalSource>(seg));
   return makeError(cfg.file + ": policy.source: unknown source '" + s +
-                   "' (trajectory, builtin or external)");
+                   "' (trajectory, builtin, external or mujoco_expert)");
 }
 
 }  // namespace drift::policy
