@@ -54,7 +54,6 @@ hal:
     cameras:                 # rendered offscreen (EGL surfaceless) into the observation board
       - {name: scene, fps: 10, width: 224, height: 224}
       - {name: wrist, fps: 10, width: 224, height: 224}
-    observation_board: /driftd-mujoco-obs
 
 policy:
   source: mujoco_expert

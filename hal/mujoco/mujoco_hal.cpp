@@ -143,10 +143,12 @@ void MujocoHal::publishTruth() noexcept {
   const ContactCounts c = countContacts(m, d, ix_);
   t.contacts = c.total;
   t.finger_contacts = c.fingers;
-  t.max_contacts = std::max(t.max_contacts, c.total);
-  if (c.fingers > 0) ++t.contact_ticks;
-  if (c.table > 0) ++t.cube_table_ticks;
-  if (c.fingers >= 2 && c.table == 0) ++t.grasp_ticks;
+  if (active_) {  // counters per simulated tick; configure() only publishes the start
+    t.max_contacts = std::max(t.max_contacts, c.total);
+    if (c.fingers > 0) ++t.contact_ticks;
+    if (c.table > 0) ++t.cube_table_ticks;
+    if (c.fingers >= 2 && c.table == 0) ++t.grasp_ticks;
+  }
   const TaskState task = evaluateTask(m, d, ix_);
   t.success = task.success() ? 1 : 0;
   if (task.success() && t.succeeded == 0) {

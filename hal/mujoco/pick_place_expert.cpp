@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -47,8 +48,20 @@ void sampleExpertPlan(const std::vector<ExpertKeyframe>& plan, double t, double*
   const double tau = std::clamp((t - a.t) / (b.t - a.t), 0.0, 1.0);
   const double t3 = tau * tau * tau;
   const double s = t3 * (10.0 - 15.0 * tau + 6.0 * tau * tau);  // minimum jerk
+  if (b.path.empty()) {
+    for (size_t j = 0; j < a.q.size(); ++j)
+      q[j] = a.q[j] + s * (b.q[j] - a.q[j]);
+    return;
+  }
+  // Points 0..n: a.q, then the path; s in [0, 1] runs along them.
+  const size_t n = b.path.size();
+  const double u = s * static_cast<double>(n);
+  const size_t m = std::min(n - 1, static_cast<size_t>(u));
+  const double f = u - static_cast<double>(m);
+  const std::vector<double>& p0 = m == 0 ? a.q : b.path[m - 1];
+  const std::vector<double>& p1 = b.path[m];
   for (size_t j = 0; j < a.q.size(); ++j)
-    q[j] = a.q[j] + s * (b.q[j] - a.q[j]);
+    q[j] = p0[j] + f * (p1[j] - p0[j]);
 }
 
 Result<std::unique_ptr<PickPlaceExpert>> PickPlaceExpert::create(const std::string& mjcf,
@@ -139,7 +152,6 @@ bool PickPlaceExpert::solveIk(const double pos[3], double yaw, std::vector<doubl
 Result<std::vector<ExpertKeyframe>> PickPlaceExpert::plan(const SceneTruth& truth, double speed) {
   const size_t n = robot_.joints.size();
   std::vector<double> q(truth.q.begin(), truth.q.begin() + static_cast<ptrdiff_t>(n));
-  home_ = q;
   const auto& c = truth.cube_pos;
   const auto& w = truth.cube_quat;
   const double cube_yaw =
@@ -152,28 +164,48 @@ Result<std::vector<ExpertKeyframe>> PickPlaceExpert::plan(const SceneTruth& trut
   const double z_grasp = c[2] + kGraspDz;
   const double z_place = model_->body_pos[3 * static_cast<ptrdiff_t>(ix_.cube_body) + 2] + kPlaceDz;
 
+  // The tcp pose of the start: forward kinematics of the measured joints.
+  for (size_t i = 0; i < n; ++i)
+    data_->qpos[ix_.qpos[i]] = q[i];
+  mj_kinematics(model_.get(), data_.get());
+  const double* p0 = data_->site_xpos + 3 * static_cast<ptrdiff_t>(ix_.tcp_site);
+  const double* r0 = data_->site_xmat + 9 * static_cast<ptrdiff_t>(ix_.tcp_site);
+  std::array<double, 3> cur{p0[0], p0[1], p0[2]};
+  double cur_yaw = std::atan2(r0[4], r0[1]);  // the finger axis (tcp y) in the horizontal plane
+
   std::vector<ExpertKeyframe> out;
+  std::vector<std::vector<double>> path;
   double t = 0.0;
   auto add = [&](double dt, const char* phase) {
     t += dt / speed;
-    out.push_back({t, q, phase});
+    out.push_back({t, q, phase, std::move(path)});
+    path.clear();
   };
+  // A straight line of the tcp from the current pose, IK every centimetre (and every 3 degrees
+  // of yaw).
   auto reach = [&](double x, double y, double z, double yaw, const char* phase) -> Result<void> {
-    const double p[3] = {x, y, z};
-    const std::vector<double> from = q;
-    if (solveIk(p, yaw, q)) return {};
-    // Stuck at a joint limit from the previous pose: start again from the home pose.
-    q = home_;
-    q[static_cast<size_t>(gripper_)] = from[static_cast<size_t>(gripper_)];
-    if (!solveIk(p, yaw, q)) {
-      return makeError(std::string("mujoco_expert: the IK cannot reach the '") + phase +
-                       "' pose (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
-                       std::to_string(z) + "), residual " + std::to_string(last_ep_) + " m, " +
-                       std::to_string(last_er_) + " rad");
+    const double d = std::hypot(x - cur[0], y - cur[1], z - cur[2]);
+    const double dyaw = yaw - cur_yaw;
+    const int steps =
+        std::max(1, static_cast<int>(std::ceil(std::max(d / 0.01, std::abs(dyaw) / 0.05))));
+    for (int k = 1; k <= steps; ++k) {
+      const double f = static_cast<double>(k) / steps;
+      const double p[3] = {cur[0] + f * (x - cur[0]), cur[1] + f * (y - cur[1]),
+                           cur[2] + f * (z - cur[2])};
+      if (!solveIk(p, cur_yaw + f * dyaw, q)) {
+        return makeError(std::string("mujoco_expert: the IK cannot follow the line to the '") +
+                         phase + "' pose (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
+                         std::to_string(z) + ") at " + std::to_string(f) +
+                         " of the way, residual " + std::to_string(last_ep_) + " m, " +
+                         std::to_string(last_er_) + " rad");
+      }
+      path.push_back(q);
     }
+    cur = {x, y, z};
+    cur_yaw = yaw;
     return {};
   };
-  out.push_back({0.0, q, "start"});
+  out.push_back({0.0, q, "start", {}});
   q[static_cast<size_t>(gripper_)] = kOpen;
   if (auto r = reach(c[0], c[1], z_grasp + kAbove, yaw_pick, "above cube"); !r)
     return makeError(r.error());

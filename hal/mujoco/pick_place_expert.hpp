@@ -3,8 +3,10 @@
 // robot's joints, the cube's pose: hal/mujoco/truth_board.hpp) it plans joint-space keyframes —
 // above the cube, down, close, lift, over the target, down, open, up — each solved by damped
 // least-squares inverse kinematics of the `tcp` site (pointing down, the fingers across two cube
-// faces) on its own copy of the model. The keyframes are meant to be joined by minimum-jerk
-// segments (policy::Trajectory does), which is what the chunk source and drift-mujoco-demo do.
+// faces) on its own copy of the model. A move between keyframes follows a straight tcp line:
+// IK solutions every centimetre (warm-started from the previous one, so the arm never switches
+// configuration mid-move and the fingers cannot swing through the table or the cube), timed by
+// one minimum-jerk profile over the whole move (sampleExpertPlan).
 //
 // The robot joint named `gripper` is the gripper (its value: one finger's opening, m); every
 // other robot joint takes part in the IK.
@@ -24,9 +26,13 @@ struct ExpertKeyframe {
   double t = 0.0;         // s from the plan's start
   std::vector<double> q;  // one value per robot joint
   const char* phase = "";
+  // IK solutions along the straight tcp line from the previous keyframe to this one (the last
+  // equals q); empty: a joint-space segment (the tcp does not move, only the gripper).
+  std::vector<std::vector<double>> path;
 };
 
-// Position of the plan at `t` s (minimum-jerk between keyframes; holds the last one). RT-safe.
+// Position of the plan at `t` s (a minimum-jerk profile per move, linear between the IK points
+// of its path; holds the last keyframe). RT-safe.
 void sampleExpertPlan(const std::vector<ExpertKeyframe>& plan, double t, double* q) noexcept;
 
 class PickPlaceExpert {
@@ -51,9 +57,8 @@ class PickPlaceExpert {
   MjDataPtr data_;
   SceneIndex ix_;
   config::RobotConfig robot_;
-  int gripper_ = -1;          // robot joint index
-  std::vector<int> arm_;      // robot joint indices in the IK
-  std::vector<double> home_;  // where a failed IK starts again: the plan's start pose
+  int gripper_ = -1;      // robot joint index
+  std::vector<int> arm_;  // robot joint indices in the IK
   double last_ep_ = 0.0;
   double last_er_ = 0.0;
 };

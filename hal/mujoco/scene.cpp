@@ -43,8 +43,14 @@ Result<MjModelPtr> loadMjcf(const std::string& path) {
   std::array<char, 1024> err{};
   mjModel* m = mj_loadXML(path.c_str(), nullptr, err.data(), static_cast<int>(err.size()));
   if (m == nullptr) {
-    // MuJoCo's message names the element, and the line where its parser knows one.
-    return makeError("hal.mujoco.model: '" + path + "': MuJoCo: " + std::string(err.data()));
+    // MuJoCo's message names the element, and the line where its parser knows one, on lines
+    // of their own: one line here, as every start-up error is.
+    std::string msg(err.data());
+    while (!msg.empty() && (msg.back() == '\n' || msg.back() == ' '))
+      msg.pop_back();
+    for (auto p = msg.find('\n'); p != std::string::npos; p = msg.find('\n', p))
+      msg.replace(p, 1, "; ");
+    return makeError("hal.mujoco.model: '" + path + "': MuJoCo: " + msg);
   }
   return MjModelPtr(m);
 }

@@ -6,15 +6,20 @@
      The HAL sets the timestep (motor period / substeps); the value here is for viewers. -->
 <mujoco model="drift_pick_place">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0005" gravity="0 0 -9.81" integrator="Euler" cone="elliptic"
-          impratio="10"/>
+  <option timestep="0.0005" gravity="0 0 -9.81" integrator="Euler"/>
   <visual>
     <global offwidth="640" offheight="480"/>
-    <quality shadowsize="1024"/>
+    <!-- Software rendering (Mesa llvmpipe) pays for every sample and shadow pass: no MSAA, no
+         shadow map; the task needs shapes and colours, not soft edges. -->
+    <quality shadowsize="0" offsamples="0"/>
   </visual>
   <default>
-    <joint damping="0.5" armature="0.02"/>
     <geom contype="1" conaffinity="1" friction="1 0.005 0.0001" solref="0.004 1"/>
+    <!-- Gearbox friction and reflected rotor inertia of the arm's joints only: on the cube's
+         free joint they would be a drag and a fake rotational inertia. -->
+    <default class="arm">
+      <joint damping="0.5" armature="0.02"/>
+    </default>
     <default class="link">
       <geom type="capsule" rgba="0.75 0.75 0.8 1" contype="0" conaffinity="0"/>
     </default>
@@ -28,12 +33,18 @@
     <light name="top" pos="0.3 0 2.0" dir="0 0 -1" diffuse="0.8 0.8 0.8"/>
     <light name="side" pos="1.2 -1.0 1.5" dir="-1 1 -1" diffuse="0.3 0.3 0.3"/>
     <geom name="floor" type="plane" size="2 2 0.1" material="grid"/>
-    <geom name="table" type="box" pos="0.45 0 0.2" size="0.45 0.45 0.2" rgba="0.55 0.4 0.3 1"/>
+    <!-- The table is drawn as a box but collides as the plane of its top: MuJoCo 2.2's box-box
+         collider lets a yawed cube resting on a box gain energy and jump off; box-plane
+         contacts are exact. The plane is infinite: a cube pushed over the edge stays at table
+         height (and is not in the target either). Group 3: not drawn. -->
+    <geom name="table" type="box" pos="0.45 0 0.2" size="0.45 0.45 0.2" rgba="0.55 0.4 0.3 1"
+          contype="0" conaffinity="0"/>
+    <geom name="table_top" type="plane" pos="0.45 0 0.4" size="0.45 0.45 0.01" group="3"/>
     <site name="target" type="box" pos="0.45 -0.2 0.401" size="0.05 0.05 0.001"
           rgba="0.1 0.8 0.2 0.6"/>
     <camera name="scene" pos="1.25 0 1.05" xyaxes="0 1 0 -0.6 0 0.8" fovy="50"/>
 
-    <body name="base" pos="0.05 0 0.4">
+    <body name="base" pos="0.05 0 0.4" childclass="arm">
       <geom type="cylinder" size="0.06 0.03" pos="0 0 0.03" rgba="0.3 0.3 0.35 1"
             contype="0" conaffinity="0"/>
       <body name="link1" pos="0 0 0.06">

@@ -2,3 +2,4 @@
 add_subdirectory(sim)
 add_subdirectory(can)
 add_subdirectory(dds)
+add_subdirectory(mujoco)

@@ -1,0 +1,7 @@
+# driftd end to end on the MuJoCo scene with the scripted expert (headless: EGL surfaceless),
+# two seeds at twice real time; tests/mujoco_seeds.sh runs the ten-seed acceptance by hand.
+add_test(NAME mujoco_driftd_expert_two_seeds
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/mujoco_seeds.sh 2 8 --sim-speed 2)
+set_tests_properties(mujoco_driftd_expert_two_seeds PROPERTIES
+                     LABELS integration ENVIRONMENT "DRIFTD=${PROJECT_BINARY_DIR}/daemon/driftd"
+                     TIMEOUT 120)
