@@ -9,7 +9,8 @@ namespace drift::config {
 
 namespace {
 
-std::vector<double> rangeOr(YamlNode& n, const std::string& key, std::vector<double> fallback) {
+std::vector<double> rangeOr(YamlNode& n, const std::string& key,
+                            const std::vector<double>& fallback) {
   auto v = n.getOr<std::vector<double>>(key, fallback);
   require(v.size() == 2 && std::isfinite(v[0]) && std::isfinite(v[1]) && v[0] <= v[1],
           n.childOr(key), "must be [min, max] with min <= max");

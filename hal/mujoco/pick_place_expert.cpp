@@ -129,8 +129,10 @@ bool PickPlaceExpert::solveIk(const double pos[3], double yaw, std::vector<doubl
     for (Eigen::Index c = 0; c < na; ++c) {
       const int v = ix_.dof[static_cast<size_t>(arm_[static_cast<size_t>(c)])];
       for (int k = 0; k < 3; ++k) {
-        j(k, c) = jacp[static_cast<size_t>(k * m->nv + v)];
-        j(3 + k, c) = jacr[static_cast<size_t>(k * m->nv + v)];
+        const size_t at =
+            static_cast<size_t>(k) * static_cast<size_t>(m->nv) + static_cast<size_t>(v);
+        j(k, c) = jacp[at];
+        j(3 + k, c) = jacr[at];
       }
     }
     // Damped least squares: stays finite near singular poses.

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "base/clock.hpp"
 #include "base/seqlock.hpp"
@@ -27,10 +28,10 @@ uint64_t getBits(const double* slot) noexcept {
 
 }  // namespace
 
-MujocoRenderer::MujocoRenderer(const mjModel* m, const config::MujocoHalConfig& cfg,
-                               uint32_t joints, double period_s, uint32_t ticks_per_step)
+MujocoRenderer::MujocoRenderer(const mjModel* m, config::MujocoHalConfig cfg, uint32_t joints,
+                               double period_s, uint32_t ticks_per_step)
     : model_(m),
-      cfg_(cfg),
+      cfg_(std::move(cfg)),
       joints_(joints),
       ticks_per_step_(ticks_per_step),
       nq_(m->nq),

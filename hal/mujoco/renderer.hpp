@@ -43,8 +43,8 @@ class MujocoRenderer {
   const vision::ObservationBoard* board() const { return board_ ? &*board_ : nullptr; }
 
  private:
-  MujocoRenderer(const mjModel* m, const config::MujocoHalConfig& cfg, uint32_t joints,
-                 double period_s, uint32_t ticks_per_step);
+  MujocoRenderer(const mjModel* m, config::MujocoHalConfig cfg, uint32_t joints, double period_s,
+                 uint32_t ticks_per_step);
   void run();
   bool takeSnapshot(std::vector<double>& out, uint64_t& seq) const noexcept;
 
