@@ -165,10 +165,16 @@ TEST(MujocoConfig, SectionChecks) {
   c = config::parseConfig(y, "t.yaml", {.shm_name = "", .sim_speed = 4.0});
   ASSERT_TRUE(c.ok()) << c.error();
   EXPECT_EQ(c->rates.sim_speed, 4.0);
-  // Hardware runs in real time: --sim-speed is refused for it.
-  auto can =
+  // hal.type sim advances per tick too; hardware runs in real time and refuses a factor.
+  auto sim =
       config::parseConfig(test::smallConfigYaml(), "t.yaml", {.shm_name = "", .sim_speed = 2.0});
-  EXPECT_TRUE(can.ok()) << can.error();  // hal.type sim advances per tick too
+  EXPECT_TRUE(sim.ok()) << sim.error();
+  auto can = config::loadConfig(test::sourceDir() + "/config/can-mit.yaml",
+                                {.shm_name = "", .sim_speed = 2.0});
+  ASSERT_FALSE(can.ok());
+  EXPECT_NE(can.error().find("--sim-speed 2.000000: hal.type 'can' runs in real time"),
+            std::string::npos)
+      << can.error();
 }
 
 TEST(MujocoHal, SameSeedGivesBitIdenticalTrajectoriesAndAnotherSeedDoesNot) {
