@@ -5,6 +5,7 @@ add_library(drift_config
   hal_can.cpp
   hal_dds.cpp
   telemetry_dds.cpp
+  hal_mujoco.cpp
   features.cpp
   policy_builtin.cpp
   cameras.cpp)

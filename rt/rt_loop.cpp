@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -94,7 +95,10 @@ Result<void> lockMemory() {
 }
 
 RtLoop::RtLoop(Executor& exec, const config::RtConfig& rt, const config::RatesConfig& rates)
-    : exec_(exec), rt_(rt), period_ns_(rates.tickPeriodNs()) {}
+    : exec_(exec),
+      rt_(rt),
+      period_ns_(static_cast<int64_t>(
+          std::llround(static_cast<double>(rates.tickPeriodNs()) / rates.sim_speed))) {}
 
 RtLoop::~RtLoop() {
   abort();
