@@ -208,9 +208,10 @@ TEST_P(DriftdDds, PeerDisappearsSafeStateThenComesBack) {
   EXPECT_EQ(jsonString(live, "hal"), std::string("dds/") + GetParam().profile) << live;
   EXPECT_EQ(halCounter(rep, "dds.stale_events"), 1) << rep;
   EXPECT_EQ(halCounter(rep, "dds.recoveries"), 1) << rep;
-  // The recovery is logged once.
-  EXPECT_EQ(occurrences(log, "' recovered (dds.recoveries = 1)"), 1U) << log;
-  EXPECT_EQ(occurrences(log, "recovered (dds.recoveries"), 1U) << log;
+  // The recovery is logged once, by the HAL (dds.recoveries is not also logged by driftd).
+  EXPECT_EQ(occurrences(log, "' is back (recovery 1)"), 1U) << log;
+  EXPECT_EQ(occurrences(log, "is back (recovery"), 1U) << log;
+  EXPECT_EQ(occurrences(log, "recovered (dds.recoveries"), 0U) << log;
   EXPECT_EQ(jsonString(rep, "fault"), "hal_stale") << rep;
   EXPECT_EQ(counter(log, "stale_events"), 1) << log;
   EXPECT_EQ(counter(log, "recoveries"), 1) << "the peer came back: " << log;
