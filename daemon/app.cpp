@@ -16,8 +16,8 @@ App::~App() {
 }
 
 SupervisorOptions App::supervisorOptions() const {
-  return SupervisorOptions{opts_.config_path, opts_.shm_name, opts_.duration_s, opts_.status_line,
-                           opts_.test_hang_after_s, opts_.sim_speed};
+  return SupervisorOptions{opts_.config_path, opts_.shm_name,          opts_.duration_s,
+                           opts_.status_line, opts_.test_hang_after_s, opts_.sim_speed};
 }
 
 Result<void> App::configure() {

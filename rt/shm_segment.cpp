@@ -126,7 +126,7 @@ Result<void> validateHeader(const SegmentHeader& h, size_t mapped, const std::st
 Result<void> checkExistingSegment(const std::string& name) {
   const std::string file = "/dev/shm/" + (name.empty() || name[0] != '/' ? name : name.substr(1));
   const std::string remedy = "; if nothing uses it, remove it (rm " + file +
-                           "), or set another queue.shm_name (--shm-name)";
+                             "), or set another queue.shm_name (--shm-name)";
   auto old = base::ShmMapping::open(name, base::ShmAccess::kRead, "shm name");
   if (!old) {
     return makeError("shm name '" + name + "' is taken and cannot be inspected (" + old.error() +

@@ -314,8 +314,8 @@ TEST_P(CanDriftdFaults, EndsInTheDampSafeStateWithCounterAndLogLine) {
 // final values equal the HAL's own counter summary line.
 TEST(CanDriftd, MotorCountersLiveInTelemetry) {
   const ScenarioRun run =
-      runScenario("live_counters", {"lost_replies:j3:1.5:1.0"}, false, "can-mit.yaml", 4.0, {},
-                  {}, [](const std::string& j) { return test::halCounter(j, "can.j3.timeouts") >= 1; });
+      runScenario("live_counters", {"lost_replies:j3:1.5:1.0"}, false, "can-mit.yaml", 4.0, {}, {},
+                  [](const std::string& j) { return test::halCounter(j, "can.j3.timeouts") >= 1; });
   ASSERT_FALSE(run.live.empty()) << run.out;
   EXPECT_EQ(test::halCounter(run.live, "can.j3.timeouts"), 1) << run.live;
   EXPECT_EQ(test::halCounter(run.live, "can.j3.faults"), 1) << run.live;
