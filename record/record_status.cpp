@@ -4,22 +4,23 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
+#include "base/seqlock.hpp"
+
 namespace drift::record {
 
 namespace {
 
-void copyText(char (&dst)[512], const std::string& s) {
-  const size_t n = std::min(s.size(), sizeof dst - 1);
-  std::memcpy(dst, s.data(), n);
-  dst[n] = '\0';
+void copyText(std::atomic<uint64_t> (&dst)[kStatusTextBytes / 8], const std::string& s) {
+  char buf[kStatusTextBytes] = {};
+  std::memcpy(buf, s.data(), std::min(s.size(), sizeof buf - 1));
+  base::storeWords(dst, buf, sizeof buf);
 }
 
 }  // namespace
 
 void writeText(RecorderStatusBlock& b, const std::string& path, const std::string& error) {
-  // relaxed + release fence: the odd value is visible before the text changes.
+  // relaxed: only this thread writes text_gen; the words' release stores order it (seqlock.hpp).
   b.text_gen.store(b.text_gen.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-  std::atomic_thread_fence(std::memory_order_release);
   copyText(b.path, path);
   copyText(b.last_error, error);
   // release: the new text happens-before a reader that acquires the even value.
@@ -50,12 +51,12 @@ RecorderStatus readStatus(const RecorderStatusBlock& b) {
     // acquire: pairs with the writer's release of the even value.
     const uint64_t g0 = b.text_gen.load(std::memory_order_acquire);
     if ((g0 & 1U) != 0) continue;
-    char path[512];
-    char err[512];
-    std::memcpy(path, b.path, sizeof path);
-    std::memcpy(err, b.last_error, sizeof err);
-    std::atomic_thread_fence(std::memory_order_acquire);
-    if (b.text_gen.load(std::memory_order_relaxed) != g0) continue;
+    char path[kStatusTextBytes];
+    char err[kStatusTextBytes];
+    base::loadWords(path, b.path, sizeof path);
+    base::loadWords(err, b.last_error, sizeof err);
+    // acquire: the re-check is ordered after the word loads (base/seqlock.hpp).
+    if (b.text_gen.load(std::memory_order_acquire) != g0) continue;
     path[sizeof path - 1] = '\0';
     err[sizeof err - 1] = '\0';
     s.path = path;

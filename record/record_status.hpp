@@ -17,6 +17,8 @@ namespace drift::record {
 inline constexpr uint64_t kRecorderStatusMagic = 0x31534552544649ULL;  // "IFTRES1"
 inline constexpr uint32_t kRecorderStatusVersion = 1;
 
+inline constexpr size_t kStatusTextBytes = 512;
+
 struct RecorderStatusBlock {
   uint64_t magic;
   uint32_t version;
@@ -38,9 +40,10 @@ struct RecorderStatusBlock {
   std::atomic<uint64_t> truncated;          // episodes ended by recording.max_file_bytes
   std::atomic<uint64_t> refused;            // starts refused (max_dir_bytes, I/O error, ...)
   std::atomic<uint64_t> write_errors;       // I/O errors that ended an episode
-  std::atomic<uint64_t> text_gen;           // seqlock of path/last_error
-  char path[512];                           // current or last file
-  char last_error[512];                     // why the last start was refused / episode ended
+  std::atomic<uint64_t> text_gen;           // word seqlock (base/seqlock.hpp) of the two texts
+  // NUL-terminated texts as 8-byte atomic words, so a reader racing the writer is no data race.
+  std::atomic<uint64_t> path[kStatusTextBytes / 8];        // current or last file
+  std::atomic<uint64_t> last_error[kStatusTextBytes / 8];  // why the last start was refused / ended
 };
 
 static_assert(std::atomic<uint64_t>::is_always_lock_free);
