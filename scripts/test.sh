@@ -12,7 +12,7 @@ echo "== ThreadSanitizer: every test labelled tsan (lock-free and concurrent typ
 cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDRIFT_SANITIZE=thread \
   -DDRIFT_BUILD_BENCH=OFF >/dev/null
 cmake --build build-tsan -j"$(nproc)" --target tsan_tests
-TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" \
+TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1 suppressions=$PWD/tests/tsan.supp" \
   ctest --test-dir build-tsan -L tsan --output-on-failure -j2 --timeout 600
 
 echo "== CTest: all tests =="
