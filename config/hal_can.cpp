@@ -164,6 +164,9 @@ CanHalConfig parseCanHal(YamlNode n, const Config& cfg) {
   c.max_position_step = n.getOr<double>("max_position_step", c.max_position_step);
   require(c.max_position_step > 0.0 && c.max_position_step <= 10.0, n.childOr("max_position_step"),
           "must be in (0, 10] rad");
+  c.keepalive_s = n.getOr<double>("keepalive_ms", 1e3 / c.motor_hz) * 1e-3;
+  require(c.keepalive_s >= 0.0 && c.keepalive_s <= 0.1, n.childOr("keepalive_ms"),
+          "must be in [0, 100] ms (0 = no keep-alive between bring-up and the first tick)");
   if (YamlNode qs = n.childOr("quick_stop"); !qs.isNull()) {
     c.quick_stop.standstill_velocity =
         qs.getOr<double>("standstill_velocity", c.quick_stop.standstill_velocity);

@@ -113,6 +113,10 @@ struct CanHalConfig {
   // No command with kp > 0 (MIT) / no CSP target (CiA 402) farther than this from the measured
   // position (rad, joint side); clamped and counted as step_clamped. Reset recovery holds there.
   double max_position_step = 0.5;
+  // From the end of bring-up to the executor's first write(), a keep-alive thread re-sends
+  // every motor's zero-stiffness frame this often (s; 0 = off), so that no motor firmware
+  // watchdog expires in the start-up gap. From hal.can.keepalive_ms (default: one motor period).
+  double keepalive_s = 0.002;
 };
 
 // Frame size on the wire in bits, worst-case bit stuffing, standard (11-bit) id, classic CAN.

@@ -12,7 +12,7 @@ target_link_libraries(drift_hal_sim PUBLIC drift::base drift::hal_api)
 drift_target_defaults(drift_hal_sim)
 
 # Motors on CAN buses (comms/can) and their simulated counterparts for the mock bus.
-add_library(drift_hal_can can/can_hal.cpp can/can_hal_rt.cpp can/can_hal_recovery.cpp
+add_library(drift_hal_can can/can_hal.cpp can/can_hal_rt.cpp can/can_hal_recovery.cpp can/can_hal_keepalive.cpp
             can/can_hal_log.cpp can/sim_motors.cpp)
 add_library(drift::hal_can ALIAS drift_hal_can)
 target_link_libraries(drift_hal_can PUBLIC drift::base drift::hal_api drift::comms_can)

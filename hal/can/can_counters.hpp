@@ -2,7 +2,9 @@
 // CanHalCounters: what the CAN HAL exposes for telemetry (driftctl, the status line).
 //
 // Thread contract: every field is written only by the executor (RT) thread inside
-// CanHal::read()/write() (bring-up writes happen before activate() returns); any thread may read
+// CanHal::read()/write() (bring-up writes happen before activate() returns; from then until the
+// first write() the keep-alive thread writes the bus tx counters and keepalive_frames, handed
+// over to the RT thread by an acquire/release token, can_hal_keepalive.cpp); any thread may read
 // them at any time. Each field is an independent count or state code, so every access is
 // memory_order_relaxed: nothing else is published through these values, and a reader may see
 // one counter a tick ahead of another. The struct lives inside the CanHal object; its address
@@ -85,7 +87,10 @@ struct CanHalCounters {
   std::atomic<uint64_t> log_dropped{0};       // log events the event ring had no room for
   std::atomic<uint64_t> recoveries{0};        // recoveries (driftctl reset) that cleared the fault
   std::atomic<uint64_t> recovery_refused{0};  // recoveries refused (the cause persisted)
-  uint32_t bus_count = 0;                     // set at configure, constant afterwards
+  // Zero-stiffness frames the keep-alive thread sent between bring-up and the first write()
+  // (its only writer; it stops before the RT thread's first frame, see can_hal_keepalive.cpp).
+  std::atomic<uint64_t> keepalive_frames{0};
+  uint32_t bus_count = 0;  // set at configure, constant afterwards
   uint32_t motor_count = 0;
   std::array<CanBusCounters, kMaxCanBuses> buses{};
   std::array<CanMotorCounters, config::kMaxJoints> motors{};  // index = joint index

@@ -21,6 +21,7 @@ CanHal::CanHal(const config::Config& cfg, CanHalConfig can, const cc::Clock& clo
 
 CanHal::~CanHal() {
   if (active_) (void)deactivate();
+  stopKeepAlive();
   if (logger_running_.exchange(false, std::memory_order_relaxed)) logger_.join();
 }
 
@@ -328,6 +329,7 @@ Result<void> CanHal::activate() {
     m.replied = true;  // the first write() must not count a miss for the bring-up gap
   }
   first_write_pending_ = true;
+  startKeepAlive();
   active_ = true;
   const std::string up = "can: " + std::to_string(motors_.size()) + " motors up on " +
                          std::to_string(buses_.size()) + (buses_.size() == 1 ? " bus" : " buses");
@@ -414,6 +416,7 @@ std::vector<std::string> CanHal::counterSummary() const {
 Result<void> CanHal::deactivate() {
   if (!active_) return {};
   active_ = false;
+  stopKeepAlive();  // activate() without a tick: the keep-alive thread still owns the buses
   // Shutdown: damp (MIT) / shutdown controlword (CiA 402) for a few ticks so that moving joints
   // slow down, then exit motor mode / disable voltage.
   const int64_t period = std::max<int64_t>(tick_ns_, 1'000'000);
@@ -463,6 +466,7 @@ void CanHal::describeCounters(HalCounterList& out) const {
   // Recoveries are logged by the HAL itself (not kRecovery, which would log them twice).
   out.add("can.recoveries", c.recoveries, HalCounterKind::kTraffic);
   out.add("can.recovery_refused", c.recovery_refused);
+  out.add("can.keepalive_frames", c.keepalive_frames, HalCounterKind::kTraffic);
   for (size_t b = 0; b < buses_.size(); ++b) {
     const CanBusCounters& k = c.buses[b];
     const std::string p = "can." + can_.buses[b].name + ".";

@@ -199,6 +199,12 @@ class CanHal final : public RobotHal {
   void sendSafeState(int64_t now, bool final_disable);
   void loggerLoop();
 
+  // Keep-alive from the end of bring-up to the first write() (can_hal_keepalive.cpp).
+  void startKeepAlive();  // owner thread, end of activate()
+  void stopKeepAlive();   // owner thread: deactivate(), destructor
+  void keepAliveLoop();
+  bool takeBusesFromKeepAlive() noexcept;  // RT-safe; false: try again next tick
+
   config::Config cfg_;
   CanHalConfig can_;
   const comms::can::Clock& clock_;
@@ -216,6 +222,9 @@ class CanHal final : public RobotHal {
   // Set by activate(), cleared by the first write(): the reply timeouts count from the first
   // command, not from the end of bring-up (the executor's start-up gap is no motor's fault).
   bool first_write_pending_ = false;
+  // False while the keep-alive thread owns the buses (activate() to the first write() that took
+  // them); owner thread, then the RT thread (the executor orders the two).
+  bool rt_has_buses_ = true;
   int64_t tick_ns_ = 0;
   // Recovery handshake. recovery_req_: owner -> RT (release store / acq_rel exchange: the RT
   // thread sees the request after the owner set recovery_state_ to kRunning).
@@ -227,6 +236,21 @@ class CanHal final : public RobotHal {
   std::atomic<uint32_t> recovery_cause_{0};
   std::atomic<uint32_t> recovery_detail_{0};
   int64_t recovery_start_ns_ = 0;  // RT thread
+  // Keep-alive hand-off. bus_owner_ says who may touch the buses (sockets, frame log, tx
+  // counters): kBusFree / kBusKeepAlive (the keep-alive thread inside one round of sends) /
+  // kBusRt (the RT thread, for good). The keep-alive thread enters a round with an acquire CAS
+  // free -> keep-alive and leaves it with a release store; the RT thread's acquire CAS free ->
+  // rt therefore sees every effect of the last round, and no round starts after it.
+  static constexpr uint8_t kBusFree = 0, kBusKeepAlive = 1, kBusRt = 2;
+  std::atomic<uint8_t> bus_owner_{kBusRt};
+  // relaxed: stop request of the owner thread; join() orders everything else.
+  std::atomic<bool> keepalive_stop_{false};
+  struct KeepAliveFrame {
+    uint8_t bus = 0;
+    comms::can::Frame frame;
+  };
+  std::vector<KeepAliveFrame> keepalive_frames_;  // built by activate(), read-only afterwards
+  std::thread keepalive_;
   // relaxed: stop flag of the logger thread; join() orders everything else.
   std::atomic<bool> logger_running_{false};
   std::thread logger_;

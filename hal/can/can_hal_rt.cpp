@@ -362,6 +362,18 @@ void CanHal::drainBus(Bus& bus, uint8_t bi, int64_t now, uint32_t budget) noexce
 HalStatus CanHal::read(RobotState& state) noexcept {
   if (!active_) return HalStatus::kError;
   const int64_t now = clock_.nowNs();
+  if (!rt_has_buses_) {
+    // The keep-alive thread owns the buses until the first write() (can_hal_keepalive.cpp):
+    // report what bring-up measured; nothing here is written by that thread.
+    for (const Motor& m : motors_) {
+      state.position[m.index] = m.q;
+      state.velocity[m.index] = m.qd;
+      state.effort[m.index] = m.tau;
+    }
+    state.joints = static_cast<uint32_t>(motors_.size());
+    state.stamp_ns = now;
+    return HalStatus::kOk;  // bring-up refused activation unless every motor replied
+  }
   for (size_t b = 0; b < buses_.size(); ++b) {
     drainBus(buses_[b], static_cast<uint8_t>(b), now, buses_[b].rx_budget);
   }
@@ -519,6 +531,17 @@ HalStatus CanHal::write(const Command& cmd) noexcept {
   if (!active_) return HalStatus::kError;
   if (cmd.joints != motors_.size()) return HalStatus::kError;
   const int64_t now = clock_.nowNs();
+  if (!rt_has_buses_) {
+    // A keep-alive round is in flight (a few frames): send nothing now rather than wait; the
+    // motors were fed microseconds ago and the next tick takes over.
+    if (!takeBusesFromKeepAlive()) return HalStatus::kOk;
+    rt_has_buses_ = true;
+    // The replies to the keep-alive frames (bounded): the first command is checked against
+    // them (plausibility, max_position_step) rather than against the end of bring-up.
+    for (size_t b = 0; b < buses_.size(); ++b) {
+      drainBus(buses_[b], static_cast<uint8_t>(b), now, 4 * buses_[b].rx_budget);
+    }
+  }
   bumpCounter(counters_.ticks);
   if (first_write_pending_) {
     first_write_pending_ = false;

@@ -196,6 +196,7 @@ int main(int argc, char** argv) {
           << "\", \"commands\": " << st.commands << ", \"replies\": " << st.replies
           << ", \"replies_dropped\": " << st.replies_dropped
           << ", \"watchdog_trips\": " << st.watchdog_trips
+          << ", \"startup_watchdog_trips\": " << st.startup_watchdog_trips
           << ", \"limp\": " << (bank.limp(m.joint_index) ? "true" : "false")
           << ", \"position\": " << bank.truth(m.joint_index).position << "}";
       first = false;

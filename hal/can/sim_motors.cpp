@@ -304,6 +304,7 @@ void SimMotorBank::handleMit(Sim& s, const cc::Frame& f, int64_t now) {
   const auto cmd = mit::unpackCommand(f, s.cfg->range);
   if (!cmd) return;  // firmware ignores frames it cannot parse
   ++s.stats.commands;
+  if (cmd->kp > 0.0) s.stiff_seen = true;
   if (s.enabled && s.error == 0) {
     s.cmd = *cmd;
     s.last_cmd_ns = now;
@@ -466,6 +467,7 @@ void SimMotorBank::service() {
       if (s.enabled && !s.limp && now - s.last_cmd_ns > watchdog_ns_) {
         s.limp = true;
         ++s.stats.watchdog_trips;
+        if (!s.stiff_seen) ++s.stats.startup_watchdog_trips;
       }
       if (s.error == 0 && faultActive(SimFaultKind::kMotorError, s, now, &param)) {
         s.error = static_cast<uint8_t>(

@@ -76,6 +76,9 @@ struct SimMotorStats {
   uint64_t replies = 0;          // replies / TPDO1 sent
   uint64_t replies_dropped = 0;  // by fault injection
   uint64_t watchdog_trips = 0;
+  // ... of them before the first command with kp > 0 (the start-up gap after bring-up; the
+  // others happen at the stop, between the last tick and the final frames).
+  uint64_t startup_watchdog_trips = 0;
   uint64_t emcy = 0;
 };
 
@@ -120,6 +123,7 @@ class SimMotorBank {
     // MIT
     bool enabled = false;
     bool limp = false;
+    bool stiff_seen = false;  // a command with kp > 0 arrived (start-up is over)
     comms::can::mit::Command cmd;
     int64_t last_cmd_ns = 0;
     double zero_shift = 0.0;    // raw position at the last "set zero"

@@ -6,8 +6,9 @@
 # load); driftd's bring-up and start-up run in its normal main thread, which the hogs slow down.
 # Counted: faults latched within the first 10 ticks (the start-up gap; must be 0), faults later in
 # the run (the loaded machine starving driftd's non-RT parts; reported, not the subject), and the
-# motors' own command watchdog trips (the firmware going limp during a gap longer than
-# --watchdog-ms; reported: docs/can.md "From bring-up to the first tick").
+# motors' own command watchdog trips before the first stiff command (the firmware going limp in
+# the start-up gap, which the HAL's keep-alive covers: must be 0) and later ones (at the stop,
+# between the last tick and deactivate(); reported, not the subject).
 #
 #   tests/stress/can_startups.sh [BUILD_DIR] [N] [HOGS]
 #
@@ -38,7 +39,7 @@ done
 
 FIFO=""
 if chrt -f 10 true 2>/dev/null; then FIFO="chrt -f 10"; fi
-fail=0 early=0 late=0 trips=0 trip_starts=0
+fail=0 early=0 late=0 trips=0 trip_starts=0 strips=0 strip_starts=0
 for i in $(seq "$N"); do
   rm -f "$TMP/ready"
   $FIFO "$BUILD/hal/drift-canmotors" --config "$TMP/can.yaml" --ready-file "$TMP/ready" \
@@ -52,8 +53,14 @@ for i in $(seq "$N"); do
   wait "$mp" 2>/dev/null
   tick=$(grep -o 'executor: fault latched: .* (tick [0-9]*)' "$TMP/driftd.log" | grep -o '[0-9]*)$' | tr -d ')')
   w=$(grep -o '"watchdog_trips": [0-9]*' "$TMP/motors.json" 2>/dev/null | awk '{s += $2} END {print s + 0}')
-  trips=$((trips + w))
-  [ "$w" -gt 0 ] && trip_starts=$((trip_starts + 1))
+  sw=$(grep -o '"startup_watchdog_trips": [0-9]*' "$TMP/motors.json" 2>/dev/null | awk '{s += $2} END {print s + 0}')
+  trips=$((trips + w - sw))
+  [ "$((w - sw))" -gt 0 ] && trip_starts=$((trip_starts + 1))
+  strips=$((strips + sw))
+  if [ "$sw" -gt 0 ]; then
+    strip_starts=$((strip_starts + 1))
+    echo "start $i: $sw motor watchdog trips in the start-up gap" >&2
+  fi
   if [ -n "$tick" ] && [ "$tick" -lt 10 ]; then
     early=$((early + 1))
     echo "start $i: fault at tick $tick:" >&2
@@ -68,5 +75,6 @@ for i in $(seq "$N"); do
 done
 echo "can_startups: $N starts with $HOGS CPU hogs${FIFO:+ (motors: $FIFO)}: $early faults in the" \
      "first 10 ticks, $late faults later in the run, $fail other failures;" \
-     "$trips motor watchdog trips in $trip_starts starts"
-[ "$early" -eq 0 ] && [ "$fail" -eq 0 ]
+     "$strips motor watchdog trips at start-up in $strip_starts starts," \
+     "$trips at the stop in $trip_starts starts"
+[ "$early" -eq 0 ] && [ "$fail" -eq 0 ] && [ "$strips" -eq 0 ]
