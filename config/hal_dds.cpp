@@ -102,6 +102,9 @@ DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg) {
     f.command_bound = fb.getOr<double>("command_bound", f.command_bound);
     require(f.command_bound > 0.0 && f.command_bound <= 10.0, fb.childOr("command_bound"),
             "must be in (0, 10] rad");
+    f.recovery_s = fb.getOr<double>("recovery_ms", f.recovery_s * 1e3) * 1e-3;
+    require(f.recovery_s >= 0.01 && f.recovery_s <= 10.0, fb.childOr("recovery_ms"),
+            "must be in [10, 10000] ms");
     fb.finish();
   }
   if (n.has("state_interfaces")) {

@@ -41,6 +41,9 @@ struct DdsFeedbackLimits {
   // rad: the first command after activation and after a stale robot returns must lie this close
   // to the measured position; farther ones are withheld (never a step).
   double command_bound = 0.1;
+  // s: `driftctl reset` clears a plausibility fault only once every sample of this long a window
+  // was plausible (hal.dds.feedback.recovery_ms); otherwise it is refused naming the check.
+  double recovery_s = 0.2;
 };
 
 // `hal.dds.state_interfaces`: the state interfaces drift uses. A non-finite value in a used one

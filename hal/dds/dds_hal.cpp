@@ -88,6 +88,10 @@ Result<void> DdsHal::activate() {
   if (!participant_) return makeError("dds: activate() before configure()");
   if (active_) return {};
   feedback_fault_.store(false, std::memory_order_relaxed);  // relaxed: no receiver runs yet
+  plausible_since_ns_.store(0, std::memory_order_relaxed);  // relaxed: no receiver runs yet
+  last_checked_ns_.store(0, std::memory_order_relaxed);
+  recovery_done_.store(false, std::memory_order_relaxed);
+  recovery_ = RecoveryStatus::kIdle;
   have_prev_q_ = false;
   // relaxed: the threads are started after this store (thread creation synchronises).
   running_.store(true, std::memory_order_relaxed);

@@ -91,6 +91,12 @@ class DdsHal final : public RobotHal {
   HalStatus read(RobotState& state) noexcept override;    // RT-safe
   HalStatus write(const Command& cmd) noexcept override;  // RT-safe
 
+  // driftctl reset after a plausibility fault (dds_hal_rx.cpp): succeeds once every sample of
+  // the last hal.dds.feedback.recovery_ms was plausible, refused naming the check otherwise.
+  bool requestRecovery() override;
+  RecoveryStatus recoveryStatus(std::string* reason) override;
+  void clearFaultFromRT() noexcept override;  // RT-safe
+
   DdsHalCounters counters() const;
   // Every counter as "dds.<field>" (hal_counters.hpp); recoveries (stale -> fresh) are logged
   // by the daemon.
@@ -160,6 +166,17 @@ class DdsHal final : public RobotHal {
   // release/acquire: a feedback check latched a fault; fault_* below are written before it.
   std::atomic<bool> feedback_fault_{false};
   DdsEvent fault_event_{};  // receive thread before feedback_fault_, owner after it
+  // Recovery. Receive thread -> owner, relaxed: plausible_since_ns_ (reception time of the first
+  // plausible sample after the last refused one, 0 while refused) and last_checked_ns_ are
+  // stand-alone times; refusal_ (seqlock) the last refused sample, for the refusal's reason.
+  std::atomic<int64_t> plausible_since_ns_{0};
+  std::atomic<int64_t> last_checked_ns_{0};
+  comms::dds::LatestBoard<DdsEvent> refusal_;
+  int64_t recovery_req_ns_ = 0;                      // owner thread
+  RecoveryStatus recovery_ = RecoveryStatus::kIdle;  // owner thread
+  // release (owner, recovery decided) / acq_rel exchange (RT, clearFaultFromRT): the RT thread
+  // clears feedback_fault_ only after a recovery the owner accepted.
+  std::atomic<bool> recovery_done_{false};
   // release/acquire: the owner's stop request; pairs with the DDS threads' loads.
   std::atomic<bool> running_{false};
   // Bumped by the RT thread after every push (release: the pushed slot is visible to the send

@@ -169,7 +169,14 @@ void DdsHal::handleState(const void* sample, const dds_sample_info_t& info, int6
     have_seq_ = true;
     last_seq_ = meta.seq;
   }
-  if (!checkFeedback(e.state, now)) return;
+  last_checked_ns_.store(now, std::memory_order_relaxed);  // relaxed: stand-alone time
+  if (!checkFeedback(e.state, now)) {
+    plausible_since_ns_.store(0, std::memory_order_relaxed);  // relaxed: stand-alone time
+    return;
+  }
+  if (plausible_since_ns_.load(std::memory_order_relaxed) == 0) {  // relaxed: own variable
+    plausible_since_ns_.store(now, std::memory_order_relaxed);
+  }
   if (meta.has_stamp) {
     // The source clock must advance like ours between two samples; a step either way is a
     // clock jump. Counted only: staleness is judged on our own reception clock.
@@ -191,8 +198,8 @@ void DdsHal::handleState(const void* sample, const dds_sample_info_t& info, int6
     c.round_trips.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
     if (rtt_.size() < rtt_.capacity()) rtt_.push_back(rtt);
   }
-  // acquire: pairs with our own release store below (same thread; keeps the check ordered).
-  if (feedback_fault_.load(std::memory_order_acquire)) return;  // no feedback trusted after it
+  // After a plausibility fault only plausible samples still reach the board: read() reports
+  // kFault whatever they say, and a reset (recoveryStatus) then holds where the robot is.
   e.state.stamp_ns = now;
   e.fault = meta.fault;
   e.writer_epoch = writer_epoch_;
@@ -254,6 +261,7 @@ void DdsHal::refuseFeedback(DdsEventKind kind, uint32_t joint, uint8_t iface, do
   const bool nan = kind == DdsEventKind::kNonFinite;
   if (!nan) c.implausible.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
   const DdsEvent e{.kind = kind, .iface = iface, .joint = joint, .value = value, .bound = bound};
+  refusal_.writeFromNonRT(e);
   // acquire: pairs with the release store below (the same thread in practice).
   if (!feedback_fault_.load(std::memory_order_acquire)) {
     fault_event_ = e;
@@ -377,6 +385,59 @@ void DdsHal::loggerLoop() {
     flushLog();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+}
+
+bool DdsHal::requestRecovery() {
+  // acquire: pairs with the receive path's release store of a latched plausibility fault.
+  if (!feedback_fault_.load(std::memory_order_acquire)) return false;
+  recovery_req_ns_ = base::monotonicNs();
+  recovery_ = RecoveryStatus::kRunning;
+  return true;
+}
+
+RecoveryStatus DdsHal::recoveryStatus(std::string* reason) {
+  if (recovery_ != RecoveryStatus::kRunning) return recovery_;
+  const int64_t now = base::monotonicNs();
+  const auto window = static_cast<int64_t>(cfg_.feedback.recovery_s * 1e9);
+  // A whole window after the request: samples sent before it count too, but a robot that
+  // turns implausible again right after the request is still seen.
+  if (now - recovery_req_ns_ < window) return RecoveryStatus::kRunning;
+  const int64_t since = plausible_since_ns_.load(std::memory_order_relaxed);  // stand-alone
+  const int64_t last = last_checked_ns_.load(std::memory_order_relaxed);      // stand-alone
+  const auto timeout = static_cast<int64_t>(cfg_.state_timeout_s * 1e9);
+  std::string why;
+  if (last == 0 || now - last > timeout) {
+    why = "no state from the robot within state_timeout_ms";
+  } else if (since == 0) {
+    DdsEvent ev{};
+    uint64_t version = 0;
+    why = "its feedback is still implausible: ";
+    why += refusal_.readFromRT(ev, version) ? describe(ev) : std::string("(unknown)");
+  } else if (now - since < window) {
+    why = "its feedback has been plausible for " + std::to_string((now - since) / 1'000'000) +
+          " ms only";
+  }
+  if (!why.empty()) {
+    recovery_ = RecoveryStatus::kRefused;
+    if (reason != nullptr) {
+      *reason = "hal.dds: the robot did not recover: " + why + " (hal.dds.feedback.recovery_ms " +
+                std::to_string(static_cast<int>(cfg_.feedback.recovery_s * 1e3)) +
+                " ms of plausible samples needed)";
+    }
+    return recovery_;
+  }
+  // release: the RT thread's exchange sees the decision (nothing else is published with it).
+  recovery_done_.store(true, std::memory_order_release);
+  recovery_ = RecoveryStatus::kDone;
+  return recovery_;
+}
+
+void DdsHal::clearFaultFromRT() noexcept {  // RT-safe
+  // acq_rel: pairs with the owner's release store of an accepted recovery.
+  if (!recovery_done_.exchange(false, std::memory_order_acq_rel)) return;
+  // release: the receive path may latch a new fault from the next implausible sample on.
+  feedback_fault_.store(false, std::memory_order_release);
+  guard_ = true;  // the first position command must lie within feedback.command_bound
 }
 
 }  // namespace drift::hal

@@ -175,7 +175,21 @@ void DdsPeer::takeCommands() {
       }
       ++counters_.recorded_commands;
     }
+    if (c.mode == CommandMode::kPosition && faultEnded()) {
+      const RobotState now = sim_->trueState();
+      for (uint32_t i = 0; i < n_; ++i) {
+        counters_.after_fault_max_offset =
+            std::max(counters_.after_fault_max_offset, std::abs(c.position[i] - now.position[i]));
+      }
+      ++counters_.after_fault_commands;
+    }
   }
+}
+
+bool DdsPeer::faultEnded() const {
+  return opt_.fault_for_s > 0.0 && first_command_ns_ != 0 &&
+         static_cast<double>(base::monotonicNs() - first_command_ns_) * 1e-9 >=
+             opt_.fault_after_s + opt_.fault_for_s;
 }
 
 void DdsPeer::step() {
@@ -216,7 +230,8 @@ void DdsPeer::publishState() {
       opt_.fault_after_s <= 0.0 ||
       (first_command_ns_ != 0 &&
        static_cast<double>(base::monotonicNs() - first_command_ns_) * 1e-9 >= opt_.fault_after_s);
-  const bool inject = fault != PeerFault::kNone && started && (++publish_count_ % every) == 0;
+  const bool inject =
+      fault != PeerFault::kNone && started && !faultEnded() && (++publish_count_ % every) == 0;
   const uint32_t fj = opt_.fault_joint;
   if (jumped_) s.position[fj] += 1.0;
   Injection inj = Injection::kNone;

@@ -51,6 +51,7 @@ struct PeerOptions {
   uint32_t native_fault_bits = 0;  // drift_native: fault word published in every state
   uint32_t fault_joint = 0;        // robot joint (config order) the value faults go into
   double fault_after_s = 0.0;      // inject only from this long after the first command on
+  double fault_for_s = 0.0;        // ... and for this long (0 = until the end), then plausible
   std::vector<std::string> extra_joints;  // ros2_control: joints published beyond the robot's
   std::vector<std::string> drop_joints;   // ros2_control: robot joints left out of the state
   uint32_t record_commands = 0;           // remember how far the first N commands are from the pose
@@ -67,6 +68,10 @@ struct PeerCounters {
   // over their joints (the pose when each command arrived), and how many were recorded.
   uint64_t recorded_commands = 0;
   double first_commands_max_offset = 0.0;
+  // With fault_for_s: the position commands received after the fault ended, and their largest
+  // |command - measured position| (a reset must resume from where the robot is).
+  uint64_t after_fault_commands = 0;
+  double after_fault_max_offset = 0.0;
 };
 
 class DdsPeer {
@@ -112,6 +117,7 @@ class DdsPeer {
   int64_t clock_offset_ns_ = 0;
   uint64_t publish_count_ = 0;
   int64_t first_command_ns_ = 0;
+  bool faultEnded() const;  // fault_for_s has passed since the fault started
   // Echo mode: the listener and the idle publisher of run() take turns (loop state above).
   std::mutex echo_mu_;
   bool echo_ready_ = false;  // set by run(): the listener answers only while run() runs

@@ -3,8 +3,8 @@
 //   drift-ddspeer --config FILE [--duration S] [--echo] [--keep-name-order]
 //                 [--fault none|bad-crc|bad-header|wrong-size|nan|clock-jump] [--fault-every N]
 //                 [--second-publisher] [--fault-bits N] [--pause-after S --pause-for S]
-//                 [--fault-joint I] [--fault-after S] [--extra-joint NAME]... [--drop-joint
-//                 NAME]...
+//                 [--fault-joint I] [--fault-after S] [--fault-for S] [--extra-joint NAME]...
+//                 [--drop-joint NAME]...
 //                 [--zero-pose] [--record-commands N] [--stats-json FILE]
 // It reads the same YAML as driftd (robot, rates, hal.sim for the dynamics, hal.dds for the
 // profile, domain and Cyclone config). SIGUSR1 stops publishing state, SIGUSR2 resumes it,
@@ -76,6 +76,9 @@ int main(int argc, char** argv) {
       ->option_text("I");
   cli.add_option("--fault-after", opt.fault_after_s,
                  "inject from S seconds after the first command")
+      ->option_text("S");
+  cli.add_option("--fault-for", opt.fault_for_s,
+                 "end the fault S seconds after it started (then plausible states again)")
       ->option_text("S");
   cli.add_option("--extra-joint", opt.extra_joints,
                  "ros2_control: also publish this joint (position 0, NaN effort)")
@@ -179,6 +182,8 @@ int main(int argc, char** argv) {
         << ", \"second_publisher_writes\": " << c.second_publisher_writes
         << ", \"recorded_commands\": " << c.recorded_commands
         << ", \"first_commands_max_offset\": " << c.first_commands_max_offset
+        << ", \"after_fault_commands\": " << c.after_fault_commands
+        << ", \"after_fault_max_offset\": " << c.after_fault_max_offset
         << ", \"max_excursion\": " << max_excursion << ", \"position\": [";
     for (uint32_t i = 0; i < s.joints; ++i)
       out << (i ? ", " : "") << s.position[i];

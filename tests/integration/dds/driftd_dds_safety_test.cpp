@@ -274,4 +274,65 @@ TEST_F(DriftdDdsSafety, RestartedRobotGetsNoStep) {
   EXPECT_LT(jsonNumber(ps, "max_excursion"), 0.05) << ps;
 }
 
+// A plausibility fault cleared by `driftctl reset` only once the robot reports plausible states
+// again: refused (driftctl exit 5, the reason names the joint and the check) while the peer
+// still sends +12 rad on the ankle, accepted after the peer went back to its true state for more
+// than feedback.recovery_ms, and every command after the fault ended lies within
+// feedback.command_bound of the robot's position (no step on resuming).
+TEST_F(DriftdDdsSafety, ResetAfterAPlausibilityFaultOnceTheFeedbackIsPlausibleAgain) {
+  const auto cfg = writeConfig("ros2_control", 175, kTraj);
+  const std::string shm = "/drift-dds-safety-reset-" + std::to_string(getpid());
+  const pid_t peer = spawn({kPeer, "--config", cfg.string(), "--duration", "90", "--stats-json",
+                            (dir_ / "peer.json").string(), "--fault", "bad-position",
+                            "--fault-joint", "2", "--fault-after", "1.0", "--fault-for", "4.0"},
+                           dir_ / "peer.log");
+  const pid_t d = spawn({kDriftd, "--config", cfg.string(), "--duration", "14", "--report-json",
+                         (dir_ / "report.json").string(), "--no-status", "--shm-name", shm},
+                        dir_ / "driftd.log");
+  auto waitFor = [this](const std::string& text) {
+    for (int i = 0; i < 1200; ++i) {
+      if (slurp(dir_ / "driftd.log").find(text) != std::string::npos) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return false;
+  };
+  auto ctl = [&](const std::string& tag) {
+    const pid_t c =
+        spawn({kBin + "/daemon/driftctl", "--shm-name", shm, "--timeout", "10", "reset"},
+              dir_ / (tag + ".log"));
+    return waitChild(c, 60);
+  };
+  const bool faulted = waitFor("dds: FAULT implausible feedback: joint 'ankle'");
+  const auto fault_seen = std::chrono::steady_clock::now();
+  int refused = -1, done = -1;
+  if (faulted) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    refused = ctl("reset-1");
+    // The peer's fault ends 4 s after it began; then > recovery_ms (200 ms) of plausible states.
+    std::this_thread::sleep_until(fault_seen + std::chrono::milliseconds(5000));
+    done = ctl("reset-2");
+  }
+  const int rc = waitChild(d, 120);
+  kill(peer, SIGTERM);
+  waitChild(peer, 30);
+  const std::string log = slurp(dir_ / "driftd.log");
+  const std::string ps = slurp(dir_ / "peer.json");
+  ASSERT_TRUE(faulted) << log;
+  EXPECT_EQ(refused, 5) << slurp(dir_ / "reset-1.log") << log;
+  EXPECT_EQ(occurrences(log,
+                        "reset refused: hal.dds: the robot did not recover: its feedback is "
+                        "still implausible: joint 'ankle' reported position +12.000 rad"),
+            1U)
+      << log;
+  EXPECT_EQ(done, 0) << slurp(dir_ / "reset-2.log") << log;
+  EXPECT_NE(slurp(dir_ / "reset-2.log").find("reset done: executor active again"),
+            std::string::npos)
+      << slurp(dir_ / "reset-2.log");
+  EXPECT_EQ(rc, 3) << "a fault was latched during the run: " << log;
+  EXPECT_EQ(counter(log, "plausibility_faults"), 1) << log;
+  // The run went on after the reset (the peer received commands for seconds after its fault).
+  EXPECT_GT(jsonNumber(ps, "after_fault_commands"), 500.0) << ps;
+  EXPECT_LE(jsonNumber(ps, "after_fault_max_offset"), 0.1) << ps;  // feedback.command_bound
+}
+
 }  // namespace
