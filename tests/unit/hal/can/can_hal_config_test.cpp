@@ -126,6 +126,22 @@ TEST(CanHalConfig, FaultReactionQuickStopStuckEncoderAndTemperatureKeys) {
   EXPECT_DOUBLE_EQ(d.value().quick_stop.timeout_s, 2.0);
 }
 
+TEST(CanHalConfig, KeepAliveDefaultsToOneMotorPeriodAndIsBounded) {
+  auto d = parse(mitYaml());
+  ASSERT_TRUE(d) << d.error();
+  EXPECT_DOUBLE_EQ(d.value().keepalive_s, 1.0 / d.value().motor_hz);
+  std::string y = mitYaml();
+  replaceAll(y, "reply_timeout_ms: 20 ", "keepalive_ms: 0\n    reply_timeout_ms: 20 ");
+  auto off = parse(y);
+  ASSERT_TRUE(off) << off.error();
+  EXPECT_DOUBLE_EQ(off.value().keepalive_s, 0.0);
+  replaceAll(y, "keepalive_ms: 0", "keepalive_ms: 250");
+  auto bad = parse(y);
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().find("keepalive_ms"), std::string::npos) << bad.error();
+  EXPECT_NE(bad.error().find("[0, 100] ms"), std::string::npos) << bad.error();
+}
+
 TEST(CanHalConfig, ErrorsNameTheKeyAndLine) {
   struct Case {
     std::string from, to, want;

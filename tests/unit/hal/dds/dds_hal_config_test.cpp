@@ -54,6 +54,7 @@ TEST(DdsHalConfig, FeedbackInterfacesAndThreads) {
   EXPECT_DOUBLE_EQ(d->feedback.position_margin, 0.2);
   EXPECT_DOUBLE_EQ(d->feedback.velocity_factor, 3.0);
   EXPECT_DOUBLE_EQ(d->feedback.command_bound, 0.1);
+  EXPECT_DOUBLE_EQ(d->feedback.recovery_s, 0.2);
   EXPECT_EQ(d->interfaces, (config::DdsStateInterfaces{true, true, false}));
   EXPECT_EQ(d->threads.priority, 79) << "SCHED_FIFO one below the executor's default 80";
   EXPECT_TRUE(d->threads.cpus.empty());
@@ -75,6 +76,12 @@ TEST(DdsHalConfig, FeedbackInterfacesAndThreads) {
   EXPECT_NE(bad_if.error().find("torque"), std::string::npos) << bad_if.error();
   EXPECT_FALSE(parseWith("ros2_control", "    threads: {priority: 100}\n").ok());
   EXPECT_FALSE(parseWith("ros2_control", "    feedback: {command_bound: 0}\n").ok());
+  auto rec = parseWith("ros2_control", "    feedback: {recovery_ms: 500}\n");
+  ASSERT_TRUE(rec.ok()) << rec.error();
+  EXPECT_DOUBLE_EQ(rec->feedback.recovery_s, 0.5);
+  auto short_rec = parseWith("ros2_control", "    feedback: {recovery_ms: 5}\n");
+  ASSERT_FALSE(short_rec.ok());
+  EXPECT_NE(short_rec.error().find("recovery_ms"), std::string::npos) << short_rec.error();
 }
 
 TEST(DdsHalConfig, UnknownKeyNamesPathAndLine) {
