@@ -22,7 +22,9 @@
 //
 // Thread contract: configure()/activate()/deactivate() and the setters from the owner (non-RT)
 // thread; read()/write() from the executor thread only, between activate() and deactivate();
-// counters() from any thread (relaxed atomics, see can_counters.hpp).
+// counters() from any thread (relaxed atomics, see can_counters.hpp). From the end of activate()
+// to the first write() a keep-alive thread owns the buses (can_hal_keepalive.cpp); read() then
+// reports the bring-up state without touching them.
 
 #include <functional>
 #include <memory>
