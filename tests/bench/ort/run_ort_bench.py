@@ -182,7 +182,7 @@ def main():
           f"rounds={args.rounds}; onnxruntime-node {ort_version}; load average {load0}")
     hb_args = argparse.Namespace(build_dir=args.build_dir, work_dir=args.work_dir,
                                  threads=args.threads, calls=args.calls, cpus=args.cpus)
-    times = {"cpp": [], "torch": [], "ort": []}
+    times = {"cpp": [], "cpp_bf16": [], "torch": [], "ort": []}
     ort_out = None
     for r in range(args.rounds):
         for side in ("torch", "cpp", "ort"):
@@ -196,17 +196,25 @@ def main():
             times[side] += res["new_features_ms"]
             print(f"round {r} {side:5s}: new feature frame "
                   f"{statistics.median(res['new_features_ms']):8.1f} ms", flush=True)
+            if side == "cpp" and res.get("bf16_new_features_ms"):
+                # The BF16 head (VDPBF16PS where the CPU has it) in the same drift_head_bench run.
+                times["cpp_bf16"] += res["bf16_new_features_ms"]
+                print(f"round {r} cpp bf16: new feature frame "
+                      f"{statistics.median(res['bf16_new_features_ms']):8.1f} ms", flush=True)
     with open("/proc/loadavg") as f:
         load1 = " ".join(f.read().split()[:3])
     ref_out = np.fromfile(os.path.join(onnx_dir, "reference.f32"), dtype=np.float32)
     got = np.asarray(ort_out["output"], dtype=np.float32)
     rel = float(np.max(np.abs(got - ref_out)) / np.max(np.abs(ref_out)))
-    med = {k: statistics.median(v) for k, v in times.items()}
+    med = {k: statistics.median(v) for k, v in times.items() if v}
     print(f"\nload average at end {load1}")
     print("median per call, new feature frame (ms):")
     for k, label in (("cpp", "C++ (drift_head_bench)"), ("torch", "PyTorch"),
                      ("ort", "ONNX Runtime CPU")):
         print(f"  {label:24s} {med[k]:8.1f}")
+    if "cpp_bf16" in med:
+        print(f"  {'C++ BF16 head':24s} {med['cpp_bf16']:8.1f}   "
+              f"(ONNX Runtime FP32 / C++ BF16 {med['ort'] / med['cpp_bf16']:.2f}x)")
     print(f"  ONNX Runtime / C++ {med['ort'] / med['cpp']:.2f}x, "
           f"PyTorch / ONNX Runtime {med['torch'] / med['ort']:.2f}x")
     print(f"ONNX Runtime vs PyTorch output (same inputs): max |diff| / max |ref| = {rel:.2e} "
