@@ -9,7 +9,9 @@
 #include <CLI/CLI.hpp>
 #pragma GCC diagnostic pop
 
+#include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <string>
 
 namespace drift::base {
@@ -28,6 +30,29 @@ inline CLI::Validator positiveNumber(const std::string& what, const std::string&
         return {};
       },
       description);
+}
+
+// Parses argv the same way for every executable. Returns std::nullopt to go on; otherwise the
+// exit status: 0 after --help (the help on stdout), 2 after a parse error ("prog: <error>" on
+// stderr, then the whole help, or with `hint_topic` set only "run 'prog --help' for the
+// <hint_topic>" — for driftd and driftctl, whose help is long).
+inline std::optional<int> parseCommandLine(CLI::App& cli, int argc, char** argv, const char* prog,
+                                           const char* hint_topic = nullptr) {
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::fputs(cli.help().c_str(), stdout);
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    if (hint_topic != nullptr) {
+      std::fprintf(stderr, "%s: %s\nrun '%s --help' for the %s\n", prog, e.what(), prog,
+                   hint_topic);
+    } else {
+      std::fprintf(stderr, "%s: %s\n%s", prog, e.what(), cli.help().c_str());
+    }
+    return 2;
+  }
+  return std::nullopt;
 }
 
 }  // namespace drift::base

@@ -67,15 +67,8 @@ int main(int argc, char** argv) {
       ->check(kPositive)
       ->option_text("S");
   cli.add_option("--out", o.out_dir, "plot: output directory")->option_text("DIR");
-  try {
-    cli.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::fputs(cli.help().c_str(), stdout);
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "driftctl: %s\nrun 'driftctl --help' for the commands\n", e.what());
-    return 2;
-  }
+  if (const auto rc = drift::base::parseCommandLine(cli, argc, argv, "driftctl", "commands"))
+    return *rc;
   if (command == "help") {
     std::fputs(cli.help().c_str(), stdout);
     return 0;

@@ -133,15 +133,8 @@ int main(int argc, char** argv) {
   cli.add_option("--test-hang-executor-after", opts.test_hang_after_s)
       ->check(kPositiveSeconds)
       ->group("");
-  try {
-    cli.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::fputs(cli.help().c_str(), stdout);
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "driftd: %s\nrun 'driftd --help' for the options\n", e.what());
-    return 2;
-  }
+  if (const auto rc = drift::base::parseCommandLine(cli, argc, argv, "driftd", "options"))
+    return *rc;
 
   if (!replay_opts.file.empty()) {
     replay_opts.config_path = opts.config_path;

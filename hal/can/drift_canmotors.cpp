@@ -59,15 +59,7 @@ int main(int argc, char** argv) {
   cli.add_option("--report", report_path, "JSON report at exit")->option_text("FILE");
   cli.add_option("--watchdog-ms", watchdog_ms, "the motors' command watchdog (default 25)")
       ->option_text("MS");
-  try {
-    cli.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::fputs(cli.help().c_str(), stdout);
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "drift-canmotors: %s\n%s", e.what(), cli.help().c_str());
-    return 2;
-  }
+  if (const auto rc = drift::base::parseCommandLine(cli, argc, argv, "drift-canmotors")) return *rc;
 
   auto cfg = config::loadConfig(config_path);
   if (!cfg) {

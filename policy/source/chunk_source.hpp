@@ -9,11 +9,14 @@
 // Thread contract: every member from the owner (daemon) thread; a source may run its own
 // non-RT thread between start() and stop().
 
+#include <atomic>
 #include <memory>
+#include <span>
 
 #include <nlohmann/json.hpp>
 
 #include "config/config.hpp"
+#include "rt/chunk_queue.hpp"
 #include "rt/shm_segment.hpp"
 
 namespace drift::policy {
@@ -39,6 +42,13 @@ class ChunkSource {
 };
 
 // The source for cfg.policy.source, created on `seg` (the daemon's segment, outliving it).
+// The publish of the planned sources (trajectory file, MuJoCo expert): `h` rows planned at step
+// k (start = observation = k, source 1, no mask), the outcome counted in `published` /
+// `rejected` (relaxed: statistics). True when the chunk was published.
+bool publishPlannedChunk(rt::ChunkWriter& writer, std::span<const float> rows, uint32_t h,
+                         int64_t k, uint64_t epoch, std::atomic<uint64_t>& published,
+                         std::atomic<uint64_t>& rejected);
+
 Result<std::unique_ptr<ChunkSource>> makeChunkSource(const config::Config& cfg,
                                                      rt::ShmSegment& seg);
 

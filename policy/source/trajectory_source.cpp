@@ -122,19 +122,9 @@ bool TrajectorySource::stepOnce() {
     for (uint32_t j = 0; j < d_; ++j)
       rows_[static_cast<size_t>(i) * d_ + j] = static_cast<float>(q[j]);
   }
-  rt::ChunkMeta meta;
-  meta.start_step = k;
-  meta.obs_step = k;
-  meta.epoch = epoch;
-  meta.source = 1;
-  const rt::PublishResult r = writer_.publish(meta, rows_, h_, {});
-  if (!r.ok()) {
-    rejected_.fetch_add(1, std::memory_order_relaxed);
-    return false;
-  }
+  if (!publishPlannedChunk(writer_, rows_, h_, k, epoch, published_, rejected_)) return false;
   last_start_ = k;
   have_chunk_ = true;
-  published_.fetch_add(1, std::memory_order_relaxed);
   return true;
 }
 

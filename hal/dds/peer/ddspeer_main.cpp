@@ -92,15 +92,7 @@ int main(int argc, char** argv) {
   cli.add_option("--record-commands", opt.record_commands,
                  "record how far the first N position commands are from the pose")
       ->option_text("N");
-  try {
-    cli.parse(argc, argv);
-  } catch (const CLI::CallForHelp&) {
-    std::fputs(cli.help().c_str(), stdout);
-    return 0;
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "drift-ddspeer: %s\n%s", e.what(), cli.help().c_str());
-    return 2;
-  }
+  if (const auto rc = drift::base::parseCommandLine(cli, argc, argv, "drift-ddspeer")) return *rc;
   if (!fault.empty()) {
     auto f = drift::hal::parsePeerFault(fault);
     if (!f) {
