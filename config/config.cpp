@@ -334,6 +334,16 @@ RecordingConfig parseRecording(YamlNode n, const Config& c) {
   r.ring_chunks = n.getOr<uint32_t>("ring_chunks", r.ring_chunks);
   require(r.ring_chunks >= 4 && r.ring_chunks <= 4096, n.childOr("ring_chunks"),
           "must be in [4, 4096]");
+  if (YamlNode cam = n.childOr("cameras"); !cam.isNull()) {
+    r.cameras_enabled = cam.getOr<bool>("enabled", r.cameras_enabled);
+    r.jpeg_quality = cam.getOr<int>("jpeg_quality", r.jpeg_quality);
+    require(r.jpeg_quality >= 1 && r.jpeg_quality <= 100, cam.childOr("jpeg_quality"),
+            "must be in [1, 100]");
+    r.cameras_max_fps = cam.getOr<double>("max_fps", r.cameras_max_fps);
+    require(r.cameras_max_fps >= 0.0 && r.cameras_max_fps <= 1000.0, cam.childOr("max_fps"),
+            "must be in [0, 1000] (0 = every frame)");
+    cam.finish();
+  }
   n.finish();
   return r;
 }

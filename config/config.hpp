@@ -156,6 +156,10 @@ struct RecordingConfig {
   uint64_t chunk_bytes = 1ULL << 20;       // uncompressed bytes per MCAP chunk
   uint32_t ring_ticks = 1024;              // RT -> writer ring (tick records)
   uint32_t ring_chunks = 64;               // RT -> writer ring (chunk captures)
+  // recording.cameras: the observation board's frames as JPEG (docs/recording.md).
+  bool cameras_enabled = true;   // record them when the run has an observation board
+  int jpeg_quality = 90;         // 1..100 (OpenCV IMWRITE_JPEG_QUALITY)
+  double cameras_max_fps = 0.0;  // per camera; 0 = every frame the board shows
 };
 
 struct Config {

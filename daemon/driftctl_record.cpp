@@ -39,6 +39,13 @@ void printStatus(const record::RecorderStatus& s, std::FILE* out) {
                "dropped:     %" PRIu64 " ticks, %" PRIu64 " chunks (ring full); %" PRIu64
                " chunks not captured\n",
                s.dropped_ticks, s.dropped_chunks, s.uncaptured_chunks);
+  std::fprintf(out,
+               "cameras:     %" PRIu64 " frames (%" PRIu64 " JPEG bytes), %" PRIu64
+               " lost, %" PRIu64 " left out (max_fps)\n",
+               s.frames, s.frame_bytes, s.dropped_frames, s.skipped_frames);
+  std::fprintf(
+      out, "provenance:  %" PRIu64 " chunks; %" PRIu64 " executor snapshots (%" PRIu64 " lost)\n",
+      s.provenance, s.snapshots, s.dropped_snapshots);
   std::fprintf(out, "directory:   %" PRIu64 " bytes of recordings\n", s.dir_bytes);
   if (!s.last_error.empty()) std::fprintf(out, "last error:  %s\n", s.last_error.c_str());
 }

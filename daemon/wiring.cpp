@@ -111,6 +111,7 @@ Result<void> Wiring::build(config::Config cfg) {
     if (!rec) return makeError(rec.error());
     recorder_ = std::move(rec.value());
     exec_->attachObserver(recorder_.get());
+    wireRecorderInputs();
     log_.info("recording: episodes go to " + cfg_.recording.dir +
               (cfg_.recording.autostart ? " (the first starts at activation)"
                                         : " (driftctl record start)"));
@@ -119,6 +120,30 @@ Result<void> Wiring::build(config::Config cfg) {
   log_.info("lifecycle: unconfigured -> inactive (config " + cfg_.file + ", shm " +
             cfg_.queue.shm_name + ")");
   return {};
+}
+
+void Wiring::wireRecorderInputs() {
+  // Camera frames: the MuJoCo HAL's rendered cameras, else drift-vision's (the features' board).
+  std::string board;
+  if (cfg_.hal.mujoco && !cfg_.hal.mujoco->cameras.empty()) {
+    board = cfg_.hal.mujoco->observation_board;
+  } else if (vision_) {
+    board = vision_->observations().name();
+  }
+  if (!board.empty() && cfg_.recording.cameras_enabled) {
+    recorder_->setCameraBoard(board);
+    log_.info("recording: camera frames from the observation board " + board);
+  }
+  if (auto* worker = dynamic_cast<policy::InferenceWorker*>(source_.get())) {
+    recorder_->setProvenanceSource([worker] {
+      std::vector<record::ChunkProvenance> out;
+      for (const auto& p : worker->recentChunks()) {
+        out.push_back({p.chunk_seq, p.k0, p.obs_step, p.feature_seq, p.frame_seq0, p.obs_capture_ns,
+                       p.obs_state_ns, p.request_ns, p.publish_ns});
+      }
+      return out;
+    });
+  }
 }
 
 Result<void> Wiring::buildVision() {

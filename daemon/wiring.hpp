@@ -74,6 +74,7 @@ class Wiring {
   // The boards that drift-vision (docs/vision.md) writes, and the worker's FeatureProvider on
   // them; driftd runs no camera, encoder or bridge.
   Result<void> buildVision();
+  void wireRecorderInputs();  // camera board and chunk provenance into the recorder
   Result<void> applyRtSettings();
   void exportHalCounters(int64_t now_ns);
 

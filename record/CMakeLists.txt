@@ -3,6 +3,9 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)
 find_package(ZLIB REQUIRED)
+# JPEG encoding of the observation board's frames (record/camera_recorder.hpp): libjpeg, not
+# OpenCV (whose static initialisers start threads before driftd's main()).
+find_package(JPEG REQUIRED)
 
 add_library(drift_record
   mcap_writer.cpp
@@ -10,8 +13,9 @@ add_library(drift_record
   record_status.cpp
   record_schema.cpp
   recorder.cpp
+  camera_recorder.cpp
   replay.cpp)
 add_library(drift::record ALIAS drift_record)
-target_link_libraries(drift_record PUBLIC drift::rt drift::base drift::config
-                      PRIVATE nlohmann_json::nlohmann_json PkgConfig::ZSTD ZLIB::ZLIB)
+target_link_libraries(drift_record PUBLIC drift::rt drift::base drift::config drift::boards
+                      PRIVATE nlohmann_json::nlohmann_json PkgConfig::ZSTD ZLIB::ZLIB JPEG::JPEG)
 drift_target_defaults(drift_record)

@@ -149,6 +149,7 @@ Result<Channels> addChannels(McapWriter& w) {
         {"source", integer()},
         {"captured", boolean()},
         {"held_at_start", boolean()},
+        {"candidate_at_start", boolean()},
         {"mask", {{"type", "array"}, {"items", integer()}}},
         {"data", {{"type", "array"}, {"items", numbers()}}}},
        &Channels::chunk},
@@ -178,6 +179,41 @@ Result<Channels> addChannels(McapWriter& w) {
         {"fault", str()},
         {"what", str()}},
        &Channels::event},
+      {kTopicSnapshot,
+       "drift.Snapshot",
+       {{"tick", integer()},
+        {"k", integer()},
+        {"epoch", integer()},
+        {"mode", integer()},
+        {"lifecycle", str()},
+        {"fault", str()},
+        {"decel_t", num()},
+        {"decel_v0", numbers()},
+        {"filter_pos", numbers()},
+        {"filter_vel", numbers()},
+        {"consecutive_missed", integer()},
+        {"consecutive_write_errors", integer()},
+        {"hal_was_stale", boolean()},
+        {"hal_damp", boolean()},
+        {"safe_stopped", boolean()},
+        {"rejections", integer()},
+        {"rejections_logged", integer()},
+        {"state", state},
+        {"command", command},
+        {"reader", {{"type", "object"}}}},
+       &Channels::snapshot},
+      {kTopicProvenance,
+       "drift.Provenance",
+       {{"seq", integer()},
+        {"k0", integer()},
+        {"obs_step", integer()},
+        {"feature_seq", integer()},
+        {"obs_frame_seq0", integer()},
+        {"obs_capture_ns", integer()},
+        {"obs_state_ns", integer()},
+        {"request_ns", integer()},
+        {"publish_ns", integer()}},
+       &Channels::provenance},
   };
   Channels ch;
   for (const Def& d : defs) {
@@ -280,6 +316,7 @@ std::string chunkJson(const ChunkCapture& c) {
               {"source", c.source},
               {"captured", c.captured != 0},
               {"held_at_start", c.held_at_start != 0},
+              {"candidate_at_start", c.candidate_at_start != 0},
               {"mask", c.captured != 0 ? arr(c.mask, c.dims) : json::array()},
               {"data", rows}}
       .dump();
@@ -314,6 +351,65 @@ std::string lifecycleJson(const TickRecord& t, uint8_t prev_lifecycle, uint8_t p
               {"to", lc ? rt::toString(static_cast<rt::Lifecycle>(t.lifecycle))
                         : rt::toString(static_cast<rt::FaultCode>(t.fault))},
               {"fault", rt::toString(static_cast<rt::FaultCode>(t.fault))}}
+      .dump();
+}
+
+std::string snapshotJson(const SnapshotRecord& r) {
+  const rt::ExecutorSnapshot& s = r.s;
+  const uint32_t n = r.joints;
+  const rt::ReaderSnapshot& rd = s.reader;
+  return json{{"tick", s.tick},
+              {"k", r.k},
+              {"epoch", s.epoch},
+              {"mode", s.mode},
+              {"lifecycle", rt::toString(static_cast<rt::Lifecycle>(s.lifecycle))},
+              {"fault", rt::toString(static_cast<rt::FaultCode>(s.fault))},
+              {"decel_t", s.decel_t},
+              {"decel_v0", arr(s.decel_v0, n)},
+              {"filter_pos", arr(s.filter_pos, n)},
+              {"filter_vel", arr(s.filter_vel, n)},
+              {"consecutive_missed", s.consecutive_missed},
+              {"consecutive_write_errors", s.consecutive_write_errors},
+              {"hal_was_stale", s.hal_was_stale},
+              {"hal_damp", s.hal_damp},
+              {"safe_stopped", s.safe_stopped},
+              {"rejections", s.rejections},
+              {"rejections_logged", s.rejections_logged},
+              {"state",
+               {{"stamp_ns", s.state.stamp_ns},
+                {"position", arr(s.state.position, n)},
+                {"velocity", arr(s.state.velocity, n)},
+                {"effort", arr(s.state.effort, n)}}},
+              {"command",
+               {{"mode", toString(s.cmd.mode)},
+                {"position", arr(s.cmd.position, n)},
+                {"velocity", arr(s.cmd.velocity, n)},
+                {"effort", arr(s.cmd.effort, n)},
+                {"kp", arr(s.cmd.kp, n)},
+                {"kd", arr(s.cmd.kd, n)}}},
+              {"reader",
+               {{"held_seq", rd.held_seq},
+                {"candidate_seq", rd.candidate_seq},
+                {"pending", rd.pending},
+                {"validated_rows", rd.validated_rows},
+                {"bad_bits", rd.bad_bits},
+                {"rows_per_tick", rd.rows_per_tick},
+                {"arrival_k", rd.arrival_k},
+                {"late_reported_seq", rd.late_reported_seq},
+                {"seen_latest_seq", rd.seen_latest >> 8}}}}
+      .dump();
+}
+
+std::string provenanceJson(const ChunkProvenance& p) {
+  return json{{"seq", p.chunk_seq},
+              {"k0", p.k0},
+              {"obs_step", p.obs_step},
+              {"feature_seq", p.feature_seq},
+              {"obs_frame_seq0", p.obs_frame_seq0},
+              {"obs_capture_ns", p.obs_capture_ns},
+              {"obs_state_ns", p.obs_state_ns},
+              {"request_ns", p.request_ns},
+              {"publish_ns", p.publish_ns}}
       .dump();
 }
 

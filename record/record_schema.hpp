@@ -9,6 +9,9 @@
 //   /drift/chunk        every chunk as the executor first inspected it, with its rows
 //   /drift/chunk_event  adopted / rejected (reason) / superseded chunks with prefix, delay
 //   /drift/event        lifecycle and fault transitions, recording start/stop
+//   /drift/snapshot     the executor's state when an episode starts mid-run (replay restores it)
+//   /drift/provenance   where each published chunk came from (features, frames), by chunk seq
+// Camera frames (/drift/camera/<name>) are record/camera_recorder.hpp's.
 // The recorded config file's text is the attachment "config.yaml".
 //
 // Non-RT (the writer thread and tools).
@@ -24,6 +27,8 @@ namespace drift::record {
 
 struct TickRecord;
 struct ChunkCapture;
+struct SnapshotRecord;
+struct ChunkProvenance;
 
 inline constexpr const char* kTopicActivation = "/drift/activation";
 inline constexpr const char* kTopicTick = "/drift/tick";
@@ -31,10 +36,13 @@ inline constexpr const char* kTopicTiming = "/drift/timing";
 inline constexpr const char* kTopicChunk = "/drift/chunk";
 inline constexpr const char* kTopicChunkEvent = "/drift/chunk_event";
 inline constexpr const char* kTopicEvent = "/drift/event";
+inline constexpr const char* kTopicSnapshot = "/drift/snapshot";
+inline constexpr const char* kTopicProvenance = "/drift/provenance";
 inline constexpr int kRecordingFormat = 1;  // bumped when a field changes meaning
 
 struct Channels {
-  uint16_t activation = 0, tick = 0, timing = 0, chunk = 0, chunk_event = 0, event = 0;
+  uint16_t activation = 0, tick = 0, timing = 0, chunk = 0, chunk_event = 0, event = 0,
+           snapshot = 0, provenance = 0;
 };
 // Schemas and channels of one episode file.
 Result<Channels> addChannels(McapWriter& w);
@@ -48,6 +56,8 @@ std::string timingJson(const TickRecord& t);
 std::string chunkJson(const ChunkCapture& c);
 std::string chunkEventJson(const TickRecord& t);
 std::string lifecycleJson(const TickRecord& t, uint8_t prev_lifecycle, uint8_t prev_fault);
+std::string snapshotJson(const SnapshotRecord& s);
+std::string provenanceJson(const ChunkProvenance& p);
 std::string eventJson(const std::string& kind, uint64_t tick, int64_t k, const std::string& what);
 
 const char* toString(hal::CommandMode m);

@@ -47,6 +47,13 @@ RecorderStatus readStatus(const RecorderStatusBlock& b) {
   s.truncated = ld(b.truncated);
   s.refused = ld(b.refused);
   s.write_errors = ld(b.write_errors);
+  s.frames = ld(b.frames);
+  s.frame_bytes = ld(b.frame_bytes);
+  s.dropped_frames = ld(b.dropped_frames);
+  s.skipped_frames = ld(b.skipped_frames);
+  s.provenance = ld(b.provenance);
+  s.snapshots = ld(b.snapshots);
+  s.dropped_snapshots = ld(b.dropped_snapshots);
   for (int attempt = 0; attempt < 1000; ++attempt) {
     // acquire: pairs with the writer's release of the even value.
     const uint64_t g0 = b.text_gen.load(std::memory_order_acquire);
@@ -82,6 +89,13 @@ std::string toJson(const RecorderStatus& s) {
                         {"truncated", s.truncated},
                         {"refused", s.refused},
                         {"write_errors", s.write_errors},
+                        {"frames", s.frames},
+                        {"frame_bytes", s.frame_bytes},
+                        {"dropped_frames", s.dropped_frames},
+                        {"skipped_frames", s.skipped_frames},
+                        {"provenance", s.provenance},
+                        {"snapshots", s.snapshots},
+                        {"dropped_snapshots", s.dropped_snapshots},
                         {"path", s.path},
                         {"last_error", s.last_error}}
       .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);

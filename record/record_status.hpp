@@ -15,7 +15,7 @@
 namespace drift::record {
 
 inline constexpr uint64_t kRecorderStatusMagic = 0x31534552544649ULL;  // "IFTRES1"
-inline constexpr uint32_t kRecorderStatusVersion = 1;
+inline constexpr uint32_t kRecorderStatusVersion = 2;
 
 inline constexpr size_t kStatusTextBytes = 512;
 
@@ -40,6 +40,13 @@ struct RecorderStatusBlock {
   std::atomic<uint64_t> truncated;          // episodes ended by recording.max_file_bytes
   std::atomic<uint64_t> refused;            // starts refused (max_dir_bytes, I/O error, ...)
   std::atomic<uint64_t> write_errors;       // I/O errors that ended an episode
+  std::atomic<uint64_t> frames;             // camera frames written (JPEG)
+  std::atomic<uint64_t> frame_bytes;        // their JPEG bytes
+  std::atomic<uint64_t> dropped_frames;     // frames lost: replaced before read, busy board, encode
+  std::atomic<uint64_t> skipped_frames;     // frames left out by recording.cameras.max_fps
+  std::atomic<uint64_t> provenance;         // chunk provenance records written
+  std::atomic<uint64_t> snapshots;          // executor snapshots written (mid-run starts)
+  std::atomic<uint64_t> dropped_snapshots;  // snapshots lost to a full ring
   std::atomic<uint64_t> text_gen;           // word seqlock (base/seqlock.hpp) of the two texts
   // NUL-terminated texts as 8-byte atomic words, so a reader racing the writer is no data race.
   std::atomic<uint64_t> path[kStatusTextBytes / 8];        // current or last file
@@ -52,7 +59,9 @@ static_assert(std::atomic<uint64_t>::is_always_lock_free);
 struct RecorderStatus {
   uint64_t episode = 0, episodes_started = 0, episodes_finished = 0, ticks = 0, chunks = 0,
            messages = 0, file_bytes = 0, dir_bytes = 0, dropped_ticks = 0, dropped_chunks = 0,
-           uncaptured_chunks = 0, truncated = 0, refused = 0, write_errors = 0;
+           uncaptured_chunks = 0, truncated = 0, refused = 0, write_errors = 0, frames = 0,
+           frame_bytes = 0, dropped_frames = 0, skipped_frames = 0, provenance = 0, snapshots = 0,
+           dropped_snapshots = 0;
   std::string path, last_error;
 };
 RecorderStatus readStatus(const RecorderStatusBlock& b);

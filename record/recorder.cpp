@@ -10,7 +10,9 @@
 #include <sstream>
 
 #include "base/clock.hpp"
+#include "record/camera_recorder.hpp"
 #include "record/record_schema.hpp"
+#include "rt/executor.hpp"
 
 namespace drift::record {
 
@@ -33,7 +35,8 @@ Recorder::Recorder(const config::Config& cfg, rt::ShmSegment& seg)
       ticks_per_step_(cfg.rates.ticks_per_step),
       seg_(seg),
       ticks_(cfg.recording.ring_ticks),
-      chunks_(cfg.recording.ring_chunks) {}
+      chunks_(cfg.recording.ring_chunks),
+      snapshots_(4) {}
 
 Result<std::unique_ptr<Recorder>> Recorder::create(const config::Config& cfg, rt::ShmSegment& seg) {
   std::unique_ptr<Recorder> r(new Recorder(cfg, seg));
@@ -65,6 +68,17 @@ Result<std::unique_ptr<Recorder>> Recorder::create(const config::Config& cfg, rt
   return r;
 }
 
+void Recorder::setCameraBoard(const std::string& shm_name) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!rc_.cameras_enabled || shm_name.empty()) return;
+  cameras_ = std::make_unique<CameraRecorder>(shm_name, rc_);
+}
+
+void Recorder::setProvenanceSource(ProvenanceSource src) {
+  std::lock_guard<std::mutex> lock(mu_);
+  provenance_ = std::move(src);
+}
+
 Recorder::~Recorder() {
   (void)stop("driftd stopping");
   stop_thread_.store(true, std::memory_order_relaxed);
@@ -83,7 +97,7 @@ uint64_t Recorder::dirBytes() const {
 // ---------------------------------------------------------------- RT side
 
 void Recorder::captureFromRT(uint32_t slot, uint64_t seq, const rt::TickView& v, uint64_t ep,
-                             bool held) noexcept {
+                             Role role) noexcept {
   ChunkCapture& c = capture_;
   c.episode = ep;
   c.tick = v.tick;
@@ -91,7 +105,8 @@ void Recorder::captureFromRT(uint32_t slot, uint64_t seq, const rt::TickView& v,
   c.wake_ns = v.wake_ns;
   c.exec_epoch = v.epoch;
   c.slot = slot;
-  c.held_at_start = held ? 1 : 0;
+  c.held_at_start = role == Role::kHeld ? 1 : 0;
+  c.candidate_at_start = role == Role::kCandidate ? 1 : 0;
   c.captured = 0;
   c.seq = seq;
   if (slot < seg_.capacity()) {
@@ -129,6 +144,41 @@ void Recorder::captureFromRT(uint32_t slot, uint64_t seq, const rt::TickView& v,
   }
 }
 
+void Recorder::startEpisodeFromRT(const rt::TickView& v, uint64_t ep, bool inspected) noexcept {
+  // The executor's state after this tick, and the chunks it names: the held one (hazard[0]
+  // protects its slot) and the inspected candidate (hazard[1]). A chunk first inspected on this
+  // very tick is captured once, in its role.
+  SnapshotRecord& sr = snapshot_;
+  sr.episode = ep;
+  sr.k = v.k;
+  sr.wake_ns = v.wake_ns;
+  sr.joints = std::min(joints_, config::kMaxJoints);
+  const bool have = v.executor != nullptr;
+  if (have) v.executor->snapshotFromRT(sr.s);
+  const rt::ReaderSnapshot& rs = sr.s.reader;
+  const uint64_t iseq = v.seen_latest >> 8;
+  const auto islot = static_cast<uint32_t>(v.seen_latest & 0xFFU);
+  if (have && rs.held_seq != 0 && !(inspected && iseq == rs.held_seq)) {
+    captureFromRT(rs.held_slot, rs.held_seq, v, ep, Role::kHeld);
+  } else if (!have && v.current != nullptr && v.current->valid() && !inspected) {
+    captureFromRT(v.current->slot, v.current->seq, v, ep, Role::kHeld);
+  }
+  if (have && rs.pending && rs.candidate_seq != 0 && !(inspected && iseq == rs.candidate_seq)) {
+    captureFromRT(rs.candidate_slot, rs.candidate_seq, v, ep, Role::kCandidate);
+  }
+  if (inspected) {
+    const Role role = !have                                    ? Role::kInspected
+                      : iseq == rs.held_seq                    ? Role::kHeld
+                      : rs.pending && iseq == rs.candidate_seq ? Role::kCandidate
+                                                               : Role::kInspected;
+    captureFromRT(islot, iseq, v, ep, role);
+  }
+  if (have && !snapshots_.tryPush(sr)) {
+    ++drops_snapshots_;
+    rt_drops_snapshots_.store(drops_snapshots_, std::memory_order_relaxed);  // relaxed: statistic
+  }
+}
+
 void Recorder::onTickFromRT(const rt::TickView& v) noexcept {
   const uint64_t ep = episode_.load(std::memory_order_acquire);
   rt_seen_.store(ep, std::memory_order_release);
@@ -137,18 +187,15 @@ void Recorder::onTickFromRT(const rt::TickView& v) noexcept {
     last_ep_ = 0;
     return;
   }
+  const bool inspected = v.seen_latest != last_latest_ && v.seen_latest != 0;
   if (ep != last_ep_) {
-    // A new episode: the chunk already held was inspected before it, so capture it now (the
-    // reader's hazard protects its slot).
-    if (v.current != nullptr && v.current->valid() && v.seen_latest == last_latest_) {
-      captureFromRT(v.current->slot, v.current->seq, v, ep, true);
-    }
+    startEpisodeFromRT(v, ep, inspected);
     last_ep_ = ep;
+  } else if (inspected) {
+    captureFromRT(static_cast<uint32_t>(v.seen_latest & 0xFFU), v.seen_latest >> 8, v, ep,
+                  Role::kInspected);
   }
-  if (v.seen_latest != last_latest_ && v.seen_latest != 0) {
-    captureFromRT(static_cast<uint32_t>(v.seen_latest & 0xFFU), v.seen_latest >> 8, v, ep, false);
-    last_latest_ = v.seen_latest;
-  }
+  last_latest_ = v.seen_latest;
   TickRecord& r = tick_rec_;
   r.episode = ep;
   r.kind = 0;
@@ -283,6 +330,10 @@ Result<void> Recorder::openLocked(const std::string& why) {
   ch_chunk_event_ = ch.chunk_event;
   ch_event_ = ch.event;
   ch_activation_ = ch.activation;
+  ch_snapshot_ = ch.snapshot;
+  ch_provenance_ = ch.provenance;
+  last_provenance_seq_ = 0;
+  if (cameras_) cameras_->beginEpisode();
   // The RT thread has not recorded a tick yet when this episode starts at activation.
   const bool from_activation =
       activation_state_.has_value() && seg_.telemetry()->ticks.load(std::memory_order_relaxed) == 0;
@@ -394,8 +445,19 @@ void Recorder::drainLocked() {
                                std::memory_order_relaxed);
   block_->uncaptured_chunks.store(rt_uncaptured_.load(std::memory_order_relaxed),
                                   std::memory_order_relaxed);
+  block_->dropped_snapshots.store(rt_drops_snapshots_.load(std::memory_order_relaxed),
+                                  std::memory_order_relaxed);
   ChunkCapture* c = &drain_capture_;
   TickRecord* t = &drain_tick_;
+  SnapshotRecord* sr = &drain_snapshot_;
+  for (size_t n = snapshots_.capacity(); n > 0 && snapshots_.tryPop(*sr); --n) {
+    if (!file_ || sr->episode != open_episode_) continue;
+    const auto lt = static_cast<uint64_t>(sr->wake_ns);
+    if (auto r = file_->write(ch_snapshot_, lt, snapshotJson(*sr)); !r)
+      return failLocked(r.error());
+    bump(block_->snapshots);
+    bump(block_->messages);
+  }
   // Chunks first: a chunk is pushed before the tick record of the tick that inspected it.
   // At most one ring's worth per call, and the size checked per record: a producer that keeps
   // the ring busy can neither hold the writer here nor carry the file past max_file_bytes.
@@ -439,10 +501,45 @@ void Recorder::drainLocked() {
     prev_fault_ = t->fault;
     have_prev_ = true;
   }
+  if (file_ && !drainExtrasLocked()) return;
   if (file_) {
     block_->file_bytes.store(file_->bytesSoFar(), std::memory_order_relaxed);
     (void)truncateIfFullLocked();
   }
+}
+
+bool Recorder::drainExtrasLocked() {
+  if (provenance_) {
+    // The producer's ring holds its last chunks: on an episode's first pass that includes the
+    // chunk held when it started; after that only the new ones are written.
+    for (const ChunkProvenance& p : provenance_()) {
+      if (p.chunk_seq <= last_provenance_seq_) continue;
+      if (truncateIfFullLocked()) return false;
+      const auto lt = static_cast<uint64_t>(p.publish_ns);
+      if (auto r = file_->write(ch_provenance_, lt, provenanceJson(p)); !r) {
+        failLocked(r.error());
+        return false;
+      }
+      last_provenance_seq_ = p.chunk_seq;
+      bump(block_->provenance);
+      bump(block_->messages);
+    }
+  }
+  if (cameras_) {
+    if (truncateIfFullLocked()) return false;
+    const uint64_t before = cameras_->counters().frames;
+    if (auto r = cameras_->poll(*file_, base::monotonicNs()); !r) {
+      failLocked(r.error());
+      return false;
+    }
+    const CameraCounters& cc = cameras_->counters();
+    bump(block_->messages, cc.frames - before);
+    block_->frames.store(cc.frames, std::memory_order_relaxed);  // relaxed: statistics
+    block_->frame_bytes.store(cc.bytes, std::memory_order_relaxed);
+    block_->dropped_frames.store(cc.dropped, std::memory_order_relaxed);
+    block_->skipped_frames.store(cc.skipped, std::memory_order_relaxed);
+  }
+  return true;
 }
 
 void Recorder::writerLoop() {

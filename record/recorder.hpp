@@ -15,11 +15,13 @@
 // thread activating the executor; onTickFromRT/onTimingFromRT from the RT thread only.
 
 #include <atomic>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "base/shm_mapping.hpp"
 #include "base/spsc_ring.hpp"
@@ -27,6 +29,7 @@
 #include "record/mcap_writer.hpp"
 #include "record/record_status.hpp"
 #include "rt/executor_observer.hpp"
+#include "rt/executor_snapshot.hpp"
 #include "rt/shm_segment.hpp"
 
 namespace drift::record {
@@ -88,11 +91,39 @@ struct ChunkCapture {
   uint32_t prefix_len = 0;
   uint32_t exec_offset = 0;
   uint32_t source = 0;
-  uint8_t captured = 0;       // rows copied consistently
-  uint8_t held_at_start = 0;  // the chunk the executor held when the episode started
+  uint8_t captured = 0;            // rows copied consistently
+  uint8_t held_at_start = 0;       // the chunk the executor held when the episode started
+  uint8_t candidate_at_start = 0;  // the chunk it had inspected but not adopted yet
   std::array<uint8_t, config::kMaxJoints> mask{};
   std::array<float, kCaptureValues> data{};
 };
+
+// The executor's state at the start of an episode (rt/executor_snapshot.hpp).
+struct SnapshotRecord {
+  uint64_t episode = 0;
+  int64_t k = 0;
+  int64_t wake_ns = 0;
+  uint32_t joints = 0;
+  rt::ExecutorSnapshot s{};
+};
+
+// Where a published chunk came from (the inference worker's provenance, docs/recording.md):
+// joined with the chunk's /drift/chunk record by its seq.
+struct ChunkProvenance {
+  uint64_t chunk_seq = 0;
+  int64_t k0 = 0;  // the step the request planned from
+  int64_t obs_step = 0;
+  uint64_t feature_seq = 0;     // the feature board's features it was computed from
+  uint64_t obs_frame_seq0 = 0;  // their first camera's frame seq
+  int64_t obs_capture_ns = 0;   // that frame's capture (CLOCK_MONOTONIC)
+  int64_t obs_state_ns = 0;     // the robot state paired with the frame
+  int64_t request_ns = 0;
+  int64_t publish_ns = 0;
+};
+// The producer's most recent provenance records, oldest first (a bounded ring's copy).
+using ProvenanceSource = std::function<std::vector<ChunkProvenance>()>;
+
+class CameraRecorder;
 
 class Recorder final : public rt::ExecutorObserver {
  public:
@@ -108,6 +139,10 @@ class Recorder final : public rt::ExecutorObserver {
   // Non-RT. Drains and closes the open episode; its path.
   Result<std::string> stop(const std::string& why);
   RecorderStatus status() const { return readStatus(*block_); }
+  // Non-RT, before activation. The observation board whose frames episodes record
+  // (recording.cameras; ignored when disabled), and the inference worker's provenance.
+  void setCameraBoard(const std::string& shm_name);
+  void setProvenanceSource(ProvenanceSource src);
 
   void onActivate(const hal::RobotState& state, const hal::Command& hold, uint64_t epoch) override;
   void onTickFromRT(const rt::TickView& v) noexcept override;             // RT-safe
@@ -115,14 +150,17 @@ class Recorder final : public rt::ExecutorObserver {
 
  private:
   Recorder(const config::Config& cfg, rt::ShmSegment& seg);
+  enum class Role : uint8_t { kInspected, kHeld, kCandidate };
   void captureFromRT(uint32_t slot, uint64_t seq, const rt::TickView& v, uint64_t ep,
-                     bool held) noexcept;
+                     Role role) noexcept;
+  void startEpisodeFromRT(const rt::TickView& v, uint64_t ep, bool inspected) noexcept;
   void writerLoop();
   void drainLocked();           // mu_ held
   bool truncateIfFullLocked();  // mu_ held; true if it ended the episode
   Result<void> openLocked(const std::string& why);
   void finishLocked(const std::string& why, const std::string& note = "");
   void failLocked(const std::string& what);
+  bool drainExtrasLocked();  // snapshots, provenance, camera frames; false if the file failed
   uint64_t dirBytes() const;
 
   const config::RecordingConfig rc_;
@@ -136,15 +174,18 @@ class Recorder final : public rt::ExecutorObserver {
   RecorderStatusBlock* block_ = nullptr;
   base::SpscRing<TickRecord> ticks_;
   base::SpscRing<ChunkCapture> chunks_;
+  base::SpscRing<SnapshotRecord> snapshots_;
 
   // RT-thread state.
   TickRecord tick_rec_{};
   ChunkCapture capture_{};
+  SnapshotRecord snapshot_{};
   uint64_t last_latest_ = 0;
   uint64_t last_ep_ = 0;
   uint64_t drops_ticks_ = 0;
   uint64_t drops_chunks_ = 0;
   uint64_t uncaptured_ = 0;
+  uint64_t drops_snapshots_ = 0;
 
   // episode_: the episode the RT thread records into, 0 = none. Release-stored by start/stop
   // (after the file is open / before it is drained), acquire-loaded once per tick by the RT
@@ -156,6 +197,7 @@ class Recorder final : public rt::ExecutorObserver {
   std::atomic<uint64_t> rt_drops_ticks_{0};
   std::atomic<uint64_t> rt_drops_chunks_{0};
   std::atomic<uint64_t> rt_uncaptured_{0};
+  std::atomic<uint64_t> rt_drops_snapshots_{0};
 
   // Writer side (mu_: the file and everything below).
   std::mutex mu_;
@@ -163,11 +205,15 @@ class Recorder final : public rt::ExecutorObserver {
   uint64_t open_episode_ = 0;
   uint64_t next_episode_ = 1;
   uint16_t ch_tick_ = 0, ch_timing_ = 0, ch_chunk_ = 0, ch_chunk_event_ = 0, ch_event_ = 0,
-           ch_activation_ = 0;
+           ch_activation_ = 0, ch_snapshot_ = 0, ch_provenance_ = 0;
   uint8_t prev_lifecycle_ = 0, prev_fault_ = 0;
   bool have_prev_ = false;
   TickRecord drain_tick_{};  // the writer's pop targets (too large for its stack)
   ChunkCapture drain_capture_{};
+  SnapshotRecord drain_snapshot_{};
+  std::unique_ptr<CameraRecorder> cameras_;
+  ProvenanceSource provenance_;
+  uint64_t last_provenance_seq_ = 0;  // this episode's last written
   std::optional<hal::RobotState> activation_state_;
   hal::Command activation_hold_{};
   uint64_t activation_epoch_ = 0;

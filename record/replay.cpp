@@ -10,6 +10,7 @@
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "record/mcap_reader.hpp"
 #include "record/record_schema.hpp"
@@ -37,7 +38,9 @@ struct RecTick {
 
 struct RecChunk {
   uint64_t tick = 0;
+  uint64_t seq = 0;
   bool captured = false;
+  bool held_at_start = false, candidate_at_start = false;
   uint64_t epoch = 0, exec_epoch = 0;
   rt::ChunkMeta meta{};
   uint32_t rows = 0;
@@ -146,7 +149,52 @@ struct Recording {
   std::map<uint64_t, uint64_t> missed;  // tick -> periods missed after it
   std::vector<RecChunk> chunks;
   uint32_t joints = 0;
+  std::optional<rt::ExecutorSnapshot> snapshot;
 };
+
+void parseSnapshot(const json& j, uint32_t n, rt::ExecutorSnapshot& s) {
+  s.tick = j.at("tick").get<uint64_t>();
+  s.epoch = j.at("epoch").get<uint64_t>();
+  s.mode = j.at("mode").get<uint8_t>();
+  const std::string lc = j.at("lifecycle").get<std::string>();
+  const std::string fault = j.at("fault").get<std::string>();
+  bool lc_ok = false;
+  bool fault_ok = false;
+  for (uint32_t i = 0; i < 16; ++i) {
+    if (!lc_ok && lc == rt::toString(static_cast<rt::Lifecycle>(i))) {
+      s.lifecycle = i;
+      lc_ok = true;
+    }
+    if (!fault_ok && fault == rt::toString(static_cast<rt::FaultCode>(i))) {
+      s.fault = i;
+      fault_ok = true;
+    }
+  }
+  if (!lc_ok || !fault_ok)
+    throw std::runtime_error("unknown lifecycle/fault '" + lc + "/" + fault + "'");
+  s.decel_t = num(j.at("decel_t"));
+  fill(s.decel_v0, j.at("decel_v0"), n);
+  fill(s.filter_pos, j.at("filter_pos"), n);
+  fill(s.filter_vel, j.at("filter_vel"), n);
+  s.consecutive_missed = j.at("consecutive_missed").get<uint64_t>();
+  s.consecutive_write_errors = j.at("consecutive_write_errors").get<uint32_t>();
+  s.hal_was_stale = j.at("hal_was_stale").get<bool>();
+  s.hal_damp = j.at("hal_damp").get<bool>();
+  s.safe_stopped = j.at("safe_stopped").get<bool>();
+  s.rejections = j.at("rejections").get<uint64_t>();
+  s.rejections_logged = j.at("rejections_logged").get<uint64_t>();
+  parseState(j.at("state"), n, s.state);
+  parseCommand(j.at("command"), n, s.cmd);
+  const json& r = j.at("reader");
+  s.reader.held_seq = r.at("held_seq").get<uint64_t>();
+  s.reader.candidate_seq = r.at("candidate_seq").get<uint64_t>();
+  s.reader.pending = r.at("pending").get<bool>();
+  s.reader.validated_rows = r.at("validated_rows").get<uint32_t>();
+  s.reader.bad_bits = r.at("bad_bits").get<uint32_t>();
+  s.reader.rows_per_tick = r.at("rows_per_tick").get<uint32_t>();
+  s.reader.arrival_k = r.at("arrival_k").get<int64_t>();
+  s.reader.late_reported_seq = r.at("late_reported_seq").get<uint64_t>();
+}
 
 Result<Recording> load(const std::string& path) {
   Recording rec;
@@ -185,7 +233,10 @@ Result<Recording> load(const std::string& path) {
         const json j = json::parse(m.data);
         RecChunk c;
         c.tick = j.at("tick").get<uint64_t>();
+        c.seq = j.at("seq").get<uint64_t>();
         c.captured = j.at("captured").get<bool>();
+        c.held_at_start = j.at("held_at_start").get<bool>();
+        c.candidate_at_start = j.value("candidate_at_start", false);
         c.epoch = j.at("epoch").get<uint64_t>();
         c.exec_epoch = j.at("exec_epoch").get<uint64_t>();
         c.meta.start_step = j.at("start_step").get<int64_t>();
@@ -202,6 +253,10 @@ Result<Recording> load(const std::string& path) {
             c.mask.push_back(v.get<uint8_t>());
         }
         rec.chunks.push_back(std::move(c));
+      } else if (topic == kTopicSnapshot && !rec.snapshot) {
+        rt::ExecutorSnapshot snap;
+        parseSnapshot(json::parse(m.data), n, snap);
+        rec.snapshot = snap;
       }
     } catch (const std::exception& e) {
       parse_error = m.channel->topic + " message " + std::to_string(m.sequence) + ": " + e.what();
@@ -248,19 +303,78 @@ Result<ReplaySummary> runReplay(const ReplayOptions& opts) {
   sum.max_abs_position_diff.assign(n, 0.0);
   sum.chunks_recorded = rec.chunks.size();
 
+  // An episode started mid-run begins from the executor's recorded snapshot; one recorded from
+  // activation from the activation itself (every tick replayed).
+  const rt::ExecutorSnapshot* snap =
+      !sum.from_activation && rec.snapshot ? &*rec.snapshot : nullptr;
   hal::RobotState initial = rec.ticks.front().state;
-  if (act.contains("state")) parseState(act.at("state"), n, initial);
+  if (snap != nullptr) {
+    initial = snap->state;
+  } else if (act.contains("state")) {
+    parseState(act.at("state"), n, initial);
+  }
   ReplayHal hal(initial);
   // The recorded HAL's capability decides damp vs hold; a damp command in the recording says
-  // the HAL had it.
-  hal.setDamp(std::any_of(rec.ticks.begin(), rec.ticks.end(),
-                          [](const RecTick& t) { return t.cmd.mode == hal::CommandMode::kDamp; }));
+  // the HAL had it (the snapshot says so itself).
+  hal.setDamp(snap != nullptr
+                  ? snap->hal_damp
+                  : std::any_of(rec.ticks.begin(), rec.ticks.end(), [](const RecTick& t) {
+                      return t.cmd.mode == hal::CommandMode::kDamp;
+                    }));
   auto seg = rt::ShmSegment::createAnonymous(rt::segmentSpecFor(cfg.value()));
   if (!seg) return makeError("replay: " + seg.error());
   rt::Executor exec(cfg.value(), hal, seg.value());
   auto writer = rt::ChunkWriter::attach(seg.value());
   if (!writer) return makeError("replay: " + writer.error());
   if (auto r = exec.activate(); !r) return makeError("replay: " + r.error());
+
+  // Publishes a recorded chunk with its epoch relative to the executor's carried over.
+  auto publish = [&](RecChunk& c) -> uint32_t {
+    if (!c.captured || c.data.size() != static_cast<size_t>(c.rows) * n) return rt::kNoSlot;
+    const uint64_t now = seg->header()->epoch.load(std::memory_order_acquire);
+    const int64_t rel = static_cast<int64_t>(c.epoch) - static_cast<int64_t>(c.exec_epoch);
+    const int64_t e = static_cast<int64_t>(now) + rel;
+    if (e <= 0 && now != 0) return rt::kNoSlot;  // stale before the replay's first epoch
+    c.meta.epoch = static_cast<uint64_t>(std::max<int64_t>(e, 0));
+    const rt::PublishResult p = writer->publish(c.meta, c.data, c.rows, c.mask);
+    return p.ok() ? p.slot : rt::kNoSlot;
+  };
+
+  uint64_t first_tick = 0;  // ticks up to and including the snapshot's are not replayed
+  bool skip_snapshot_tick = false;
+  if (snap != nullptr) {
+    sum.snapshot_tick = static_cast<int64_t>(snap->tick);
+    uint32_t slots[2] = {rt::kNoSlot, rt::kNoSlot};
+    const uint64_t want[2] = {snap->reader.held_seq,
+                              snap->reader.pending ? snap->reader.candidate_seq : 0};
+    for (int role = 0; role < 2 && sum.snapshot_error.empty(); ++role) {
+      if (want[role] == 0) continue;
+      auto it = std::find_if(rec.chunks.begin(), rec.chunks.end(), [&](const RecChunk& c) {
+        return c.seq == want[role] && (role == 0 ? c.held_at_start : c.candidate_at_start);
+      });
+      if (it == rec.chunks.end()) {
+        sum.snapshot_error = std::string("the ") + (role == 0 ? "held" : "candidate") +
+                             " chunk seq " + std::to_string(want[role]) + " is not recorded";
+      } else if ((slots[role] = publish(*it)) == rt::kNoSlot) {
+        sum.snapshot_error = std::string("the ") + (role == 0 ? "held" : "candidate") +
+                             " chunk seq " + std::to_string(want[role]) +
+                             " was not captured consistently or cannot be republished";
+      } else {
+        ++sum.chunks_published;
+      }
+    }
+    if (sum.snapshot_error.empty()) {
+      if (auto r = exec.restore(*snap, slots[0], slots[1]); !r) sum.snapshot_error = r.error();
+    }
+    if (sum.snapshot_error.empty()) {
+      sum.restored_snapshot = true;
+      first_tick = snap->tick + 1;
+      skip_snapshot_tick = true;
+      // The loop's timing note after the snapshot's tick came after the snapshot.
+      const auto m = rec.missed.find(snap->tick);
+      exec.noteTimingFromRT(m == rec.missed.end() ? 0 : m->second);
+    }
+  }
 
   std::ofstream csv;
   if (!opts.out_csv.empty()) {
@@ -276,34 +390,32 @@ Result<ReplaySummary> runReplay(const ReplayOptions& opts) {
   }
 
   size_t ci = 0;
-  uint64_t prev_tick = rec.ticks.front().tick;
+  bool first = true;
+  uint64_t prev_tick = 0;
   uint64_t prev_missed = 0;
+  if (skip_snapshot_tick) {
+    prev_tick = snap->tick;
+    const auto m = rec.missed.find(snap->tick);
+    prev_missed = m == rec.missed.end() ? 0 : m->second;
+    first = false;
+    // The chunks inspected up to the snapshot's tick are in the restored state already.
+    while (ci < rec.chunks.size() && rec.chunks[ci].tick < first_tick)
+      ++ci;
+  }
   for (size_t i = 0; i < rec.ticks.size(); ++i) {
     const RecTick& t = rec.ticks[i];
-    if (i > 0 && t.tick != prev_tick + 1 + prev_missed) ++sum.tick_gaps;
+    if (skip_snapshot_tick && t.tick < first_tick) continue;
+    if (!first && t.tick != prev_tick + 1 + prev_missed) ++sum.tick_gaps;
+    first = false;
     if (t.took_estop) exec.requestEstop();
     if (t.took_reset) exec.requestReset();
     if (t.safe_stop) exec.requestSafeStop();
     for (; ci < rec.chunks.size() && rec.chunks[ci].tick <= t.tick; ++ci) {
       RecChunk& c = rec.chunks[ci];
-      if (c.tick < t.tick || !c.captured || c.data.size() != static_cast<size_t>(c.rows) * n) {
+      if (c.tick < t.tick || publish(c) == rt::kNoSlot) {
         ++sum.chunks_not_replayable;
-        continue;
-      }
-      // The chunk's epoch relative to the executor's on that tick, carried over to the replay.
-      const uint64_t now = seg->header()->epoch.load(std::memory_order_acquire);
-      const int64_t rel = static_cast<int64_t>(c.epoch) - static_cast<int64_t>(c.exec_epoch);
-      const int64_t e = static_cast<int64_t>(now) + rel;
-      if (e <= 0 && now != 0) {
-        ++sum.chunks_not_replayable;  // stale before the replay's first epoch: refused anyway
-        continue;
-      }
-      c.meta.epoch = static_cast<uint64_t>(std::max<int64_t>(e, 0));
-      const rt::PublishResult p = writer->publish(c.meta, c.data, c.rows, c.mask);
-      if (p.ok()) {
-        ++sum.chunks_published;
       } else {
-        ++sum.chunks_not_replayable;
+        ++sum.chunks_published;
       }
     }
     hal.next(t);
@@ -350,6 +462,9 @@ std::string toJson(const ReplaySummary& s) {
   return json{{"file", s.file},
               {"config", s.config},
               {"from_activation", s.from_activation},
+              {"restored_snapshot", s.restored_snapshot},
+              {"snapshot_tick", s.snapshot_tick},
+              {"snapshot_error", s.snapshot_error},
               {"joints", s.joints},
               {"ticks", s.ticks},
               {"bit_identical", s.bitIdentical()},

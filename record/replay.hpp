@@ -6,8 +6,9 @@
 //     recorded executor first inspected them (their recorded epochs mapped onto the replay's),
 //   * the recorded e-stop / reset / safe-stop requests and missed periods, on the same ticks,
 // and the commands it writes are compared with the recorded ones bit for bit. With the
-// recorded config (stored in the file) a replay of an episode recorded from activation, with no
-// record dropped, reproduces every command exactly; with another config (--config) it answers
+// recorded config (stored in the file) a replay of an episode recorded from activation, or of
+// one started mid-run from the executor snapshot it begins with, with no record dropped,
+// reproduces every command exactly; with another config (--config) it answers
 // "what would this interpolation / safety setting have done" and summarises the difference.
 //
 // Non-RT: a tool that runs in driftd's process before anything else starts.
@@ -30,6 +31,11 @@ struct ReplaySummary {
   std::string file;
   std::string config;  // "recorded" or the path given
   bool from_activation = false;
+  // An episode started mid-run: the executor's snapshot restored (replay from the tick after
+  // snapshot_tick), or why it could not be (then the replay starts cold and may diverge).
+  bool restored_snapshot = false;
+  int64_t snapshot_tick = -1;
+  std::string snapshot_error;
   uint32_t joints = 0;
   uint64_t ticks = 0;            // ticks replayed
   uint64_t identical_ticks = 0;  // command bit-identical to the recorded one

@@ -508,4 +508,75 @@ RowStatus ChunkReader::readRowFromRT(int64_t step, float* out) const noexcept {
   return RowStatus::kOk;
 }
 
+void ChunkReader::snapshotFromRT(ReaderSnapshot& out) const noexcept {
+  out.held_seq = current_.valid() ? current_.seq : 0;
+  out.held_slot = current_.slot;
+  out.candidate_seq = pending_ ? candidate_.seq : 0;
+  out.candidate_slot = pending_ ? candidate_.slot : kNoSlot;
+  out.pending = pending_;
+  out.validated_rows = validated_rows_;
+  out.bad_bits = bad_bits_;
+  out.rows_per_tick = rows_per_tick_;
+  out.arrival_k = arrival_k_;
+  out.late_reported_seq = late_reported_seq_;
+  out.seen_latest = seen_latest_;
+}
+
+Result<ChunkView> ChunkReader::viewOf(uint32_t slot) const {
+  if (slot >= capacity_) return makeError("chunk reader restore: slot " + std::to_string(slot));
+  const SlotHeader* s = seg_->slot(slot);
+  ChunkView v;
+  // acquire: pairs with the writer's release of the even generation (payload visible).
+  v.generation = s->generation.load(std::memory_order_acquire);
+  if ((v.generation & 1U) != 0 || s->dims != dims_) {
+    return makeError("chunk reader restore: slot " + std::to_string(slot) + " is not a chunk");
+  }
+  v.slot = slot;
+  v.seq = s->seq;
+  v.epoch = s->epoch;
+  v.start_step = s->start_step;
+  v.obs_step = s->obs_step;
+  v.rows = s->rows;
+  v.prefix_len = s->prefix_len;
+  v.exec_offset = s->exec_offset;
+  v.lease_token = s->lease_token;
+  v.data = seg_->slotRows(slot);
+  v.mask = seg_->slotMask(slot);
+  return v;
+}
+
+Result<void> ChunkReader::restore(const ReaderSnapshot& s, uint32_t held_slot,
+                                  uint32_t candidate_slot) {
+  current_ = ChunkView{};
+  candidate_ = ChunkView{};
+  pending_ = false;
+  if (held_slot != kNoSlot) {
+    auto v = viewOf(held_slot);
+    if (!v) return makeError(v.error());
+    current_ = v.value();
+  }
+  if (candidate_slot != kNoSlot && s.pending) {
+    auto v = viewOf(candidate_slot);
+    if (!v) return makeError(v.error());
+    candidate_ = v.value();
+    // The limits of the candidate's mask, then the verdict of the rows judged so far.
+    if (checkMaskAndLimits(candidate_) != RejectReason::kNone) {
+      return makeError("chunk reader restore: the candidate's mask is invalid");
+    }
+    pending_ = true;
+  }
+  validated_rows_ = s.validated_rows;
+  bad_bits_ = s.bad_bits;
+  rows_per_tick_ = s.rows_per_tick;
+  arrival_k_ = s.arrival_k;
+  // Only a comparison with the candidate's seq matters; the replay gave it a new one.
+  late_reported_seq_ =
+      pending_ && s.late_reported_seq == s.candidate_seq ? candidate_.seq : uint64_t{0};
+  // Everything published so far (the chunks above) counts as handled.
+  seen_latest_ = hdr_->latest.load(std::memory_order_seq_cst);
+  hdr_->hazard[0].store(current_.slot, std::memory_order_seq_cst);
+  hdr_->hazard[1].store(candidate_.slot, std::memory_order_seq_cst);
+  return {};
+}
+
 }  // namespace drift::rt

@@ -20,6 +20,7 @@
 
 #include "base/result.hpp"
 #include "config/config.hpp"
+#include "rt/executor_snapshot.hpp"
 #include "rt/shm_segment.hpp"
 
 namespace drift::rt {
@@ -163,7 +164,15 @@ class ChunkReader {
   uint64_t seenLatest() const { return seen_latest_; }
   uint32_t dims() const { return dims_; }
 
+  // RT-safe. The state between ticks (rt/executor_snapshot.hpp).
+  void snapshotFromRT(ReaderSnapshot& out) const noexcept;
+  // Non-RT, before the loop (driftd --replay): takes `s` back, with the held chunk and the
+  // candidate republished into slots `held_slot` / `candidate_slot` of this segment (kNoSlot:
+  // none). Fails if a slot does not hold a consistent chunk.
+  Result<void> restore(const ReaderSnapshot& s, uint32_t held_slot, uint32_t candidate_slot);
+
  private:
+  Result<ChunkView> viewOf(uint32_t slot) const;
   PollResult reject(uint64_t latest, RejectReason why) noexcept;
   bool leaseValid(uint64_t slot_token, int64_t now_ns) const noexcept;
   RejectReason checkMaskAndLimits(const ChunkView& v) noexcept;

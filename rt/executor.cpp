@@ -446,6 +446,7 @@ void Executor::notifyObserver(int64_t deadline_ns, uint64_t epoch) noexcept {
   v.took_reset = took_reset_;
   v.saw_safe_stop = saw_safe_stop_;
   v.clamps = clamps_;
+  v.executor = this;
   observer_->onTickFromRT(v);
 }
 
@@ -468,6 +469,58 @@ void Executor::publish(uint64_t tick, int64_t k) noexcept {
   bump(tel_->ticks);
   tel_->current_step.store(k, std::memory_order_relaxed);
   tel_->last_tick_ns.store(state_.stamp_ns, std::memory_order_relaxed);
+}
+
+void Executor::snapshotFromRT(ExecutorSnapshot& out) const noexcept {
+  out.tick = tick_;
+  // relaxed: stored by this thread on this tick (an epoch bumped since belongs to a request the
+  // next tick takes, which the recording holds).
+  out.epoch = tel_->current_epoch.load(std::memory_order_relaxed);
+  out.mode = static_cast<uint8_t>(mode_);
+  out.lifecycle = tel_->lifecycle.load(std::memory_order_relaxed);
+  out.fault = tel_->fault_code.load(std::memory_order_relaxed);
+  out.decel_t = decel_t_;
+  out.decel_v0 = decel_v0_;
+  out.filter_pos = filter_.lastPosition();
+  out.filter_vel = filter_.lastVelocity();
+  out.consecutive_missed = consecutive_missed_;
+  out.consecutive_write_errors = consecutive_write_errors_;
+  out.hal_was_stale = hal_was_stale_;
+  out.hal_damp = hal_damp_;
+  // relaxed: written by this thread.
+  out.safe_stopped = safe_stopped_.load(std::memory_order_relaxed);
+  out.rejections = rejections_;
+  out.rejections_logged = rejections_logged_;
+  out.state = state_;
+  out.cmd = cmd_;
+  reader_.snapshotFromRT(out.reader);
+}
+
+Result<void> Executor::restore(const ExecutorSnapshot& s, uint32_t held_slot,
+                               uint32_t candidate_slot) {
+  if (s.mode > static_cast<uint8_t>(Mode::kStopping)) {
+    return makeError("executor restore: mode " + std::to_string(s.mode) + " is unknown");
+  }
+  if (auto r = reader_.restore(s.reader, held_slot, candidate_slot); !r) return r;
+  mode_ = static_cast<Mode>(s.mode);
+  decel_t_ = s.decel_t;
+  decel_v0_ = s.decel_v0;
+  filter_.restore(s.filter_pos, s.filter_vel);
+  consecutive_missed_ = s.consecutive_missed;
+  consecutive_write_errors_ = s.consecutive_write_errors;
+  hal_was_stale_ = s.hal_was_stale;
+  hal_damp_ = s.hal_damp;
+  safe_stopped_.store(s.safe_stopped, std::memory_order_release);  // release: as the RT store
+  rejections_ = s.rejections;
+  rejections_logged_ = s.rejections_logged;
+  state_ = s.state;
+  cmd_ = s.cmd;
+  tick_ = s.tick;
+  tel_->lifecycle.store(s.lifecycle, std::memory_order_relaxed);
+  tel_->fault_code.store(s.fault, std::memory_order_relaxed);
+  tel_->current_seq.store(reader_.current().seq, std::memory_order_relaxed);
+  tel_->current_step.store(static_cast<int64_t>(s.tick / r_), std::memory_order_relaxed);
+  return {};
 }
 
 }  // namespace drift::rt

@@ -20,6 +20,7 @@
 #include "hal/robot_hal.hpp"
 #include "rt/chunk_queue.hpp"
 #include "rt/executor_observer.hpp"
+#include "rt/executor_snapshot.hpp"
 #include "rt/log_ring.hpp"
 #include "rt/safety_filter.hpp"
 #include "rt/shm_segment.hpp"
@@ -61,6 +62,13 @@ class Executor {
   Lifecycle lifecycle() const noexcept;
   FaultCode fault() const noexcept;
   const hal::Command& lastCommand() const { return cmd_; }  // RT thread / loop stopped only
+
+  // RT-safe (the RT thread, between ticks: an observer's onTickFromRT). The state the next tick
+  // depends on besides its inputs (rt/executor_snapshot.hpp).
+  void snapshotFromRT(ExecutorSnapshot& out) const noexcept;
+  // Non-RT, after activate() and before the first tick (driftd --replay): continues from `s`,
+  // with the chunks it names republished into slots `held_slot` / `candidate_slot`.
+  Result<void> restore(const ExecutorSnapshot& s, uint32_t held_slot, uint32_t candidate_slot);
 
  private:
   enum class Mode : uint8_t { kWaiting, kTracking, kUnderrun, kFault, kStopping };

@@ -15,6 +15,8 @@
 
 namespace drift::rt {
 
+class Executor;
+
 struct TickView {
   uint64_t tick = 0;
   int64_t k = 0;  // action step
@@ -35,6 +37,8 @@ struct TickView {
   bool took_reset = false;
   bool saw_safe_stop = false;
   uint32_t clamps = 0;  // safety filter clamps this tick
+  // The executor itself, for Executor::snapshotFromRT (an episode that starts mid-run).
+  const Executor* executor = nullptr;
 };
 
 class ExecutorObserver {

@@ -27,6 +27,12 @@ class SafetyFilter {
   // RT-safe. Filters cmd in place (position, velocity, effort feed-forward).
   FilterReport applyFromRT(hal::Command& cmd) noexcept;
 
+  // Non-RT (driftd --replay): continues from a recorded last command and velocity.
+  void restore(const std::array<double, hal::kMaxJoints>& pos,
+               const std::array<double, hal::kMaxJoints>& vel) noexcept {
+    prev_pos_ = pos;
+    prev_vel_ = vel;
+  }
   const std::array<double, hal::kMaxJoints>& lastPosition() const { return prev_pos_; }
   const std::array<double, hal::kMaxJoints>& lastVelocity() const { return prev_vel_; }
 

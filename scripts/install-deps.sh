@@ -15,7 +15,7 @@ pkgs=(
   python3-torch python3-numpy python3-yaml python3-matplotlib libopenblas0-pthread
   libmujoco-dev libegl-dev libegl1-mesa libgl1-mesa-dri
   dpkg-dev file
-  libzstd-dev zlib1g-dev python3-h5py python3-zstandard
+  libzstd-dev zlib1g-dev libjpeg-dev python3-h5py python3-zstandard python3-pil
   linux-perf
 )
 # node + npm for the independent MCAP reader of the recording tests (@mcap/core) and for

@@ -132,9 +132,9 @@ def main():
         check(r["compression"] == ["zstd"] and r["chunks"] == r["chunk_indexes"] > 0,
               "zstd chunks, one chunk index each")
         check(t.get("/drift/activation") == 1 and t.get("/drift/chunk", 0) > 0
-              # Every chunk gets its verdict in the file, but for the one held when the episode
-              # started (judged before it) and one still pending when it ended.
-              and t.get("/drift/chunk_event", 0) >= t.get("/drift/chunk", 0) - 2,
+              # Every chunk gets its verdict in the file, but for the ones held and inspected
+              # when the episode started (judged before it) and one still pending when it ended.
+              and t.get("/drift/chunk_event", 0) >= t.get("/drift/chunk", 0) - 3,
               f"activation, chunks and their events recorded ({t})")
         check(r["attachments"] == 1 and r["config_bytes"] == len(text), "the config is attached")
     check(ticks == rec["ticks"] and messages == rec["messages"],
@@ -156,8 +156,11 @@ def main():
     check(rc == 0 and d.get("differing_ticks", 0) > 0 and max(d["max_abs_position_diff"]) > 0,
           "another interpolation: the replay reports how the commands differ")
     rc, r2 = replay(paths[1])
-    check(rc in (0, 4) and r2.get("from_activation") is False,
-          "episode 2 (started mid-run) is reported as not from activation")
+    check(rc == 0 and r2.get("bit_identical") and r2.get("from_activation") is False
+          and r2.get("restored_snapshot") and r2.get("snapshot_error") == ""
+          and r2.get("chunks_not_replayable") == 0,
+          f"episode 2 (started mid-run) replays bit-identical from its executor snapshot "
+          f"({ {k: r2.get(k) for k in ('ticks', 'differing_ticks', 'first_difference_tick', 'snapshot_error', 'error')} })")
 
     # Damage: one flipped byte in a chunk fails both readers.
     bad = os.path.join(tmp, "bad.mcap")

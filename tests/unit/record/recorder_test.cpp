@@ -31,6 +31,7 @@ class RecorderTest : public ::testing::Test {
     std::string yaml = test::smallConfigYaml("  interpolation: cubic\n");
     yaml.replace(yaml.find("/drift-test"), 11, shm);
     yaml.replace(yaml.find("  interpolation: linear\n"), 24, "");
+    yaml.replace(yaml.find("underrun: hold"), 14, "underrun: " + underrun_);
     yaml += "recording: {enabled: true, dir: " + (dir_ / "rec").string() +
             (extra.empty() ? ", ring_ticks: 4096" : extra) + "}\n";
     const std::string path = (dir_ / "c.yaml").string();
@@ -91,6 +92,7 @@ class RecorderTest : public ::testing::Test {
   std::unique_ptr<rt::Executor> exec_;
   std::optional<rt::ChunkWriter> writer_;
   uint64_t tick_ = 0;
+  std::string underrun_ = "hold";
 };
 
 TEST_F(RecorderTest, RecordsEveryTickWithoutAllocatingAndReplaysBitIdentical) {
@@ -239,6 +241,54 @@ TEST_F(RecorderTest, DroppedTicksAreCountedAndTheReplaySeesTheGaps) {
   }
   if (st.dropped_ticks == 0) {
     EXPECT_TRUE(r->bitIdentical());
+  }
+}
+
+// Episodes started mid-run by start() at many points of a run — a chunk pending adoption, while
+// tracking, in the fault's deceleration after an e-stop, right after the reset, in an underrun's
+// deceleration — carry the executor's snapshot, and each replays bit-identical from it.
+TEST_F(RecorderTest, MidRunEpisodesReplayBitIdenticalFromTheirSnapshot) {
+  for (const uint64_t start : {25U, 57U, 131U, 245U, 301U, 333U, 455U, 521U, 597U}) {
+    SCOPED_TRACE("episode started after tick " + std::to_string(start));
+    reset();
+    underrun_ = "decelerate";
+    tick_ = 0;
+    build("");
+    std::string path;
+    const uint64_t end = 640;
+    for (uint64_t t = 0; t < end; ++t) {
+      const uint64_t round = t / 40;
+      // Chunks two steps ahead (each waits as a candidate), none in rounds 9-12 (the chunk of
+      // round 8 runs out: an underrun), an e-stop after round 6 and the reset after round 7.
+      if (t % 40 == 0 && round != 6 && (round < 9 || round > 12)) {
+        ASSERT_TRUE(
+            publishRamp(step() + 2, 0.02 * static_cast<double>(round % 7), round == 0 ? 0 : 2)
+                .ok());
+      }
+      if (t == start) {
+        auto r = rec_->start("mid-run");
+        ASSERT_TRUE(r.ok()) << r.error();
+        path = r.value();
+      }
+      ticks(1);
+      if (t == 6 * 40 + 1) exec_->requestEstop();
+      if (t == 8 * 40 - 1) exec_->requestReset();
+    }
+    ASSERT_TRUE(rec_->stop("test").ok());
+    const RecorderStatus st = rec_->status();
+    ASSERT_EQ(st.dropped_ticks, 0U);
+    EXPECT_EQ(st.snapshots, 1U);
+    ReplayOptions o;
+    o.file = path;
+    auto r = runReplay(o);
+    ASSERT_TRUE(r.ok()) << r.error();
+    EXPECT_FALSE(r->from_activation);
+    EXPECT_TRUE(r->restored_snapshot) << r->snapshot_error;
+    EXPECT_EQ(r->snapshot_tick, static_cast<int64_t>(start));
+    EXPECT_EQ(r->ticks, end - start - 1);  // from the tick after the snapshot's
+    EXPECT_EQ(r->differing_ticks, 0U) << "first at tick " << r->first_difference_tick;
+    EXPECT_EQ(r->chunks_not_replayable, 0U);
+    EXPECT_EQ(r->tick_gaps, 0U);
   }
 }
 
