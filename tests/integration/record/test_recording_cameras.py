@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-DRIFTD, DRIFTCTL, VISION, SRC = sys.argv[1:5]
+DRIFTD, DRIFTCTL, VISION, SRC = (os.path.abspath(a) for a in sys.argv[1:5])
 NODE_DIR = os.path.join(SRC, "tests", "integration", "record", "node")
 failures = []
 SHM = f"/drift-reccam-test-{os.getpid()}"
@@ -43,9 +43,12 @@ def status():
     return json.loads(out) if rc == 0 else {}
 
 
-def wait_for(pred, what, tries=6000):
+def wait_for(pred, what, proc, tries=6000):
     """Polls the recorder's status until pred holds (progress-bounded, not a timed check)."""
     for _ in range(tries):
+        if proc.poll() is not None:
+            print(f"driftd exited ({proc.returncode}) while waiting for {what}")
+            return False
         s = status()
         if s and pred(s):
             return True
@@ -92,18 +95,18 @@ def main():
     path = None
     try:
         # driftd creates the boards; drift-vision waits for them.
-        check(wait_for(lambda s: s.get("episode") == 0, "driftd's recorder"), "driftd is up")
+        check(wait_for(lambda s: s.get("episode") == 0, "driftd's recorder", driftd), "driftd is up")
         vision = subprocess.Popen([VISION, "--config", cfg], stdout=vlog, stderr=subprocess.STDOUT)
         # Mid-run: the executor holds a chunk of the head when the episode starts.
         for _ in range(6000):
-            if adopted() >= 2:
+            if adopted() >= 2 or driftd.poll() is not None:
                 break
             time.sleep(0.02)
         check(adopted() >= 2, "driftd executes chunks before the episode starts")
         rc, out = ctl("start")
         check(rc == 0 and "recording episode 1" in out, f"record start mid-run ({out.strip()})")
         check(wait_for(lambda s: s["frames"] >= FRAMES and s["provenance"] >= PROVENANCE,
-                       f"{FRAMES} frames and {PROVENANCE} provenance records"),
+                       f"{FRAMES} frames and {PROVENANCE} provenance records", driftd),
               "the episode records frames and provenance")
         rc, out = ctl("stop")
         check(rc == 0 and "episode 1 finished" in out, f"record stop ({out.strip()})")
