@@ -23,6 +23,14 @@ TEST(RecordingConfig, DefaultsAndRelativeDir) {
   EXPECT_EQ(c->recording.compression, "none");
   EXPECT_EQ(c->recording.max_file_bytes, 256ULL << 20);
   EXPECT_EQ(c->recording.ring_ticks, 1024U);
+  EXPECT_TRUE(c->recording.cameras_enabled);
+  EXPECT_EQ(c->recording.jpeg_quality, 90);
+  EXPECT_EQ(c->recording.cameras_max_fps, 0.0);
+  auto cam = withRecording("  cameras: {enabled: false, jpeg_quality: 55, max_fps: 7.5}\n");
+  ASSERT_TRUE(cam.ok()) << cam.error();
+  EXPECT_FALSE(cam->recording.cameras_enabled);
+  EXPECT_EQ(cam->recording.jpeg_quality, 55);
+  EXPECT_EQ(cam->recording.cameras_max_fps, 7.5);
 }
 
 TEST(RecordingConfig, StrictKeysAndBounds) {
@@ -39,6 +47,10 @@ TEST(RecordingConfig, StrictKeysAndBounds) {
       {"  ring_ticks: 8\n", "recording.ring_ticks"},
       {"  ring_chunks: 1\n", "recording.ring_chunks"},
       {"  enabled: maybe\n", "recording.enabled"},
+      {"  cameras: {jpeg_quality: 0}\n", "recording.cameras.jpeg_quality: must be in [1, 100]"},
+      {"  cameras: {jpeg_quality: 101}\n", "recording.cameras.jpeg_quality"},
+      {"  cameras: {max_fps: -1}\n", "recording.cameras.max_fps"},
+      {"  cameras: {quality: 80}\n", "recording.cameras.quality"},
   };
   for (const Case& c : cases) {
     auto r = withRecording(c.yaml);
