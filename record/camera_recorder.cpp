@@ -104,11 +104,17 @@ void CameraRecorder::beginEpisode() {
 }
 
 bool CameraRecorder::tryOpen(int64_t now_ns) {
-  if (board_) return true;
-  if (now_ns < next_open_ns_) return false;
+  if (board_) {
+    return true;
+  }
+  if (now_ns < next_open_ns_) {
+    return false;
+  }
   next_open_ns_ = now_ns + 200'000'000;
   auto b = vision::ObservationBoard::open(name_, vision::BoardAccess::kRead);
-  if (!b) return false;  // not created yet (the MuJoCo HAL's renderer starts later)
+  if (!b) {
+    return false;  // not created yet (the MuJoCo HAL's renderer starts later)
+  }
   board_.emplace(std::move(b.value()));
   const uint32_t n = board_->cameras();
   last_seq_.assign(n, 0);
@@ -142,12 +148,16 @@ Result<void> CameraRecorder::addChannels(McapWriter& w) {
                          {"source_format", {{"type", "string"}}},
                          {"q", {{"type", "array"}, {"items", {{"type", "number"}}}}}}}};
   auto s = w.addSchema("foxglove.CompressedImage", "jsonschema", schema.dump());
-  if (!s) return makeError(s.error());
+  if (!s) {
+    return makeError(s.error());
+  }
   channel_.clear();
   for (uint32_t c = 0; c < board_->cameras(); ++c) {
     auto ch = w.addChannel(s.value(), kTopicCameraPrefix + board_->cameraName(c), "json",
                            {{"board", name_}, {"camera", board_->cameraName(c)}});
-    if (!ch) return makeError(ch.error());
+    if (!ch) {
+      return makeError(ch.error());
+    }
     channel_.push_back(ch.value());
   }
   channels_ = true;
@@ -155,15 +165,21 @@ Result<void> CameraRecorder::addChannels(McapWriter& w) {
 }
 
 Result<void> CameraRecorder::poll(McapWriter& w, int64_t now_ns) {
-  if (!tryOpen(now_ns)) return {};
+  if (!tryOpen(now_ns)) {
+    return {};
+  }
   if (!channels_) {
-    if (auto r = addChannels(w); !r) return r;
+    if (auto r = addChannels(w); !r) {
+      return r;
+    }
   }
   const uint32_t width = board_->width();
   const uint32_t height = board_->height();
   for (uint32_t c = 0; c < board_->cameras(); ++c) {
     const uint64_t latest = board_->latestFrameSeq(c);
-    if (latest == 0 || latest == last_seq_[c]) continue;
+    if (latest == 0 || latest == last_seq_[c]) {
+      continue;
+    }
     vision::ObservationMeta meta;
     const vision::BoardStatus st = board_->readLatest(c, meta, pixels_);
     if (st != vision::BoardStatus::kOk) {
@@ -192,8 +208,9 @@ Result<void> CameraRecorder::poll(McapWriter& w, int64_t now_ns) {
     base64Encode(jpeg_.data(), jpeg_.size(), b64_);
     const int64_t t = meta.capture_ns;
     json q = json::array();
-    for (uint32_t j = 0; j < meta.joints && j < vision::kObsMaxJoints; ++j)
+    for (uint32_t j = 0; j < meta.joints && j < vision::kObsMaxJoints; ++j) {
       q.push_back(meta.q[j]);
+    }
     const json m = {{"timestamp", {{"sec", t / 1'000'000'000}, {"nsec", t % 1'000'000'000}}},
                     {"frame_id", board_->cameraName(c)},
                     {"format", "jpeg"},
@@ -208,7 +225,9 @@ Result<void> CameraRecorder::poll(McapWriter& w, int64_t now_ns) {
                     {"q", std::move(q)},
                     {"data", b64_}};
     // Log time: the capture (CLOCK_MONOTONIC, the clock of the ticks' log times).
-    if (auto r = w.write(channel_[c], static_cast<uint64_t>(t), m.dump()); !r) return r;
+    if (auto r = w.write(channel_[c], static_cast<uint64_t>(t), m.dump()); !r) {
+      return r;
+    }
     last_written_[c] = t;
     ++c_.frames;
     c_.bytes += jpeg_.size();
