@@ -340,6 +340,10 @@ Result<ReplaySummary> runReplay(const ReplayOptions& opts) {
     return p.ok() ? p.slot : rt::kNoSlot;
   };
 
+  if (!sum.from_activation && !rec.snapshot) {
+    sum.snapshot_error = std::string("no ") + kTopicSnapshot +
+                         " message (lost to a full ring, or an older recording)";
+  }
   uint64_t first_tick = 0;  // ticks up to and including the snapshot's are not replayed
   bool skip_snapshot_tick = false;
   if (snap != nullptr) {
