@@ -129,6 +129,10 @@ def main():
           and rec["dropped_snapshots"] == 0 and rec["dropped_ticks"] == 0,
           f"report: frames, JPEG bytes, one executor snapshot, nothing dropped ({rec})")
 
+    p = subprocess.run(["node", os.path.join(NODE_DIR, "mcap_check.mjs"), path],
+                       capture_output=True, text=True, cwd=NODE_DIR)
+    check(p.returncode == 0 and json.loads(p.stdout.strip().splitlines()[-1]).get("ok"),
+          f"@mcap/core validates every record and CRC of the file ({p.stdout.strip()[-200:]})")
     frames_dir = os.path.join(tmp, "frames")
     os.makedirs(frames_dir)
     p = subprocess.run(["node", os.path.join(NODE_DIR, "mcap_frames.mjs"), path, frames_dir],
