@@ -110,6 +110,9 @@ Result<void> Wiring::build(config::Config cfg) {
     auto rec = record::Recorder::create(cfg_, *seg_);
     if (!rec) return makeError(rec.error());
     recorder_ = std::move(rec.value());
+    if (const auto* mj = dynamic_cast<const hal::MujocoHal*>(hal_.get())) {
+      recorder_->attachTruth(mj->truth());
+    }
     exec_->attachObserver(recorder_.get());
     log_.info("recording: episodes go to " + cfg_.recording.dir +
               (cfg_.recording.autostart ? " (the first starts at activation)"

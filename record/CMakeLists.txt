@@ -10,6 +10,7 @@ add_library(drift_record
   record_status.cpp
   record_schema.cpp
   recorder.cpp
+  truth_channel.cpp
   replay.cpp)
 add_library(drift::record ALIAS drift_record)
 target_link_libraries(drift_record PUBLIC drift::rt drift::base drift::config

@@ -132,6 +132,7 @@ void Recorder::captureFromRT(uint32_t slot, uint64_t seq, const rt::TickView& v,
 void Recorder::onTickFromRT(const rt::TickView& v) noexcept {
   const uint64_t ep = episode_.load(std::memory_order_acquire);
   rt_seen_.store(ep, std::memory_order_release);
+  if (truth_) truth_->onTickFromRT(ep, v.tick, v.k, v.wake_ns);
   if (ep == 0) {
     last_latest_ = v.seen_latest;
     last_ep_ = 0;
@@ -217,7 +218,15 @@ void Recorder::onTimingFromRT(uint64_t tick, uint64_t missed) noexcept {
 
 // ---------------------------------------------------------------- writer side
 
+void Recorder::attachTruth(const hal::TruthBoard& board) {
+  std::lock_guard<std::mutex> lock(mu_);  // the writer thread drains truth_ under mu_
+  // One sample per step: a tick ring's worth of steps, and never fewer than 64.
+  truth_ = std::make_unique<TruthChannel>(
+      board, std::max<size_t>(64, rc_.ring_ticks / std::max<uint32_t>(1, ticks_per_step_)));
+}
+
 void Recorder::onActivate(const hal::RobotState& state, const hal::Command& hold, uint64_t epoch) {
+  if (truth_) truth_->onActivate();
   {
     std::lock_guard<std::mutex> lock(mu_);
     activation_state_ = state;
@@ -283,6 +292,12 @@ Result<void> Recorder::openLocked(const std::string& why) {
   ch_chunk_event_ = ch.chunk_event;
   ch_event_ = ch.event;
   ch_activation_ = ch.activation;
+  if (truth_) {
+    if (auto tr = truth_->addChannel(*file_); !tr) {
+      file_.reset();
+      return makeError("recording: " + tr.error());
+    }
+  }
   // The RT thread has not recorded a tick yet when this episode starts at activation.
   const bool from_activation =
       activation_state_.has_value() && seg_.telemetry()->ticks.load(std::memory_order_relaxed) == 0;
@@ -388,8 +403,10 @@ bool Recorder::truncateIfFullLocked() {
 }
 
 void Recorder::drainLocked() {
-  block_->dropped_ticks.store(rt_drops_ticks_.load(std::memory_order_relaxed),
-                              std::memory_order_relaxed);  // relaxed: statistics
+  // Truth samples lost to a full ring count as dropped tick records.
+  block_->dropped_ticks.store(
+      rt_drops_ticks_.load(std::memory_order_relaxed) + (truth_ ? truth_->dropped() : 0),
+      std::memory_order_relaxed);  // relaxed: statistics
   block_->dropped_chunks.store(rt_drops_chunks_.load(std::memory_order_relaxed),
                                std::memory_order_relaxed);
   block_->uncaptured_chunks.store(rt_uncaptured_.load(std::memory_order_relaxed),
@@ -438,6 +455,11 @@ void Recorder::drainLocked() {
     prev_lifecycle_ = t->lifecycle;
     prev_fault_ = t->fault;
     have_prev_ = true;
+  }
+  if (truth_ && file_) {
+    auto n = truth_->drain(*file_, open_episode_);
+    if (!n) return failLocked(n.error());
+    bump(block_->messages, n.value());
   }
   if (file_) {
     block_->file_bytes.store(file_->bytesSoFar(), std::memory_order_relaxed);

@@ -26,6 +26,7 @@
 #include "config/config.hpp"
 #include "record/mcap_writer.hpp"
 #include "record/record_status.hpp"
+#include "record/truth_channel.hpp"
 #include "rt/executor_observer.hpp"
 #include "rt/shm_segment.hpp"
 
@@ -108,6 +109,9 @@ class Recorder final : public rt::ExecutorObserver {
   // Non-RT. Drains and closes the open episode; its path.
   Result<std::string> stop(const std::string& why);
   RecorderStatus status() const { return readStatus(*block_); }
+  // Non-RT, before activation (hal.type mujoco): records the scene's ground truth once per
+  // action step on /drift/truth (record/truth_channel.hpp).
+  void attachTruth(const hal::TruthBoard& board);
 
   void onActivate(const hal::RobotState& state, const hal::Command& hold, uint64_t epoch) override;
   void onTickFromRT(const rt::TickView& v) noexcept override;             // RT-safe
@@ -136,6 +140,7 @@ class Recorder final : public rt::ExecutorObserver {
   RecorderStatusBlock* block_ = nullptr;
   base::SpscRing<TickRecord> ticks_;
   base::SpscRing<ChunkCapture> chunks_;
+  std::unique_ptr<TruthChannel> truth_;  // hal.type mujoco only
 
   // RT-thread state.
   TickRecord tick_rec_{};
