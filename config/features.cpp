@@ -14,6 +14,8 @@ const char* toString(FeatureSourceKind k) {
       return "shm";
     case FeatureSourceKind::kDds:
       return "dds";
+    case FeatureSourceKind::kMujoco:
+      return "mujoco";
   }
   return "?";
 }
@@ -34,12 +36,19 @@ FeatureSourceConfig parseFeatures(YamlNode n, const Config& cfg, bool has_camera
   if (n.isNull()) return f;
   {
     if (!n.isMap()) n.fail("must be a map");
-    const auto src = n.getEnumOr("source", {"sim", "builtin", "shm", "dds"}, "sim");
+    const auto src = n.getEnumOr("source", {"sim", "builtin", "shm", "dds", "mujoco"}, "sim");
     f.kind = src == "sim"       ? FeatureSourceKind::kSim
              : src == "builtin" ? FeatureSourceKind::kBuiltin
              : src == "shm"     ? FeatureSourceKind::kShm
+             : src == "mujoco"  ? FeatureSourceKind::kMujoco
                                 : FeatureSourceKind::kDds;
-    if (f.kind == FeatureSourceKind::kSim) {
+    if (f.kind == FeatureSourceKind::kMujoco && cfg.hal.type != "mujoco") {
+      n.child("source").fail(
+          "'mujoco' encodes the MuJoCo scene's ground truth (docs/mujoco_features.md): it needs "
+          "hal.type mujoco, not '" +
+          cfg.hal.type + "'");
+    }
+    if (f.encodedInProcess()) {
       f.image_tokens = n.getOr<int>("image_tokens", f.image_tokens);
       f.text_tokens = n.getOr<int>("text_tokens", f.text_tokens);
       require(f.image_tokens >= 1 && f.text_tokens >= 0 && f.image_tokens + f.text_tokens <= 512, n,

@@ -2,12 +2,14 @@
 // `policy.features` (parsed by config::loadConfig(); absent = sim with the defaults): where the
 // head's vision-language features come from (docs/vision.md).
 //   sim      encoded from the simulated scene's goal (docs/sim_features.md); no cameras
+//   mujoco   encoded from the MuJoCo scene's ground truth, the cube's pose
+//            (docs/mujoco_features.md); needs hal.type mujoco, no cameras
 //   builtin  the C++ vision encoder on the cameras' frames, in the daemon (CPU)
 //   shm      an external backbone process reads the observation board and writes the
 //            feature board (tools/drift_vision.py), e.g. the GR00T VLM on a GPU
 //   dds      a backbone on another host: observations out, features back over Cyclone DDS
-// Every source other than sim writes the shm feature board; the inference worker reads only
-// that board, checks the age of the observation the features came from, and never starts a
+// Every source other than sim and mujoco writes the shm feature board; the inference worker reads
+// only that board, checks the age of the observation the features came from, and never starts a
 // request on stale frames or features.
 
 #include <cstdint>
@@ -15,7 +17,7 @@
 
 namespace drift::config {
 
-enum class FeatureSourceKind : uint8_t { kSim, kBuiltin, kShm, kDds };
+enum class FeatureSourceKind : uint8_t { kSim, kBuiltin, kShm, kDds, kMujoco };
 
 const char* toString(FeatureSourceKind k);
 
@@ -29,7 +31,7 @@ struct DdsFeatureConfig {
 
 struct FeatureSourceConfig {
   FeatureSourceKind kind = FeatureSourceKind::kSim;
-  // sim
+  // sim, mujoco
   int image_tokens = 4;
   int text_tokens = 2;
   // builtin, shm, dds
@@ -45,7 +47,11 @@ struct FeatureSourceConfig {
   // dds
   DdsFeatureConfig dds;
 
-  bool usesBoards() const { return kind != FeatureSourceKind::kSim; }
+  // Encoded in the daemon from a simulator's state (no cameras, no boards).
+  bool encodedInProcess() const {
+    return kind == FeatureSourceKind::kSim || kind == FeatureSourceKind::kMujoco;
+  }
+  bool usesBoards() const { return !encodedInProcess(); }
 };
 
 }  // namespace drift::config

@@ -148,7 +148,7 @@ WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg,
       scripted.finish();
     }
     w.features = features;
-    if (features.usesBoards() && w.planner != "head") {
+    if (features.kind != FeatureSourceKind::kSim && w.planner != "head") {
       n.child("planner").fail("planner '" + w.planner +
                               "' ignores features, but policy.features.source '" +
                               toString(features.kind) + "' feeds the head (use source: sim)");

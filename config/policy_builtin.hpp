@@ -74,8 +74,8 @@ struct WorkerConfig {
   HeadDType head_dtype = HeadDType::kF32;
   FeatureSourceConfig features;  // policy.features
   int maxVlTokens() const {
-    return features.kind == FeatureSourceKind::kSim ? features.image_tokens + features.text_tokens
-                                                    : static_cast<int>(features.max_tokens);
+    return features.encodedInProcess() ? features.image_tokens + features.text_tokens
+                                       : static_cast<int>(features.max_tokens);
   }
   // scripted reference policy (evaluation): PD-like approach to the goal, in steps
   double scripted_gain = 0.08;

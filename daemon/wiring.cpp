@@ -133,6 +133,16 @@ Result<void> Wiring::buildVision() {
     return {};
   }
   const policy::FeatureSourceConfig& f = worker->config().features;
+  if (f.kind == policy::FeatureSourceKind::kMujoco) {
+    // Config parsing required hal.type mujoco.
+    const auto* mj = dynamic_cast<const hal::MujocoHal*>(hal_.get());
+    if (mj == nullptr)
+      return makeError(cfg_.file + ": policy.features.source mujoco needs hal.type mujoco");
+    mujoco_features_ = std::make_unique<policy::MujocoFeatures>(mj->truth(), f, worker->vlDim());
+    worker->attachFeatures(mujoco_features_.get());
+    log_.info("features: the MuJoCo scene's ground truth (docs/mujoco_features.md)");
+    return {};
+  }
   if (!f.usesBoards()) return {};
   // The cameras and the backbone run in drift-vision (or an external process); driftd only
   // creates the boards and reads the features.

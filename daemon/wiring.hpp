@@ -14,6 +14,7 @@
 #include "daemon/log_sink.hpp"
 #include "hal/robot_hal.hpp"
 #include "policy/features/board_features.hpp"
+#include "policy/features/mujoco_features.hpp"
 #include "policy/source/chunk_source.hpp"
 #include "record/recorder.hpp"
 #include "rt/executor.hpp"
@@ -83,8 +84,9 @@ class Wiring {
   std::optional<rt::ShmSegment> seg_;
   std::unique_ptr<hal::RobotHal> hal_;
   std::unique_ptr<policy::ChunkSource> source_;
-  std::unique_ptr<policy::BoardFeatures> vision_;      // camera feature sources only
-  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // telemetry.dds only
+  std::unique_ptr<policy::BoardFeatures> vision_;            // camera feature sources only
+  std::unique_ptr<policy::MujocoFeatures> mujoco_features_;  // policy.features.source mujoco
+  std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;        // telemetry.dds only
   // Before exec_/loop_: destroyed after them, so the RT thread never calls a dead observer.
   std::unique_ptr<record::Recorder> recorder_;  // recording.enabled only
   std::unique_ptr<rt::Executor> exec_;

@@ -9,6 +9,7 @@ add_library(drift_policy
   source/mujoco_expert_source.cpp
   features/feature_config.cpp
   features/board_features.cpp
+  features/mujoco_features.cpp
   worker/delay_estimator.cpp
   worker/sim_scene.cpp
   worker/planner.cpp

@@ -220,9 +220,10 @@ void Recorder::onTimingFromRT(uint64_t tick, uint64_t missed) noexcept {
 
 void Recorder::attachTruth(const hal::TruthBoard& board) {
   std::lock_guard<std::mutex> lock(mu_);  // the writer thread drains truth_ under mu_
-  // One sample per step: a tick ring's worth of steps, and never fewer than 64.
+  // One sample per step: a tick ring's worth of steps and more (a record is ~0.6 KB), so the
+  // truth channel never drops before the tick records do.
   truth_ = std::make_unique<TruthChannel>(
-      board, std::max<size_t>(64, rc_.ring_ticks / std::max<uint32_t>(1, ticks_per_step_)));
+      board, std::max<size_t>(256, rc_.ring_ticks / std::max<uint32_t>(1, ticks_per_step_) + 64));
 }
 
 void Recorder::onActivate(const hal::RobotState& state, const hal::Command& hold, uint64_t epoch) {

@@ -96,9 +96,10 @@ InferenceWorker::~InferenceWorker() {
 
 Result<void> InferenceWorker::start() {
   if (thread_.joinable()) return makeError("inference worker already started");
-  if (w_.features.usesBoards() && features_ == nullptr) {
+  if (w_.features.kind != FeatureSourceKind::kSim && features_ == nullptr) {
     return makeError(std::string("policy.features.source '") + toString(w_.features.kind) +
-                     "' needs the vision pipeline (cameras and feature board) of the daemon");
+                     "' needs the daemon's feature provider (the vision boards, or the MuJoCo "
+                     "HAL's ground truth)");
   }
   stop_.store(false, std::memory_order_release);
   thread_ = std::thread([this] { run(); });
