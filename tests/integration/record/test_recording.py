@@ -198,6 +198,9 @@ def main():
         check(np.array_equal(ticks0 // r_per_step, steps) and np.all(np.diff(steps) > 0),
               "one sample per action step, at the step's first recorded tick")
         check(d0["dones"][-1] == 1 and d0["dones"][()].sum() == 1, "dones marks the last sample")
+        # hal.type sim: no MuJoCo ground truth (tests/integration/mujoco checks it).
+        check("cube_pose" not in d0["obs"] and "success" not in d0.attrs
+              and not d0["rewards"][()].any(), "no obs/cube_pose, success or rewards without MuJoCo")
     sys.path.insert(0, os.path.join(SRC, "tools", "record"))
     from mcap_to_hdf5 import load_episodes
     ep = load_episodes(h5, horizon=40)
