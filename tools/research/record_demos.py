@@ -25,6 +25,8 @@ import sys
 import tempfile
 import time
 
+import h5py
+import numpy as np
 import yaml
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -32,7 +34,8 @@ sys.path.insert(0, os.path.join(ROOT, "tools", "record"))
 from mcap_to_hdf5 import convert  # noqa: E402
 
 FIELDS = ["seed", "success", "complete", "first_success_s", "sim_time_s", "overruns",
-          "max_consecutive_overruns", "underruns", "faults", "dropped", "wall_s", "demo", "mcap"]
+          "max_consecutive_overruns", "underruns", "faults", "dropped", "max_step_gap", "wall_s",
+          "demo", "mcap"]
 # Tick records the recorder may buffer: the whole episode at 1 kHz (~4.3 KB each), so a writer
 # thread starved by a loaded machine delays the file instead of dropping records.
 RING_TICKS = 16384
@@ -51,6 +54,38 @@ def seed_config(base_path, seed, rec_dir):
     cfg["recording"] = {"enabled": True, "dir": rec_dir, "autostart": True,
                         "ring_ticks": RING_TICKS}
     return cfg
+
+
+def keep_complete(path, rows):
+    """Rewrites the converted file without the demos that have a step gap (the loop missed a
+    whole step or more: the executor's step jumped while the lock-step physics did not) or a
+    step without a truth sample; marks their rows incomplete and renumbers the others."""
+    tmp = path + ".complete"
+    total = 0
+    with h5py.File(path, "r") as fi, h5py.File(tmp, "w") as fo:
+        out = fo.create_group("data")
+        n = 0
+        for r in rows:
+            if not r["demo"]:
+                continue
+            g = fi["data"][r["demo"]]
+            st = g["step"][()]
+            r["max_step_gap"] = int(np.diff(st).max()) if len(st) > 1 else 0
+            pose = g["obs"].get("cube_pose")
+            if (len(st) == 0 or st[0] != 0 or r["max_step_gap"] != 1
+                    or pose is None or np.isnan(pose[()]).any()):
+                r["complete"] = False
+                r["demo"] = ""
+                continue
+            fi.copy(g, out, f"demo_{n}")
+            r["demo"] = f"demo_{n}"
+            n += 1
+            total += int(g.attrs["num_samples"])
+        for k, v in fi["data"].attrs.items():
+            out.attrs[k] = v
+        out.attrs["total"] = total
+    os.replace(tmp, path)
+    return total
 
 
 def run_seed(a, seed, work):
@@ -81,7 +116,7 @@ def run_seed(a, seed, work):
     rc = r["driftd"].get("recording") or {}
     dropped = int(rc.get("dropped_ticks", 0)) + int(rc.get("dropped_chunks", 0))
     return {"seed": seed, "success": bool(m["success"]), "complete": dropped == 0,
-            "dropped": dropped,
+            "dropped": dropped, "max_step_gap": "",
             "first_success_s": m.get("first_success_s", -1), "sim_time_s": m["sim_time_s"],
             "overruns": t["overruns"], "max_consecutive_overruns": t["max_consecutive_overruns"],
             "underruns": t["underruns"], "faults": t["faults"], "wall_s": round(wall, 3),
@@ -123,9 +158,12 @@ def main():
             r["demo"] = f"demo_{i}"
         hdf5 = os.path.join(a.out_dir, "demos.hdf5")
         tmp = hdf5 + ".part"
-        total = convert(tmp, [r["mcap"] for r in use], a.tokens) if use else 0
+        total = 0
         if use:
+            convert(tmp, [r["mcap"] for r in use], a.tokens)
+            total = keep_complete(tmp, use)
             os.replace(tmp, hdf5)
+            use = [r for r in use if r["demo"]]
         keep_dir = os.path.join(a.out_dir, "mcap")
         os.makedirs(keep_dir, exist_ok=True)
         for i, r in enumerate(rows):
@@ -142,9 +180,10 @@ def main():
     finally:
         shutil.rmtree(work, ignore_errors=True)
     ok = sum(r["success"] for r in rows)
+    incomplete = sum(not r["complete"] for r in rows)
     wall = time.monotonic() - t0
     print(f"{a.out_dir}: {len(use)} demos ({total} samples) in demos.hdf5; expert success "
-          f"{ok}/{len(rows)}; {sum(not r['complete'] for r in rows)} with dropped records; "
+          f"{ok}/{len(rows)}; {incomplete} incomplete (dropped records, missed steps); "
           f"{broken} runs broken; {wall:.0f} s "
           f"({wall / max(1, a.n):.2f} s per seed)")
     return 0 if broken == 0 else 1
