@@ -7,7 +7,9 @@ the manifest; obs/mujoco_tokens equal the Python mirror's tokens of obs/cube_pos
     test_record_demos.py DRIFTD SOURCE_DIR
 """
 import csv
+import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -70,6 +72,17 @@ def main():
             check(all(m["q"] == first[m["k"]]["state"]["position"] for m in truth),
                   f"seed {row['seed']}: the sample's joints are the state that tick read, "
                   "bit for bit")
+            node_dir = os.path.join(SRC, "tests", "integration", "record", "node")
+            if shutil.which("node") and os.path.isdir(os.path.join(node_dir, "node_modules",
+                                                                   "@mcap", "core")):
+                q = subprocess.run(["node", os.path.join(node_dir, "mcap_check.mjs"), row["mcap"]],
+                                   capture_output=True, text=True, cwd=node_dir)
+                res = json.loads(q.stdout.strip().splitlines()[-1] or "{}")
+                check(q.returncode == 0 and res.get("ok")
+                      and res["topics"].get("/drift/truth") == len(truth),
+                      f"seed {row['seed']}: @mcap/core reads every /drift/truth message")
+            else:
+                print("note: @mcap/core not installed (scripts/install-deps.sh): not cross-read")
             check(truth[0]["sim_ticks"] == 0 and abs(truth[0]["cube_pos"][2] - 0.42) < 1e-3,
                   f"seed {row['seed']}: the first sample is the cube resting at activation")
             if not row["demo"]:
