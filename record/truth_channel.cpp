@@ -65,9 +65,13 @@ Result<void> TruthChannel::addChannel(McapWriter& w) {
       {"type", "object"},
       {"properties", props}}.dump();
   auto s = w.addSchema("drift.Truth", "jsonschema", schema);
-  if (!s) return makeError(s.error());
+  if (!s) {
+    return makeError(s.error());
+  }
   auto c = w.addChannel(s.value(), kTopicTruth, "json");
-  if (!c) return makeError(c.error());
+  if (!c) {
+    return makeError(c.error());
+  }
   channel_ = c.value();
   return {};
 }
@@ -75,7 +79,9 @@ Result<void> TruthChannel::addChannel(McapWriter& w) {
 Result<uint64_t> TruthChannel::drain(McapWriter& w, uint64_t episode) {
   uint64_t n = 0;
   for (size_t left = ring_.capacity(); left > 0 && ring_.tryPop(out_); --left) {
-    if (out_.episode != episode || channel_ == 0) continue;
+    if (out_.episode != episode || channel_ == 0) {
+      continue;
+    }
     if (auto r = w.write(channel_, static_cast<uint64_t>(out_.wake_ns), truthJson(out_)); !r) {
       return makeError(r.error());
     }
@@ -86,8 +92,9 @@ Result<uint64_t> TruthChannel::drain(McapWriter& w, uint64_t episode) {
 
 std::string truthJson(const TruthRecord& r) {
   json q = json::array();
-  for (uint32_t i = 0; i < r.joints; ++i)
+  for (uint32_t i = 0; i < r.joints; ++i) {
     q.push_back(r.q[i]);
+  }
   return json{{"tick", r.tick},
               {"k", r.k},
               {"sim_ticks", r.sim_ticks},
