@@ -14,6 +14,7 @@ add_library(drift_record
   record_schema.cpp
   recorder.cpp
   camera_recorder.cpp
+  truth_channel.cpp
   replay.cpp)
 add_library(drift::record ALIAS drift_record)
 target_link_libraries(drift_record PUBLIC drift::rt drift::base drift::config drift::boards

@@ -28,6 +28,7 @@
 #include "config/config.hpp"
 #include "record/mcap_writer.hpp"
 #include "record/record_status.hpp"
+#include "record/truth_channel.hpp"
 #include "rt/executor_observer.hpp"
 #include "rt/executor_snapshot.hpp"
 #include "rt/shm_segment.hpp"
@@ -143,6 +144,9 @@ class Recorder final : public rt::ExecutorObserver {
   // (recording.cameras; ignored when disabled), and the inference worker's provenance.
   void setCameraBoard(const std::string& shm_name);
   void setProvenanceSource(ProvenanceSource src);
+  // Non-RT, before activation (hal.type mujoco): records the scene's ground truth once per
+  // action step on /drift/truth (record/truth_channel.hpp).
+  void attachTruth(const hal::TruthBoard& board);
 
   void onActivate(const hal::RobotState& state, const hal::Command& hold, uint64_t epoch) override;
   void onTickFromRT(const rt::TickView& v) noexcept override;             // RT-safe
@@ -175,6 +179,7 @@ class Recorder final : public rt::ExecutorObserver {
   base::SpscRing<TickRecord> ticks_;
   base::SpscRing<ChunkCapture> chunks_;
   base::SpscRing<SnapshotRecord> snapshots_;
+  std::unique_ptr<TruthChannel> truth_;  // hal.type mujoco only
 
   // RT-thread state.
   TickRecord tick_rec_{};

@@ -7,3 +7,5 @@ drift_add_gtest(recording_config_test SOURCES recording_config_test.cpp LIBS dri
 find_package(JPEG REQUIRED)
 drift_add_gtest(camera_recorder_test SOURCES camera_recorder_test.cpp
                 LIBS drift::record drift::boards JPEG::JPEG nlohmann_json::nlohmann_json LABELS unit)
+drift_add_gtest(truth_channel_test SOURCES truth_channel_test.cpp LIBS drift::record
+                nlohmann_json::nlohmann_json drift_test_alloc LABELS unit)
