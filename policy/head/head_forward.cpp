@@ -48,20 +48,36 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   const Index hd = cfg.headDim();
   const auto pad = [](Index n) { return (n + kPanelRows - 1) / kPanelRows * kPanelRows; };
   packed_attention = packedGemmEnabled() && d % kPanelRows == 0;
+  bf16_attention = packed_attention && dims.bf16_dot && hd % 2 == 0;
   kv.clear();
   kv_packed.clear();
+  kv_pairs.clear();
   kv_stage.clear();
   self_packed.clear();
+  self_pairs.clear();
   if (packed_attention) {
-    kt_floats = pad(S) * hd;
-    v_floats = pad(hd) * S;
-    for (int b = 0; b < cfg.n_blocks; ++b)
-      kv_packed.push_back(
-          alignedFloatZeros(static_cast<std::size_t>(cfg.n_heads * (kt_floats + v_floats))));
+    const auto half = [](Index n) { return (n + 1) / 2; };
+    kt_size = bf16_attention ? pad(S) * half(hd) : pad(S) * hd;
+    v_size = bf16_attention ? pad(hd) * half(S) : pad(hd) * S;
+    const auto kv_n = static_cast<std::size_t>(cfg.n_heads * (kt_size + v_size));
+    // K^T then V of one head over 1 + H tokens.
+    const auto self_n = static_cast<std::size_t>(
+        bf16_attention ? pad(T) * half(hd) + pad(hd) * half(T) : pad(T) * hd + pad(hd) * T);
+    for (int b = 0; b < cfg.n_blocks; ++b) {
+      if (bf16_attention) {
+        kv_pairs.push_back(alignedPairZeros(kv_n));
+      } else {
+        kv_packed.push_back(alignedFloatZeros(kv_n));
+      }
+    }
     kv_stage.assign(workers, Mat::Zero(2 * d, S));
-    for (std::size_t i = 0; i < workers; ++i)
-      self_packed.push_back(
-          alignedFloatZeros(static_cast<std::size_t>((pad(T) + pad(hd)) * hd + pad(hd) * T)));
+    for (std::size_t i = 0; i < workers; ++i) {
+      if (bf16_attention) {
+        self_pairs.push_back(alignedPairZeros(self_n));
+      } else {
+        self_packed.push_back(alignedFloatZeros(self_n));
+      }
+    }
   } else {
     kv.assign(static_cast<std::size_t>(cfg.n_blocks), Mat::Zero(2 * d, S));
   }
@@ -133,10 +149,20 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
           linearBlock(l, mem.middleCols(c0, nb), st.leftCols(nb), rows, Range{0, d}, true, false,
                       Activation::kNone, scratch(i));
         }
+        const auto ub = static_cast<std::size_t>(b);
         for (Index h = heads.begin; h < heads.end; ++h) {
-          float* base = kv_packed[static_cast<std::size_t>(b)].get() + h * (kt_floats + v_floats);
-          packPanels(st.data() + h * hd, st.outerStride(), 1, nb, hd, base);
-          packPanels(st.data() + d + h * hd, 1, st.outerStride(), hd, nb, base + kt_floats);
+          const float* k_h = st.data() + h * hd;
+          const float* v_h = st.data() + d + h * hd;
+          const Index ld = st.outerStride();
+          if (bf16_attention) {
+            std::uint32_t* base = kv_pairs[ub].get() + h * (kt_size + v_size);
+            packPanelsBf16(k_h, ld, 1, nb, hd, base);
+            packPanelsBf16(v_h, 1, ld, hd, nb, base + kt_size);
+          } else {
+            float* base = kv_packed[ub].get() + h * (kt_size + v_size);
+            packPanels(k_h, ld, 1, nb, hd, base);
+            packPanels(v_h, 1, ld, hd, nb, base + kt_size);
+          }
         }
       }
     };
@@ -271,20 +297,45 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
   for (int b = 0; b < cfg.n_blocks; ++b) {
     const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
     layerNormCols(xi, bw.norm1, eps, xn_i, 0, 1);
-    linearBlock(bw.self_q, xn_i, qkv.topRows(d), hrows, all_d, true, false, Activation::kNone, scr);
-    linearBlock(bw.self_k, xn_i, qkv.middleRows(d, d), hrows, all_d, true, false, Activation::kNone,
-                scr);
-    linearBlock(bw.self_v, xn_i, qkv.bottomRows(d), hrows, all_d, true, false, Activation::kNone,
-                scr);
+    if (bw.self_q.packed.rows > 0 && hrows.size() > 0) {
+      // Q, K and V multiply the same tokens: pack them once for the three.
+      packTokens(bw.self_q.packed.bf16, xn_i.data(), xn_i.outerStride(), d, xn_i.cols(), scr);
+      const Index pb = hrows.begin / kPanelRows, pe = (hrows.end + kPanelRows - 1) / kPanelRows;
+      Index row = 0;
+      for (const LinearWeights* l : {&bw.self_q, &bw.self_k, &bw.self_v}) {
+        packedGemmOnPacked(l->packed, l->b.data(), scr, xn_i.cols(), qkv.data() + row,
+                           qkv.outerStride(), pb, pe, 0, d, false);
+        row += d;
+      }
+    } else {
+      linearBlock(bw.self_q, xn_i, qkv.topRows(d), hrows, all_d, true, false, Activation::kNone,
+                  scr);
+      linearBlock(bw.self_k, xn_i, qkv.middleRows(d, d), hrows, all_d, true, false,
+                  Activation::kNone, scr);
+      linearBlock(bw.self_v, xn_i, qkv.bottomRows(d), hrows, all_d, true, false, Activation::kNone,
+                  scr);
+    }
     if (packed_attention) {
       const Index T = qkv.cols(), ld = qkv.outerStride();
-      float* kt = self_packed[ui].get();
-      float* vp = kt + (T + kPanelRows - 1) / kPanelRows * kPanelRows * hd;
+      const Index t_pad = (T + kPanelRows - 1) / kPanelRows * kPanelRows;
       for (Index h = heads.begin; h < heads.end; ++h) {
-        packPanels(qkv.data() + d + h * hd, ld, 1, T, hd, kt);
-        packPanels(qkv.data() + 2 * d + h * hd, 1, ld, hd, T, vp);
-        attentionHeadPacked(kt, vp, T, hd, qkv.data() + h * hd, ld, T, ctx.data() + h * hd,
-                            ctx.outerStride(), sc, scr);
+        const float* k_h = qkv.data() + d + h * hd;
+        const float* v_h = qkv.data() + 2 * d + h * hd;
+        if (bf16_attention) {
+          std::uint32_t* kt = self_pairs[ui].get();
+          std::uint32_t* vp = kt + t_pad * ((hd + 1) / 2);
+          packPanelsBf16(k_h, ld, 1, T, hd, kt);
+          packPanelsBf16(v_h, 1, ld, hd, T, vp);
+          attentionHeadPackedBf16(kt, vp, T, hd, qkv.data() + h * hd, ld, T, ctx.data() + h * hd,
+                                  ctx.outerStride(), sc, scr);
+        } else {
+          float* kt = self_packed[ui].get();
+          float* vp = kt + t_pad * hd;
+          packPanels(k_h, ld, 1, T, hd, kt);
+          packPanels(v_h, 1, ld, hd, T, vp);
+          attentionHeadPacked(kt, vp, T, hd, qkv.data() + h * hd, ld, T, ctx.data() + h * hd,
+                              ctx.outerStride(), sc, scr);
+        }
       }
     } else {
       attentionHeadRange(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
@@ -297,11 +348,19 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
       layerNormCols(xi, bw.norm2, eps, xn_i, 0, 1);
       linearBlock(bw.cross_q, xn_i, q, hrows, all_d, true, false, Activation::kNone, scr);
       if (packed_attention) {
+        const auto ub = static_cast<std::size_t>(b);
         for (Index h = heads.begin; h < heads.end; ++h) {
-          const float* base =
-              kv_packed[static_cast<std::size_t>(b)].get() + h * (kt_floats + v_floats);
-          attentionHeadPacked(base, base + kt_floats, nb, hd, q.data() + h * hd, q.outerStride(),
-                              q.cols(), ctx.data() + h * hd, ctx.outerStride(), sc, scr);
+          const float* q_h = q.data() + h * hd;
+          float* c_h = ctx.data() + h * hd;
+          if (bf16_attention) {
+            const std::uint32_t* base = kv_pairs[ub].get() + h * (kt_size + v_size);
+            attentionHeadPackedBf16(base, base + kt_size, nb, hd, q_h, q.outerStride(), q.cols(),
+                                    c_h, ctx.outerStride(), sc, scr);
+          } else {
+            const float* base = kv_packed[ub].get() + h * (kt_size + v_size);
+            attentionHeadPacked(base, base + kt_size, nb, hd, q_h, q.outerStride(), q.cols(), c_h,
+                                ctx.outerStride(), sc, scr);
+          }
         }
       } else {
         const Mat& kvb = kv[static_cast<std::size_t>(b)];

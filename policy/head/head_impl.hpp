@@ -35,13 +35,19 @@ struct DrifOvHead::Impl {
   // V are kept packed per head for packedGemmF32 (K_h^T as [ceil(S_max/32)][hd][32] panels,
   // then V_h as [ceil(hd/32)][nb][32]), packed by the worker that owns the head, which is
   // the only one reading them.
+  // A bf16 head on the VDPBF16PS path (bf16_attention) keeps them as bf16 pairs instead
+  // (packPanelsBf16: [ceil(S_max/32)][hd/2][32] and [ceil(hd/32)][ceil(nb/2)][32]) and
+  // multiplies both attention products with VDPBF16PS: half the cache's memory and traffic.
   bool packed_attention = false;
-  Eigen::Index kt_floats = 0;                                      // per head: K_h^T panels
-  Eigen::Index v_floats = 0;                                       // per head: V_h panels
-  std::vector<std::unique_ptr<float[], AlignedFree>> kv_packed;    // per block, head after head
-  std::vector<Mat> kv_stage;                                       // per worker [2d, S_max]
-  std::vector<std::unique_ptr<float[], AlignedFree>> self_packed;  // per worker: one head's
-                                                                   // K^T and V over 1 + H tokens
+  bool bf16_attention = false;
+  Eigen::Index kt_size = 0;  // per head: K_h^T panels (floats, or pairs in bf16_attention)
+  Eigen::Index v_size = 0;   // per head: V_h panels (likewise)
+  std::vector<std::unique_ptr<float[], AlignedFree>> kv_packed;  // per block, head after head
+  std::vector<std::unique_ptr<std::uint32_t[], AlignedFree>> kv_pairs;  // bf16_attention
+  std::vector<Mat> kv_stage;                                            // per worker [2d, S_max]
+  // Per worker: one head's K^T and V over 1 + H tokens (floats, or pairs in bf16_attention).
+  std::vector<std::unique_ptr<float[], AlignedFree>> self_packed;
+  std::vector<std::unique_ptr<std::uint32_t[], AlignedFree>> self_pairs;
   Eigen::Index n_img = 0;
   Eigen::Index n_txt = 0;
   bool cache_valid = false;

@@ -155,6 +155,22 @@ void attentionHeadPacked(const float* kt, const float* vp, Eigen::Index tk, Eige
                 (hd + kPanelRows - 1) / kPanelRows, false, scratch);
 }
 
+void attentionHeadPackedBf16(const std::uint32_t* kt, const std::uint32_t* vp, Eigen::Index tk,
+                             Eigen::Index hd, const float* q_h, Eigen::Index ldq, Eigen::Index tq,
+                             float* ctx_h, Eigen::Index ldc, MatView scores,
+                             float* scratch) noexcept {
+  auto s = scores.topLeftCorner(tk, tq);
+  auto* xp = reinterpret_cast<const std::uint32_t*>(scratch);
+  const Eigen::Index hd2 = (hd + 1) / 2, tk2 = (tk + 1) / 2;
+  packTokens(true, q_h, ldq, hd, tq, scratch);
+  packedGemmBf16(kt, hd2 * kPanelRows, tk, nullptr, xp, hd2, tq, s.data(), s.outerStride(), 0,
+                 (tk + kPanelRows - 1) / kPanelRows, false);
+  softmaxCols(s, 1.0f / std::sqrt(static_cast<float>(hd)));
+  packTokens(true, s.data(), s.outerStride(), tk, tq, scratch);
+  packedGemmBf16(vp, tk2 * kPanelRows, hd, nullptr, xp, tk2, tq, ctx_h, ldc, 0,
+                 (hd + kPanelRows - 1) / kPanelRows, false);
+}
+
 void sinusoidalTime(float t, Eigen::Ref<Vec> out) noexcept {
   const Eigen::Index half = out.size() / 2;
   for (Eigen::Index i = 0; i < half; ++i) {

@@ -84,6 +84,15 @@ void attentionHeadPacked(const float* kt, const float* vp, Eigen::Index tk, Eige
                          const float* q_h, Eigen::Index ldq, Eigen::Index tq, float* ctx_h,
                          Eigen::Index ldc, MatView scores, float* scratch) noexcept;
 
+// The same with bf16 operands for the VDPBF16PS kernel (bf16DotEnabled() only): kt = K_h^T
+// packed as packPanelsBf16(rows tk, k hd), vp = V_h as packPanelsBf16(rows hd, k tk); Q_h and
+// the softmax probabilities are rounded to bf16 when packed, scores, softmax and
+// accumulation stay FP32. RT-safe.
+void attentionHeadPackedBf16(const std::uint32_t* kt, const std::uint32_t* vp, Eigen::Index tk,
+                             Eigen::Index hd, const float* q_h, Eigen::Index ldq, Eigen::Index tq,
+                             float* ctx_h, Eigen::Index ldc, MatView scores,
+                             float* scratch) noexcept;
+
 // In-place activation of a block. RT-safe.
 void applyActivation(MatView y, Activation act) noexcept;
 

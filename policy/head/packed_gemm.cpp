@@ -37,6 +37,10 @@ std::unique_ptr<float[], AlignedFree> alignedFloatZeros(std::size_t n) {
   return alignedZeros<float>(n);
 }
 
+std::unique_ptr<std::uint32_t[], AlignedFree> alignedPairZeros(std::size_t n) {
+  return alignedZeros<std::uint32_t>(n);
+}
+
 std::size_t PackedMatrix::bytes() const {
   const auto panel_rows = static_cast<std::size_t>(panels() * kPanelRows);
   return bf16 ? panel_rows * static_cast<std::size_t>(pairCols()) * sizeof(std::uint32_t)
@@ -83,7 +87,7 @@ void PackedMatrix::pack(const Eigen::MatrixXf& w, WeightType type) {
 namespace {
 
 // scratch[tile][k][14] = x(k, t), padding tokens zero.
-void packTokens(const float* x, Index ldx, Index K, Index n, float* scratch) noexcept {
+void packTokensF32(const float* x, Index ldx, Index K, Index n, float* scratch) noexcept {
   const Index tiles = (n + kTileTokens - 1) / kTileTokens;
   for (Index tile = 0; tile < tiles; ++tile) {
     float* dst = scratch + tile * K * kTileTokens;
@@ -101,66 +105,10 @@ void packTokens(const float* x, Index ldx, Index K, Index n, float* scratch) noe
   }
 }
 
-// scratch[tile][k / 2][14] = the bf16 pair (x(k, t), x(k + 1, t)) rounded to nearest even,
-// a zero pad past an odd K and for padding tokens.
-void packTokensBf16(const float* x, Index ldx, Index K, Index n, std::uint32_t* scratch) noexcept {
-  const Index tiles = (n + kTileTokens - 1) / kTileTokens;
-  const Index K2 = (K + 1) / 2;
-  for (Index tile = 0; tile < tiles; ++tile) {
-    std::uint32_t* dst = scratch + tile * K2 * kTileTokens;
-    const Index t0 = tile * kTileTokens;
-    const Index nt = std::min(kTileTokens, n - t0);
-    for (Index t = 0; t < kTileTokens; ++t) {
-      if (t >= nt) {
-        for (Index k = 0; k < K2; ++k)
-          dst[k * kTileTokens + t] = 0;
-        continue;
-      }
-      const float* src = x + (t0 + t) * ldx;
-      for (Index k = 0; k + 1 < K; k += 2) {
-        dst[(k / 2) * kTileTokens + t] = static_cast<std::uint32_t>(toBf16Bits(src[k])) |
-                                         (static_cast<std::uint32_t>(toBf16Bits(src[k + 1])) << 16);
-      }
-      if ((K & 1) != 0) dst[(K / 2) * kTileTokens + t] = toBf16Bits(src[K - 1]);
-    }
-  }
-}
-
-}  // namespace
-
-void packedGemm(const PackedMatrix& w, const float* bias, const float* x, Index ldx, Index n,
-                float* y, Index ldy, Index panel_begin, Index panel_end, Index k_begin, Index k_end,
-                bool accumulate, float* scratch) noexcept {
-  const Index K = k_end - k_begin;
-  if (w.bf16) {
-    // Pairs of this range; an odd range can only be the tail of an odd K (k_begin even).
-    auto* xp = reinterpret_cast<std::uint32_t*>(scratch);
-    packTokensBf16(x, ldx, K, n, xp);
-    const Index k2 = w.pairCols();
-    const kernels::PanelArgsBf16 a{w.pairs.get() + (k_begin / 2) * kPanelRows,
-                                   k2 * kPanelRows,
-                                   (K + 1) / 2,
-                                   w.rows,
-                                   bias,
-                                   xp,
-                                   n,
-                                   y,
-                                   ldy,
-                                   panel_begin,
-                                   panel_end,
-                                   accumulate};
-    kernels::panelsAvx512Bf16(a);
-    return;
-  }
-  packedGemmF32(w.data.get() + k_begin * kPanelRows, w.cols * kPanelRows, w.rows, bias, x, ldx, K,
-                n, y, ldy, panel_begin, panel_end, accumulate, scratch);
-}
-
-void packedGemmF32(const float* wp, Index panel_stride, Index rows, const float* bias,
-                   const float* x, Index ldx, Index k, Index n, float* y, Index ldy,
-                   Index panel_begin, Index panel_end, bool accumulate, float* scratch) noexcept {
-  packTokens(x, ldx, k, n, scratch);
-  const kernels::PanelArgs a{wp, panel_stride, k,           rows,      bias,      scratch, n,
+void panelsF32(const float* wp, Index panel_stride, Index rows, const float* bias, const float* xp,
+               Index k, Index n, float* y, Index ldy, Index panel_begin, Index panel_end,
+               bool accumulate) noexcept {
+  const kernels::PanelArgs a{wp, panel_stride, k,           rows,      bias,      xp, n,
                              y,  ldy,          panel_begin, panel_end, accumulate};
   // activeIsa() is decided once at load (pack() asked first), so this reads a constant.
   if (activeIsa() >= Isa::kAvx512) {
@@ -168,6 +116,56 @@ void packedGemmF32(const float* wp, Index panel_stride, Index rows, const float*
   } else {
     kernels::panelsAvx2(a);
   }
+}
+
+}  // namespace
+
+void packTokens(bool bf16, const float* x, Index ldx, Index k, Index n, float* scratch) noexcept {
+  if (bf16) {
+    // bf16DotEnabled(): the CPU has AVX512_BF16, whose conversion packs 32 k at a time.
+    kernels::packTokensAvx512Bf16(x, ldx, k, n, reinterpret_cast<std::uint32_t*>(scratch));
+  } else {
+    packTokensF32(x, ldx, k, n, scratch);
+  }
+}
+
+void packedGemmOnPacked(const PackedMatrix& w, const float* bias, const float* xp, Index n,
+                        float* y, Index ldy, Index panel_begin, Index panel_end, Index k_begin,
+                        Index k_end, bool accumulate) noexcept {
+  const Index K = k_end - k_begin;
+  if (w.bf16) {
+    // Pairs of this range; an odd range can only be the tail of an odd K (k_begin even).
+    packedGemmBf16(w.pairs.get() + (k_begin / 2) * kPanelRows, w.pairCols() * kPanelRows, w.rows,
+                   bias, reinterpret_cast<const std::uint32_t*>(xp), (K + 1) / 2, n, y, ldy,
+                   panel_begin, panel_end, accumulate);
+    return;
+  }
+  panelsF32(w.data.get() + k_begin * kPanelRows, w.cols * kPanelRows, w.rows, bias, xp, K, n, y,
+            ldy, panel_begin, panel_end, accumulate);
+}
+
+void packedGemm(const PackedMatrix& w, const float* bias, const float* x, Index ldx, Index n,
+                float* y, Index ldy, Index panel_begin, Index panel_end, Index k_begin, Index k_end,
+                bool accumulate, float* scratch) noexcept {
+  packTokens(w.bf16, x, ldx, k_end - k_begin, n, scratch);
+  packedGemmOnPacked(w, bias, scratch, n, y, ldy, panel_begin, panel_end, k_begin, k_end,
+                     accumulate);
+}
+
+void packedGemmF32(const float* wp, Index panel_stride, Index rows, const float* bias,
+                   const float* x, Index ldx, Index k, Index n, float* y, Index ldy,
+                   Index panel_begin, Index panel_end, bool accumulate, float* scratch) noexcept {
+  packTokensF32(x, ldx, k, n, scratch);
+  panelsF32(wp, panel_stride, rows, bias, scratch, k, n, y, ldy, panel_begin, panel_end,
+            accumulate);
+}
+
+void packedGemmBf16(const std::uint32_t* wp, Index panel_stride, Index rows, const float* bias,
+                    const std::uint32_t* xp, Index k2, Index n, float* y, Index ldy,
+                    Index panel_begin, Index panel_end, bool accumulate) noexcept {
+  const kernels::PanelArgsBf16 a{wp, panel_stride, k2,          rows,      bias,      xp, n,
+                                 y,  ldy,          panel_begin, panel_end, accumulate};
+  kernels::panelsAvx512Bf16(a);
 }
 
 void packPanels(const float* a, Index rs, Index cs, Index rows, Index k, float* dst) noexcept {
@@ -183,6 +181,28 @@ void packPanels(const float* a, Index rs, Index cs, Index rows, Index k, float* 
         out[r] = src[r * rs];
       for (Index r = nr; r < kPanelRows; ++r)
         out[r] = 0.0f;
+    }
+  }
+}
+
+void packPanelsBf16(const float* a, Index rs, Index cs, Index rows, Index k,
+                    std::uint32_t* dst) noexcept {
+  const Index panels = (rows + kPanelRows - 1) / kPanelRows;
+  const Index k2 = (k + 1) / 2;
+  for (Index p = 0; p < panels; ++p) {
+    std::uint32_t* d = dst + p * k2 * kPanelRows;
+    const Index r0 = p * kPanelRows;
+    const Index nr = std::min(kPanelRows, rows - r0);
+    for (Index j = 0; j < k2; ++j) {
+      const float* lo = a + r0 * rs + 2 * j * cs;
+      const bool has_hi = 2 * j + 1 < k;
+      std::uint32_t* out = d + j * kPanelRows;
+      for (Index r = 0; r < nr; ++r) {
+        const std::uint32_t hi = has_hi ? toBf16Bits(lo[r * rs + cs]) : 0u;
+        out[r] = static_cast<std::uint32_t>(toBf16Bits(lo[r * rs])) | (hi << 16);
+      }
+      for (Index r = nr; r < kPanelRows; ++r)
+        out[r] = 0;
     }
   }
 }

@@ -48,6 +48,8 @@ struct AlignedFree {
 
 // n zero floats, 64-byte aligned. Setup only (allocates).
 std::unique_ptr<float[], AlignedFree> alignedFloatZeros(std::size_t n);
+// n zero bf16 pairs, 64-byte aligned. Setup only (allocates).
+std::unique_ptr<std::uint32_t[], AlignedFree> alignedPairZeros(std::size_t n);
 
 struct PackedMatrix {
   Eigen::Index rows = 0;  // out
@@ -86,6 +88,18 @@ void packedGemm(const PackedMatrix& w, const float* bias, const float* x, Eigen:
                 Eigen::Index panel_end, Eigen::Index k_begin, Eigen::Index k_end, bool accumulate,
                 float* scratch) noexcept;
 
+// The two halves of packedGemm(), for products that share their token operand (Q, K and V of
+// one LayerNorm output): packTokens() writes x's n columns of depth k into scratch in the
+// layout of a kernel (bf16 pairs when `bf16`, which needs bf16DotEnabled(); floats
+// otherwise), and packedGemmOnPacked() multiplies w's columns [k_begin, k_end) by them, where
+// k = k_end - k_begin and bf16 == w.bf16. RT-safe, allocation-free.
+void packTokens(bool bf16, const float* x, Eigen::Index ldx, Eigen::Index k, Eigen::Index n,
+                float* scratch) noexcept;
+void packedGemmOnPacked(const PackedMatrix& w, const float* bias, const float* xp, Eigen::Index n,
+                        float* y, Eigen::Index ldy, Eigen::Index panel_begin,
+                        Eigen::Index panel_end, Eigen::Index k_begin, Eigen::Index k_end,
+                        bool accumulate) noexcept;
+
 // The FP32 kernel on operands packed by the caller (attention: K^T and V of a head, packed
 // once per feature frame): wp is [panel][k][32] with panel_stride floats between panels and
 // `rows` valid rows; otherwise as packedGemm(). Only when packedGemmEnabled().
@@ -94,10 +108,24 @@ void packedGemmF32(const float* wp, Eigen::Index panel_stride, Eigen::Index rows
                    Eigen::Index ldy, Eigen::Index panel_begin, Eigen::Index panel_end,
                    bool accumulate, float* scratch) noexcept;
 
+// The VDPBF16PS kernel (bf16DotEnabled() only) on weights packed by packPanelsBf16() as
+// [panel][k2][32] pairs with panel_stride pairs between panels, and tokens packed by
+// packTokens(true, ...) of depth 2 k2 (or 2 k2 - 1). RT-safe, allocation-free.
+void packedGemmBf16(const std::uint32_t* wp, Eigen::Index panel_stride, Eigen::Index rows,
+                    const float* bias, const std::uint32_t* xp, Eigen::Index k2, Eigen::Index n,
+                    float* y, Eigen::Index ldy, Eigen::Index panel_begin, Eigen::Index panel_end,
+                    bool accumulate) noexcept;
+
 // dst[p][k][32] = A(32 p + r, k) for r < rows (zero beyond), A(r, k) = a[r * rs + k * cs]:
 // panels with a stride of k * 32 floats. dst holds ceil(rows / 32) * 32 * k floats.
 // RT-safe, allocation-free.
 void packPanels(const float* a, Eigen::Index rs, Eigen::Index cs, Eigen::Index rows, Eigen::Index k,
                 float* dst) noexcept;
+
+// packPanels() as bf16 pairs of consecutive k, rounded to nearest even: dst[p][j][32] =
+// (A(32 p + r, 2j), A(32 p + r, 2j + 1)), a zero high half past an odd k. dst holds
+// ceil(rows / 32) * 32 * ceil(k / 2) pairs. RT-safe, allocation-free.
+void packPanelsBf16(const float* a, Eigen::Index rs, Eigen::Index cs, Eigen::Index rows,
+                    Eigen::Index k, std::uint32_t* dst) noexcept;
 
 }  // namespace drift::policy

@@ -25,19 +25,25 @@ using test::loadGoldenCase;
 // over 2 blocks; 2e-5 of the output scale (~170 eps) is 10x what the baseline and AVX paths
 // show, and 100x below a one-row bias or mask error.
 constexpr drift::test::ScaledTolerance kTolerance{2e-5f, 256};
-// VDPBF16PS path (avx512_bf16): every product rounds its input activations to bf16, whose
-// unit roundoff is u = 2^-9 (8 significant bits). One product y = sum_k w_k x_k (1 + d_k),
-// |d_k| <= u, with d_k independent and about uniform, errs by sqrt(sum w_k^2 x_k^2) u / sqrt(3)
-// ~ |y| u / sqrt(3) for the goldens' random weights (N(0, 1/in)) and LayerNorm-scaled inputs,
-// independent of the dot length; the FP32 accumulation adds ~k * 2^-24, negligible. The
-// longest chain has 16 products (state encoder 2, six per block x 2 blocks, decoder 2); their
-// errors add in quadrature: sqrt(16) u / sqrt(3) = 4.5e-3 relative standard error, and the
-// largest of the 120 outputs of a case lies within ~3 standard errors: rtol = 1.35e-2 of the
-// output scale (observed: 5-7e-3). Smaller errors of the bf16 kernel itself are caught by
-// packed_gemm_test.cpp (exact to FP32 rounding on bf16-rounded inputs) and the FP32 paths of
-// the same cases at kTolerance.
+// VDPBF16PS path (avx512_bf16): every product rounds its activation operands to bf16, whose
+// unit roundoff is u = 2^-9 (8 significant bits). One rounded operand of a
+// product y = sum_k w_k x_k (1 + d_k), |d_k| <= u, with d_k independent and about uniform,
+// errs by sqrt(sum w_k^2 x_k^2) u / sqrt(3) ~ |y| u / sqrt(3) for the goldens' random weights
+// (N(0, 1/in)) and LayerNorm-scaled inputs, independent of the dot length; the FP32
+// accumulation adds ~k * 2^-24, negligible. Roundings along the longest chain: the state
+// encoder 2, per block the six weight products (Q/K/V, output, cross Q, output, FFN up, down)
+// plus the two attention products of self- and of cross-attention, which round both
+// operands (Q and K for the scores, the softmax probabilities and V for the context: 8), so
+// 14 per block x 2 blocks, decoder 2: 32. Their errors add in quadrature: sqrt(32) u /
+// sqrt(3) = 6.4e-3 relative standard error, and the largest of the 120 outputs of a case lies
+// within ~3 standard errors: rtol = 1.9e-2 of the output scale (observed: 0.56-0.98 %;
+// 0.65-0.86 % before the attention products were bf16). Smaller errors of the bf16 kernel
+// itself are caught by packed_gemm_test.cpp (exact to FP32 rounding on bf16-rounded inputs)
+// and the FP32 paths of the same cases at kTolerance.
 constexpr float kBf16Unit = 1.0f / 512.0f;
-constexpr drift::test::ScaledTolerance kBf16DotTolerance{3.0f * 4.0f * kBf16Unit / 1.7320508f, 256};
+constexpr float kSqrtBf16Roundings = 5.656854f;  // sqrt(32)
+constexpr drift::test::ScaledTolerance kBf16DotTolerance{
+    3.0f * kSqrtBf16Roundings * kBf16Unit / 1.7320508f, 256};
 
 GoldenCase mustLoadCase(const std::string& name) {
   auto c = loadGoldenCase(name);
