@@ -9,6 +9,10 @@ namespace drift::policy {
 namespace {
 // Column-wise softmax(scale * s) in place, as torch: exp(scale (s - max)) / sum.
 void softmaxCols(MatView s, float scale) noexcept {
+  if (activeIsa() >= Isa::kAvx512) {
+    kernels::softmaxColsAvx512(s.data(), s.rows(), s.cols(), s.outerStride(), scale);
+    return;
+  }
   for (Eigen::Index c = 0; c < s.cols(); ++c) {
     auto col = s.col(c).array();
     const float m = col.maxCoeff();
@@ -52,6 +56,10 @@ void applyActivation(MatView y, Activation act) noexcept {
       y.array() = y.array() / (1.0f + (-y.array()).exp());
       break;
     case Activation::kGeluTanh: {
+      if (activeIsa() >= Isa::kAvx512) {
+        kernels::geluTanhAvx512(y.data(), y.rows(), y.cols(), y.outerStride());
+        break;
+      }
       // 0.5 x (1 + tanh(sqrt(2/pi) (x + 0.044715 x^3))), torch's approximate="tanh".
       constexpr float kC = 0.7978845608028654f;
       for (Eigen::Index c = 0; c < y.cols(); ++c) {

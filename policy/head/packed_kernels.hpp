@@ -91,4 +91,11 @@ void panelsAvx512Bf16(const PanelArgsBf16& a) noexcept;
 void packTokensAvx512Bf16(const float* x, std::ptrdiff_t ldx, std::ptrdiff_t k, std::ptrdiff_t n,
                           std::uint32_t* dst) noexcept;
 
+// Column-major, leading dimension ld (vector_math_avx512.cpp; AVX-512F). In place, per
+// column c: s = exp(scale (s - max s)) / sum, as torch's softmax of scale * s.
+void softmaxColsAvx512(float* s, std::ptrdiff_t rows, std::ptrdiff_t cols, std::ptrdiff_t ld,
+                       float scale) noexcept;
+// In place: y = 0.5 y (1 + tanh(sqrt(2/pi) (y + 0.044715 y^3))), torch's approximate="tanh".
+void geluTanhAvx512(float* y, std::ptrdiff_t rows, std::ptrdiff_t cols, std::ptrdiff_t ld) noexcept;
+
 }  // namespace drift::policy::kernels
