@@ -4,6 +4,7 @@
 // rigorously by k * 2^-24 * sum_k |w x| (+ the bias) per output (Higham's gamma_k).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -11,6 +12,7 @@
 #include <random>
 #include <vector>
 
+#include "policy/head/isa.hpp"
 #include "policy/head/layers.hpp"
 #include "policy/head/packed_gemm.hpp"
 
@@ -111,6 +113,99 @@ INSTANTIATE_TEST_SUITE_P(Shapes, PackedGemm,
                            return std::to_string(c.m) + "x" + std::to_string(c.k) + "x" +
                                   std::to_string(c.n) + "_" + weightTypeName(std::get<1>(p.param));
                          });
+
+// The attention products of a bf16 head: operands packed by the caller as bf16 pairs (K^T
+// with tokens as rows, V with an odd token count as the depth), against the exact product
+// of the bf16-rounded operands; the bound as above.
+TEST(PackedGemmBf16, CallerPackedPanelsMatchExactProductOfTheRoundedOperands) {
+  if (!bf16DotEnabled()) GTEST_SKIP() << "VDPBF16PS path not active: " << describeIsa();
+  std::mt19937 rng(5);
+  std::normal_distribution<float> nd(0.0f, 1.0f);
+  for (const Case c : {Case{41, 64, 41}, Case{64, 41, 41}, Case{70, 33, 15}}) {
+    // A [m, k] stored transposed (row r at a + r * k, as K^T's rows are tokens of a [d, T]
+    // matrix); X [k, n] column-major.
+    std::vector<float> a(static_cast<std::size_t>(c.m * c.k));
+    Mat x(c.k, c.n);
+    for (float& v : a)
+      v = nd(rng);
+    for (Index i = 0; i < x.size(); ++i)
+      x.data()[i] = nd(rng);
+    const Index k2 = (c.k + 1) / 2, panels = (c.m + kPanelRows - 1) / kPanelRows;
+    auto wp = alignedPairZeros(static_cast<std::size_t>(panels * kPanelRows * k2));
+    auto xp = alignedFloatZeros(static_cast<std::size_t>(packedScratchSize(c.k, c.n)));
+    packPanelsBf16(a.data(), c.k, 1, c.m, c.k, wp.get());
+    packTokens(true, x.data(), x.outerStride(), c.k, c.n, xp.get());
+    Mat y = Mat::Constant(c.m, c.n, std::nanf(""));
+    packedGemmBf16(wp.get(), k2 * kPanelRows, c.m, nullptr,
+                   reinterpret_cast<const std::uint32_t*>(xp.get()), k2, c.n, y.data(),
+                   y.outerStride(), 0, panels, false);
+    for (Index t = 0; t < c.n; ++t) {
+      for (Index r = 0; r < c.m; ++r) {
+        double exact = 0.0, mag = 0.0;
+        for (Index k = 0; k < c.k; ++k) {
+          const double p =
+              static_cast<double>(roundToBf16(a[static_cast<std::size_t>(r * c.k + k)])) *
+              static_cast<double>(roundToBf16(x(k, t)));
+          exact += p;
+          mag += std::fabs(p);
+        }
+        ASSERT_LE(std::fabs(static_cast<double>(y(r, t)) - exact),
+                  static_cast<double>(c.k + 2) * 0x1p-24 * mag)
+            << c.m << "x" << c.k << "x" << c.n << ", row " << r << " token " << t;
+      }
+    }
+  }
+}
+
+// tanh-GELU on every path (AVX-512 code on avx512*, Eigen elsewhere) against double
+// precision: both evaluate exp or tanh to a few ulp, and the argument u = c (a + 0.044715
+// a^3) to ~2 ulp, which moves exp(-2u) by ~|2u| 2^-23 relative; 2^-20 max(1, |a|) covers
+// both for |a| <= 8 with margin and is 1000x below a wrong constant.
+TEST(Activations, GeluTanhMatchesDoublePrecision) {
+  Mat y(37, 3);
+  for (Index i = 0; i < y.size(); ++i)
+    y.data()[i] = -8.0f + 16.0f * static_cast<float>(i) / static_cast<float>(y.size() - 1);
+  const Mat a = y;
+  applyActivation(y, Activation::kGeluTanh);
+  for (Index i = 0; i < y.size(); ++i) {
+    const double v = a.data()[i];
+    const double ref = 0.5 * v * (1.0 + std::tanh(0.7978845608028654 * (v + 0.044715 * v * v * v)));
+    EXPECT_NEAR(y.data()[i], ref, 0x1p-20 * std::max(1.0, std::fabs(v))) << "a = " << v;
+  }
+}
+
+// Attention's softmax (through a one-head attention with identity V, so that the context is
+// the probabilities) against double precision: exp to a few ulp and one division per column
+// keep each probability (<= 1) within 2^-21 absolute.
+TEST(Activations, AttentionSoftmaxMatchesDoublePrecision) {
+  const Index hd = 32, tk = 19, tq = 3;
+  std::mt19937 rng(3);
+  std::normal_distribution<float> nd(0.0f, 3.0f);
+  Mat q(hd, tq), k(hd, tk), v = Mat::Zero(hd, tk), ctx(hd, tq), scores(tk, tq);
+  for (Index i = 0; i < q.size(); ++i)
+    q.data()[i] = nd(rng);
+  for (Index i = 0; i < k.size(); ++i)
+    k.data()[i] = nd(rng);
+  for (Index j = 0; j < tk; ++j)
+    v(j, j) = 1.0f;
+  attentionHeadRange(q, k, v, 1, ctx, scores, Range{0, 1});
+  for (Index t = 0; t < tq; ++t) {
+    std::vector<double> s(static_cast<std::size_t>(tk));
+    double mx = -1e300, sum = 0.0;
+    for (Index j = 0; j < tk; ++j) {
+      double d = 0.0;
+      for (Index i = 0; i < hd; ++i)
+        d += static_cast<double>(k(i, j)) * static_cast<double>(q(i, t));
+      s[static_cast<std::size_t>(j)] = d / std::sqrt(static_cast<double>(hd));
+      mx = std::max(mx, s[static_cast<std::size_t>(j)]);
+    }
+    for (double& e : s)
+      sum += (e = std::exp(e - mx));
+    for (Index j = 0; j < tk; ++j)
+      EXPECT_NEAR(ctx(j, t), s[static_cast<std::size_t>(j)] / sum, 0x1p-21)
+          << "key " << j << " query " << t;
+  }
+}
 
 }  // namespace
 }  // namespace drift::policy
