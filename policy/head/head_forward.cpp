@@ -42,7 +42,6 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   dims.bf16_dot = dims.dtype == WeightType::kBf16 && bf16DotEnabled();
 
   vl_packed.setZero(cfg.vl_dim, S);
-  vl_normed.setZero(cfg.vl_dim, S);
   mem.setZero(d, S);
   const auto workers = static_cast<std::size_t>(pool->size());
   const Index hd = cfg.headDim();
@@ -123,12 +122,13 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
   }
   const Index n = n_img + n_txt;
   if (n > 0) {
+    // In place: the packed tokens are not read again before the next feature frame.
     auto norm = [&](int i, int c) noexcept {
-      layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_normed.leftCols(n), i, c);
+      layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_packed.leftCols(n), i, c);
     };
     pool->forEach(norm);
     auto proj = [&](int i, int c) noexcept {
-      linearRows(w.vl_proj, vl_normed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
+      linearRows(w.vl_proj, vl_packed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
                  scratch(i));
     };
     pool->forEach(proj);

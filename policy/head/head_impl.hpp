@@ -27,8 +27,7 @@ struct DrifOvHead::Impl {
   Mat base_query;
 
   // Feature-frame cache. Valid tokens are packed image first, then text.
-  Mat vl_packed;        // [vl_dim, S_max]
-  Mat vl_normed;        // [vl_dim, S_max]
+  Mat vl_packed;        // [vl_dim, S_max], LayerNorm-ed in place
   Mat mem;              // [d, S_max]
   std::vector<Mat> kv;  // per block [2d, S_max]: K rows then V rows (unpacked attention only)
   // Packed attention (packedGemmEnabled() and d a multiple of 32): every block's memory K and

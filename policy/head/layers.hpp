@@ -45,7 +45,8 @@ struct Range {
 };
 Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexcept;
 
-// y[:, c] = LayerNorm(x[:, c]) for the columns of this worker's slice. RT-safe.
+// y[:, c] = LayerNorm(x[:, c]) for the columns of this worker's slice; y may be x (in
+// place). RT-safe.
 void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y, int index,
                    int count) noexcept;
 
