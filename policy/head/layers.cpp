@@ -9,6 +9,10 @@ namespace drift::policy {
 namespace {
 // Column-wise softmax(scale * s) in place, as torch: exp(scale (s - max)) / sum.
 void softmaxCols(MatView s, float scale) noexcept {
+  if (activeIsa() >= Isa::kAvx512) {
+    kernels::softmaxColsAvx512(s.data(), s.rows(), s.cols(), s.outerStride(), scale);
+    return;
+  }
   for (Eigen::Index c = 0; c < s.cols(); ++c) {
     auto col = s.col(c).array();
     const float m = col.maxCoeff();
@@ -52,6 +56,10 @@ void applyActivation(MatView y, Activation act) noexcept {
       y.array() = y.array() / (1.0f + (-y.array()).exp());
       break;
     case Activation::kGeluTanh: {
+      if (activeIsa() >= Isa::kAvx512) {
+        kernels::geluTanhAvx512(y.data(), y.rows(), y.cols(), y.outerStride());
+        break;
+      }
       // 0.5 x (1 + tanh(sqrt(2/pi) (x + 0.044715 x^3))), torch's approximate="tanh".
       constexpr float kC = 0.7978845608028654f;
       for (Eigen::Index c = 0; c < y.cols(); ++c) {
@@ -153,6 +161,22 @@ void attentionHeadPacked(const float* kt, const float* vp, Eigen::Index tk, Eige
   softmaxCols(s, 1.0f / std::sqrt(static_cast<float>(hd)));
   packedGemmF32(vp, tk * kPanelRows, hd, nullptr, s.data(), s.outerStride(), tk, tq, ctx_h, ldc, 0,
                 (hd + kPanelRows - 1) / kPanelRows, false, scratch);
+}
+
+void attentionHeadPackedBf16(const std::uint32_t* kt, const std::uint32_t* vp, Eigen::Index tk,
+                             Eigen::Index hd, const float* q_h, Eigen::Index ldq, Eigen::Index tq,
+                             float* ctx_h, Eigen::Index ldc, MatView scores,
+                             float* scratch) noexcept {
+  auto s = scores.topLeftCorner(tk, tq);
+  auto* xp = reinterpret_cast<const std::uint32_t*>(scratch);
+  const Eigen::Index hd2 = (hd + 1) / 2, tk2 = (tk + 1) / 2;
+  packTokens(true, q_h, ldq, hd, tq, scratch);
+  packedGemmBf16(kt, hd2 * kPanelRows, tk, nullptr, xp, hd2, tq, s.data(), s.outerStride(), 0,
+                 (tk + kPanelRows - 1) / kPanelRows, false);
+  softmaxCols(s, 1.0f / std::sqrt(static_cast<float>(hd)));
+  packTokens(true, s.data(), s.outerStride(), tk, tq, scratch);
+  packedGemmBf16(vp, tk2 * kPanelRows, hd, nullptr, xp, tk2, tq, ctx_h, ldc, 0,
+                 (hd + kPanelRows - 1) / kPanelRows, false);
 }
 
 void sinusoidalTime(float t, Eigen::Ref<Vec> out) noexcept {
