@@ -85,6 +85,7 @@ DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg) {
   c.command_ring = n.getOr<uint32_t>("command_ring", c.command_ring);
   require(c.command_ring >= 2 && c.command_ring <= 1024, n.childOr("command_ring"),
           "must be in [2, 1024]");
+  c.write_from_rt = n.getOr<bool>("write_from_rt", c.write_from_rt);
   c.max_clock_jump_s = n.getOr<double>("max_clock_jump_ms", 100.0) / 1000.0;
   require(c.max_clock_jump_s > 0.0, n.childOr("max_clock_jump_ms"), "must be > 0");
   const auto fw = n.getEnumOr("foreign_command_writer", {"fault", "count"}, "fault");

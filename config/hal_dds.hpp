@@ -74,7 +74,11 @@ struct DdsHalConfig {
   double state_timeout_s = 0.1;     // state older than this -> HalStatus::kStale
   double activate_timeout_s = 5.0;  // activate() waits this long for the first valid state
   uint32_t command_ring = 8;        // RT -> DDS thread ring slots
-  double max_clock_jump_s = 0.1;    // source-vs-local clock disagreement counted as a jump
+  // true: write() encodes and calls dds_write on the RT thread itself (no send thread, no
+  // ring). One thread hand-off less per command, but dds_write allocates, takes Cyclone's
+  // locks and runs the sendmsg syscall on the executor (docs/dds.md, BENCHMARKS.md).
+  bool write_from_rt = false;
+  double max_clock_jump_s = 0.1;  // source-vs-local clock disagreement counted as a jump
   ForeignWriterPolicy foreign_command_writer = ForeignWriterPolicy::kFault;
   DdsFeedbackLimits feedback;
   DdsStateInterfaces interfaces;

@@ -97,7 +97,7 @@ Result<void> DdsHal::activate() {
   running_.store(true, std::memory_order_relaxed);
   logger_running_.store(true, std::memory_order_relaxed);
   logger_ = std::thread([this] { loggerLoop(); });
-  tx_thread_ = std::thread([this] { sendLoop(); });
+  if (!cfg_.write_from_rt) tx_thread_ = std::thread([this] { sendLoop(); });
   // release: the receive-thread state reset above is visible to the next listener callback.
   receiving_.store(true, std::memory_order_release);
   // The matched status may have changed before the listener was ours to act on.
@@ -318,6 +318,7 @@ HalStatus DdsHal::write(const Command& cmd) noexcept {
     }
   }
   guard_ = false;
+  if (cfg_.write_from_rt) return writeNow(cmd);
   TxEntry e;
   e.cmd = cmd;
   e.seq = ++tx_seq_;
@@ -330,6 +331,19 @@ HalStatus DdsHal::write(const Command& cmd) noexcept {
   // release: pairs with the send thread's acquire load; then a non-blocking futex wake.
   tx_wake_.fetch_add(1, std::memory_order_release);
   tx_wake_.notify_one();
+  return HalStatus::kOk;
+}
+
+// RT-safe only in the sense of hal.dds.write_from_rt (docs/dds.md): no lock or allocation of
+// ours, but dds_write allocates a serialised sample, takes the writer's lock and calls sendmsg.
+HalStatus DdsHal::writeNow(const Command& cmd) noexcept {
+  const CommandMeta meta{++tx_seq_, base::monotonicNs()};
+  ctr_->commands_pushed.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+  if (dds_write(writer_.get(), profile_->encodeCommand(cmd, meta)) != DDS_RETCODE_OK) {
+    ctr_->write_errors.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
+    return HalStatus::kError;
+  }
+  ctr_->commands_written.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
   return HalStatus::kOk;
 }
 

@@ -123,6 +123,7 @@ class DdsHal final : public RobotHal {
   struct Counters;
 
   void sendLoop();
+  HalStatus writeNow(const Command& cmd) noexcept;  // hal.dds.write_from_rt
   static void onDataAvailable(dds_entity_t reader, void* arg);
   static void onCommandTopicMatched(dds_entity_t reader,
                                     const dds_subscription_matched_status_t status, void* arg);

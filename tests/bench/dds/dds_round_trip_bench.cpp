@@ -5,7 +5,8 @@
 // Ping-pong like `ddsperf ping`: the next command is written once the echo has arrived.
 //
 //   drift_dds_rtt_bench --config tests/bench/dds/bench-native.yaml [--samples N] [--warmup N]
-//                       [--json FILE]
+//                       [--json FILE] [--write-from-rt]
+// --write-from-rt: hal.dds.write_from_rt (dds_write in write(), no send thread).
 // Needs `drift-ddspeer --config <same file> --echo` running (run_dds_bench.sh starts both).
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 
 #include "config/config.hpp"
 #include "hal/dds/dds_hal.hpp"
+#include "tests/support/alloc_guard.hpp"
 
 namespace {
 
@@ -34,9 +36,16 @@ double percentile(std::vector<int64_t> v, double p) {
 int main(int argc, char** argv) {
   std::string config_path, json_path;
   long samples = 20000, warmup = 500;
-  for (int i = 1; i + 1 < argc; i += 2) {
+  bool write_from_rt = false;
+  for (int i = 1; i < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--config") {
+    if (a == "--write-from-rt") {
+      write_from_rt = true;
+      --i;
+    } else if (i + 1 >= argc) {
+      std::fprintf(stderr, "%s needs a value\n", a.c_str());
+      return 2;
+    } else if (a == "--config") {
       config_path = argv[i + 1];
     } else if (a == "--samples") {
       samples = std::atol(argv[i + 1]);
@@ -52,7 +61,8 @@ int main(int argc, char** argv) {
   if (config_path.empty()) {
     std::fprintf(
         stderr,
-        "usage: drift_dds_rtt_bench --config FILE [--samples N] [--warmup N] [--json FILE]\n");
+        "usage: drift_dds_rtt_bench --config FILE [--samples N] [--warmup N] [--json FILE] "
+        "[--write-from-rt]\n");
     return 2;
   }
   auto cfg = drift::config::loadConfig(config_path);
@@ -69,7 +79,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "the round-trip bench needs the drift_native profile (command echo)\n");
     return 1;
   }
-  drift::hal::DdsHal hal(dds.value(), cfg->robot);
+  drift::hal::DdsHalConfig hal_cfg = dds.value();
+  hal_cfg.write_from_rt = write_from_rt;
+  drift::hal::DdsHal hal(hal_cfg, cfg->robot);
   if (auto r = hal.configure(); !r) {
     std::fprintf(stderr, "%s\n", r.error().c_str());
     return 1;
@@ -86,11 +98,20 @@ int main(int argc, char** argv) {
     cmd.position[i] = 0.5 * (cfg->robot.joints[i].position_min + cfg->robot.joints[i].position_max);
   }
   long lost = 0;
+  uint64_t write_allocs = 0;
   drift::hal::RobotState st{};
   const long total = samples + warmup;
   for (long k = 0; k < total; ++k) {
     const uint64_t before = hal.counters().round_trips;
-    if (hal.write(cmd) != drift::hal::HalStatus::kOk) {
+    drift::hal::HalStatus ws = drift::hal::HalStatus::kOk;
+    {
+      // Heap allocations of write() on this (the RT) thread: none on the default path;
+      // with --write-from-rt, Cyclone's dds_write.
+      drift::test::AllocGuard guard;
+      ws = hal.write(cmd);
+      if (k >= warmup) write_allocs += guard.count();
+    }
+    if (ws != drift::hal::HalStatus::kOk) {
       ++lost;
       continue;
     }
@@ -113,9 +134,16 @@ int main(int argc, char** argv) {
   const double mx =
       rtt.empty() ? 0.0 : static_cast<double>(*std::max_element(rtt.begin(), rtt.end())) / 1000.0;
   std::printf(
-      "drift dds round trip (%s, %u joints): samples %zu lost %ld  median %.1f us  p99 %.1f us  "
+      "drift dds round trip (%s, %u joints, %s): samples %zu lost %ld  median %.1f us  p99 %.1f us "
+      " "
       "max %.1f us\n",
-      drift::hal::toString(dds->profile), cmd.joints, rtt.size(), lost, p50, p99, mx);
+      drift::hal::toString(dds->profile), cmd.joints,
+      write_from_rt ? "dds_write on the calling thread" : "send thread", rtt.size(), lost, p50, p99,
+      mx);
+  std::printf(
+      "  heap allocations in write() on the calling thread: %.2f per command (%llu in %ld)\n",
+      static_cast<double>(write_allocs) / static_cast<double>(samples),
+      static_cast<unsigned long long>(write_allocs), samples);
   std::printf("  commands written %llu, coalesced %llu, states accepted %llu\n",
               static_cast<unsigned long long>(c.commands_written),
               static_cast<unsigned long long>(c.commands_coalesced),
@@ -123,7 +151,10 @@ int main(int argc, char** argv) {
   if (!json_path.empty()) {
     std::ofstream out(json_path);
     out << "{\"samples\": " << rtt.size() << ", \"lost\": " << lost << ", \"median_us\": " << p50
-        << ", \"p99_us\": " << p99 << ", \"max_us\": " << mx << "}\n";
+        << ", \"p99_us\": " << p99 << ", \"max_us\": " << mx
+        << ", \"write_from_rt\": " << (write_from_rt ? "true" : "false")
+        << ", \"write_allocs_per_command\": "
+        << static_cast<double>(write_allocs) / static_cast<double>(samples) << "}\n";
   }
   return rtt.empty() ? 1 : 0;
 }

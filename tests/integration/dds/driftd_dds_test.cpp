@@ -70,6 +70,7 @@ struct Case {
   const char* profile;
   uint32_t domain;
   const char* extra;
+  const char* label = nullptr;  // test name when it is not the profile's
 };
 
 class DriftdDds : public ::testing::TestWithParam<Case> {
@@ -77,7 +78,8 @@ class DriftdDds : public ::testing::TestWithParam<Case> {
   void SetUp() override {
     setenv("CYCLONEDDS_URI", ("file://" + kXml).c_str(), 1);
     dir_ = fs::temp_directory_path() /
-           ("drift-dds-it-" + std::string(GetParam().profile) + "-" + std::to_string(getpid()));
+           ("drift-dds-it-" + std::string(GetParam().profile) + "-" +
+            std::to_string(GetParam().domain) + "-" + std::to_string(getpid()));
     fs::create_directories(dir_);
     std::ofstream(dir_ / "traj.csv") << "t,hip,knee,ankle\n"
                                         "0.0, 0.10, 0.20, 0.30\n"
@@ -309,7 +311,13 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"unitree_go", 104, ""},
                       Case{"ros2_control", 108,
                            "    ros2:\n      command_joints: [ankle, knee, hip]\n"},
-                      Case{"drift_native", 112, ""}),
-    [](const auto& tp) { return std::string(tp.param.profile); });
+                      Case{"drift_native", 112, ""},
+                      // dds_write on the executor thread (no send thread), docs/dds.md.
+                      Case{"unitree_hg", 116,
+                           "    write_from_rt: true\n    unitree:\n      motor_index: [0, 6, 12]\n",
+                           "unitree_hg_write_from_rt"}),
+    [](const auto& tp) {
+      return std::string(tp.param.label != nullptr ? tp.param.label : tp.param.profile);
+    });
 
 }  // namespace

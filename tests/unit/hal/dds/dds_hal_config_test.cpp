@@ -58,6 +58,11 @@ TEST(DdsHalConfig, FeedbackInterfacesAndThreads) {
   EXPECT_EQ(d->interfaces, (config::DdsStateInterfaces{true, true, false}));
   EXPECT_EQ(d->threads.priority, 79) << "SCHED_FIFO one below the executor's default 80";
   EXPECT_TRUE(d->threads.cpus.empty());
+  EXPECT_FALSE(d->write_from_rt) << "dds_write stays off the RT thread unless asked for";
+  auto w = parseWith("unitree_hg", "    write_from_rt: true\n");
+  ASSERT_TRUE(w.ok()) << w.error();
+  EXPECT_TRUE(w->write_from_rt);
+  EXPECT_FALSE(parseWith("unitree_hg", "    write_from_rt: 3\n").ok());
   auto e =
       parseWith("ros2_control",
                 "    state_interfaces: [position]\n"

@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# DDS load test: no spurious hal_write fault with a CPU hog beside driftd.
+#
+# For each PROFILE, RUNS runs of SECONDS s of driftd (its shipped example config: executor
+# SCHED_FIFO 80, 500 Hz commands, DDS threads at the default hal.dds.threads SCHED_FIFO 79)
+# against drift-ddspeer as a separate process playing the robot (SCHED_FIFO 70: on a real
+# robot its controller is another computer), with one busy-loop hog per CPU (SCHED_OTHER)
+# started before each run. Per run, from driftd's --report-json: the latched fault, the faults
+# latched, overruns, hal_write_errors and the DDS HAL's ring_full_drops / write_errors /
+# commands_withheld. Exit status 1 when any run latched a fault.
+#
+#   tests/stress/dds_load.sh [BUILD_DIR] [RUNS] [SECONDS] [PROFILES]
+#     defaults: build 20 20 "g1 ros2"   (g1 = config/dds-unitree-g1.yaml, unitree_hg, 29 joints;
+#                                       ros2 = config/dds-ros2.yaml, ros2_control, 6 joints)
+#   DDS_THREADS_PRIORITY=0 runs the DDS threads SCHED_OTHER (the comparison);
+#   DDS_WRITE_FROM_RT=1 sets hal.dds.write_from_rt (dds_write on the executor thread).
+# Needs root (or RLIMIT_RTPRIO) for the FIFO priorities; without them everything runs
+# SCHED_OTHER and the result says nothing about the RT path (the script says so).
+set -euo pipefail
+
+src="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+build="$(cd "${1:-$src/build}" && pwd)"
+runs="${2:-20}"
+secs="${3:-20}"
+profiles="${4:-g1 ros2}"
+out="${DRIFT_BENCH_OUT:-$build/stress-dds-load}"
+mkdir -p "$out"
+xml="$src/tests/dds/cyclonedds-loopback.xml"
+export CYCLONEDDS_URI="file://$xml"
+py=/usr/bin/python3
+
+hogs=()
+peer=
+cleanup() {
+  for p in "${hogs[@]}"; do kill "$p" 2>/dev/null || true; done
+  if [ -n "$peer" ]; then kill "$peer" 2>/dev/null || true; fi
+}
+trap cleanup EXIT
+
+# The example config with its own domain, shm name and absolute paths.
+make_config() {  # NAME SOURCE_YAML DOMAIN
+  local cfg="$out/$1.yaml"
+  sed -e "s#domain_id: 0 #domain_id: $3 #" \
+      -e "s#cyclonedds_config: ../tests/dds/cyclonedds-loopback.xml#cyclonedds_config: $xml#" \
+      -e "s#shm_name: /driftd-\([a-z0-9]*\)#shm_name: /drift-dds-load-\1-$$#" \
+      -e "s#file: trajectories/#file: $src/config/trajectories/#" \
+      "$src/config/$2" > "$cfg"
+  local extra=""
+  [ -n "${DDS_THREADS_PRIORITY:-}" ] && extra+="    threads: {priority: $DDS_THREADS_PRIORITY}\n"
+  [ "${DDS_WRITE_FROM_RT:-0}" = 1 ] && extra+="    write_from_rt: true\n"
+  if [ -n "$extra" ]; then sed -i "s#^    profile: \(.*\)#    profile: \1\n$extra#" "$cfg"; fi
+  echo "$cfg"
+}
+
+rt_note="SCHED_FIFO allowed"
+chrt -f 1 true 2>/dev/null || rt_note="SCHED_FIFO NOT allowed: everything runs SCHED_OTHER"
+echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $rt_note"
+echo "== $runs runs x $secs s per profile; hogs: $(nproc) busy loops; DDS threads priority" \
+  "${DDS_THREADS_PRIORITY:-default (rt.priority - 1)}; write_from_rt ${DDS_WRITE_FROM_RT:-0}"
+bad_runs=0
+for prof in $profiles; do
+  case "$prof" in
+    g1) cfg=$(make_config g1 dds-unitree-g1.yaml 152) ;;
+    ros2) cfg=$(make_config ros2 dds-ros2.yaml 153) ;;
+    *) echo "unknown profile $prof (g1, ros2)" >&2; exit 2 ;;
+  esac
+  printf "%-5s %-4s %-5s %-10s %-7s %-9s %-17s %-16s %-13s %-18s\n" profile run exit fault faults \
+    overruns hal_write_errors ring_full_drops write_errors commands_withheld
+  for r in $(seq 1 "$runs"); do
+    hogs=()
+    for _ in $(seq 1 "$(nproc)"); do (while :; do :; done) & hogs+=($!); done
+    chrt -f 70 "$build/hal/dds/drift-ddspeer" --config "$cfg" --duration $((secs + 30)) \
+      > "$out/peer-$prof-$r.log" 2>&1 &
+    peer=$!
+    rc=0
+    "$build/daemon/driftd" --config "$cfg" --duration "$secs" --no-status \
+      --report-json "$out/report-$prof-$r.json" > "$out/driftd-$prof-$r.log" 2>&1 || rc=$?
+    kill "$peer" 2>/dev/null || true
+    wait "$peer" 2>/dev/null || true
+    peer=
+    for p in "${hogs[@]}"; do kill "$p" 2>/dev/null || true; done
+    for p in "${hogs[@]}"; do wait "$p" 2>/dev/null || true; done
+    hogs=()
+    line=$("$py" - "$out/report-$prof-$r.json" <<'PY'
+import json, re, sys
+try:
+    text = open(sys.argv[1]).read()
+    rep = json.loads(text)
+except Exception as e:  # no report: driftd did not get that far
+    print("none ? ? ? ? ? ? ?"); sys.exit(0)
+def find(obj, key):
+    if isinstance(obj, dict):
+        if key in obj: return obj[key]
+        for v in obj.values():
+            r = find(v, key)
+            if r is not None: return r
+    elif isinstance(obj, list):
+        for v in obj:
+            r = find(v, key)
+            if r is not None: return r
+    return None
+vals = [find(rep, k) for k in ("fault", "faults", "overruns", "hal_write_errors",
+                               "dds.ring_full_drops", "dds.write_errors", "dds.commands_withheld")]
+print(" ".join("?" if v is None else str(v) for v in vals))
+PY
+)
+    read -r fault faults overruns we rf wr wh <<< "$line"
+    printf "%-5s %-4s %-5s %-10s %-7s %-9s %-17s %-16s %-13s %-18s\n" "$prof" "$r" "$rc" "$fault" \
+      "$faults" "$overruns" "$we" "$rf" "$wr" "$wh"
+    if [ "$rc" != 0 ] || [ "$fault" != none ] || [ "$faults" != 0 ]; then bad_runs=$((bad_runs + 1)); fi
+  done
+done
+echo "== runs with a fault (or a failed driftd): $bad_runs; logs and reports in $out"
+[ "$bad_runs" -eq 0 ]
