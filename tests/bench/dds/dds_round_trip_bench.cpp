@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     cmd.kd[i] = cfg->robot.joints[i].kd;
     cmd.position[i] = 0.5 * (cfg->robot.joints[i].position_min + cfg->robot.joints[i].position_max);
   }
-  long lost = 0;
+  long lost = 0, consecutive_lost = 0;
   uint64_t write_allocs = 0;
   drift::hal::RobotState st{};
   const long total = samples + warmup;
@@ -116,12 +116,22 @@ int main(int argc, char** argv) {
       continue;
     }
     const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    bool answered = true;
     while (hal.counters().round_trips == before) {
       if (std::chrono::steady_clock::now() > end) {
         ++lost;
+        answered = false;
         break;
       }
       std::this_thread::yield();
+    }
+    consecutive_lost = answered ? 0 : consecutive_lost + 1;
+    if (consecutive_lost >= 10) {
+      // A peer that answers nobody (or another commander it locked onto) is not a round trip.
+      std::fprintf(stderr,
+                   "no echo for 10 commands in a row: is drift-ddspeer --echo running "
+                   "(and fresh: it answers only the first commander it saw)?\n");
+      break;
     }
     (void)hal.read(st);
   }

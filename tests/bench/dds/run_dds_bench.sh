@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Cyclone DDS round-trip benchmark on loopback, in one run:
 #   1. ddsperf ping/pong (Cyclone's own latency tool, KS topic, keep-last-1) for reference;
-#   2. drift's command round trip: DdsHal::write() -> drift-ddspeer --echo -> state back.
+#   2. drift's command round trip: DdsHal::write() -> drift-ddspeer --echo -> state back, on
+#      the default path (send thread) and with hal.dds.write_from_rt (dds_write in write()).
 # Both use tests/dds/cyclonedds-loopback.xml (lo only, no multicast): nothing leaves the machine.
 #
 #   tests/bench/dds/run_dds_bench.sh [BUILD_DIR] [SECONDS] [SAMPLES]
@@ -43,12 +44,21 @@ for size in 12 2600; do
   ddsperf_summary "$out/ddsperf-ping-$size.txt" "size $size" | tee "$out/ddsperf-summary-$size.txt"
 done
 
-echo "== drift DdsHal round trip (drift_native profile), ${samples} samples, domain 151"
 cfg="$src/tests/bench/dds/bench-native.yaml"
-"$build/hal/dds/drift-ddspeer" --config "$cfg" --echo --duration 600 > "$out/peer.log" 2>&1 &
-peer=$!
-trap 'kill $peer 2>/dev/null || true' EXIT
-"$build/tests/bench/dds/drift_dds_rtt_bench" --config "$cfg" --samples "$samples" \
-  --json "$out/drift-rtt.json"
-kill "$peer" 2>/dev/null || true
-wait "$peer" 2>/dev/null || true
+peer=
+trap '[ -n "$peer" ] && kill $peer 2>/dev/null || true' EXIT
+# Both command paths: the default (RT thread -> ring -> send thread -> dds_write) and
+# hal.dds.write_from_rt (dds_write inside write()). A fresh peer for each: the peer answers
+# only the first writer it saw (a robot locked to its commander).
+for path in send-thread write-from-rt; do
+  echo "== drift DdsHal round trip (drift_native profile, $path), ${samples} samples, domain 151"
+  "$build/hal/dds/drift-ddspeer" --config "$cfg" --echo --duration 600 > "$out/peer-$path.log" 2>&1 &
+  peer=$!
+  extra=()
+  if [ "$path" = write-from-rt ]; then extra=(--write-from-rt); fi
+  "$build/tests/bench/dds/drift_dds_rtt_bench" --config "$cfg" --samples "$samples" \
+    --json "$out/drift-rtt-$path.json" "${extra[@]}" 2> "$out/drift-rtt-$path.log"
+  kill "$peer" 2>/dev/null || true
+  wait "$peer" 2>/dev/null || true
+  peer=
+done
