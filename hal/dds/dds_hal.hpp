@@ -2,8 +2,10 @@
 // DdsHal: a robot that speaks DDS (Cyclone DDS C API), in one of the wire profiles of
 // wire_profile.hpp, behind the RobotHal contract.
 //
-// Threads and hand-offs (no DDS call ever runs on the RT thread):
+// Threads and hand-offs (by default no DDS call runs on the RT thread):
 //   RT executor --write()--> SpscRing<TxEntry> --> send thread: encode + dds_write
+//   (hal.dds.write_from_rt: write() encodes and calls dds_write itself; no ring, no send
+//   thread; dds_write allocates, so this is an opt-in trade, docs/dds.md)
 //   Cyclone receive thread: data-available listener -> dds_take -> validate, plausibility
 //     -> LatestBoard<RxEntry> --read()--> RT
 // The listener runs on the Cyclone thread that received the sample (no extra hop); the send
