@@ -2,8 +2,10 @@
 // DdsHal: a robot that speaks DDS (Cyclone DDS C API), in one of the wire profiles of
 // wire_profile.hpp, behind the RobotHal contract.
 //
-// Threads and hand-offs (no DDS call ever runs on the RT thread):
+// Threads and hand-offs (by default no DDS call runs on the RT thread):
 //   RT executor --write()--> SpscRing<TxEntry> --> send thread: encode + dds_write
+//   (hal.dds.write_from_rt: write() encodes and calls dds_write itself; no ring, no send
+//   thread; dds_write allocates, so this is an opt-in trade, docs/dds.md)
 //   Cyclone receive thread: data-available listener -> dds_take -> validate, plausibility
 //     -> LatestBoard<RxEntry> --read()--> RT
 // The listener runs on the Cyclone thread that received the sample (no extra hop); the send
@@ -123,6 +125,7 @@ class DdsHal final : public RobotHal {
   struct Counters;
 
   void sendLoop();
+  HalStatus writeNow(const Command& cmd) noexcept;  // hal.dds.write_from_rt
   static void onDataAvailable(dds_entity_t reader, void* arg);
   static void onCommandTopicMatched(dds_entity_t reader,
                                     const dds_subscription_matched_status_t status, void* arg);
