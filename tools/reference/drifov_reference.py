@@ -30,12 +30,18 @@ class DrifOvConfig:
     # The largest execution offset (delay, action steps) the head was trained for; -1 = not
     # stated (not written: driftd then falls back to H - 1 with a warning, docs/inference.md).
     max_offset_steps: int = -1
+    # Dropout on the attention and feed-forward residual branches while training (the seed:
+    # 0.1). Training only: a module in eval() mode, the export and the C++ head ignore it, so
+    # it is not written into the metadata. Default 0 keeps older training configs unchanged.
+    dropout: float = 0.0
 
     def metadata(self):
         """The safetensors __metadata__ map (string -> string, as the format requires)."""
         out = {}
         for k, v in asdict(self).items():
             if k == "max_offset_steps" and v < 0:
+                continue
+            if k == "dropout":
                 continue
             if isinstance(v, bool):
                 out[k] = "1" if v else "0"
@@ -165,11 +171,16 @@ class Block(nn.Module):
         self.cross_attn = CrossAttention(c)
         self.norm3 = nn.LayerNorm(c.d_model, eps=c.ln_eps)
         self.ffn = FeedForward(c)
+        self.p_drop = c.dropout
+
+    def drop(self, branch):
+        """Dropout on a residual branch (identity in eval mode and when p = 0)."""
+        return F.dropout(branch, self.p_drop, self.training) if self.p_drop > 0 else branch
 
     def forward(self, x, k, v, mem_valid):
-        x = x + self.self_attn(self.norm1(x))
-        x = x + self.cross_attn(self.norm2(x), k, v, mem_valid)
-        return x + self.ffn(self.norm3(x))
+        x = x + self.drop(self.self_attn(self.norm1(x)))
+        x = x + self.drop(self.cross_attn(self.norm2(x), k, v, mem_valid))
+        return x + self.drop(self.ffn(self.norm3(x)))
 
 
 class Decoder(nn.Module):

@@ -64,8 +64,9 @@ def forward(model, memory, state, prefix, prefix_mask, L, offset, action_seed, t
     for blk, (k, v, valid) in zip(model.blocks, memory):
         sa = blk.self_attn
         qq, kk, vv = sa.qkv(blk.norm1(x)).chunk(3, dim=-1)
-        x = x + sa.out(_attention(qq, kk, vv, sa.nh))
+        # blk.drop: the reference's residual-branch dropout (train mode only).
+        x = x + blk.drop(sa.out(_attention(qq, kk, vv, sa.nh)))
         ca = blk.cross_attn
-        x = x + ca.out(_attention(ca.q(blk.norm2(x)), k, v, ca.nh, valid))
-        x = x + blk.ffn(blk.norm3(x))
+        x = x + blk.drop(ca.out(_attention(ca.q(blk.norm2(x)), k, v, ca.nh, valid)))
+        x = x + blk.drop(blk.ffn(blk.norm3(x)))
     return model.decoder(model.final_norm(x[:, 1:]), e)

@@ -70,6 +70,52 @@ class BatchedHeadTest(unittest.TestCase):
         for (n, a), (_, b) in zip(model.state_dict().items(), back.state_dict().items()):
             self.assertTrue(torch.equal(a, b), n)
 
+    def test_dropout_only_in_train_mode(self):
+        """Residual dropout (the seed's 0.1): eval mode is deterministic and equals the
+        reference forward (which the C++ head mirrors); train mode draws a new mask per call;
+        the rate is not part of the exported metadata."""
+        cfg = dict(CFG, dropout=0.1)
+        torch.manual_seed(0)
+        model = DrifOvHead(DrifOvConfig(**cfg))
+        self.assertTrue(model.training)  # nn.Module's default: dropout active
+        vl, is_image, valid, state, prefix, mask, L, offset, seed, t = inputs()
+
+        def run():
+            mem = bh.memory_kv(model, vl, is_image, valid)
+            return bh.forward(model, mem, state, prefix, mask, L, offset, seed, t)
+        with torch.no_grad():
+            model.eval()
+            a, b = run(), run()
+            ref = model(vl[0], is_image[0], valid[0], state[0], 0, prefix[0], mask[0],
+                        int(L[0]), int(offset[0]), action_seed=seed[0], t=float(t[0]))
+            r2 = model(vl[0], is_image[0], valid[0], state[0], 0, prefix[0], mask[0],
+                       int(L[0]), int(offset[0]), action_seed=seed[0], t=float(t[0]))
+            model.train()
+            c, d = run(), run()
+            r3 = model(vl[0], is_image[0], valid[0], state[0], 0, prefix[0], mask[0],
+                       int(L[0]), int(offset[0]), action_seed=seed[0], t=float(t[0]))
+        self.assertTrue(torch.equal(a, b))
+        self.assertTrue(torch.equal(ref, r2))
+        ok, err, bound = close_scaled(a[0], ref, 1e-5, cfg["ffn_dim"])
+        self.assertTrue(ok, f"max err {err:.3g} > {bound:.3g}")
+        self.assertFalse(torch.equal(c, d))
+        self.assertFalse(torch.equal(c, a))
+        # Dropout is a perturbation, not a different function: a rate of 0.1 moves the chunk
+        # but does not swamp it (loose bound: mean |diff| below the chunk's mean |value|).
+        self.assertLess(float((c - a).abs().mean()), float(a.abs().mean()))
+        self.assertGreater(float((r3 - ref).abs().max()), 0.0)
+        self.assertNotIn("dropout", model.c.metadata())
+        with tempfile.TemporaryDirectory() as dd:
+            path = os.path.join(dd, "head.safetensors")
+            export_head(model, path)
+            back = load_head(path)
+        self.assertFalse(back.training)
+        self.assertEqual(back.c.dropout, 0.0)
+        with torch.no_grad():
+            mem = bh.memory_kv(back, vl, is_image, valid)
+            e = bh.forward(back, mem, state, prefix, mask, L, offset, seed, t)
+        self.assertTrue(torch.equal(e, a))
+
 
 if __name__ == "__main__":
     unittest.main()
