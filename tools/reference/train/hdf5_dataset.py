@@ -112,11 +112,29 @@ def compute_stats(demos, name="arm"):
     return {"state": [group(q)], "action": [group(a)]}
 
 
+def mujoco_token_fn(vl_dim, image_tokens=4, text_tokens=2):
+    """The `mujoco` feature source's tokens of one obs/cube_pose row [x y z qw qx qy qz]
+    (docs/mujoco_features.md), memoized on the quantized observation vector: the cube rests
+    for most of a demo, so most rows share their tokens."""
+    import mujoco_features as mf
+    cache = {}
+
+    def tokens(pose):
+        o = mf.mujoco_obs(pose[:3], pose[3:7])
+        key = o.tobytes()
+        if key not in cache:
+            cache[key] = mf.encode_obs(o, vl_dim, 0, image_tokens, text_tokens)
+        return cache[key]
+    tokens.obs = lambda pose: mf.mujoco_obs(pose[:3], pose[3:7])
+    return tokens
+
+
 class HDF5Dataset:
     """All samples of a set of demos as torch tensors (the interface of dataset.DemoDataset:
     batch(idx) -> vl, is_image, tok_valid, state, chunk, valid; n; step).
 
-    tokens(pose) -> (tok [S, D] float32, is_image [S], valid [S]) encodes one cube pose.
+    tokens(pose) -> (tok [S, D] float32, is_image [S], valid [S]) encodes one cube pose
+    (mujoco_token_fn).
     The label chunks are gathered per batch from the normalized action rows (no [N, H, A]
     copy); the tokens are computed once per sample."""
 
@@ -124,23 +142,21 @@ class HDF5Dataset:
         H = horizon
         J = demos[0]["actions"].shape[1]
         self.H, self.J = H, J
-        toks, rows, states, acts, steps, eps = [], [], [], [], [], []
+        toks, rows, states, acts, steps, eps, poses = [], [], [], [], [], [], []
         offset = 0
-        cache = {}
+        first = None
         for e, d in enumerate(demos):
             T = d["actions"].shape[0]
             for k in range(T):
-                key = d["cube_pose"][k].tobytes()
-                if key not in cache:  # the cube rests for most of a demo: reuse its tokens
-                    cache[key] = tokens(d["cube_pose"][k])
-                toks.append(cache[key][0])
+                first = tokens(d["cube_pose"][k])
+                toks.append(first[0])
+            poses.append(d["cube_pose"])
             rows.append(chunk_rows(T, H) + offset)
             states.append(d["joint_pos"])
             acts.append(d["actions"])
             steps.append(np.arange(T))
             eps.append(np.full(T, e))
             offset += T
-        first = next(iter(cache.values()))
         self.is_image = torch.from_numpy(np.asarray(first[1], dtype=bool))
         self.tok_valid = torch.from_numpy(np.asarray(first[2], dtype=bool))
         self.vl = torch.from_numpy(np.stack(toks).astype(np.float32))
@@ -156,6 +172,10 @@ class HDF5Dataset:
         self.step = torch.from_numpy(np.concatenate(steps)).long()
         self.episode = torch.from_numpy(np.concatenate(eps)).long()
         self.n = offset
+        # Raw poses and their observation vectors, for check.json (make_check_mujoco).
+        self.cube_pose = np.concatenate(poses)
+        self.obs = np.stack([tokens.obs(p) for p in self.cube_pose]) \
+            if hasattr(tokens, "obs") else None
         self.n_demos = len(demos)
 
     def batch(self, idx):

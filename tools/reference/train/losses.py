@@ -168,6 +168,26 @@ def boundary_terms(a_hat, a_star, valid, L, w_action=1.0, w_velocity=0.1, w_acce
     return (total * (L > 0).to(total.dtype)).mean()
 
 
+def smoothness_terms(a_hat, a_star, omega, w_velocity=0.0, w_accel=0.0):
+    """Suffix smoothness (our addition, not in the seed; train.smoothness): the row-to-row
+    finite differences of the generated chunk against the expert's, over every difference
+    whose last row is generated (the suffix is rows >= L, so a difference across the seam
+    uses the committed row, as boundary_terms does at h = L):
+      velocity  mean nu ((A_{h+1} - A_h) - (a*_{h+1} - a*_h))^2
+      accel     mean nu ((A_{h+2} - 2 A_{h+1} + A_h) - (same for a*))^2
+    The potential alone leaves independent per-row errors, whose second differences the
+    executor turns into accelerations (x rate^2) that the safety filter then limits.
+    a_hat, a_star, omega [B, H, A]; returns the weighted sum averaged over the batch."""
+    def term(n, w):
+        if w == 0.0:
+            return a_hat.new_zeros(())
+        d = torch.diff(a_hat, n=n, dim=1) - torch.diff(a_star, n=n, dim=1)
+        m = omega[:, n:]
+        num = (m * d ** 2).flatten(1).sum(1)
+        return w * (num / m.flatten(1).sum(1).clamp_min(1.0)).mean()
+    return term(1, w_velocity) + term(2, w_accel)
+
+
 def sample_overlap(B, H, gen, p_zero=0.2):
     """Overlap L in 0 .. H-1 (L = 0 forced with probability p_zero) and execution offset in
     0 .. L, both long [B]."""

@@ -161,6 +161,27 @@ class BoundaryTest(unittest.TestCase):
         self.assertEqual(float(L.boundary_terms(a_hat, a_star, valid, Lb)), 0.0)
 
 
+class SmoothnessTest(unittest.TestCase):
+    def test_suffix_differences_by_hand(self):
+        # One sample, H = 4, one coordinate; prefix L = 1 (row 0 committed), expert linear.
+        a_star = torch.tensor([[[0.0], [1.0], [2.0], [3.0]]])
+        a_hat = torch.tensor([[[0.0], [1.5], [2.0], [3.5]]])
+        omega = torch.tensor([[[0.0], [1.0], [1.0], [1.0]]])
+        # velocity differences (a_hat - a_star): 0.5, -0.5, 0.5 on the three transitions,
+        # all ending on a generated row: mean 0.25. accel: -1, 1: mean 1.
+        self.assertAlmostEqual(float(L.smoothness_terms(a_hat, a_star, omega, 1.0, 0.0)), 0.25)
+        self.assertAlmostEqual(float(L.smoothness_terms(a_hat, a_star, omega, 0.0, 1.0)), 1.0)
+        self.assertAlmostEqual(float(L.smoothness_terms(a_hat, a_star, omega, 2.0, 3.0)),
+                               3.5, places=6)
+        # With L = 3 only the last transition (and the last accel) ends on a generated row.
+        omega3 = torch.tensor([[[0.0], [0.0], [0.0], [1.0]]])
+        self.assertAlmostEqual(float(L.smoothness_terms(a_hat, a_star, omega3, 1.0, 0.0)), 0.25)
+        self.assertAlmostEqual(float(L.smoothness_terms(a_hat, a_star, omega3, 0.0, 1.0)), 1.0)
+        # A chunk that is the expert's plus a constant offset (exact in binary) has the expert's differences.
+        self.assertEqual(float(L.smoothness_terms(a_star + 0.5, a_star, omega, 1.0, 1.0)), 0.0)
+        self.assertEqual(float(L.smoothness_terms(a_hat, a_star, omega, 0.0, 0.0)), 0.0)
+
+
 class OverlapSamplingTest(unittest.TestCase):
     def test_ranges_and_zero_probability(self):
         g = torch.Generator().manual_seed(0)

@@ -54,6 +54,7 @@ from export_safetensors import export_head  # noqa: E402
 import batched_head as bh  # noqa: E402
 import dataset as ds  # noqa: E402
 import losses as L  # noqa: E402
+import mujoco_train as mt  # noqa: E402
 from expert import SceneSpec  # noqa: E402
 from sim_dynamics import load_robot_params  # noqa: E402
 
@@ -76,6 +77,24 @@ def load_config(path):
     return merge(merged, cfg)
 
 
+def smooth_pos_emb(H, d):
+    """Initial row embeddings that vary smoothly with the row h (init.pos_emb: smooth): a
+    cosine basis over the chunk, column 2k = a_k cos(pi k (h + 1/2) / H), 2k+1 = a_k sin(...),
+    a_k = sqrt(2) / (1 + k / 4). The suffix rows of a request differ only by this embedding
+    (the action seed is zero), so nn.Embedding's N(0, 1) init starts every row as an
+    independent function — row-to-row jitter that the executor turns into accelerations (x
+    rate^2) far above the robot's limits. A training choice: the parameter is still learned
+    and exported as before."""
+    h = torch.arange(H, dtype=torch.float64).view(H, 1) + 0.5
+    k = torch.arange(d // 2, dtype=torch.float64).view(1, -1)
+    a = 2.0 ** 0.5 / (1.0 + k / 4.0)
+    ang = torch.pi * k * h / H
+    out = torch.zeros(H, d, dtype=torch.float64)
+    out[:, 0::2][:, :k.shape[1]] = a * torch.cos(ang)
+    out[:, 1::2][:, :k.shape[1]] = a * torch.sin(ang)
+    return out.float()
+
+
 class Trainer:
     def __init__(self, cfg, data, val, stats=None, goals=None):
         self.cfg = cfg
@@ -85,13 +104,19 @@ class Trainer:
         self.stats, self.goals = stats, goals
         self.gen = torch.Generator().manual_seed(int(cfg["seed"]))
         self.model = DrifOvHead(DrifOvConfig(**model_config(cfg)))
+        if cfg.get("init", {}).get("pos_emb") == "smooth":
+            with torch.no_grad():
+                self.model.pos_emb.weight.copy_(smooth_pos_emb(*self.model.pos_emb.weight.shape))
         # Exponential moving average of the weights (train.ema, 0 = off): what is validated
         # and exported. A training-procedure choice; the objective is unchanged.
         self.ema_decay = float(tc.get("ema", 0.0))
         self.ema = copy.deepcopy(self.model) if self.ema_decay > 0 else None
         if self.ema is not None:
+            self.ema.eval()  # the exported weights: never with dropout
             for p in self.ema.parameters():
                 p.requires_grad_(False)
+        self.model.train()
+        self.limits = None
         self.opt = torch.optim.AdamW(self.model.parameters(), lr=tc["lr"],
                                      weight_decay=tc.get("weight_decay", 0.0))
         self.running_var = L.RunningVariance(tc["geometry"].get("running_momentum", 0.99))
@@ -157,6 +182,7 @@ class Trainer:
 
     def step(self, it):
         tc, H = self.tc, self.H
+        self.model.train()  # dropout on (validation switches to eval and back)
         B = tc["batch"]
         idx = torch.randint(0, self.data.n, (B,), generator=self.gen)
         b = self.data.batch(idx)
@@ -182,6 +208,14 @@ class Trainer:
                                     bw["accel"])
         mse = 2.0 * L.suffix_loss(y_hat, a_star, torch.zeros_like(a_star), omega)
         logs = {"proposal_mse": float(mse), "boundary": float(boundary)}
+        # Suffix smoothness on the proposal (train.smoothness, off by default): counted with
+        # the boundary terms in the loss, logged on its own.
+        sm = tc.get("smoothness") or {}
+        if sm.get("velocity", 0.0) or sm.get("accel", 0.0):
+            smooth = L.smoothness_terms(y_hat, a_star, omega, float(sm.get("velocity", 0.0)),
+                                        float(sm.get("accel", 0.0)))
+            logs["smooth"] = float(smooth)
+            boundary = boundary + smooth
         if tc["objective"] == "mse":
             loss = mse + boundary
         else:
@@ -217,11 +251,37 @@ class Trainer:
         logs["grad_norm"] = float(gn)
         return logs
 
+    def set_motion_limits(self, limits):
+        """Velocity / acceleration limits (rad/s, rad/s^2 per joint) and the action rate, for
+        validate_motion (mujoco_train.load_motion_limits)."""
+        self.limits = limits
+
+    @torch.no_grad()
+    def validate_motion(self, n=512):
+        """On held-out demos (empty prefix): max |chunk - label| per sample in joint units
+        and the chunks' finite-difference velocity / acceleration against the robot's limits
+        (mujoco_train.chunk_motion)."""
+        model = self.export_model
+        was = model.training
+        model.eval()
+        try:
+            return mt.validate_motion(model, self.val, self.stats, self.limits, n)
+        finally:
+            model.train(was)
+
     @torch.no_grad()
     def validate(self, n=512):
         """Proposal error (normalized units, mean squared over the chunk) on held-out
         episodes with an empty prefix: the synchronous one-step path."""
         model = self.export_model
+        was = model.training
+        model.eval()
+        try:
+            return self._validate(model, n)
+        finally:
+            model.train(was)
+
+    def _validate(self, model, n):
         g = torch.Generator().manual_seed(12345)
         idx = torch.randint(0, self.val.n, (n,), generator=g)
         b = self.val.batch(idx)
@@ -241,6 +301,7 @@ class Trainer:
         if self.stats is None or self.goals is None:
             return None
         model = self.export_model
+        model.eval()  # the EMA (sim configs always have one); dropout off
         d = self.val
         G, J = self.goals.shape
         rng = np.random.default_rng(54321)
@@ -302,31 +363,17 @@ def model_config(cfg):
     return m
 
 
-def export_outputs(tr, stats, out, cfg):
-    export_head(tr.export_model, os.path.join(out, "head.safetensors"), cfg.get("dtype", "F32"))
-    with open(os.path.join(out, "stats.json"), "w") as f:
-        json.dump(stats, f, indent=1)
-
-
-def main():
-    use_openblas()
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--config", required=True)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--steps", type=int, help="override train.steps (quick runs)")
-    args = ap.parse_args()
-    cfg = load_config(args.config)
-    if args.steps:
-        cfg["train"]["steps"] = args.steps
-    torch.set_num_threads(int(cfg.get("threads", 2)))
-    torch.manual_seed(int(cfg["seed"]))
-    np.random.seed(int(cfg["seed"]))
-    os.makedirs(args.out, exist_ok=True)
-    t0 = time.time()
-
+def build_data(cfg, data_path=None):
+    """(train, val, stats, scene spec or None) for data.source sim (the default: the Python
+    simulator's expert) or hdf5 (demonstrations recorded through driftd)."""
+    mc = cfg["model"]
+    if cfg["data"].get("source", "sim") == "hdf5":
+        if data_path:
+            cfg["data"]["path"] = data_path
+        data, val, stats = mt.build_hdf5(cfg, REPO)
+        return data, val, stats, None
     params = load_robot_params(os.path.join(REPO, cfg["robot_config"]))
     spec = SceneSpec.from_dict(cfg["scene"])
-    mc = cfg["model"]
     # data.goal_hold_s: the hold time of the scene used to *record* the demonstrations
     # (default: the scene's). A longer hold records more samples at rest on the goal (label:
     # the goal itself) without changing what the expert does anywhere; the deployed scene
@@ -340,19 +387,76 @@ def main():
     mk = lambda e: ds.DemoDataset(e, spec, stats, mc["vl_dim"], mc["max_state_dim"],
                                   mc["max_action_dim"], cfg["features"]["image_tokens"],
                                   cfg["features"]["text_tokens"])
-    data, val = mk(train_eps), mk(val_eps)
+    return mk(train_eps), mk(val_eps), stats, spec
+
+
+def data_desc(cfg, data):
+    if cfg["data"].get("source", "sim") == "hdf5":
+        return f"{data.n_demos} demos of {cfg['data']['path']}"
+    return f"{cfg['data']['episodes']} episodes"
+
+
+def export_outputs(tr, stats, out, cfg):
+    export_head(tr.export_model, os.path.join(out, "head.safetensors"), cfg.get("dtype", "F32"))
+    with open(os.path.join(out, "stats.json"), "w") as f:
+        json.dump(stats, f, indent=1)
+
+
+def main():
+    use_openblas()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--steps", type=int, help="override train.steps (quick runs)")
+    ap.add_argument("--data", help="override data.path (data.source: hdf5)")
+    ap.add_argument("--max-wall-s", type=float, help="override train.max_wall_s")
+    ap.add_argument("--seed", type=int, help="override seed (training seed; the held-out "
+                    "split of data.source: hdf5 has its own data.split_seed)")
+    args = ap.parse_args()
+    cfg = load_config(args.config)
+    if args.steps:
+        cfg["train"]["steps"] = args.steps
+    if args.seed is not None:
+        cfg["seed"] = args.seed
+    if args.max_wall_s:
+        cfg["train"]["max_wall_s"] = args.max_wall_s
+    torch.set_num_threads(int(cfg.get("threads", 2)))
+    torch.manual_seed(int(cfg["seed"]))
+    np.random.seed(int(cfg["seed"]))
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.time()
+
+    data, val, stats, spec = build_data(cfg, args.data)
     t_data = time.time() - t0
-    print(f"train: {data.n} samples ({cfg['data']['episodes']} episodes), "
+    print(f"train: {data.n} samples ({data_desc(cfg, data)}), "
           f"{val.n} held-out; data {t_data:.1f} s", flush=True)
 
-    tr = Trainer(cfg, data, val, stats, spec.goals)
+    tr = Trainer(cfg, data, val, stats, spec.goals if spec is not None else None)
+    if spec is None:
+        tr.set_motion_limits(mt.load_motion_limits(os.path.join(REPO, cfg["robot_config"])))
     n_params = sum(p.numel() for p in tr.model.parameters())
     print(f"train: {n_params} parameters, objective {cfg['train']['objective']}", flush=True)
     rows = []
     steps = cfg["train"]["steps"]
     every = cfg["train"].get("log_every", 25)
     acc = {}
+    # train.max_wall_s (optional): a deadline for the whole run; when it passes, training
+    # stops after the current step and the head is exported as at the end (the log and
+    # train_config.json say at which step: train.stopped_at_step).
+    max_wall = cfg["train"].get("max_wall_s")
     for it in range(steps):
+        if max_wall and time.time() - t0 > float(max_wall) and it > 0:
+            print(f"train: max_wall_s {max_wall} reached: stopped after {it} of {steps} steps",
+                  flush=True)
+            cfg["train"]["stopped_at_step"] = it
+            if not rows or rows[-1]["step"] != it:
+                row = {"step": it, **{k: float(np.mean(v)) for k, v in acc.items()}}
+                row["val_mse"] = tr.validate()
+                row.update(tr.validate_motion() if spec is None else
+                           {"val_goal_maxerr_rad": tr.validate_goal()})
+                row["wall_s"] = time.time() - t0
+                rows.append(row)
+            break
         logs = tr.step(it)
         for k, v in logs.items():
             acc.setdefault(k, []).append(v)
@@ -361,7 +465,10 @@ def main():
             acc = {}
             if (it + 1) % (every * 4) == 0 or it == steps - 1:
                 row["val_mse"] = tr.validate()
-                row["val_goal_maxerr_rad"] = tr.validate_goal()
+                if spec is not None:
+                    row["val_goal_maxerr_rad"] = tr.validate_goal()
+                else:
+                    row.update(tr.validate_motion())
                 row["wall_s"] = time.time() - t0
             rows.append(row)
             print("train: " + " ".join(f"{k}={v:.5g}" if isinstance(v, float) else f"{k}={v}"
@@ -374,13 +481,8 @@ def main():
     t_train = time.time() - t0 - t_data
 
     export_outputs(tr, stats, args.out, cfg)
-    scene = {"goals": spec.goals.tolist(), "goal_tolerance": spec.goal_tolerance,
-             "goal_hold_s": spec.goal_hold_s, "task_id": spec.task_id}
-    with open(os.path.join(args.out, "scene.yaml"), "w") as f:
-        f.write("# The scene this head was trained on (policy.builtin.scene); features: "
-                f"image_tokens {cfg['features']['image_tokens']}, "
-                f"text_tokens {cfg['features']['text_tokens']}.\n")
-        yaml.safe_dump(scene, f, default_flow_style=None, sort_keys=False)
+    if spec is not None:
+        write_scene(spec, cfg, args.out)
     with open(os.path.join(args.out, "train_config.json"), "w") as f:
         json.dump(cfg, f, indent=1)
     keys = sorted({k for r in rows for k in r} - {"step"})
@@ -391,10 +493,24 @@ def main():
             w.writerow([r["step"]] + [f"{r[k]:.6g}" if k in r else "" for k in keys])
     plot_curve(rows, os.path.join(args.out, "loss_curve.png"),
                f"{os.path.basename(os.path.normpath(args.out))}: {cfg['train']['objective']}")
-    from make_check import make_check  # C++ parity requests (tests/unit/policy/head)
-    make_check(args.out, cfg)
+    if spec is not None:
+        from make_check import make_check  # C++ parity requests (tests/unit/policy/head)
+        make_check(args.out, cfg)
+    else:
+        from make_check import make_check_mujoco
+        make_check_mujoco(args.out, cfg, val)
     print(f"train: wrote {args.out}; data {t_data:.1f} s, training {t_train:.1f} s, "
           f"total {time.time() - t0:.1f} s", flush=True)
+
+
+def write_scene(spec, cfg, out):
+    scene = {"goals": spec.goals.tolist(), "goal_tolerance": spec.goal_tolerance,
+             "goal_hold_s": spec.goal_hold_s, "task_id": spec.task_id}
+    with open(os.path.join(out, "scene.yaml"), "w") as f:
+        f.write("# The scene this head was trained on (policy.builtin.scene); features: "
+                f"image_tokens {cfg['features']['image_tokens']}, "
+                f"text_tokens {cfg['features']['text_tokens']}.\n")
+        yaml.safe_dump(scene, f, default_flow_style=None, sort_keys=False)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,103 @@
+#!/usr/bin/env bash
+# Trains the nine MuJoCo pick-and-place heads — DrifOv (IDP, self excluded: the shipped
+# recipe), the MSE baseline and the self-neighbour ablation, seeds 0 1 2 — from the
+# demonstrations recorded through driftd, all in parallel with one torch thread each, and
+# ships the seed-0 heads into models/ (docs/training.md "MuJoCo").
+#
+#   bash tools/research/train_heads.sh
+#
+# Environment: DATA (default /work/data/mujoco_demos/demos.hdf5), OUT (default
+# /work/data/mujoco_heads), SEEDS (default "0 1 2"), OBJECTIVES (default "idp mse self"),
+# STEPS (override train.steps, for quick runs), MAX_WALL_S (a deadline per run in seconds:
+# training stops there and exports, see train.max_wall_s), SHIP (default 1: copy the seed-0 heads into
+# models/mujoco-pick{,-mse,-self}). Writes OUT/<objective>-s<seed>/ (head.safetensors,
+# stats.json, train_config.json, loss_curve.csv/.png, check.json, train.log, time.txt),
+# OUT/summary.json (the last logged row of every run) and OUT/READY (the heads, one a line)
+# once every run has finished with its files.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+DATA=${DATA:-/work/data/mujoco_demos/demos.hdf5}
+OUT=${OUT:-/work/data/mujoco_heads}
+SEEDS=${SEEDS:-0 1 2}
+OBJECTIVES=${OBJECTIVES:-idp mse self}
+SHIP=${SHIP:-1}
+PY=/usr/bin/python3
+TRAIN=tools/reference/train
+
+config_of() {
+  case "$1" in
+    idp) echo "$TRAIN/mujoco.yaml" ;;
+    mse) echo "$TRAIN/mujoco_mse.yaml" ;;
+    self) echo "$TRAIN/mujoco_include_self.yaml" ;;
+    *) echo "train_heads.sh: unknown objective '$1' (idp | mse | self)" >&2; return 1 ;;
+  esac
+}
+
+[ -f "$DATA" ] || { echo "train_heads.sh: $DATA: no such file" >&2; exit 1; }
+mkdir -p "$OUT"
+rm -f "$OUT/READY"
+pids=()
+names=()
+for obj in $OBJECTIVES; do
+  cfg=$(config_of "$obj")
+  for seed in $SEEDS; do
+    name="$obj-s$seed"
+    dir="$OUT/$name"
+    rm -rf "$dir"
+    mkdir -p "$dir"
+    extra=()
+    [ -n "${STEPS:-}" ] && extra+=(--steps "$STEPS")
+    [ -n "${MAX_WALL_S:-}" ] && extra+=(--max-wall-s "$MAX_WALL_S")
+    /usr/bin/time -f "%e s wall, %U s user" -o "$dir/time.txt" \
+      "$PY" "$TRAIN/train.py" --config "$cfg" --data "$DATA" --seed "$seed" --out "$dir" \
+      "${extra[@]}" >"$dir/train.log" 2>&1 &
+    pids+=($!)
+    names+=("$name")
+  done
+done
+echo "train_heads.sh: ${#pids[@]} runs started: ${names[*]} (logs: $OUT/<run>/train.log)"
+
+failed=0
+for i in "${!pids[@]}"; do
+  if ! wait "${pids[$i]}"; then
+    echo "train_heads.sh: ${names[$i]} failed (see $OUT/${names[$i]}/train.log)" >&2
+    failed=1
+  fi
+done
+for n in "${names[@]}"; do
+  for f in head.safetensors stats.json train_config.json loss_curve.csv check.json; do
+    [ -f "$OUT/$n/$f" ] || { echo "train_heads.sh: $OUT/$n/$f missing" >&2; failed=1; }
+  done
+done
+[ "$failed" = 0 ] || exit 1
+
+"$PY" - "$OUT" "${names[@]}" <<'EOF'
+import csv, json, os, sys
+out, names = sys.argv[1], sys.argv[2:]
+summary = {}
+for n in names:
+    with open(os.path.join(out, n, "loss_curve.csv")) as f:
+        rows = list(csv.DictReader(f))
+    last = {k: float(v) for k, v in rows[-1].items() if v != ""}
+    with open(os.path.join(out, n, "time.txt")) as f:
+        last["time"] = f.read().strip()
+    summary[n] = last
+with open(os.path.join(out, "summary.json"), "w") as f:
+    json.dump(summary, f, indent=1)
+EOF
+
+if [ "$SHIP" = 1 ]; then
+  for obj in $OBJECTIVES; do
+    case "$obj" in idp) m=models/mujoco-pick ;; mse) m=models/mujoco-pick-mse ;;
+                   self) m=models/mujoco-pick-self ;; esac
+    src="$OUT/$obj-s0"
+    [ -d "$src" ] || continue
+    mkdir -p "$m"
+    for f in head.safetensors stats.json train_config.json loss_curve.csv loss_curve.png check.json; do
+      [ -f "$src/$f" ] && cp "$src/$f" "$m/$f"
+    done
+    echo "train_heads.sh: shipped $src -> $m"
+  done
+fi
+printf '%s\n' "${names[@]}" >"$OUT/READY"
+echo "train_heads.sh: done; $OUT/READY lists ${#names[@]} heads"
