@@ -5,10 +5,11 @@ File layout read here (each missing or malformed key is an error naming it):
 
   data/demo_N/actions          [T, A]  executed command rows at the action rate
   data/demo_N/obs/joint_pos    [T, A]  measured joint positions (the head's state)
-  data/demo_N/obs/cube_pose    [T, 7]  cube position xyz + quaternion (the observation)
+  data/demo_N/obs/cube_pose    [T, 7]  cube position xyz + quaternion wxyz (the observation;
+                                       a NaN row: no truth sample for that step)
   data/demo_N attrs            success (bool), seed
 
-One sample per action step k of every successful demo: tokens of cube_pose[k] (the `mujoco`
+One sample per action step k (with a cube pose) of every successful demo: tokens of cube_pose[k] (the `mujoco`
 feature source, tools/reference/train/mujoco_features.py), state joint_pos[k], label chunk
 actions[k .. k+H-1] (rows past the end hold the last action). The split into training and
 held-out demos is by demo and independent of the training seed, so every head of a
@@ -34,7 +35,7 @@ def _demo_index(name):
     return int(m.group(1)) if m else None
 
 
-def _dataset(f, key, ndim, cols=None):
+def _dataset(f, key, ndim, cols=None, allow_nan=False):
     if key not in f:
         raise DemoFileError(f"{f.filename}: missing key '{key}'")
     d = f[key]
@@ -44,7 +45,10 @@ def _dataset(f, key, ndim, cols=None):
     if a.ndim != ndim or (cols is not None and a.shape[-1] != cols):
         want = f"[T, {cols}]" if cols is not None else f"{ndim} dimensions"
         raise DemoFileError(f"{f.filename}: '{key}' has shape {list(a.shape)}, want {want}")
-    if not np.all(np.isfinite(a)):
+    bad = ~np.isfinite(a)
+    if allow_nan:
+        bad &= ~np.isnan(a)
+    if bad.any():
         raise DemoFileError(f"{f.filename}: '{key}' holds non-finite values")
     return a
 
@@ -70,7 +74,8 @@ def read_demos(path, action_dim, only_successful=True):
             ok = bool(f[base].attrs["success"])
             act = _dataset(f, f"{base}/actions", 2, action_dim)
             q = _dataset(f, f"{base}/obs/joint_pos", 2, action_dim)
-            pose = _dataset(f, f"{base}/obs/cube_pose", 2, 7)
+            # NaN rows: steps the recording has no truth sample for (not used as samples).
+            pose = _dataset(f, f"{base}/obs/cube_pose", 2, 7, allow_nan=True)
             if not (act.shape[0] == q.shape[0] == pose.shape[0]) or act.shape[0] == 0:
                 raise DemoFileError(
                     f"{path}: '{base}': actions, obs/joint_pos and obs/cube_pose have "
@@ -145,9 +150,12 @@ class HDF5Dataset:
         toks, rows, states, acts, steps, eps, poses = [], [], [], [], [], [], []
         offset = 0
         first = None
+        has_pose = []
         for e, d in enumerate(demos):
             T = d["actions"].shape[0]
-            for k in range(T):
+            ok = np.all(np.isfinite(d["cube_pose"]), axis=1)
+            has_pose.append(ok)
+            for k in np.nonzero(ok)[0]:
                 first = tokens(d["cube_pose"][k])
                 toks.append(first[0])
             poses.append(d["cube_pose"])
@@ -159,21 +167,26 @@ class HDF5Dataset:
             offset += T
         self.is_image = torch.from_numpy(np.asarray(first[1], dtype=bool))
         self.tok_valid = torch.from_numpy(np.asarray(first[2], dtype=bool))
+        if first is None:
+            raise DemoFileError("no step of the selected demos has a cube pose")
+        # Samples: the steps with a pose; their label chunks index all action rows.
+        sel = torch.from_numpy(np.nonzero(np.concatenate(has_pose))[0]).long()
         self.vl = torch.from_numpy(np.stack(toks).astype(np.float32))
-        self.rows = torch.from_numpy(np.concatenate(rows)).long()
-        s = nref.normalize(stats["state"], np.concatenate(states))
+        self.rows = torch.from_numpy(np.concatenate(rows)).long()[sel]
+        s = nref.normalize(stats["state"], np.concatenate(states)[sel.numpy()])
         a = nref.normalize(stats["action"], np.concatenate(acts))
-        self.state = torch.zeros(offset, max_state_dim)
+        self.state = torch.zeros(sel.shape[0], max_state_dim)
         self.state[:, :J] = torch.from_numpy(s)
         self.actions = torch.zeros(offset, max_action_dim)
         self.actions[:, :J] = torch.from_numpy(a)
         self.valid = torch.zeros(H, max_action_dim)
         self.valid[:, :J] = 1.0
-        self.step = torch.from_numpy(np.concatenate(steps)).long()
-        self.episode = torch.from_numpy(np.concatenate(eps)).long()
-        self.n = offset
+        self.step = torch.from_numpy(np.concatenate(steps)).long()[sel]
+        self.episode = torch.from_numpy(np.concatenate(eps)).long()[sel]
+        self.n = int(sel.shape[0])
+        self.n_missing_pose = offset - self.n
         # Raw poses and their observation vectors, for check.json (make_check_mujoco).
-        self.cube_pose = np.concatenate(poses)
+        self.cube_pose = np.concatenate(poses)[sel.numpy()]
         self.obs = np.stack([tokens.obs(p) for p in self.cube_pose]) \
             if hasattr(tokens, "obs") else None
         self.n_demos = len(demos)

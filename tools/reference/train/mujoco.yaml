@@ -7,6 +7,9 @@ seed: 0
 threads: 1
 robot_config: config/mujoco-pick.yaml   # the velocity / acceleration limits of the checks
 dtype: F32
+init: {pos_emb: smooth}     # row embeddings start as a cosine basis over the chunk (train.py
+                            # smooth_pos_emb): N(0, 1) rows give jittery chunks, see
+                            # docs/training.md "MuJoCo"
 
 features: {source: mujoco, image_tokens: 4, text_tokens: 2}   # docs/mujoco_features.md
 
@@ -34,7 +37,7 @@ model:
 
 train:
   objective: idp
-  steps: 3000
+  steps: 1200
   batch: 32
   lr: 1.5e-3
   warmup_steps: 100
@@ -43,7 +46,7 @@ train:
   weight_decay: 0.0
   grad_clip: 1.0
   log_every: 50
-  checkpoint_every: 500
+  checkpoint_every: 250
   t_star: 0.9
   lambda_prox: 81.0
   geometry:
@@ -62,3 +65,7 @@ train:
     clip: 0.05
     model_prefix_prob: 0.0
   boundary: {action: 1.0, velocity: 0.1, accel: 0.0}
+  # Suffix smoothness (losses.smoothness_terms, our addition): the chunk's row-to-row
+  # velocity and acceleration against the expert's, so that the safety filter's limits
+  # (config/mujoco-pick.yaml) are rarely reached.
+  smoothness: {velocity: 1.0, accel: 20.0}

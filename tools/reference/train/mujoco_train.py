@@ -21,6 +21,11 @@ def build_hdf5(cfg, repo):
     """(train, val, stats) from cfg["data"]: path (relative to the repository or absolute),
     val_fraction (default 0.1), split_seed (default 0), only_successful (default true)."""
     dc, mc, fc = cfg["data"], cfg["model"], cfg["features"]
+    if cfg["train"].get("overlap", {}).get("model_prefix_prob", 0.0) > 0.0:
+        # Trainer.model_prefix finds the earlier observation as sample idx - s, which holds
+        # within an episode of the simulator's data set only.
+        raise ValueError("train.overlap.model_prefix_prob > 0 is not supported with "
+                         "data.source: hdf5")
     path = dc["path"]
     if not os.path.isabs(path):
         path = os.path.join(repo, path)

@@ -155,6 +155,27 @@ class SampleTest(unittest.TestCase):
         np.testing.assert_array_equal(d.obs[i], mf.mujoco_obs(pose[4, :3], pose[4, 3:]))
 
 
+    def test_steps_without_a_pose_are_not_samples(self):
+        # The recording has no truth sample for step 2 of demo_0: NaN row.
+        with h5py.File(self.path, "a") as f:
+            p = f["data/demo_0/obs/cube_pose"]
+            row = p[2]
+            row[:] = np.nan
+            p[2] = row
+        demos = hd.read_demos(self.path, J)
+        st = hd.compute_stats(demos)
+        d = hd.HDF5Dataset(demos, st, hd.mujoco_token_fn(16, 2, 1), 5, J, J)
+        self.assertEqual(d.n, 12 + 7 + 10 - 1)
+        self.assertEqual(d.n_missing_pose, 1)
+        # Sample 1 is step 1, sample 2 is step 3; step 1's chunk still holds action row 2.
+        self.assertEqual([int(d.step[i]) for i in range(3)], [0, 1, 3])
+        b = d.batch(torch.tensor([1]))
+        act = demo_arrays(12, 0.0)[0]
+        np.testing.assert_allclose(b["chunk"][0].numpy(),
+                                   nref.normalize(st["action"], act[1:6]), rtol=0, atol=1e-6)
+        self.assertTrue(np.all(np.isfinite(d.cube_pose)))
+
+
 class MotionTest(unittest.TestCase):
     def test_chunk_motion_against_hand_values(self):
         lim = {"velocity": np.array([2.0, 1.0]), "accel": np.array([20.0, 10.0]),

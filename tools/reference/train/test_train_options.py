@@ -53,5 +53,37 @@ class EmaTest(unittest.TestCase):
         T.Trainer.update_ema(t, 0)  # no-op
 
 
+class SmoothPosEmbTest(unittest.TestCase):
+    def test_cosine_basis_by_hand(self):
+        e = T.smooth_pos_emb(40, 8)
+        self.assertEqual(tuple(e.shape), (40, 8))
+        r2 = 2.0 ** 0.5
+        # k = 0: constant sqrt(2) in column 0, zero in column 1.
+        self.assertAlmostEqual(float(e[7, 0]), r2, places=6)
+        self.assertEqual(float(e[7, 1]), 0.0)
+        # k = 2, h = 9: a = sqrt(2) / 1.5, angle pi * 2 * 9.5 / 40.
+        ang = math.pi * 2 * 9.5 / 40
+        self.assertAlmostEqual(float(e[9, 4]), r2 / 1.5 * math.cos(ang), places=6)
+        self.assertAlmostEqual(float(e[9, 5]), r2 / 1.5 * math.sin(ang), places=6)
+
+    def test_smoother_than_the_default_init(self):
+        # Row-to-row second differences: the point of the init (docs/training.md "MuJoCo").
+        torch.manual_seed(0)
+        rnd = torch.nn.Embedding(40, 64).weight.detach()
+        e = T.smooth_pos_emb(40, 64)
+        d2 = lambda x: float(torch.diff(x, n=2, dim=0).pow(2).mean() / x.pow(2).mean())
+        self.assertLess(d2(e), 0.1 * d2(rnd))
+
+    def test_trainer_applies_it(self):
+        cfg = T.load_config(os.path.join(os.path.dirname(os.path.abspath(__file__)),
+                                         "mujoco.yaml"))
+        cfg["init"] = {"pos_emb": "smooth"}
+        tr = T.Trainer(cfg, None, None)
+        self.assertTrue(torch.equal(tr.model.pos_emb.weight.detach(),
+                                    T.smooth_pos_emb(40, cfg["model"]["d_model"])))
+        self.assertTrue(tr.model.training)
+        self.assertFalse(tr.ema.training)
+
+
 if __name__ == "__main__":
     unittest.main()
