@@ -93,12 +93,14 @@ def held_out_chunks(model, d, stats, n=512, seed=12345):
 
 def validate_motion(model, d, stats, limits, n=512):
     """Held-out numbers logged by the trainer: mean over samples of max |chunk - label| over
-    rows for the arm joints (rad) and the gripper (m, last coordinate), and chunk_motion of
-    the predicted chunks (keys prefixed val_)."""
+    rows for the arm joints (rad) and the gripper (m, last coordinate), the same for the first
+    row alone, and chunk_motion of the predicted chunks (keys prefixed val_)."""
     pred, ref = held_out_chunks(model, d, stats, n)
     err = np.abs(pred - ref)
     out = {"val_maxerr_rad": float(err[:, :, :-1].max(axis=(1, 2)).mean()),
-           "val_grip_maxerr_m": float(err[:, :, -1].max(axis=1).mean())}
+           "val_grip_maxerr_m": float(err[:, :, -1].max(axis=1).mean()),
+           # The first row: with no prefix the executor moves from where the arm is to it.
+           "val_row0_err_rad": float(err[:, 0, :-1].max(axis=1).mean())}
     if limits is not None:
         out.update({"val_" + k: v for k, v in chunk_motion(pred, limits).items()})
     return out
