@@ -37,7 +37,7 @@ model:
 
 train:
   objective: idp
-  steps: 1200
+  steps: 800
   batch: 32
   lr: 1.5e-3
   warmup_steps: 100
@@ -46,7 +46,7 @@ train:
   weight_decay: 0.0
   grad_clip: 1.0
   log_every: 50
-  checkpoint_every: 250
+  checkpoint_every: 200
   t_star: 0.9
   lambda_prox: 81.0
   geometry:
