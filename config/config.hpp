@@ -2,6 +2,7 @@
 // Typed configuration of one driftd instance, loaded from one YAML file.
 // See config/sim.yaml for a complete, commented example and docs/config.md for every key.
 
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -43,7 +44,9 @@ struct RatesConfig {
   uint32_t ticks_per_step = 20;  // executor ticks per action step (r)
   // Simulated seconds per wall second (driftd --sim-speed; not a YAML key): the RT loop's period
   // is tickPeriodNs() / sim_speed. Only for HALs whose time advances per tick (sim, mujoco).
+  // `--sim-speed max` is +infinity: no deadlines at all (rt/rt_loop.hpp).
   double sim_speed = 1.0;
+  bool simMax() const { return std::isinf(sim_speed); }
   double motorHz() const { return action_hz * ticks_per_step; }
   int64_t tickPeriodNs() const;
 };

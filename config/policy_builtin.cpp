@@ -1,5 +1,7 @@
 #include "config/policy_builtin.hpp"
 
+#include <cmath>
+
 #include "config/section_parsers.hpp"
 
 namespace drift::config {
@@ -28,6 +30,8 @@ const char* toString(HandoffStrategy s) {
       return "ensemble";
     case HandoffStrategy::kDropDelay:
       return "drop_delay";
+    case HandoffStrategy::kSynchronous:
+      return "synchronous";
   }
   return "?";
 }
@@ -58,13 +62,14 @@ void parseScene(YamlNode n, const Config& cfg, SceneConfig& s) {
   n.finish();
 }
 
-void parseLatency(YamlNode n, LatencyInjection& l) {
+void parseLatency(YamlNode n, const Config& cfg, LatencyInjection& l) {
   if (n.isNull()) return;
-  const auto mode = n.getEnum("mode", {"none", "fixed", "uniform", "lognormal"});
-  l.mode = mode == "none"      ? LatencyMode::kNone
-           : mode == "fixed"   ? LatencyMode::kFixed
-           : mode == "uniform" ? LatencyMode::kUniform
-                               : LatencyMode::kLogNormal;
+  const auto mode = n.getEnum("mode", {"none", "fixed", "uniform", "lognormal", "sim_steps"});
+  l.mode = mode == "none"        ? LatencyMode::kNone
+           : mode == "fixed"     ? LatencyMode::kFixed
+           : mode == "uniform"   ? LatencyMode::kUniform
+           : mode == "lognormal" ? LatencyMode::kLogNormal
+                                 : LatencyMode::kSimSteps;
   l.steps = n.getOr<double>("steps", 0.0);
   l.min_steps = n.getOr<double>("min_steps", 0.0);
   l.max_steps = n.getOr<double>("max_steps", 0.0);
@@ -75,6 +80,16 @@ void parseLatency(YamlNode n, LatencyInjection& l) {
   require(l.steps >= 0 && l.min_steps >= 0 && l.max_steps >= l.min_steps && l.median_steps >= 0 &&
               l.sigma >= 0 && l.cap_steps > 0,
           n, "latency values must be >= 0 and max_steps >= min_steps");
+  if (l.mode == LatencyMode::kSimSteps) {
+    // The RT loop waits for the worker: only a simulated robot, whose time advances per tick,
+    // may be held (docs/inference.md "Injected latency").
+    require(cfg.hal.type == "sim" || cfg.hal.type == "mujoco", n.child("mode"),
+            "policy.builtin.inject_latency.mode 'sim_steps' holds the RT loop until the chunk is "
+            "published: an evaluation mode for hal.type sim or mujoco only, never for hal.type '" +
+                cfg.hal.type + "'");
+    require(l.steps == std::floor(l.steps) && l.steps <= 1000, n.childOr("steps"),
+            "sim_steps needs a whole number of action steps in [0, 1000]");
+  }
   n.finish();
 }
 
@@ -161,12 +176,14 @@ WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg,
       parseScene(n.childOr("scene"), cfg, w.scene);
     }
     const auto st = n.getEnumOr(
-        "strategy", {"prefix_copy", "replace", "blend", "ensemble", "drop_delay"}, "prefix_copy");
-    w.strategy = st == "prefix_copy" ? HandoffStrategy::kPrefixCopy
-                 : st == "replace"   ? HandoffStrategy::kReplace
-                 : st == "blend"     ? HandoffStrategy::kBlend
-                 : st == "ensemble"  ? HandoffStrategy::kEnsemble
-                                     : HandoffStrategy::kDropDelay;
+        "strategy", {"prefix_copy", "replace", "blend", "ensemble", "drop_delay", "synchronous"},
+        "prefix_copy");
+    w.strategy = st == "prefix_copy"  ? HandoffStrategy::kPrefixCopy
+                 : st == "replace"    ? HandoffStrategy::kReplace
+                 : st == "blend"      ? HandoffStrategy::kBlend
+                 : st == "ensemble"   ? HandoffStrategy::kEnsemble
+                 : st == "drop_delay" ? HandoffStrategy::kDropDelay
+                                      : HandoffStrategy::kSynchronous;
     w.ensemble_m = n.getOr<double>("ensemble_m", w.ensemble_m);
     require(w.ensemble_m >= 0, n.childOr("ensemble_m"), "must be >= 0");
     YamlNode prefix = n.childOr("prefix");
@@ -185,8 +202,17 @@ WorkerConfig parsePolicyBuiltin(YamlNode n, const Config& cfg,
       require(w.period_steps >= 1, trig.childOr("period_steps"), "must be >= 1");
       trig.finish();
     }
+    // synchronous: each chunk runs period_steps rows, so they must fit in one chunk.
+    if (w.strategy == HandoffStrategy::kSynchronous && w.period_steps > cfg.queue.horizon) {
+      (trig.isNull() || trig.childOr("period_steps").isNull() ? n.child("strategy")
+                                                              : trig.child("period_steps"))
+          .fail(
+              "strategy 'synchronous' executes trigger.period_steps rows of a chunk: at most "
+              "queue.horizon (" +
+              std::to_string(cfg.queue.horizon) + ")");
+    }
     parseDelay(n.childOr("delay"), w.delay);
-    parseLatency(n.childOr("inject_latency"), w.latency);
+    parseLatency(n.childOr("inject_latency"), cfg, w.latency);
     parseGovernor(n.childOr("governor"), w.governor);
     w.priority = n.getOr<int>("priority", 0);
     require(w.priority >= 0 && w.priority < cfg.rt.priority, n.childOr("priority"),

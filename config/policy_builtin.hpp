@@ -22,10 +22,20 @@ struct DelayEstimatorConfig {
   double jk_k = 4.0;  // rttvar multiplier
 };
 
-enum class HandoffStrategy : uint8_t { kPrefixCopy, kReplace, kBlend, kEnsemble, kDropDelay };
+// kSynchronous last: a chunk's `source` field is the strategy + 1 (docs/queue.md).
+enum class HandoffStrategy : uint8_t {
+  kPrefixCopy,
+  kReplace,
+  kBlend,
+  kEnsemble,
+  kDropDelay,
+  kSynchronous
+};
 enum class PrefixPolicy : uint8_t { kRemaining, kDelayMargin };
 enum class TriggerMode : uint8_t { kAdaptive, kPeriod };
-enum class LatencyMode : uint8_t { kNone, kFixed, kUniform, kLogNormal };
+// kSimSteps: the exact, lock-step delay of the evaluation (hal.type sim and mujoco only; see
+// docs/inference.md "Injected latency").
+enum class LatencyMode : uint8_t { kNone, kFixed, kUniform, kLogNormal, kSimSteps };
 enum class GovernorPolicy : uint8_t { kHold, kSlow, kSync };
 
 const char* toString(HandoffStrategy s);
@@ -33,13 +43,17 @@ const char* toString(GovernorPolicy p);
 
 struct LatencyInjection {
   LatencyMode mode = LatencyMode::kNone;
-  double steps = 0.0;      // fixed
+  double steps = 0.0;      // fixed; sim_steps: a whole number of action steps
   double min_steps = 0.0;  // uniform
   double max_steps = 0.0;
   double median_steps = 0;  // lognormal (heavy-tailed): median * exp(sigma * N(0,1))
   double sigma = 0.5;
   double cap_steps = 100.0;
   uint64_t seed = 1;
+  // sim_steps: the chunk planned from the observation at step k0 is published at exactly
+  // k0 + steps, the RT loop waiting for it (simulation only, never on hardware).
+  bool lockstep() const { return mode == LatencyMode::kSimSteps; }
+  uint32_t lockstepSteps() const { return static_cast<uint32_t>(steps); }
 };
 
 // policy.builtin.governor (docs/inference.md, "Delay governor"): what the worker does while the

@@ -16,8 +16,9 @@ App::~App() {
 }
 
 SupervisorOptions App::supervisorOptions() const {
-  return SupervisorOptions{opts_.config_path, opts_.shm_name,          opts_.duration_s,
-                           opts_.status_line, opts_.test_hang_after_s, opts_.sim_speed};
+  return SupervisorOptions{opts_.config_path,    opts_.shm_name,          opts_.duration_s,
+                           opts_.status_line,    opts_.test_hang_after_s, opts_.sim_speed,
+                           opts_.sim_duration_s, opts_.stop_on_success_s};
 }
 
 Result<void> App::configure() {
@@ -30,6 +31,16 @@ Result<void> App::configure() {
   // The same checks as --check-config and the SIGHUP reload (daemon/config_check.hpp).
   auto cfg = validateAll(opts_.config_path, {opts_.shm_name, opts_.sim_speed});
   if (!cfg) return makeError(cfg.error());
+  const std::string& hal = cfg->hal.type;
+  if ((opts_.sim_duration_s > 0.0 || opts_.stop_on_success_s > 0.0) && hal != "sim" &&
+      hal != "mujoco") {
+    return makeError("--sim-duration / --stop-on-success: hal.type '" + hal +
+                     "' runs in real time (only sim and mujoco have simulated time)");
+  }
+  if (opts_.stop_on_success_s > 0.0 && hal != "mujoco") {
+    return makeError(
+        "--stop-on-success: the success detector is the MuJoCo scene's; hal.type is '" + hal + "'");
+  }
   log_.setLevel(toLogLevel(cfg->logging.level));
   wiring_.emplace(log_, ring_);
   return wiring_->build(std::move(cfg.value()));

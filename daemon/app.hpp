@@ -31,6 +31,8 @@ struct AppOptions {
   std::string shm_name;            // overrides queue.shm_name if not empty
   double test_hang_after_s = 0.0;  // see SupervisorOptions
   double sim_speed = 1.0;          // --sim-speed: rates.sim_speed (sim and mujoco HALs)
+  double sim_duration_s = 0.0;     // --sim-duration: simulated seconds (0 = off)
+  double stop_on_success_s = 0.0;  // --stop-on-success: success held this long (0 = off)
 };
 
 // driftd exit status: 0 safe stop reached with no fault, 1 error / safe state not reached,

@@ -3,6 +3,7 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <string>
 
 #include "base/cli.hpp"
@@ -116,10 +117,21 @@ int main(int argc, char** argv) {
       ->option_text("SECONDS");
   cli.add_option("--report-json", opts.report_json, "write the final telemetry as JSON")
       ->option_text("FILE");
-  cli.add_option("--sim-speed", opts.sim_speed,
-                 "simulated seconds per wall second for hal.type sim and mujoco (default 1)")
-      ->check(CLI::Range(0.01, 100.0))
-      ->option_text("FACTOR");
+  std::string sim_speed;
+  cli.add_option("--sim-speed", sim_speed,
+                 "simulated seconds per wall second for hal.type sim and mujoco (default 1); "
+                 "'max': no deadlines, as fast as the machine goes (overruns not counted)")
+      ->check(CLI::Range(0.01, 100.0) | CLI::IsMember({"max"}))
+      ->option_text("FACTOR|max");
+  cli.add_option("--sim-duration", opts.sim_duration_s,
+                 "hal.type sim and mujoco: stop safely after this many simulated seconds")
+      ->check(kPositiveSeconds)
+      ->option_text("SECONDS");
+  cli.add_option("--stop-on-success", opts.stop_on_success_s,
+                 "hal.type mujoco: stop safely once the task's success detector has held for "
+                 "this many simulated seconds")
+      ->check(kPositiveSeconds)
+      ->option_text("SECONDS");
   cli.add_option("--shm-name", opts.shm_name, "override queue.shm_name")->option_text("/NAME");
   // The last of --status / --no-status wins.
   cli.add_flag_callback(
@@ -136,6 +148,11 @@ int main(int argc, char** argv) {
   if (const auto rc = drift::base::parseCommandLine(cli, argc, argv, "driftd", "options"))
     return *rc;
 
+  if (sim_speed == "max") {
+    opts.sim_speed = std::numeric_limits<double>::infinity();
+  } else if (!sim_speed.empty()) {
+    opts.sim_speed = std::stod(sim_speed);  // CLI::Range checked it
+  }
   if (!replay_opts.file.empty()) {
     replay_opts.config_path = opts.config_path;
     return replay(replay_opts);

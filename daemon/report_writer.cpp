@@ -66,6 +66,8 @@ Result<void> ReportWriter::write(const Wiring& w, const SupervisorOutcome& out,
   d["hal"] = w.hal().name();
   d["source"] = w.source().name();
   d["duration_s"] = out.elapsed_s;
+  d["stop_reason"] = out.stop_reason;
+  d["sim_time_s"] = out.sim_time_s;
   d["safe_stop"] = out.safe_stop_reached;
   d["signals_during_shutdown"] = out.signals_during_shutdown;
   d["reloads"] = out.reloads;

@@ -245,12 +245,22 @@ SupervisorOutcome Supervisor::run() {
             (notify_.watchdogUsec() > 0
                  ? ", watchdog " + std::to_string(notify_.watchdogUsec() / 1000) + " ms)"
                  : std::string(notify_.enabled() ? ")" : "")));
-  const timespec wait{0, 20'000'000};
+  // Stop conditions of simulated time are checked every 2 ms (a faster-than-real-time run
+  // would otherwise overshoot them by up to 20 ms of wall time).
+  const bool sim_stops = opts_.sim_duration_s > 0.0 || opts_.stop_on_success_s > 0.0;
+  const timespec wait{0, sim_stops ? 2'000'000 : 20'000'000};
   while (true) {
     const int sig = sigtimedwait(&set, nullptr, &wait);
     if (sig == SIGINT || sig == SIGTERM) {
       log_.info(std::string("received ") + signalName(sig) + ": stopping safely");
+      out_.stop_reason = "signal";
       break;
+    }
+    if (sim_stops) {
+      if (const char* why = simStopReason(); why != nullptr) {
+        out_.stop_reason = why;
+        break;
+      }
     }
     if (sig == SIGHUP) reload();
     pollMailbox();
@@ -278,16 +288,44 @@ SupervisorOutcome Supervisor::run() {
     }
     if (opts_.duration_s > 0.0 && elapsed >= opts_.duration_s) {
       log_.info("duration reached: stopping safely");
+      out_.stop_reason = "duration";
       break;
     }
     if (!w_.loop()->running()) {
       log_.error("the executor thread stopped unexpectedly");
+      out_.stop_reason = "executor_stopped";
       break;
     }
   }
+  // relaxed: a progress counter, read once.
+  out_.sim_time_s =
+      static_cast<double>(w_.seg().telemetry()->ticks.load(std::memory_order_relaxed)) /
+      w_.cfg().rates.motorHz();
   out_.elapsed_s = static_cast<double>(base::monotonicNs() - t0) / 1e9;
   safeStop();
   return out_;
+}
+
+const char* Supervisor::simStopReason() {
+  // relaxed: a progress counter.
+  const auto ticks = w_.seg().telemetry()->ticks.load(std::memory_order_relaxed);
+  const double sim_s = static_cast<double>(ticks) / w_.cfg().rates.motorHz();
+  char buf[96];
+  if (opts_.sim_duration_s > 0.0 && sim_s >= opts_.sim_duration_s) {
+    std::snprintf(buf, sizeof buf, "simulated duration reached (%.3f s): stopping safely", sim_s);
+    log_.info(buf);
+    return "sim_duration";
+  }
+  if (opts_.stop_on_success_s > 0.0) {
+    const double held = w_.successHeldS();
+    if (held >= opts_.stop_on_success_s) {
+      std::snprintf(buf, sizeof buf, "task success held for %.3f s (at %.3f s): stopping safely",
+                    held, sim_s);
+      log_.info(buf);
+      return "success";
+    }
+  }
+  return nullptr;
 }
 
 void Supervisor::safeStop() {

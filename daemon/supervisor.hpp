@@ -26,6 +26,11 @@ struct SupervisorOptions {
   // seconds (RtLoop::setHangForTest) to prove the watchdog stops pinging. 0 = never.
   double test_hang_after_s = 0.0;
   double sim_speed = 1.0;  // the --sim-speed override, re-applied on reload
+  // Episode stop conditions in simulated time (hal.type sim and mujoco; 0 = off):
+  // --sim-duration (ticks x motor period) and --stop-on-success (the MuJoCo success detector
+  // has held this long).
+  double sim_duration_s = 0.0;
+  double stop_on_success_s = 0.0;
 };
 
 // What the run did, for the report and the exit code.
@@ -34,6 +39,9 @@ struct SupervisorOutcome {
   bool safe_stop_reached = false;
   uint32_t reloads = 0;
   uint32_t signals_during_shutdown = 0;  // SIGTERM/SIGINT received while the safe stop ran
+  // What ended the run: "signal", "duration", "sim_duration", "success", "executor_stopped".
+  std::string stop_reason;
+  double sim_time_s = 0.0;  // simulated time when the stop began (ticks x motor period)
 };
 
 class Supervisor {
@@ -58,6 +66,8 @@ class Supervisor {
   void ackMailbox(uint64_t seq, rt::MailboxResult result);
   void handleRecord(bool start);  // driftctl record start|stop
   void pollWatchdog(int64_t now);
+  // The episode stop conditions of simulated time: the reason, or "" to go on.
+  const char* simStopReason();
   void reload();
   void printStatus(double elapsed_s);
 

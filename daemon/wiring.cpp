@@ -116,6 +116,16 @@ Result<void> Wiring::build(config::Config cfg) {
                                         : " (driftctl record start)"));
   }
   loop_ = std::make_unique<rt::RtLoop>(*exec_, cfg_.rt, cfg_.rates);
+  if (auto* worker = dynamic_cast<policy::InferenceWorker*>(source_.get());
+      worker != nullptr && worker->config().latency.lockstep()) {
+    // The config admits sim_steps only with hal.type sim or mujoco (policy_builtin.cpp).
+    lockstep_ = std::make_unique<rt::SimLockstep>();
+    worker->attachLockstep(lockstep_.get());
+    loop_->attachLockstep(lockstep_.get());
+    log_.warning("policy.builtin.inject_latency sim_steps: the RT loop waits for the worker (" +
+                 std::to_string(worker->config().latency.lockstepSteps()) +
+                 " action steps of exact delay): an evaluation mode, simulated robots only");
+  }
   log_.info("lifecycle: unconfigured -> inactive (config " + cfg_.file + ", shm " +
             cfg_.queue.shm_name + ")");
   return {};
@@ -237,6 +247,9 @@ nlohmann::ordered_json Wiring::mujocoReport() const {
   j["success"] = t.success != 0;
   j["succeeded_during_run"] = t.succeeded != 0;
   j["first_success_s"] = t.first_success_time;
+  // The current uninterrupted success (0 while the detector does not hold).
+  j["success_held_s"] =
+      t.success != 0 && t.success_since >= 0.0 ? t.sim_time - t.success_since : 0.0;
   j["cube_position"] = t.cube_pos;
   j["contacts"] = {{"max_active", t.max_contacts},
                    {"finger_cube_ticks", t.contact_ticks},
@@ -245,6 +258,13 @@ nlohmann::ordered_json Wiring::mujocoReport() const {
   const hal::MujocoRenderStats r = mj->renderStats();
   j["render"] = {{"frames", r.frames}, {"dropped", r.dropped}, {"mean_ms", r.mean_render_ms}};
   return j;
+}
+
+double Wiring::successHeldS() const {
+  const auto* mj = dynamic_cast<const hal::MujocoHal*>(hal_.get());
+  hal::SceneTruth t;
+  if (mj == nullptr || !mj->truth().read(t) || t.success == 0 || t.success_since < 0.0) return 0.0;
+  return t.sim_time - t.success_since;
 }
 
 std::string Wiring::visionRefusal() const {

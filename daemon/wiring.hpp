@@ -21,6 +21,7 @@
 #include "rt/log_ring.hpp"
 #include "rt/rt_loop.hpp"
 #include "rt/shm_segment.hpp"
+#include "rt/sim_lockstep.hpp"
 
 namespace drift::daemon {
 
@@ -51,6 +52,9 @@ class Wiring {
   std::string visionRefusal() const;
   // hal.type mujoco: task success, contact counters and render statistics (null otherwise).
   nlohmann::ordered_json mujocoReport() const;
+  // hal.type mujoco: simulated seconds the success detector has held without interruption
+  // (0 while it does not, or with another HAL).
+  double successHeldS() const;
 
   config::Config& cfg() { return cfg_; }
   const config::Config& cfg() const { return cfg_; }
@@ -82,6 +86,9 @@ class Wiring {
   config::Config cfg_;
   std::optional<rt::ShmSegment> seg_;
   std::unique_ptr<hal::RobotHal> hal_;
+  // inject_latency sim_steps: the worker <-> loop handshake; declared before both, so it
+  // outlives them.
+  std::unique_ptr<rt::SimLockstep> lockstep_;
   std::unique_ptr<policy::ChunkSource> source_;
   std::unique_ptr<policy::BoardFeatures> vision_;      // camera feature sources only
   std::unique_ptr<DdsTelemetryBridge> dds_telemetry_;  // telemetry.dds only

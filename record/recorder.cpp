@@ -163,6 +163,7 @@ void Recorder::onTickFromRT(const rt::TickView& v) noexcept {
   r.lifecycle = static_cast<uint8_t>(v.lifecycle);
   r.fault = static_cast<uint8_t>(v.fault);
   r.clamps = v.clamps;
+  r.clamp_limits = v.clamp_limits;
   r.took_estop = v.took_estop ? 1 : 0;
   r.took_reset = v.took_reset ? 1 : 0;
   r.saw_safe_stop = v.saw_safe_stop ? 1 : 0;

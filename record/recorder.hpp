@@ -51,6 +51,7 @@ struct TickRecord {
   float seam_slope = 0.0f;
   uint32_t joints = 0;
   uint32_t clamps = 0;
+  uint32_t clamp_limits = 0;  // rt/safety_filter.hpp kClamp* bits
   uint32_t prefix_len = 0;
   uint32_t exec_offset = 0;
   uint8_t kind = 0;

@@ -409,6 +409,7 @@ void Executor::tickFromRT(uint64_t tick, int64_t deadline_ns, int64_t wake_ns) n
 
   const FilterReport rep = filter_.applyFromRT(cmd_);
   clamps_ = rep.clamps;
+  clamp_limits_ = rep.limits;
   if (rep.clamps != 0) bump(tel_->safety_clamps, rep.clamps);
   if (rep.nonfinite) {
     bump(tel_->nonfinite_blocked);
@@ -446,6 +447,7 @@ void Executor::notifyObserver(int64_t deadline_ns, uint64_t epoch) noexcept {
   v.took_reset = took_reset_;
   v.saw_safe_stop = saw_safe_stop_;
   v.clamps = clamps_;
+  v.clamp_limits = clamp_limits_;
   observer_->onTickFromRT(v);
 }
 

@@ -117,6 +117,7 @@ class Executor {
   bool took_reset_ = false;
   bool saw_safe_stop_ = false;
   uint32_t clamps_ = 0;
+  uint32_t clamp_limits_ = 0;
   uint64_t tick_ = 0;    // tick being executed (for log records)
   int64_t wake_ns_ = 0;  // its wake-up time
   int64_t k_ = 0;        // its action step

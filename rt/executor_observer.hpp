@@ -34,7 +34,8 @@ struct TickView {
   bool took_estop = false;
   bool took_reset = false;
   bool saw_safe_stop = false;
-  uint32_t clamps = 0;  // safety filter clamps this tick
+  uint32_t clamps = 0;        // safety filter clamps this tick
+  uint32_t clamp_limits = 0;  // which limits (rt/safety_filter.hpp kClamp* bits)
 };
 
 class ExecutorObserver {

@@ -97,8 +97,12 @@ Result<void> lockMemory() {
 RtLoop::RtLoop(Executor& exec, const config::RtConfig& rt, const config::RatesConfig& rates)
     : exec_(exec),
       rt_(rt),
-      period_ns_(static_cast<int64_t>(
-          std::llround(static_cast<double>(rates.tickPeriodNs()) / rates.sim_speed))) {}
+      period_ns_(rates.simMax()
+                     ? 0
+                     : static_cast<int64_t>(std::llround(static_cast<double>(rates.tickPeriodNs()) /
+                                                         rates.sim_speed))),
+      max_speed_(rates.simMax()),
+      ticks_per_step_(rates.ticks_per_step) {}
 
 RtLoop::~RtLoop() {
   abort();
@@ -170,18 +174,25 @@ void RtLoop::run() {
   uint64_t tick = 0;
   int64_t deadline = base::monotonicNs() + period_ns_;
   while (!stop_.load(std::memory_order_acquire)) {
-    base::sleepUntilMonotonicNs(deadline);
+    if (tick > 0 && lockstep_ != nullptr &&
+        lockstep_->waitFromRT(static_cast<int64_t>((tick - 1) / ticks_per_step_), stop_)) {
+      // Waiting for the worker is simulated time standing still, not a missed deadline.
+      deadline = base::monotonicNs() + period_ns_;
+      if (stop_.load(std::memory_order_acquire)) break;
+    }
+    if (!max_speed_) base::sleepUntilMonotonicNs(deadline);
     if (hang_.load(std::memory_order_relaxed)) {
       deadline = base::monotonicNs() + period_ns_;
+      if (max_speed_) usleep(1000);
       continue;
     }
     const int64_t wake = base::monotonicNs();
-    exec_.tickFromRT(tick, deadline, wake);
+    exec_.tickFromRT(tick, max_speed_ ? wake : deadline, wake);
     ++tick;
     deadline += period_ns_;
     const int64_t now = base::monotonicNs();
     uint64_t missed = 0;
-    if (now > deadline) {
+    if (!max_speed_ && now > deadline) {
       // Skip to the next future period; the skipped periods advance the step clock too, so
       // action steps stay aligned with real time.
       missed = static_cast<uint64_t>((now - deadline) / period_ns_) + 1;

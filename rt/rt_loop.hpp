@@ -4,7 +4,11 @@
 // A missed deadline is counted and the loop skips to the next future period (no burst of
 // catch-up ticks); the executor latches a fault after rt.overrun_limit consecutive misses.
 // The period is the motor period divided by rates.sim_speed (driftd --sim-speed): a HAL whose
-// time advances per tick (sim, mujoco) then runs faster than real time.
+// time advances per tick (sim, mujoco) then runs faster than real time; `--sim-speed max`
+// (rates.simMax()) drops the deadlines: the loop ticks as fast as the machine goes and counts no
+// overrun. With a SimLockstep attached (inject_latency sim_steps) the loop waits after the first
+// tick of each action step for the worker; such a wait is no overrun either (the deadline
+// restarts after it).
 
 #include <atomic>
 #include <cstdint>
@@ -16,6 +20,7 @@
 #include "base/result.hpp"
 #include "config/config.hpp"
 #include "rt/executor.hpp"
+#include "rt/sim_lockstep.hpp"
 
 namespace drift::rt {
 
@@ -63,6 +68,9 @@ class RtLoop {
   // Ends the thread at once (tests; the executor keeps its last command).
   void abort();
   bool running() const { return running_.load(std::memory_order_acquire); }
+  // Before start(): the lock-step handshake of inject_latency sim_steps (owned by the caller,
+  // outlives the loop).
+  void attachLockstep(SimLockstep* l) { lockstep_ = l; }
   // Tests only: freezes the loop (no ticks) to simulate a hung executor.
   void setHangForTest(bool h) { hang_.store(h, std::memory_order_relaxed); }
 
@@ -72,6 +80,9 @@ class RtLoop {
   Executor& exec_;
   config::RtConfig rt_;
   int64_t period_ns_;
+  bool max_speed_;  // --sim-speed max: no deadlines
+  uint32_t ticks_per_step_;
+  SimLockstep* lockstep_ = nullptr;
   std::thread thread_;
   // stop_: release-stored by stop()/abort(), acquire-loaded by the loop once per tick.
   std::atomic<bool> stop_{false};

@@ -22,9 +22,12 @@ void SafetyFilter::reset(const double* q) noexcept {
 
 FilterReport SafetyFilter::applyFromRT(hal::Command& cmd) noexcept {
   FilterReport rep;
-  auto clampCount = [&rep](double v, double lo, double hi) {
+  auto clampCount = [&rep](double v, double lo, double hi, uint32_t limit) {
     const double c = std::clamp(v, lo, hi);
-    if (c != v) ++rep.clamps;
+    if (c != v) {
+      ++rep.clamps;
+      rep.limits |= limit;
+    }
     return c;
   };
   for (uint32_t i = 0; i < n_; ++i) {
@@ -34,10 +37,10 @@ FilterReport SafetyFilter::applyFromRT(hal::Command& cmd) noexcept {
       rep.nonfinite = true;
       p = prev_pos_[i];
     }
-    p = clampCount(p, l.pmin, l.pmax);
+    p = clampCount(p, l.pmin, l.pmax, kClampPosition);
     // Rate limit: the commanded position moves at most vmax * dt per tick.
     double v = (p - prev_pos_[i]) / dt_;
-    v = clampCount(v, -l.vmax, l.vmax);
+    v = clampCount(v, -l.vmax, l.vmax, kClampVelocity);
     if (l.amax > 0.0) {
       // Plan the stop: relative to the target's own velocity, approach no faster than the
       // speed from which amax can still brake within the remaining distance. Without this the
@@ -51,7 +54,8 @@ FilterReport SafetyFilter::applyFromRT(hal::Command& cmd) noexcept {
       } else if (e < 0.0) {
         v = std::max(v, v_ref - v_stop);
       }
-      v = clampCount(v, prev_vel_[i] - l.amax * dt_, prev_vel_[i] + l.amax * dt_);
+      v = clampCount(v, prev_vel_[i] - l.amax * dt_, prev_vel_[i] + l.amax * dt_,
+                     kClampAcceleration);
     }
     p = std::clamp(prev_pos_[i] + v * dt_, l.pmin, l.pmax);
     double vff = cmd.velocity[i];
@@ -71,8 +75,8 @@ FilterReport SafetyFilter::applyFromRT(hal::Command& cmd) noexcept {
       cmd.kd[i] = 0.0;
     }
     cmd.position[i] = p;
-    cmd.velocity[i] = clampCount(vff, -l.vmax, l.vmax);
-    cmd.effort[i] = clampCount(eff, -l.emax, l.emax);
+    cmd.velocity[i] = clampCount(vff, -l.vmax, l.vmax, kClampFeedForward);
+    cmd.effort[i] = clampCount(eff, -l.emax, l.emax, kClampFeedForward);
     prev_pos_[i] = p;
     prev_vel_[i] = v;
   }

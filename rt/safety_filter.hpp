@@ -12,8 +12,15 @@
 
 namespace drift::rt {
 
+// Which limit a clamp applied (FilterReport::limits, the recording's `clamp_limits`).
+inline constexpr uint32_t kClampPosition = 1U;      // position limits
+inline constexpr uint32_t kClampVelocity = 2U;      // the rate limit of the commanded position
+inline constexpr uint32_t kClampAcceleration = 4U;  // its acceleration limit
+inline constexpr uint32_t kClampFeedForward = 8U;   // velocity / effort feed-forward limits
+
 struct FilterReport {
   uint32_t clamps = 0;     // joint values the filter changed this tick
+  uint32_t limits = 0;     // kClamp* bits of the limits that changed them
   bool nonfinite = false;  // a non-finite input was blocked
 };
 

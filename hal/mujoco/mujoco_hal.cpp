@@ -151,6 +151,11 @@ void MujocoHal::publishTruth() noexcept {
   }
   const TaskState task = evaluateTask(m, d, ix_);
   t.success = task.success() ? 1 : 0;
+  if (!task.success()) {
+    t.success_since = -1.0;
+  } else if (t.success_since < 0.0) {
+    t.success_since = d->time;
+  }
   if (task.success() && t.succeeded == 0) {
     t.succeeded = 1;
     t.first_success_time = d->time;

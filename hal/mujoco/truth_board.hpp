@@ -33,6 +33,7 @@ struct SceneTruth {
   uint32_t max_contacts = 0;          // most active contacts in one tick
   uint32_t succeeded = 0;             // 1 once the detector held (it may be lost afterwards)
   double first_success_time = -1.0;   // sim time of the first success, -1 if none
+  double success_since = -1.0;        // sim time the current success began, -1 while it fails
 };
 static_assert(std::is_trivially_copyable_v<SceneTruth>);
 

@@ -53,6 +53,8 @@ double LatencyInjector::sampleSteps() {
       const double z = std::normal_distribution<double>(0.0, 1.0)(rng_);
       return std::min(l_.cap_steps, l_.median_steps * std::exp(l_.sigma * z));
     }
+    case LatencyMode::kSimSteps:
+      return 0.0;  // not a sleep: the lock-step handshake (InferenceWorker::run)
   }
   return 0.0;
 }
@@ -96,6 +98,10 @@ InferenceWorker::~InferenceWorker() {
 
 Result<void> InferenceWorker::start() {
   if (thread_.joinable()) return makeError("inference worker already started");
+  if (w_.latency.lockstep() && lockstep_ == nullptr) {
+    return makeError(
+        "policy.builtin.inject_latency sim_steps needs the RT loop's lock-step handshake");
+  }
   if (w_.features.usesBoards() && features_ == nullptr) {
     return makeError(std::string("policy.features.source '") + toString(w_.features.kind) +
                      "' needs the vision pipeline (cameras and feature board) of the daemon");
@@ -108,6 +114,8 @@ Result<void> InferenceWorker::start() {
 void InferenceWorker::stop() {
   stop_.store(true, std::memory_order_release);
   if (thread_.joinable()) thread_.join();
+  // The safe stop needs ticks: the loop must not wait for a worker that is gone.
+  if (lockstep_ != nullptr) lockstep_->release();
 }
 
 nlohmann::ordered_json InferenceWorker::statsJson() const {
@@ -211,31 +219,17 @@ void InferenceWorker::run() {
   Failures failures(idle_us);
   std::vector<double> q(seg_.dims());
   rt::StateSnapshot snap;
-  while (!stop_.load(std::memory_order_acquire)) {
-    writer_.heartbeat();
-    core_->ingestAdoptions(*seg_.telemetry());
-    if (!board_.read(snap)) {
-      usleep(idle_us);
-      continue;
-    }
-    for (uint32_t j = 0; j < seg_.dims(); ++j)
-      q[j] = snap.state.position[j];
-    const int64_t k = writer_.currentStep();
-    if (scene_.update(q, k)) goals_reached_.fetch_add(1, std::memory_order_relaxed);
-    if (!core_->wantsRequest(k)) {
-      usleep(idle_us);
-      continue;
-    }
-    FeatureView view;
-    int64_t request_ns = 0;
+  FeatureView view;
+  int64_t request_ns = 0;
+  // Features, begin, plan at step k; false (counted, logged) if no request was made.
+  auto request = [&](int64_t k) {
+    view = FeatureView{};
+    request_ns = 0;
     if (features_ != nullptr) {
       request_ns = monotonicNs();
       const FeatureGate g = features_->acquire(request_ns, view);
       gate_.count(g);
-      if (g != FeatureGate::kOk) {
-        usleep(idle_us);  // no request on stale or missing observations
-        continue;
-      }
+      if (g != FeatureGate::kOk) return false;  // no request on stale or missing observations
     }
     core_->begin(k, q, req);
     PlanInput in = req.input();
@@ -248,10 +242,12 @@ void InferenceWorker::run() {
     if (!err.empty()) {
       core_->notePlanError(planner_->lastErrorNonFinite());
       failures.fail(k, "inference request", err, *core_);
-      continue;
+      return false;
     }
-    const double extra = latency_.sampleSteps();
-    if (extra > 0) usleep(static_cast<useconds_t>(extra * step_s * 1e6));
+    return true;
+  };
+  // Publishes the planned request and logs the governor's edges.
+  auto publish = [&](int64_t k) {
     const CompleteResult cr = core_->complete(req);
     if (cr.excess_began && (cr.trigger & rt::kGovernorTriggerDelay) != 0) {
       std::fprintf(stderr,
@@ -282,6 +278,65 @@ void InferenceWorker::run() {
                       view.obs_frame_seq0, view.obs_capture_ns, view.obs_state_ns, request_ns,
                       monotonicNs()});
     }
+  };
+  if (lockstep_ != nullptr) {
+    // Exact delay in simulated steps: the loop stands after the first tick of a step the
+    // worker has not acknowledged, so the observation, the request and the publication happen
+    // at known steps. The worker acknowledges up to the step before the next one it must see
+    // (a request may be wanted, or the one in flight is due), so the loop waits only there.
+    const auto d = static_cast<int64_t>(w_.latency.lockstepSteps());
+    const timespec slice{0, 20'000};
+    int64_t acked = -1;
+    int64_t due = -1;  // the step the request in flight is published at (-1: none)
+    while (!stop_.load(std::memory_order_acquire)) {
+      writer_.heartbeat();
+      const int64_t k = lockstep_->arrived();
+      if (k <= acked) {
+        clock_nanosleep(CLOCK_MONOTONIC, 0, &slice, nullptr);
+        continue;
+      }
+      core_->ingestAdoptions(*seg_.telemetry());
+      if (board_.read(snap)) {
+        for (uint32_t j = 0; j < seg_.dims(); ++j)
+          q[j] = snap.state.position[j];
+        if (scene_.update(q, k)) goals_reached_.fetch_add(1, std::memory_order_relaxed);
+        if (due >= 0 && k >= due) {
+          publish(k);
+          due = -1;
+        }
+        if (due < 0 && core_->wantsRequest(k) && request(k)) {
+          due = k + d;
+          if (d == 0) {
+            publish(k);  // adopted at the step it observed
+            due = -1;
+          }
+        }
+      }
+      const int64_t next =
+          due >= 0 ? std::min(due, core_->nextRequestStep(k)) : core_->nextRequestStep(k);
+      acked = next - 1;
+      lockstep_->ack(acked);
+    }
+    return;
+  }
+  while (!stop_.load(std::memory_order_acquire)) {
+    writer_.heartbeat();
+    core_->ingestAdoptions(*seg_.telemetry());
+    if (!board_.read(snap)) {
+      usleep(idle_us);
+      continue;
+    }
+    for (uint32_t j = 0; j < seg_.dims(); ++j)
+      q[j] = snap.state.position[j];
+    const int64_t k = writer_.currentStep();
+    if (scene_.update(q, k)) goals_reached_.fetch_add(1, std::memory_order_relaxed);
+    if (!core_->wantsRequest(k) || !request(k)) {
+      usleep(idle_us);
+      continue;
+    }
+    const double extra = latency_.sampleSteps();
+    if (extra > 0) usleep(static_cast<useconds_t>(extra * step_s * 1e6));
+    publish(k);
   }
 }
 

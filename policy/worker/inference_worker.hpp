@@ -19,6 +19,7 @@
 #include "policy/worker/planner.hpp"
 #include "policy/worker/sim_scene.hpp"
 #include "policy/worker/worker_core.hpp"
+#include "rt/sim_lockstep.hpp"
 #include "rt/state_board.hpp"
 
 namespace drift::policy {
@@ -41,6 +42,12 @@ class InferenceWorker final : public ChunkSource {
   // Required before start() when policy.features is not `sim`: the worker then runs only on
   // features the provider hands out. Owned by the caller; outlives the worker's thread.
   void attachFeatures(FeatureProvider* features) { features_ = features; }
+  // Required before start() with inject_latency sim_steps: the handshake with the RT loop
+  // (owned by the caller; outlives the worker's thread). stop() releases it.
+  void attachLockstep(rt::SimLockstep* l) {
+    lockstep_ = l;
+    core_->setLockstep(l != nullptr);
+  }
   // The head's token width (what a feature board must hold); 0 for the scripted planner.
   int vlDim() const { return planner_->vlDim(); }
   ~InferenceWorker() override;
@@ -78,6 +85,9 @@ class InferenceWorker final : public ChunkSource {
   InferenceWorker(const config::Config& cfg, rt::ShmSegment& seg, WorkerConfig w,
                   rt::ChunkWriter writer, std::unique_ptr<ChunkPlanner> planner);
   void noteProvenance(const Provenance& p);
+  // The worker thread. With inject_latency sim_steps (a SimLockstep attached) it runs one pass
+  // per action step of the RT loop, which waits for it: the request planned at k0 is published
+  // at exactly k0 + steps.
   void run();
 
   const config::Config& cfg_;
@@ -96,6 +106,7 @@ class InferenceWorker final : public ChunkSource {
   std::atomic<uint64_t> goals_reached_{0};
   std::atomic<uint64_t> cache_hits_{0};
   FeatureProvider* features_ = nullptr;
+  rt::SimLockstep* lockstep_ = nullptr;
   FeatureGateStats gate_;
   mutable std::mutex prov_mu_;  // guards prov_ (worker thread writes, report reads)
   std::array<Provenance, 64> prov_{};

@@ -67,7 +67,9 @@ void WorkerCore::ingestAdoptions(const rt::TelemetryBlock& t) {
     // A governor `sync` chunk starts where it arrived, so its start says nothing of the
     // latency: its sample is the delay from the step it was planned at (its obs_step).
     const bool synced = std::find(sync_seqs_.begin(), sync_seqs_.end(), e.seq) != sync_seqs_.end();
-    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay || synced
+    // A synchronous chunk starts where it arrived too.
+    noteAdoption(w_.strategy == HandoffStrategy::kDropDelay ||
+                         w_.strategy == HandoffStrategy::kSynchronous || synced
                      ? e.delay
                      : e.delay + e.obs_step - e.start_step);
   }
@@ -88,13 +90,28 @@ bool WorkerCore::wantsRequest(int64_t k) const {
   // Our newest chunk is still undecided: what will run is not known yet.
   if (view_.pending()) return false;
   if (!view_.adopted().valid && !view_.candidate().valid) return true;
-  // Governor `sync`: wait for the executor to reach the end of the running chunk.
-  if (sync_) return view_.end() - k <= 0;
+  // Governor `sync` and the synchronous strategy: wait for the executor to reach the end of
+  // the running chunk (the robot then holds while the next one is planned).
+  if (sync_ || w_.strategy == HandoffStrategy::kSynchronous) return view_.end() - k <= 0;
   if (w_.trigger == TriggerMode::kPeriod) {
     return last_request_k_ < 0 || k - last_request_k_ >= static_cast<int64_t>(w_.period_steps);
   }
   const int64_t rows_left = view_.end() - k;
   return rows_left <= static_cast<int64_t>(est_.estimate() + w_.trigger_margin);
+}
+
+int64_t WorkerCore::nextRequestStep(int64_t k) const {
+  if (writer_.currentEpoch() != epoch_ || view_.pending()) return k + 1;
+  if (!view_.adopted().valid && !view_.candidate().valid) return k + 1;
+  int64_t at = k + 1;
+  if (sync_ || w_.strategy == HandoffStrategy::kSynchronous) {
+    at = view_.end();
+  } else if (w_.trigger == TriggerMode::kPeriod) {
+    at = last_request_k_ < 0 ? k + 1 : last_request_k_ + static_cast<int64_t>(w_.period_steps);
+  } else {
+    at = view_.end() - static_cast<int64_t>(est_.estimate() + w_.trigger_margin);
+  }
+  return std::max(at, k + 1);
 }
 
 float WorkerCore::oldRow(int64_t step, uint32_t j) const {
@@ -169,8 +186,12 @@ CompleteResult WorkerCore::completeGoverned(WorkerRequest& req) {
   const int64_t k_now = writer_.currentStep();
   res.delay_steps = std::max<int64_t>(0, k_now - req.k0);
   res.rows_left = req.run_end >= 0 ? std::max<int64_t>(0, req.run_end - req.k0) : -1;
-  if (res.delay_steps > max_offset_) res.trigger |= rt::kGovernorTriggerDelay;
-  if (req.run_end >= 0 && k_now >= req.run_end) res.trigger |= rt::kGovernorTriggerExpiry;
+  // A synchronous chunk is planned with offset 0 from a held robot: no delay to govern.
+  const bool governs = w_.strategy != HandoffStrategy::kSynchronous;
+  if (governs && res.delay_steps > max_offset_) res.trigger |= rt::kGovernorTriggerDelay;
+  if (governs && req.run_end >= 0 && k_now >= req.run_end) {
+    res.trigger |= rt::kGovernorTriggerExpiry;
+  }
   const bool excess = res.trigger != 0;
   if (excess) {
     constexpr auto r = std::memory_order_relaxed;
@@ -283,6 +304,13 @@ CompleteResult WorkerCore::completeGoverned(WorkerRequest& req) {
           stitched_[static_cast<size_t>(i) * d_ + j] = static_cast<float>(acc / wsum);
         }
       }
+      break;
+    }
+    case HandoffStrategy::kSynchronous: {
+      // The robot held since k0 (the running chunk had ended): the plan starts where the chunk
+      // arrives, and only the execution horizon of it runs before the next plan.
+      m.start_step = std::max(req.k0, lockstep_ ? k_now : k_now + 1);
+      n_rows = std::min(w_.period_steps, h_);
       break;
     }
     case HandoffStrategy::kDropDelay: {

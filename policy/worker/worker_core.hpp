@@ -2,7 +2,8 @@
 // WorkerCore: the asynchronous inference logic, free of threads and clocks so that the daemon's
 // worker thread and the evaluation tool (simulated time) run the very same code.
 //
-//   wantsRequest(k)  trigger: no chunk yet, rows left <= d_est + margin (adaptive), or period
+//   wantsRequest(k)  trigger: no chunk yet, rows left <= d_est + margin (adaptive), or period;
+//                    strategy synchronous: only once the running chunk has ended
 //   begin(k, q)      snapshot at k0 = k: committed prefix of L rows from what the executor will
 //                    run (QueueView: the adopted chunk, then a late candidate; last row held,
 //                    never zeros), offset = d_est
@@ -130,6 +131,10 @@ class WorkerCore {
   void ingestAdoptions(const rt::TelemetryBlock& t);
   void noteAdoption(int64_t delay_steps);
   bool wantsRequest(int64_t k) const;
+  // Lock-step (inject_latency sim_steps): the first step after k at which wantsRequest() can
+  // turn true if nothing but the step changes (k + 1 while a chunk is undecided, or with
+  // nothing to run), so the RT loop may run until then without waiting for the worker.
+  int64_t nextRequestStep(int64_t k) const;
   void begin(int64_t k, std::span<const double> q, WorkerRequest& req);
   CompleteResult complete(WorkerRequest& req);
 
@@ -145,6 +150,10 @@ class WorkerCore {
   void noteBackoff() { stats_.backoffs.fetch_add(1, std::memory_order_relaxed); }
   const WorkerStats& stats() const { return stats_; }
   const DelayEstimator& estimator() const { return est_; }
+  // inject_latency sim_steps: the step does not move while the worker works, so a synchronous
+  // chunk starts at the very step it is published (else at the next one, as it may arrive late
+  // in the current step).
+  void setLockstep(bool on) { lockstep_ = on; }
   uint64_t lastPublishedSeq() const { return last_seq_; }
 
  private:
@@ -177,6 +186,7 @@ class WorkerCore {
   std::vector<float> stitched_;
   WorkerStats stats_;
   int max_offset_ = 0;
+  bool lockstep_ = false;
   bool excess_ = false;  // the last completion measured a delay above max_offset_
   bool sync_ = false;    // governor `sync` engaged: request only at the end of the running chunk
   std::array<uint64_t, 8> sync_seqs_{};  // seqs of the last sync chunks published

@@ -210,6 +210,37 @@ TEST(ConfigSections, HalCanMalformed) {
                   "hal.can.reply_timeout", "reply_timeout: 20", "unknown key"});
 }
 
+// The exact lock-step delay holds the RT loop: a simulated robot only, never a real HAL.
+TEST(ConfigSections, SimStepsLatencyOnlyForSimulatedRobots) {
+  const std::string scripted =
+      "policy:\n  source: builtin\n  builtin:\n    planner: scripted\n"
+      "    scene: {goals: [[0, 0, 0, 0, 0, 0, 0]]}\n"
+      "    inject_latency: {mode: sim_steps, steps: 4}\n";
+  std::string can = canYaml();
+  can = can.substr(0, can.find("policy:")) + scripted;
+  expectRejected(
+      {can, "policy.builtin.inject_latency.mode", "mode: sim_steps", "never for hal.type 'can'"});
+  auto sim =
+      parseConfig(withPolicy("policy:\n  source: builtin\n  builtin:\n    planner: scripted\n"
+                             "    scene: {goals: [[0, 0, 0]]}\n    strategy: synchronous\n"
+                             "    trigger: {mode: period, period_steps: 5}\n"
+                             "    inject_latency: {mode: sim_steps, steps: 4}\n"),
+                  "s.yaml");
+  ASSERT_TRUE(sim.ok()) << sim.error();
+  EXPECT_TRUE(sim->policy.builtin->latency.lockstep());
+  EXPECT_EQ(sim->policy.builtin->latency.lockstepSteps(), 4U);
+  EXPECT_EQ(sim->policy.builtin->strategy, HandoffStrategy::kSynchronous);
+  const std::string head =
+      "policy:\n  source: builtin\n  builtin:\n    planner: scripted\n"
+      "    scene: {goals: [[0, 0, 0]]}\n";
+  expectRejected({withPolicy(head + "    inject_latency: {mode: sim_steps, steps: 2.5}\n"),
+                  "policy.builtin.inject_latency.steps", "steps: 2.5", "whole number"});
+  // A synchronous chunk runs period_steps rows of one chunk (horizon 16 here).
+  expectRejected({withPolicy(head + "    strategy: synchronous\n"
+                                    "    trigger: {mode: period, period_steps: 17}\n"),
+                  "policy.builtin.trigger.period_steps", "period_steps: 17", "at most"});
+}
+
 TEST(ConfigSections, HalDdsMalformedAndQos) {
   const std::string sim = test::smallConfigYaml();
   auto withDds = [&](const std::string& dds) {

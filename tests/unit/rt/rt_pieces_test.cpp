@@ -66,6 +66,8 @@ TEST(SafetyFilter, ClampsPositionRateAccelerationEffortAndBlocksNonFinite) {
   EXPECT_EQ(c.effort[0], -5.0);
   EXPECT_FALSE(r.nonfinite);
   EXPECT_GE(r.clamps, 3U);
+  // 50 rad/s asked: the rate and then the acceleration limit; 10 rad/s and -9 Nm feed-forward.
+  EXPECT_EQ(r.limits, kClampVelocity | kClampAcceleration | kClampFeedForward);
   for (int i = 0; i < 200; ++i) {
     c.position[0] = 0.5;  // a target at rest
     c.velocity[0] = 0.0;
@@ -81,9 +83,11 @@ TEST(SafetyFilter, ClampsPositionRateAccelerationEffortAndBlocksNonFinite) {
   EXPECT_EQ(c.velocity[0], 0.0);
   for (int i = 0; i < 300; ++i) {
     c.position[0] = 3.0;
-    f.applyFromRT(c);
+    c.velocity[0] = 0.0;
+    r = f.applyFromRT(c);
   }
   EXPECT_EQ(c.position[0], 1.0);
+  EXPECT_EQ(r.limits, kClampPosition);  // at the limit, at rest: only the position clamps
 }
 
 TEST(SafetyFilter, AccelerationLimitedStepDoesNotOvershootOrRing) {

@@ -280,6 +280,52 @@ TEST_F(WorkerCoreTest, BlendEnsembleAndDropDelayStrategies) {
   EXPECT_EQ(latestRows()[0], 4.0f);
 }
 
+// Synchronous: n = period_steps rows of a chunk run, then nothing is requested until the robot
+// has run out of them; the next chunk has no prefix, starts where it arrives and holds n rows.
+TEST_F(WorkerCoreTest, SynchronousRunsNRowsThenPlansFromTheHeldRobot) {
+  wc_.strategy = HandoffStrategy::kSynchronous;
+  wc_.trigger = TriggerMode::kPeriod;
+  wc_.period_steps = 5;
+  make();
+  core_->setLockstep(true);
+  EXPECT_TRUE(core_->wantsRequest(0));
+  WorkerRequest r;
+  core_->begin(0, q_, r);
+  EXPECT_EQ(r.prefix_len, 0U);
+  EXPECT_EQ(r.offset, 0U);
+  plan(r, 0.0f);
+  setStep(3);  // published at step 3 (a delay of 3 steps)
+  ASSERT_TRUE(core_->complete(r).published);
+  EXPECT_EQ(latestSlot().start_step, 3);  // from where it arrived: row 0 is the planned start
+  EXPECT_EQ(latestSlot().obs_step, 0);
+  EXPECT_EQ(latestSlot().rows, 5U);
+  EXPECT_EQ(latestRows()[0], 0.0f);
+  adopt(3);
+  for (int64_t k = 3; k < 8; ++k)
+    EXPECT_FALSE(core_->wantsRequest(k)) << k;  // rows 3..7 run
+  EXPECT_TRUE(core_->wantsRequest(8));          // the robot holds: plan the next one
+  setStep(8);
+  core_->begin(8, q_, r);
+  EXPECT_EQ(r.prefix_len, 0U);
+  EXPECT_EQ(r.run_end, -1);  // nothing committed: no prefix to expire
+  plan(r, 50.0f);
+  setStep(30);  // a delay far past the trained maximum offset is not governed
+  const CompleteResult c = core_->complete(r);
+  ASSERT_TRUE(c.published);
+  EXPECT_FALSE(c.governed);
+  EXPECT_EQ(latestSlot().start_step, 30);
+  EXPECT_EQ(latestSlot().obs_step, 8);
+  EXPECT_EQ(latestRows()[4 * 3], 54.0f);
+  // In real time the step may move on while the chunk is published: it starts at the next one.
+  core_->setLockstep(false);
+  adopt(30);
+  setStep(35);
+  core_->begin(35, q_, r);
+  plan(r, 0.0f);
+  ASSERT_TRUE(core_->complete(r).published);
+  EXPECT_EQ(latestSlot().start_step, 36);
+}
+
 TEST(FailureBackoff, DoublesUpToTheBoundLogsPowersOfTwoAndResetsOnSuccess) {
   FailureBackoff b(5000, 100'000);
   std::vector<uint32_t> waits;
