@@ -43,6 +43,7 @@ Result<void> App::configure() {
   }
   log_.setLevel(toLogLevel(cfg->logging.level));
   wiring_.emplace(log_, ring_);
+  wiring_->setSimDuration(opts_.sim_duration_s);
   return wiring_->build(std::move(cfg.value()));
 }
 

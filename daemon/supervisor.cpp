@@ -311,7 +311,8 @@ const char* Supervisor::simStopReason() {
   const auto ticks = w_.seg().telemetry()->ticks.load(std::memory_order_relaxed);
   const double sim_s = static_cast<double>(ticks) / w_.cfg().rates.motorHz();
   char buf[96];
-  if (opts_.sim_duration_s > 0.0 && sim_s >= opts_.sim_duration_s) {
+  if (opts_.sim_duration_s > 0.0 &&
+      (w_.loop()->simStopReached() || sim_s >= opts_.sim_duration_s)) {
     std::snprintf(buf, sizeof buf, "simulated duration reached (%.3f s): stopping safely", sim_s);
     log_.info(buf);
     return "sim_duration";

@@ -3,6 +3,7 @@
 #include <sched.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 
 #include "base/clock.hpp"
@@ -167,6 +168,10 @@ Result<void> Wiring::activate() {
     }
   }
   log_.startDrain(ring_);
+  if (sim_duration_s_ > 0.0) {
+    loop_->setSimStopTick(
+        static_cast<uint64_t>(std::llround(sim_duration_s_ * cfg_.rates.motorHz())));
+  }
   auto rep = loop_->start(memory_locked_);
   if (!rep) return makeError(rep.error());
   rt_report_ = rep.value();

@@ -38,6 +38,9 @@ class Wiring {
   // Activates the HAL, starts the executor's loop, waits for its first tick (the first state
   // from the HAL is on the StateBoard), then starts the chunk source.
   Result<void> activate();
+  // driftd --sim-duration (before activate()): the RT loop requests the safe stop itself at
+  // that simulated time.
+  void setSimDuration(double s) { sim_duration_s_ = s; }
   // Stops the chunk source (its threads joined).
   void stopSources();
   // Deactivates the HAL after the loop stopped; logs the lifecycle transition.
@@ -101,6 +104,7 @@ class Wiring {
   rt::RtLoopReport rt_report_;
   bool memory_locked_ = false;
   bool hal_active_ = false;
+  double sim_duration_s_ = 0.0;
 };
 
 }  // namespace drift::daemon

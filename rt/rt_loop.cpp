@@ -180,7 +180,16 @@ void RtLoop::run() {
       deadline = base::monotonicNs() + period_ns_;
       if (stop_.load(std::memory_order_acquire)) break;
     }
-    if (!max_speed_) base::sleepUntilMonotonicNs(deadline);
+    if (!max_speed_) {
+      base::sleepUntilMonotonicNs(deadline);
+    } else if (exec_.safeStopped()) {
+      usleep(1000);  // the episode is over: hold still without spinning until stop()
+    }
+    if (sim_stop_tick_ > 0 && tick >= sim_stop_tick_ &&
+        !sim_stop_reached_.load(std::memory_order_relaxed)) {
+      exec_.requestSafeStop();
+      sim_stop_reached_.store(true, std::memory_order_release);
+    }
     if (hang_.load(std::memory_order_relaxed)) {
       deadline = base::monotonicNs() + period_ns_;
       if (max_speed_) usleep(1000);

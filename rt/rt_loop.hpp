@@ -71,6 +71,11 @@ class RtLoop {
   // Before start(): the lock-step handshake of inject_latency sim_steps (owned by the caller,
   // outlives the loop).
   void attachLockstep(SimLockstep* l) { lockstep_ = l; }
+  // Before start(), simulated robots (driftd --sim-duration): at this tick the loop itself asks
+  // the executor for the safe stop, so the episode ends at an exact simulated time whatever the
+  // supervisor's wake-up; 0 = never.
+  void setSimStopTick(uint64_t tick) { sim_stop_tick_ = tick; }
+  bool simStopReached() const { return sim_stop_reached_.load(std::memory_order_acquire); }
   // Tests only: freezes the loop (no ticks) to simulate a hung executor.
   void setHangForTest(bool h) { hang_.store(h, std::memory_order_relaxed); }
 
@@ -83,6 +88,9 @@ class RtLoop {
   bool max_speed_;  // --sim-speed max: no deadlines
   uint32_t ticks_per_step_;
   SimLockstep* lockstep_ = nullptr;
+  uint64_t sim_stop_tick_ = 0;
+  // sim_stop_reached_: release by the loop at the stop tick, acquire by simStopReached().
+  std::atomic<bool> sim_stop_reached_{false};
   std::thread thread_;
   // stop_: release-stored by stop()/abort(), acquire-loaded by the loop once per tick.
   std::atomic<bool> stop_{false};

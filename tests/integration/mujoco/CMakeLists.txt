@@ -5,3 +5,9 @@ add_test(NAME mujoco_driftd_expert_two_seeds
 set_tests_properties(mujoco_driftd_expert_two_seeds PROPERTIES
                      LABELS integration ENVIRONMENT "DRIFTD=${PROJECT_BINARY_DIR}/daemon/driftd"
                      TIMEOUT 120)
+# --stop-on-success and --sim-duration through a real driftd (the expert, --sim-speed max).
+add_test(NAME mujoco_driftd_stop_conditions
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_stop_conditions.py)
+set_tests_properties(mujoco_driftd_stop_conditions PROPERTIES
+                     LABELS integration ENVIRONMENT "DRIFTD=${PROJECT_BINARY_DIR}/daemon/driftd"
+                     TIMEOUT 180)

@@ -173,5 +173,78 @@ TEST(DriftdWorker, NonFiniteWeightsFailAtStartNamingTheTensor) {
   EXPECT_EQ(d.output().find("driftd: ready"), std::string::npos) << d.output();
 }
 
+// The "delays" object of a report: the measured adoption delays, {"steps":count,...}.
+std::string delays(const std::string& report) {
+  const auto p = report.find("\"delays\":{");
+  if (p == std::string::npos) return {};
+  const auto b = p + std::string("\"delays\":{").size();
+  return report.substr(b, report.find('}', b) - b);
+}
+
+// inject_latency sim_steps through a real driftd at --sim-speed max: every chunk is adopted
+// exactly `steps` after the observation it was planned from, however fast the loop runs, and the
+// run ends after the simulated duration.
+TEST(DriftdWorker, SimStepsLatencyIsExactAtMaxSpeed) {
+  const std::string cfg = tmp("simsteps.yaml");
+  std::string yaml = workerConfig("prefix_copy", "{mode: sim_steps, steps: 5}");
+  yaml = std::regex_replace(yaml, std::regex("trigger: \\{mode: period, period_steps: 2\\}"),
+                            "trigger: {mode: adaptive, margin: 2}");
+  std::ofstream(cfg) << yaml;
+  const std::string report = tmp("simsteps.json");
+  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg, "--sim-speed", "max",
+                 "--sim-duration", "4", "--report-json", report, "--shm-name",
+                 test::uniqueShmName("simsteps")},
+                tmp("simsteps.log"));
+  ASSERT_GT(d.pid(), 0);
+  ASSERT_EQ(d.wait(120), 0) << d.output();
+  const std::string r = test::readFile(report);
+  ASSERT_FALSE(r.empty()) << d.output();
+  SCOPED_TRACE(r.substr(r.find("\"worker\"")));
+  const double adopted = test::jsonNumber(r, "chunks_adopted");
+  // 400 steps, chunks of H = 40 rows re-planned when 5 + 2 rows are left: about 13 adoptions.
+  EXPECT_GE(adopted, 10);
+  EXPECT_EQ(delays(r), "\"5\":" + std::to_string(static_cast<int>(adopted)));
+  EXPECT_EQ(test::jsonNumber(r, "d_est"), 5);
+  EXPECT_EQ(test::jsonNumber(r, "underruns"), 0);
+  EXPECT_EQ(test::jsonNumber(r, "overruns"), 0);  // not counted at max speed
+  EXPECT_EQ(test::jsonNumber(r, "inside_prefix_nonzero"), 0);
+  EXPECT_NE(r.find("\"stop_reason\":\"sim_duration\""), std::string::npos);
+  // Checked every 2 ms of wall time: at most that much simulated time late at max speed.
+  EXPECT_GE(test::jsonNumber(r, "sim_time_s"), 4.0);
+  EXPECT_LT(test::jsonNumber(r, "sim_time_s"), 6.0);
+}
+
+// strategy synchronous with a delay of exactly 3 steps: each chunk of n = 10 rows runs, the
+// robot holds 3 steps while the next is planned, so a cycle is 13 steps and each chunk but the
+// first begins after an underrun.
+TEST(DriftdWorker, SynchronousRunsNRowsThenHoldsForTheDelay) {
+  const std::string cfg = tmp("sync.yaml");
+  std::string yaml = workerConfig("synchronous", "{mode: sim_steps, steps: 3}");
+  yaml = std::regex_replace(yaml, std::regex("period_steps: 2"), "period_steps: 10");
+  yaml = std::regex_replace(yaml, std::regex("initial_steps: 8"), "initial_steps: 1");
+  std::ofstream(cfg) << yaml;
+  const std::string report = tmp("sync.json");
+  test::Child d(
+      {test::binaryDir() + "/daemon/driftd", "--config", cfg, "--sim-speed", "max",
+       "--sim-duration", "4", "--report-json", report, "--shm-name", test::uniqueShmName("sync")},
+      tmp("sync.log"));
+  ASSERT_GT(d.pid(), 0);
+  ASSERT_EQ(d.wait(120), 0) << d.output();
+  const std::string r = test::readFile(report);
+  ASSERT_FALSE(r.empty()) << d.output();
+  SCOPED_TRACE(r.substr(r.find("\"worker\"")));
+  const double adopted = test::jsonNumber(r, "chunks_adopted");
+  const double steps = test::jsonNumber(r, "sim_time_s") * 100.0;  // action_hz 100
+  // The first chunk is adopted at step 3; then one every 13 steps (the last may be cut short).
+  EXPECT_GE(adopted, std::floor((steps - 3.0) / 13.0));
+  EXPECT_LE(adopted, std::floor((steps - 3.0) / 13.0) + 1);
+  EXPECT_EQ(delays(r), "\"3\":" + std::to_string(static_cast<int>(adopted)));
+  EXPECT_EQ(test::jsonNumber(r, "d_est"), 3);  // the sample is the delay from the observation
+  EXPECT_GE(test::jsonNumber(r, "underruns"), adopted - 2);
+  EXPECT_LE(test::jsonNumber(r, "underruns"), adopted);
+  EXPECT_EQ(test::jsonNumber(r, "inside_prefix"), 0);  // never a prefix
+  EXPECT_NE(r.find("\"strategy\":\"synchronous\""), std::string::npos);
+}
+
 }  // namespace
 }  // namespace drift
