@@ -11,3 +11,10 @@ add_test(NAME mujoco_driftd_stop_conditions
 set_tests_properties(mujoco_driftd_stop_conditions PROPERTIES
                      LABELS integration ENVIRONMENT "DRIFTD=${PROJECT_BINARY_DIR}/daemon/driftd"
                      TIMEOUT 180)
+# tools/research/eval_mujoco.py: its metrics on a constructed MCAP with known seams, and a tiny
+# grid end to end (two cells, one episode each, an untrained head) through real driftd processes.
+add_test(NAME mujoco_eval_harness
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/research/test_eval_mujoco.py)
+set_tests_properties(mujoco_eval_harness PROPERTIES
+                     LABELS integration ENVIRONMENT "DRIFTD=${PROJECT_BINARY_DIR}/daemon/driftd"
+                     TIMEOUT 300)
