@@ -22,7 +22,7 @@ struct DelayEstimatorConfig {
   double jk_k = 4.0;  // rttvar multiplier
 };
 
-// kSynchronous last: a chunk's `source` field is the strategy + 1 (docs/queue.md).
+// kSynchronous last: a chunk's `source` field is the strategy + 1 (WorkerCore::complete).
 enum class HandoffStrategy : uint8_t {
   kPrefixCopy,
   kReplace,

@@ -103,7 +103,7 @@ def episode_config(base, cell, head_dir, mj_seed, rec_dir):
     delay_cfg["initial_steps"] = delay  # the delay is exact: no cold-start guess needed
     b["delay"] = delay_cfg
     b["inject_latency"] = {"mode": "sim_steps", "steps": delay}
-    c["recording"] = {"enabled": True, "dir": rec_dir, "autostart": True, "ring_ticks": 16384,
+    c["recording"] = {"enabled": True, "dir": rec_dir, "autostart": True, "ring_ticks": 16384, "ring_chunks": 256,
                       "max_file_bytes": 256 << 20, "max_dir_bytes": 1 << 30}
     c.get("telemetry", {}).pop("dds", None)
     return c
@@ -337,7 +337,7 @@ def main(argv=None):
     ap.add_argument("--episodes", type=int, default=51, help="per cell (17 per training seed)")
     ap.add_argument("--seed-base", type=int, default=1000)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--sim-duration", type=float, default=16.0, help="simulated s per episode")
+    ap.add_argument("--sim-duration", type=float, default=14.0, help="simulated s per episode")
     ap.add_argument("--success-hold", type=float, default=0.5,
                     help="stop once the success detector held this long (simulated s)")
     ap.add_argument("--timeout", type=float, default=300.0, help="wall s per episode")
