@@ -12,7 +12,6 @@
 import csv
 import glob
 import json
-import math
 import os
 import struct
 import subprocess
