@@ -24,6 +24,7 @@ Arm joints only for positions, seams and jerk (the gripper is in metres); the li
 import json
 import math
 import os
+import re
 import sys
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "record"))
@@ -38,6 +39,29 @@ def _nan_row(n):
     return [math.nan] * n
 
 
+# The tick fields the metrics use, from the recorder's JSON (keys sorted, record/record_schema.cpp)
+# without decoding the whole message: json.loads of every tick was most of an episode's metric
+# time. Anything else falls back to json.loads.
+_TICK = re.compile(rb'^\{"clamp_limits":(\d+),"clamps":(\d+),"command":\{[^}]*?"position":\[([^\]]*)\]'
+                   rb'[^}]*\},.*?"k":(-?\d+),.*?"safe_stop":(true|false),"seq":(\d+),'
+                   rb'.*?"tick":(\d+),')
+
+
+def _num(x):
+    return math.nan if x == b"null" else float(x)
+
+
+def _tick(data):
+    m = _TICK.match(data)
+    if m is None:
+        t = json.loads(data)
+        return (t["tick"], t["k"], t["seq"], t["command"]["position"], t["clamps"],
+                t.get("clamp_limits", 0), t["safe_stop"])
+    return (int(m.group(7)), int(m.group(4)), int(m.group(6)),
+            [_num(x) for x in m.group(3).split(b",")] if m.group(3) else [],
+            int(m.group(2)), int(m.group(1)), m.group(5) == b"true")
+
+
 def load(path):
     """The messages of one recording that the metrics use (tick fields, chunks, adoptions) and
     the recorded config."""
@@ -46,9 +70,7 @@ def load(path):
     ticks, chunks, adoptions = [], {}, []
     for topic, _, data in r.messages:
         if topic == "/drift/tick":
-            t = json.loads(data)
-            ticks.append((t["tick"], t["k"], t["seq"], t["command"]["position"], t["clamps"],
-                          t.get("clamp_limits", 0), t["safe_stop"]))
+            ticks.append(_tick(data))
         elif topic == "/drift/chunk":
             c = json.loads(data)
             chunks[c["seq"]] = c

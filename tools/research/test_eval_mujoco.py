@@ -51,7 +51,9 @@ def write_mcap(path, config_text, messages):
     att += struct.pack("<Q", len(data)) + data
     out += _rec(0x09, att + struct.pack("<I", 0))
     for n, (t, m) in enumerate(messages):
-        out += _rec(0x05, struct.pack("<HIQQ", cid[t], n, n, n) + json.dumps(m).encode())
+        # As the recorder writes them: keys sorted, no spaces (record/record_schema.cpp).
+        body = json.dumps(m, sort_keys=True, separators=(",", ":")).encode()
+        out += _rec(0x05, struct.pack("<HIQQ", cid[t], n, n, n) + body)
     out += _rec(0x0F, struct.pack("<I", 0))
     out += _rec(0x02, struct.pack("<QQI", 0, 0, 0))  # Footer
     out += b"\x89MCAP0\r\n"
@@ -95,7 +97,8 @@ def constructed(path):
         clamps, bits = (1, 2) if tick % 4 == 0 else (0, 0)  # a quarter of the ticks: rate
         msgs.append(("/drift/tick", {"tick": tick, "k": k, "seq": seq,
                                      "command": {"position": cmd}, "clamps": clamps,
-                                     "clamp_limits": bits, "safe_stop": k >= 19}))
+                                     "clamp_limits": bits, "safe_stop": k >= 19,
+                                     "took_estop": False}))
     msgs.sort(key=lambda m: m[1]["tick"])
     write_mcap(path, CONFIG, msgs)
 
@@ -103,6 +106,16 @@ def constructed(path):
 def test_metrics_on_constructed_mcap(tmp):
     path = os.path.join(tmp, "c.mcap")
     constructed(path)
+    # The tick fields are read without decoding the whole message: that path must be the one
+    # taken, and agree with json.
+    import mcap_read
+    for topic, _, data in mcap_read.Recording(path).messages:
+        if topic == "/drift/tick":
+            j = json.loads(data)
+            assert mujoco_metrics._TICK.match(data) is not None, data
+            assert mujoco_metrics._tick(data) == (
+                j["tick"], j["k"], j["seq"], j["command"]["position"], j["clamps"],
+                j["clamp_limits"], j["safe_stop"])
     m = mujoco_metrics.episode_metrics(path)
     assert m["ticks"] == 38, m  # cut where the safe stop begins (step 19)
     assert m["adoptions"] == 3
