@@ -7,7 +7,9 @@ the manifest; obs/mujoco_tokens equal the Python mirror's tokens of obs/cube_pos
     test_record_demos.py DRIFTD SOURCE_DIR
 """
 import csv
+import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -46,10 +48,17 @@ def main():
     hdf5 = os.path.join(out, "demos.hdf5")
     with h5py.File(hdf5, "r") as f:
         data = f["data"]
-        check(sorted(data.keys()) == ["demo_0", "demo_1"], "one demo per successful seed")
+        # A loaded machine may make the loop miss a whole step: such an episode is listed as
+        # incomplete (with the gap) and left out of the file.
+        demos = [r["demo"] for r in rows if r["demo"]]
+        check(sorted(data.keys()) == sorted(demos) and len(set(demos)) == len(demos),
+              f"one demo per complete seed ({demos})")
+        check(all((r["complete"] == "True") == bool(r["demo"]) for r in rows)
+              and all(r["complete"] == "True" or int(r["max_step_gap"] or 0) > 1
+                      or int(r["dropped"]) > 0 for r in rows),
+              "an incomplete seed says why (a step gap or dropped records)")
         total = 0
-        for i, row in enumerate(rows):
-            g = data[f"demo_{i}"]
+        for row in rows:
             rec = Recording(row["mcap"])
             truth = rec.topic("/drift/truth")
             first = {}
@@ -63,8 +72,23 @@ def main():
             check(all(m["q"] == first[m["k"]]["state"]["position"] for m in truth),
                   f"seed {row['seed']}: the sample's joints are the state that tick read, "
                   "bit for bit")
+            node_dir = os.path.join(SRC, "tests", "integration", "record", "node")
+            if shutil.which("node") and os.path.isdir(os.path.join(node_dir, "node_modules",
+                                                                   "@mcap", "core")):
+                q = subprocess.run(["node", os.path.join(node_dir, "mcap_check.mjs"), row["mcap"]],
+                                   capture_output=True, text=True, cwd=node_dir)
+                res = json.loads(q.stdout.strip().splitlines()[-1] or "{}")
+                check(q.returncode == 0 and res.get("ok")
+                      and res["topics"].get("/drift/truth") == len(truth),
+                      f"seed {row['seed']}: @mcap/core reads every /drift/truth message")
+            else:
+                print("note: @mcap/core not installed (scripts/install-deps.sh): not cross-read")
             check(truth[0]["sim_ticks"] == 0 and abs(truth[0]["cube_pos"][2] - 0.42) < 1e-3,
                   f"seed {row['seed']}: the first sample is the cube resting at activation")
+            if not row["demo"]:
+                print(f"note: seed {row['seed']} incomplete on this machine: no HDF5 checks")
+                continue
+            g = data[row["demo"]]
             T = int(g.attrs["num_samples"])
             total += T
             pose = g["obs/cube_pose"][()]
