@@ -87,7 +87,7 @@ def trigger(strategy, n):
     return None
 
 
-def episode_config(base, cell, head_dir, mj_seed, rec_dir):
+def episode_config(base, cell, head_dir, mj_seed, rec_dir, worker_priority=0):
     _, _, strategy, delay, trig = cell
     c = json.loads(json.dumps(base))
     mj = c["hal"]["mujoco"]
@@ -103,6 +103,11 @@ def episode_config(base, cell, head_dir, mj_seed, rec_dir):
     delay_cfg["initial_steps"] = delay  # the delay is exact: no cold-start guess needed
     b["delay"] = delay_cfg
     b["inject_latency"] = {"mode": "sim_steps", "steps": delay}
+    if worker_priority > 0:
+        # Under lock-step the RT loop waits for the worker at each request: a worker that a
+        # loaded machine wakes late only costs wall time, never outcome, but that time was most
+        # of an episode (measured: 5.7-9.0 s -> 1.4-1.6 s of the run at load ~8).
+        b["priority"] = worker_priority
     c["recording"] = {"enabled": True, "dir": rec_dir, "autostart": True, "ring_ticks": 16384, "ring_chunks": 256,
                       "max_file_bytes": 256 << 20, "max_dir_bytes": 1 << 30}
     c.get("telemetry", {}).pop("dds", None)
@@ -117,7 +122,7 @@ def run_episode(job):
     try:
         rec = os.path.join(tmp, "rec")
         os.makedirs(rec)
-        cfg = episode_config(base, cell, head_dir, mj_seed, rec)
+        cfg = episode_config(base, cell, head_dir, mj_seed, rec, a.worker_priority)
         # Relative paths of the base config (the MJCF) stay relative to its folder.
         path = os.path.join(base_dir, f".mjeval-{os.getpid()}-{e}-{abs(hash(cid)) % 10**8}.yaml")
         with open(path, "w") as f:
@@ -340,6 +345,9 @@ def main(argv=None):
     ap.add_argument("--sim-duration", type=float, default=14.0, help="simulated s per episode")
     ap.add_argument("--success-hold", type=float, default=0.5,
                     help="stop once the success detector held this long (simulated s)")
+    ap.add_argument("--worker-priority", type=int, default=70,
+                    help="SCHED_FIFO priority of the inference worker (below rt.priority; 0: "
+                         "normal scheduling); wall time only, the delays are exact either way")
     ap.add_argument("--timeout", type=float, default=300.0, help="wall s per episode")
     ap.add_argument("--deadline", type=float, default=0.0,
                     help="stop starting episodes after this many wall seconds (0: none)")
