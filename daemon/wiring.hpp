@@ -22,6 +22,7 @@
 #include "rt/log_ring.hpp"
 #include "rt/rt_loop.hpp"
 #include "rt/shm_segment.hpp"
+#include "rt/sim_lockstep.hpp"
 
 namespace drift::daemon {
 
@@ -38,6 +39,9 @@ class Wiring {
   // Activates the HAL, starts the executor's loop, waits for its first tick (the first state
   // from the HAL is on the StateBoard), then starts the chunk source.
   Result<void> activate();
+  // driftd --sim-duration (before activate()): the RT loop requests the safe stop itself at
+  // that simulated time.
+  void setSimDuration(double s) { sim_duration_s_ = s; }
   // Stops the chunk source (its threads joined).
   void stopSources();
   // Deactivates the HAL after the loop stopped; logs the lifecycle transition.
@@ -52,6 +56,9 @@ class Wiring {
   std::string visionRefusal() const;
   // hal.type mujoco: task success, contact counters and render statistics (null otherwise).
   nlohmann::ordered_json mujocoReport() const;
+  // hal.type mujoco: simulated seconds the success detector has held without interruption
+  // (0 while it does not, or with another HAL).
+  double successHeldS() const;
 
   config::Config& cfg() { return cfg_; }
   const config::Config& cfg() const { return cfg_; }
@@ -84,6 +91,9 @@ class Wiring {
   config::Config cfg_;
   std::optional<rt::ShmSegment> seg_;
   std::unique_ptr<hal::RobotHal> hal_;
+  // inject_latency sim_steps: the worker <-> loop handshake; declared before both, so it
+  // outlives them.
+  std::unique_ptr<rt::SimLockstep> lockstep_;
   std::unique_ptr<policy::ChunkSource> source_;
   std::unique_ptr<policy::BoardFeatures> vision_;            // camera feature sources only
   std::unique_ptr<policy::MujocoFeatures> mujoco_features_;  // policy.features.source mujoco
@@ -97,6 +107,7 @@ class Wiring {
   rt::RtLoopReport rt_report_;
   bool memory_locked_ = false;
   bool hal_active_ = false;
+  double sim_duration_s_ = 0.0;
 };
 
 }  // namespace drift::daemon
