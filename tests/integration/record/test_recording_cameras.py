@@ -105,8 +105,11 @@ def main():
         check(adopted() >= 2, "driftd executes chunks before the episode starts")
         rc, out = ctl("start")
         check(rc == 0 and "recording episode 1" in out, f"record start mid-run ({out.strip()})")
-        check(wait_for(lambda s: s["frames"] >= FRAMES and s["provenance"] >= PROVENANCE,
-                       f"{FRAMES} frames and {PROVENANCE} provenance records", driftd),
+        # Also long enough for the replay check below (> 1000 ticks): on a quiet machine the
+        # frames and provenance arrive within ~550 ticks.
+        check(wait_for(lambda s: s["frames"] >= FRAMES and s["provenance"] >= PROVENANCE
+                       and s["ticks"] >= 1500,
+                       f"{FRAMES} frames, {PROVENANCE} provenance records, 1500 ticks", driftd),
               "the episode records frames and provenance")
         rc, out = ctl("stop")
         check(rc == 0 and "episode 1 finished" in out, f"record stop ({out.strip()})")
