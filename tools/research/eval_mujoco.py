@@ -10,7 +10,7 @@ strategy) and the head of training seed e % 3. Episodes run index-major (every c
 e-th episode before any gets its e+1-th), each finished one is appended to episodes.csv at once,
 and a rerun skips the episodes already there: a run cut short leaves balanced cells.
 
-    /usr/bin/python3 tools/research/eval_mujoco.py --heads /work/data/mujoco_heads \\
+    /usr/bin/python3 tools/research/eval_mujoco.py --heads data/mujoco_heads \\
         --base-config config/mujoco-pick-head.yaml --out results/mujoco_eval --episodes 51
     /usr/bin/python3 tools/research/eval_mujoco.py --out results/mujoco_eval --report-only \\
         --benchmarks BENCHMARKS.md        # tables from episodes.csv, section between markers
@@ -331,7 +331,7 @@ def write_outputs(a, rows, meta, base=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--heads", default="/work/data/mujoco_heads",
+    ap.add_argument("--heads", default="data/mujoco_heads",
                     help="folder of <objective>-s<seed>/ heads")
     ap.add_argument("--objectives", default="idp,mse,self",
                     help="the DrifOv objective first, then the baselines")

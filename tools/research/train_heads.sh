@@ -6,8 +6,8 @@
 #
 #   bash tools/research/train_heads.sh
 #
-# Environment: DATA (default /work/data/mujoco_demos/demos.hdf5), OUT (default
-# /work/data/mujoco_heads), SEEDS (default "0 1 2"), OBJECTIVES (default "idp mse self"),
+# Environment: DATA (default data/mujoco_demos/demos.hdf5), OUT (default
+# data/mujoco_heads), SEEDS (default "0 1 2"), OBJECTIVES (default "idp mse self"),
 # STEPS (override train.steps, for quick runs), MAX_WALL_S (a deadline per run in seconds:
 # training stops there and exports, see train.max_wall_s), SHIP (default 1: copy the seed-0 heads into
 # models/mujoco-pick{,-mse,-self}). Writes OUT/<objective>-s<seed>/ (head.safetensors,
@@ -16,8 +16,8 @@
 # once every run has finished with its files.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-DATA=${DATA:-/work/data/mujoco_demos/demos.hdf5}
-OUT=${OUT:-/work/data/mujoco_heads}
+DATA=${DATA:-data/mujoco_demos/demos.hdf5}
+OUT=${OUT:-data/mujoco_heads}
 SEEDS=${SEEDS:-0 1 2}
 OBJECTIVES=${OBJECTIVES:-idp mse self}
 SHIP=${SHIP:-1}

@@ -15,7 +15,7 @@ features: {source: mujoco, image_tokens: 4, text_tokens: 2}   # docs/mujoco_feat
 
 data:
   source: hdf5
-  path: /work/data/mujoco_demos/demos.hdf5
+  path: data/mujoco_demos/demos.hdf5
   val_fraction: 0.1         # held-out demos (by demo, the same split for every seed)
   split_seed: 0
   only_successful: true
