@@ -23,6 +23,18 @@ void countReject(std::atomic<uint64_t>* counters, RejectReason r) {
   if (i < kRejectReasons) counters[i].fetch_add(1, std::memory_order_relaxed);
 }
 
+// RT-safe. The slot header's plain fields; the caller checks the generation around the copy.
+void copyHeader(const SlotHeader& s, ChunkView& v) noexcept {
+  v.seq = s.seq;
+  v.epoch = s.epoch;
+  v.start_step = s.start_step;
+  v.obs_step = s.obs_step;
+  v.rows = s.rows;
+  v.prefix_len = s.prefix_len;
+  v.exec_offset = s.exec_offset;
+  v.lease_token = s.lease_token;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- writer (non-RT)
@@ -355,14 +367,7 @@ PollResult ChunkReader::pollFromRT(int64_t k, uint64_t epoch, int64_t now_ns) no
     // acquire: pairs with the writer's release of the even generation (payload visible).
     v.generation = s->generation.load(std::memory_order_acquire);
     v.slot = slot;
-    v.seq = s->seq;
-    v.epoch = s->epoch;
-    v.start_step = s->start_step;
-    v.obs_step = s->obs_step;
-    v.rows = s->rows;
-    v.prefix_len = s->prefix_len;
-    v.exec_offset = s->exec_offset;
-    v.lease_token = s->lease_token;
+    copyHeader(*s, v);
     const uint32_t dims = s->dims;
     v.data = seg_->slotRows(slot);
     v.mask = seg_->slotMask(slot);
@@ -532,14 +537,7 @@ Result<ChunkView> ChunkReader::viewOf(uint32_t slot) const {
     return makeError("chunk reader restore: slot " + std::to_string(slot) + " is not a chunk");
   }
   v.slot = slot;
-  v.seq = s->seq;
-  v.epoch = s->epoch;
-  v.start_step = s->start_step;
-  v.obs_step = s->obs_step;
-  v.rows = s->rows;
-  v.prefix_len = s->prefix_len;
-  v.exec_offset = s->exec_offset;
-  v.lease_token = s->lease_token;
+  copyHeader(*s, v);
   v.data = seg_->slotRows(slot);
   v.mask = seg_->slotMask(slot);
   return v;

@@ -9,7 +9,13 @@ float32. numpy only (/usr/bin/python3).
 
 `cube_pose` of a converted demonstration (tools/record/mcap_to_hdf5.py, obs/cube_pose) is
 [x, y, z, qw, qx, qy, qz]: `mujoco_tokens(p[:3], p[3:], vl_dim)`."""
+import os
+import sys
+
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from sim_features import sim_tokens  # noqa: E402  (the same formula, docs/sim_features.md)
 
 # The scene's constants (models/mujoco/pick_place.xml): the target site's centre on the table,
 # the cube's centre height when it rests on the table top (table top z 0.4 + half size 0.02).
@@ -43,22 +49,7 @@ def mujoco_obs(cube_pos, cube_quat):
 def encode_obs(o, vl_dim, task_id=0, image_tokens=4, text_tokens=2):
     """Tokens of an observation vector o: the formula of docs/sim_features.md with o in place
     of the goal. Returns (tokens [S, vl_dim] float32, is_image [S] bool, valid [S] bool)."""
-    g = np.asarray(o, dtype=np.float64)
-    J = g.shape[0]
-    S = image_tokens + text_tokens
-    tok = np.empty((S, vl_dim), dtype=np.float64)
-    i = np.arange(vl_dim, dtype=np.float64)
-    j1 = np.arange(1, J + 1, dtype=np.float64)
-    for t in range(image_tokens):
-        n1 = t * vl_dim + i + 1.0  # n + 1
-        u = np.sin(12.9898 * n1[:, None] + 78.233 * j1[None, :])  # [D, J]
-        f = 0.5 + 1.5 * (0.5 + 0.5 * np.sin(4.1414 * n1))
-        phi = 3.14159265 * np.sin(2.7183 * n1)
-        tok[t] = np.cos(f * (u @ g) + phi)
-    for t in range(text_tokens):
-        tok[image_tokens + t] = np.sin(0.5 * (task_id + 1) * (i + 1) + 1.3 * (t + 1))
-    is_image = np.arange(S) < image_tokens
-    return tok.astype(np.float32), is_image, np.ones(S, dtype=bool)
+    return sim_tokens(o, vl_dim, task_id, image_tokens, text_tokens)
 
 
 def mujoco_tokens(cube_pos, cube_quat, vl_dim, image_tokens=4, text_tokens=2):
