@@ -181,24 +181,32 @@ std::string delays(const std::string& report) {
   return report.substr(b, report.find('}', b) - b);
 }
 
+// Runs a real driftd on `yaml` at --sim-speed max for 4 simulated seconds and returns its
+// report ("" and a test failure when it does not exit 0 or writes none).
+std::string runAtMaxSpeed(const std::string& name, const std::string& yaml) {
+  const std::string cfg = tmp(name + ".yaml");
+  std::ofstream(cfg) << yaml;
+  const std::string report = tmp(name + ".json");
+  test::Child d(
+      {test::binaryDir() + "/daemon/driftd", "--config", cfg, "--sim-speed", "max",
+       "--sim-duration", "4", "--report-json", report, "--shm-name", test::uniqueShmName(name)},
+      tmp(name + ".log"));
+  EXPECT_GT(d.pid(), 0);
+  EXPECT_EQ(d.wait(120), 0) << d.output();
+  const std::string r = test::readFile(report);
+  EXPECT_FALSE(r.empty()) << d.output();
+  return r;
+}
+
 // inject_latency sim_steps through a real driftd at --sim-speed max: every chunk is adopted
 // exactly `steps` after the observation it was planned from, however fast the loop runs, and the
 // run ends after the simulated duration.
 TEST(DriftdWorker, SimStepsLatencyIsExactAtMaxSpeed) {
-  const std::string cfg = tmp("simsteps.yaml");
   std::string yaml = workerConfig("prefix_copy", "{mode: sim_steps, steps: 5}");
   yaml = std::regex_replace(yaml, std::regex("trigger: \\{mode: period, period_steps: 2\\}"),
                             "trigger: {mode: adaptive, margin: 2}");
-  std::ofstream(cfg) << yaml;
-  const std::string report = tmp("simsteps.json");
-  test::Child d({test::binaryDir() + "/daemon/driftd", "--config", cfg, "--sim-speed", "max",
-                 "--sim-duration", "4", "--report-json", report, "--shm-name",
-                 test::uniqueShmName("simsteps")},
-                tmp("simsteps.log"));
-  ASSERT_GT(d.pid(), 0);
-  ASSERT_EQ(d.wait(120), 0) << d.output();
-  const std::string r = test::readFile(report);
-  ASSERT_FALSE(r.empty()) << d.output();
+  const std::string r = runAtMaxSpeed("simsteps", yaml);
+  ASSERT_FALSE(r.empty());
   SCOPED_TRACE(r.substr(r.find("\"worker\"")));
   const double adopted = test::jsonNumber(r, "chunks_adopted");
   // 400 steps, chunks of H = 40 rows re-planned when 5 + 2 rows are left: about 13 adoptions.
@@ -218,20 +226,11 @@ TEST(DriftdWorker, SimStepsLatencyIsExactAtMaxSpeed) {
 // robot holds 3 steps while the next is planned, so a cycle is 13 steps and each chunk but the
 // first begins after an underrun.
 TEST(DriftdWorker, SynchronousRunsNRowsThenHoldsForTheDelay) {
-  const std::string cfg = tmp("sync.yaml");
   std::string yaml = workerConfig("synchronous", "{mode: sim_steps, steps: 3}");
   yaml = std::regex_replace(yaml, std::regex("period_steps: 2"), "period_steps: 10");
   yaml = std::regex_replace(yaml, std::regex("initial_steps: 8"), "initial_steps: 1");
-  std::ofstream(cfg) << yaml;
-  const std::string report = tmp("sync.json");
-  test::Child d(
-      {test::binaryDir() + "/daemon/driftd", "--config", cfg, "--sim-speed", "max",
-       "--sim-duration", "4", "--report-json", report, "--shm-name", test::uniqueShmName("sync")},
-      tmp("sync.log"));
-  ASSERT_GT(d.pid(), 0);
-  ASSERT_EQ(d.wait(120), 0) << d.output();
-  const std::string r = test::readFile(report);
-  ASSERT_FALSE(r.empty()) << d.output();
+  const std::string r = runAtMaxSpeed("sync", yaml);
+  ASSERT_FALSE(r.empty());
   SCOPED_TRACE(r.substr(r.find("\"worker\"")));
   const double adopted = test::jsonNumber(r, "chunks_adopted");
   const double steps = test::jsonNumber(r, "sim_time_s") * 100.0;  // action_hz 100
