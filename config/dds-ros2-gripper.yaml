@@ -56,6 +56,8 @@ hal:
       command_bound: 0.1     # rad: first command after activation / a robot's return
     threads:
       priority: 79           # SCHED_FIFO, below the executor (rt.priority 80)
+      cyclone_priority: 78   # Cyclone's recv, tev, dq.*, xmit.user, lease: below those two
+      cyclone: {gc: 1}       # Cyclone's garbage collector: lowest RT priority
     qos:
       command: {reliability: reliable, depth: 1}
       state: {reliability: best_effort, depth: 1}

@@ -1,7 +1,10 @@
 #include "config/hal_dds.hpp"
 
 #include <algorithm>
+#include <iterator>
+#include <map>
 #include <set>
+#include <string_view>
 
 #include "config/section_parsers.hpp"
 
@@ -37,6 +40,45 @@ DdsQos parseDdsQos(YamlNode n, DdsQos base) {
   n.finish();
   return base;
 }
+
+namespace {
+
+std::string cycloneThreadList() {
+  std::string s;
+  for (const char* name : kCycloneThreadNames)
+    s += (s.empty() ? "" : ", ") + std::string(name);
+  return s;
+}
+
+// `hal.dds.threads.cyclone`: {Cyclone thread name: SCHED_FIFO priority (0 = normal)}.
+std::map<std::string, int> parseCycloneThreads(YamlNode cy) {
+  if (!cy.isMap()) {
+    cy.fail("must be a map of Cyclone thread name to SCHED_FIFO priority (" + cycloneThreadList() +
+            ")");
+  }
+  std::map<std::string, int> out;
+  for (const auto& name : cy.keys()) {
+    if (name == "recvUC" || name == "recvMC") {
+      cy.child(name).fail("Cyclone 0.10 does not accept '" + name +
+                          "' in its XML; the receive thread that delivers the state gets "
+                          "hal.dds.threads.priority from the HAL itself");
+    }
+    const bool known =
+        std::find_if(std::begin(kCycloneThreadNames), std::end(kCycloneThreadNames),
+                     [&](const char* k) { return name == k; }) != std::end(kCycloneThreadNames);
+    if (!known) {
+      cy.child(name).fail("unknown Cyclone thread '" + name +
+                          "' (Cyclone 0.10 names: " + cycloneThreadList() + ")");
+    }
+    const int prio = cy.get<int>(name);
+    require(prio >= 0 && prio <= 99, cy.child(name), "must be in [0, 99] (0 = normal scheduling)");
+    out[name] = prio;
+  }
+  cy.finish();
+  return out;
+}
+
+}  // namespace
 
 uint32_t motorSlots(WireProfileKind k) {
   switch (k) {
@@ -122,6 +164,8 @@ DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg) {
     require(position, si, "must include position (drift always uses it)");
   }
   c.threads.priority = std::max(1, cfg.rt.priority - 1);
+  int cyclone_priority = -1;  // not given: derived from threads.priority
+  std::map<std::string, int> cyclone_named;
   if (YamlNode th = n.childOr("threads"); !th.isNull()) {
     c.threads.priority = th.getOr<int>("priority", c.threads.priority);
     require(c.threads.priority >= 0 && c.threads.priority <= 99, th.childOr("priority"),
@@ -135,7 +179,27 @@ DdsHalConfig parseDdsHal(YamlNode n, const Config& cfg) {
         require(seen.insert(cpu).second, cl, "CPU " + std::to_string(cpu) + " is listed twice");
       }
     }
+    if (th.has("cyclone_priority")) {
+      cyclone_priority = th.get<int>("cyclone_priority");
+      require(cyclone_priority >= 0 && cyclone_priority <= 99, th.child("cyclone_priority"),
+              "must be in [0, 99] (0 = Cyclone's threads keep normal scheduling)");
+    }
+    if (th.has("cyclone")) cyclone_named = parseCycloneThreads(th.child("cyclone"));
     th.finish();
+  }
+  if (cyclone_priority < 0) cyclone_priority = c.threads.priority > 1 ? c.threads.priority - 1 : 0;
+  for (const char* name : kCycloneThreadNames) {
+    int prio = 0;
+    if (const auto it = cyclone_named.find(name); it != cyclone_named.end()) {
+      prio = it->second;
+    } else if (std::string_view(name) == "gc") {
+      // Busy only while entities are deleted; FIFO 1 keeps it above the CPU hogs (a lock it
+      // holds is never starved) and below every other RT thread.
+      prio = cyclone_priority > 0 ? 1 : 0;
+    } else if (std::string_view(name) != "fsm" && std::string_view(name) != "debmon") {
+      prio = cyclone_priority;
+    }
+    if (prio > 0) c.threads.cyclone.push_back(DdsCycloneThread{name, prio});
   }
 
   // QoS: the defaults; ros2_control commands default to reliable because a reliable

@@ -56,11 +56,29 @@ struct DdsStateInterfaces {
   bool operator==(const DdsStateInterfaces&) const = default;
 };
 
+// One of Cyclone's own threads, by the name its XML gives it (Threads/Thread[@Name]), created
+// SCHED_FIFO `priority` (> 0) by Cyclone itself when the domain is created.
+struct DdsCycloneThread {
+  std::string name;
+  int priority = 0;
+  bool operator==(const DdsCycloneThread&) const = default;
+};
+
+// The Cyclone 0.10 thread names `hal.dds.threads.cyclone` accepts (Cyclone refuses a domain
+// whose XML names any other). The receive threads `recvUC`/`recvMC` are not among them: the
+// HAL gives the one that delivers its state `threads.priority` itself.
+inline constexpr const char* kCycloneThreadNames[] = {
+    "recv", "tev", "dq.builtins", "dq.user", "xmit.user", "lease", "gc", "fsm", "debmon"};
+
 // `hal.dds.threads`: scheduling of the DDS send thread and of the Cyclone receive thread that
-// delivers our state samples (docs/dds.md). priority 0 = SCHED_OTHER.
+// delivers our state samples (docs/dds.md), and of Cyclone's own threads. priority 0 =
+// SCHED_OTHER.
 struct DdsThreadConfig {
   int priority = 79;      // SCHED_FIFO; default rt.priority - 1 (below the executor)
   std::vector<int> cpus;  // CPU affinity; empty = inherit (rt.nonrt_cpus or all)
+  // Cyclone's threads given SCHED_FIFO (priority > 0 only, in kCycloneThreadNames order);
+  // default: recv, tev, dq.*, xmit.user, lease at priority - 1, gc at 1 (docs/dds.md).
+  std::vector<DdsCycloneThread> cyclone;
 };
 enum class ForeignWriterPolicy : uint8_t { kFault, kCount };
 

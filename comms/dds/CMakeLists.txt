@@ -16,7 +16,7 @@ target_include_directories(drift_dds_idl SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DI
 set_target_properties(drift_dds_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(drift_dds_idl PRIVATE -w)
 
-add_library(drift_comms_dds crc32.cpp qos.cpp participant.cpp telemetry_publisher.cpp
+add_library(drift_comms_dds crc32.cpp cyclone_threads.cpp qos.cpp participant.cpp telemetry_publisher.cpp
   vision_topics.cpp)
 add_library(drift::comms_dds ALIAS drift_comms_dds)
 target_include_directories(drift_comms_dds PUBLIC ${PROJECT_SOURCE_DIR})

@@ -7,6 +7,12 @@
 // registry keeps it alive while any participant uses it and refuses a second, different
 // config for the same domain id. An empty config path falls back to CYCLONEDDS_URI.
 //
+// `cyclone_threads` (hal.dds.threads.cyclone) gives Cyclone's own threads SCHED_FIFO through a
+// generated XML fragment after the user's config (comms/dds/cyclone_threads.hpp). They are set
+// when the domain is created: a participant joining an existing domain gets its threads as
+// they are (one log line when it asked for others). Refused (no privilege): one log line, and
+// Cyclone's threads keep normal scheduling.
+//
 // Thread contract: create and destroy from non-RT threads; the handles it returns are used
 // by the DDS threads of their owner (Cyclone's API is thread-safe).
 
@@ -17,6 +23,7 @@
 #include <string>
 
 #include "base/result.hpp"
+#include "comms/dds/cyclone_threads.hpp"
 #include "comms/dds/entity.hpp"
 #include "comms/dds/qos.hpp"
 
@@ -28,7 +35,8 @@ using ParticipantConfig = config::DdsParticipantConfig;
 
 class Participant {
  public:
-  static Result<std::unique_ptr<Participant>> create(const ParticipantConfig& cfg);
+  static Result<std::unique_ptr<Participant>> create(const ParticipantConfig& cfg,
+                                                     const CycloneThreads& cyclone_threads = {});
   ~Participant();
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;

@@ -49,7 +49,7 @@ Result<void> DdsHal::configure() {
   if (participant_) return makeError("dds: configure() called twice");
   if (n_ == 0 || n_ > motorSlots(cfg_.profile)) return makeError("dds: joint count out of range");
   profile_ = makeWireProfile(cfg_, robot_);
-  auto p = comms::dds::Participant::create(cfg_.participant);
+  auto p = comms::dds::Participant::create(cfg_.participant, cfg_.threads.cyclone);
   if (!p) return makeError("dds: " + p.error());
   participant_ = std::move(p.value());
   auto ct = participant_->topic(profile_->commandType(), cfg_.command_topic);

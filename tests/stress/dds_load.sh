@@ -13,7 +13,14 @@
 #     defaults: build 20 20 "g1 ros2"   (g1 = config/dds-unitree-g1.yaml, unitree_hg, 29 joints;
 #                                       ros2 = config/dds-ros2.yaml, ros2_control, 6 joints)
 #   DDS_THREADS_PRIORITY=0 runs the DDS threads SCHED_OTHER (the comparison);
-#   DDS_WRITE_FROM_RT=1 sets hal.dds.write_from_rt (dds_write on the executor thread).
+#   DDS_CYCLONE_PRIORITY=N sets hal.dds.threads.cyclone_priority (0: Cyclone's own threads
+#     SCHED_OTHER, as before they were configurable; gc follows it);
+#   DDS_WRITE_FROM_RT=1 sets hal.dds.write_from_rt (dds_write on the executor thread);
+#   DDS_LOAD_TRACE=1 keeps an ftrace flight recorder (sched_switch, sched_wakeup, in its own
+#     tracefs instance) running during each run and saves it when driftd reports a fault
+#     (trace-PROFILE-RUN.txt, from ~DDS_LOAD_TRACE_KB KiB per CPU before the fault; root);
+#   DDS_LOAD_UNTIL_FAULT=1 stops at the first run with a fault (with RUNS as the limit).
+# Per run, threads-PROFILE-RUN.txt is `ps -L -o tid,cls,rtprio,comm` of driftd 3 s in.
 # Needs root (or RLIMIT_RTPRIO) for the FIFO priorities; without them everything runs
 # SCHED_OTHER and the result says nothing about the RT path (the script says so).
 set -euo pipefail
@@ -45,18 +52,46 @@ make_config() {  # NAME SOURCE_YAML DOMAIN
       -e "s#shm_name: /driftd-\([a-z0-9]*\)#shm_name: /drift-dds-load-\1-$$#" \
       -e "s#file: trajectories/#file: $src/config/trajectories/#" \
       "$src/config/$2" > "$cfg"
-  local extra=""
-  [ -n "${DDS_THREADS_PRIORITY:-}" ] && extra+="    threads: {priority: $DDS_THREADS_PRIORITY}\n"
+  local extra="" threads=""
+  [ -n "${DDS_THREADS_PRIORITY:-}" ] && threads+="priority: $DDS_THREADS_PRIORITY"
+  [ -n "${DDS_CYCLONE_PRIORITY:-}" ] && threads+="${threads:+, }cyclone_priority: $DDS_CYCLONE_PRIORITY"
+  [ -n "$threads" ] && extra+="    threads: {$threads}\n"
   [ "${DDS_WRITE_FROM_RT:-0}" = 1 ] && extra+="    write_from_rt: true\n"
   if [ -n "$extra" ]; then sed -i "s#^    profile: \(.*\)#    profile: \1\n$extra#" "$cfg"; fi
   echo "$cfg"
 }
 
+# ftrace flight recorder: its own instance, so nobody else's tracing is touched.
+trace_dir=/sys/kernel/tracing/instances/drift-dds-load-$$
+trace_start() {
+  [ "${DDS_LOAD_TRACE:-0}" = 1 ] || return 0
+  [ -d "$trace_dir" ] || mkdir "$trace_dir"
+  echo 0 > "$trace_dir/tracing_on"
+  echo "${DDS_LOAD_TRACE_KB:-16384}" > "$trace_dir/buffer_size_kb"
+  echo > "$trace_dir/trace"
+  echo 1 > "$trace_dir/events/sched/sched_switch/enable"
+  echo 1 > "$trace_dir/events/sched/sched_wakeup/enable"
+  echo 1 > "$trace_dir/tracing_on"
+}
+trace_save() {  # FILE
+  [ "${DDS_LOAD_TRACE:-0}" = 1 ] || return 0
+  echo 0 > "$trace_dir/tracing_on"
+  cp "$trace_dir/trace" "$1"
+}
+trace_stop() {
+  [ -d "$trace_dir" ] || return 0
+  echo 0 > "$trace_dir/tracing_on"
+  rmdir "$trace_dir" 2>/dev/null || true
+}
+trap 'cleanup; trace_stop' EXIT
+
 rt_note="SCHED_FIFO allowed"
 chrt -f 1 true 2>/dev/null || rt_note="SCHED_FIFO NOT allowed: everything runs SCHED_OTHER"
 echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $rt_note"
 echo "== $runs runs x $secs s per profile; hogs: $(nproc) busy loops; DDS threads priority" \
-  "${DDS_THREADS_PRIORITY:-default (rt.priority - 1)}; write_from_rt ${DDS_WRITE_FROM_RT:-0}"
+  "${DDS_THREADS_PRIORITY:-default (rt.priority - 1)}; Cyclone's threads" \
+  "${DDS_CYCLONE_PRIORITY:-default (threads.priority - 1, gc 1)}; write_from_rt ${DDS_WRITE_FROM_RT:-0}"
+echo "== commit $(git -C "$src" rev-parse --short HEAD 2>/dev/null || echo ?), $(date -u +%FT%TZ)"
 bad_runs=0
 for prof in $profiles; do
   case "$prof" in
@@ -73,8 +108,31 @@ for prof in $profiles; do
       > "$out/peer-$prof-$r.log" 2>&1 &
     peer=$!
     rc=0
-    "$build/daemon/driftd" --config "$cfg" --duration "$secs" --no-status \
-      --report-json "$out/report-$prof-$r.json" > "$out/driftd-$prof-$r.log" 2>&1 || rc=$?
+    trace_start
+    # The status line (every telemetry.status_period_s) names a latched fault: the trace
+    # watcher stops the recorder when it shows one.
+    status=--no-status
+    [ "${DDS_LOAD_TRACE:-0}" = 1 ] && status=--status
+    "$build/daemon/driftd" --config "$cfg" --duration "$secs" "$status" \
+      --report-json "$out/report-$prof-$r.json" > "$out/driftd-$prof-$r.log" 2>&1 &
+    dpid=$!
+    (sleep 3; ps -L -o tid,cls,rtprio,comm -p "$dpid" > "$out/threads-$prof-$r.txt" 2>&1) &
+    snap=$!
+    traced=0
+    while kill -0 "$dpid" 2>/dev/null; do
+      if [ "${DDS_LOAD_TRACE:-0}" = 1 ] && [ "$traced" = 0 ] &&
+         grep -q "faults [1-9]" "$out/driftd-$prof-$r.log"; then
+        trace_save "$out/trace-$prof-$r.txt"; traced=1
+        echo "   (fault: trace saved to $out/trace-$prof-$r.txt)"
+      fi
+      sleep 0.1
+    done
+    wait "$dpid" || rc=$?
+    wait "$snap" 2>/dev/null || true
+    if [ "$traced" = 1 ]; then
+      "$py" "$src/tests/stress/sched_gaps.py" "$out/trace-$prof-$r.txt" \
+        > "$out/trace-$prof-$r-gaps.txt" 2>&1 || true
+    fi
     kill "$peer" 2>/dev/null || true
     wait "$peer" 2>/dev/null || true
     peer=
@@ -107,7 +165,10 @@ PY
     read -r fault faults overruns we rf wr wh <<< "$line"
     printf "%-5s %-4s %-5s %-10s %-7s %-9s %-17s %-16s %-13s %-18s\n" "$prof" "$r" "$rc" "$fault" \
       "$faults" "$overruns" "$we" "$rf" "$wr" "$wh"
-    if [ "$rc" != 0 ] || [ "$fault" != none ] || [ "$faults" != 0 ]; then bad_runs=$((bad_runs + 1)); fi
+    if [ "$rc" != 0 ] || [ "$fault" != none ] || [ "$faults" != 0 ]; then
+      bad_runs=$((bad_runs + 1))
+      if [ "${DDS_LOAD_UNTIL_FAULT:-0}" = 1 ]; then break 2; fi
+    fi
   done
 done
 echo "== runs with a fault (or a failed driftd): $bad_runs; logs and reports in $out"

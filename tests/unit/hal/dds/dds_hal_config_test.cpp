@@ -89,6 +89,73 @@ TEST(DdsHalConfig, FeedbackInterfacesAndThreads) {
   EXPECT_NE(short_rec.error().find("recovery_ms"), std::string::npos) << short_rec.error();
 }
 
+using Threads = std::vector<config::DdsCycloneThread>;
+
+// Cyclone's own threads: just below the HAL's threads, gc at the lowest RT priority.
+TEST(DdsHalConfig, CycloneThreadsDefaultBelowTheHalThreads) {
+  auto d = parseWith("unitree_hg", "");
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_EQ(d->threads.cyclone, (Threads{{"recv", 78},
+                                         {"tev", 78},
+                                         {"dq.builtins", 78},
+                                         {"dq.user", 78},
+                                         {"xmit.user", 78},
+                                         {"lease", 78},
+                                         {"gc", 1}}));
+  auto p = parseWith("unitree_hg", "    threads: {priority: 40}\n");
+  ASSERT_TRUE(p.ok()) << p.error();
+  EXPECT_EQ(p->threads.cyclone.front(), (config::DdsCycloneThread{"recv", 39}));
+  EXPECT_EQ(p->threads.cyclone.back(), (config::DdsCycloneThread{"gc", 1}));
+  // The HAL's threads at normal scheduling: Cyclone's stay normal too unless asked for.
+  auto off = parseWith("unitree_hg", "    threads: {priority: 0}\n");
+  ASSERT_TRUE(off.ok()) << off.error();
+  EXPECT_TRUE(off->threads.cyclone.empty());
+  auto one = parseWith("unitree_hg", "    threads: {priority: 1}\n");
+  ASSERT_TRUE(one.ok()) << one.error();
+  EXPECT_TRUE(one->threads.cyclone.empty()) << "nothing lies below FIFO 1";
+}
+
+TEST(DdsHalConfig, CycloneThreadsOverrides) {
+  auto d = parseWith("ros2_control",
+                     "    threads:\n      priority: 60\n      cyclone_priority: 50\n"
+                     "      cyclone: {tev: 55, dq.user: 0, gc: 0, fsm: 3}\n");
+  ASSERT_TRUE(d.ok()) << d.error();
+  EXPECT_EQ(d->threads.cyclone, (Threads{{"recv", 50},
+                                         {"tev", 55},
+                                         {"dq.builtins", 50},
+                                         {"xmit.user", 50},
+                                         {"lease", 50},
+                                         {"fsm", 3}}));
+  auto only =
+      parseWith("ros2_control", "    threads: {cyclone_priority: 0, cyclone: {recv: 70}}\n");
+  ASSERT_TRUE(only.ok()) << only.error();
+  EXPECT_EQ(only->threads.cyclone, (Threads{{"recv", 70}}));
+}
+
+TEST(DdsHalConfig, CycloneThreadsRejectsMalformedInput) {
+  const std::pair<const char*, const char*> bad[] = {
+      {"    threads: {cyclone: [recv, tev]}\n", "must be a map of Cyclone thread name"},
+      {"    threads: {cyclone: 78}\n", "must be a map of Cyclone thread name"},
+      {"    threads: {cyclone: {receive: 70}}\n", "unknown Cyclone thread 'receive'"},
+      {"    threads: {cyclone: {recvUC: 70}}\n", "Cyclone 0.10 does not accept 'recvUC'"},
+      {"    threads: {cyclone: {tev: 100}}\n", "must be in [0, 99]"},
+      {"    threads: {cyclone: {tev: -1}}\n", "must be in [0, 99]"},
+      {"    threads: {cyclone: {tev: high}}\n", "hal.dds.threads.cyclone.tev"},
+      {"    threads: {cyclone_priority: 100}\n", "must be in [0, 99]"},
+      {"    threads: {cyclone_priority: realtime}\n", "hal.dds.threads.cyclone_priority"},
+  };
+  for (const auto& [yaml, message] : bad) {
+    auto r = parseWith("unitree_hg", yaml);
+    ASSERT_FALSE(r.ok()) << yaml;
+    EXPECT_NE(r.error().find(message), std::string::npos) << yaml << " -> " << r.error();
+    EXPECT_NE(r.error().find("/tmp/dds-test.yaml:"), std::string::npos) << r.error();
+  }
+  auto unknown = parseWith("unitree_hg", "    threads: {cyclone: {receive: 70}}\n");
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_NE(unknown.error().find("recv, tev, dq.builtins"), std::string::npos)
+      << "the message lists the names Cyclone accepts: " << unknown.error();
+}
+
 TEST(DdsHalConfig, UnknownKeyNamesPathAndLine) {
   auto r = parseWith("drift_native", "    state_timeout: 5\n");
   ASSERT_FALSE(r.ok());

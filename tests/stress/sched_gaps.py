@@ -1,0 +1,85 @@
+#!/usr/bin/python3
+"""Longest off-CPU gaps of named threads in an ftrace sched_switch/sched_wakeup text trace.
+
+  sched_gaps.py TRACE [COMM ...]      (default: drift-dds-tx recvUC drift-exec)
+
+For each gap of a thread (switched out -> switched in again): its length, the state it left
+in (S = blocked or sleeping, D = uninterruptible, R/R+ = preempted while runnable), who woke
+it (the task running when sched_wakeup fired, with its priority) and how long the wake-up
+waited for a CPU; and what ran on each CPU during the gap (comm:pid prio -> ms). ftrace
+priorities: 0..98 = SCHED_FIFO 99..1 (prio = 99 - rtprio), 100..139 = SCHED_OTHER.
+Used by tests/stress/dds_load.sh's DDS_LOAD_TRACE recorder (BENCHMARKS.md).
+"""
+import collections
+import re
+import sys
+
+LINE = re.compile(r"^\s*(?P<task>.+?)-(?P<pid>\d+)\s+\[(?P<cpu>\d+)\]\s+\S+\s+(?P<ts>[\d.]+):\s+"
+                  r"(?P<ev>sched_switch|sched_wakeup):\s+(?P<rest>.*)$")
+SWITCH = re.compile(r"prev_comm=(?P<pc>.*?) prev_pid=(?P<pp>\d+) prev_prio=(?P<ppr>\d+) "
+                    r"prev_state=(?P<ps>\S+) ==> next_comm=(?P<nc>.*?) next_pid=(?P<np>\d+) "
+                    r"next_prio=(?P<npr>\d+)")
+WAKE = re.compile(r"comm=(?P<c>.*?) pid=(?P<p>\d+) prio=(?P<pr>\d+)")
+
+
+def main():
+    path = sys.argv[1]
+    names = sys.argv[2:] or ["drift-dds-tx", "recvUC", "drift-exec"]
+    running = {}          # cpu -> (comm, pid, prio, since)
+    out_since = {}        # pid -> (ts, state)
+    woke = {}             # pid -> (ts, waker comm:pid prio)
+    comm_of = {}
+    gaps = collections.defaultdict(list)   # comm -> [(len, start, end, state, waker, wake_lat)]
+    cpu_runs = []         # (cpu, comm, pid, prio, start, end)
+    first = last = None
+    for line in open(path, errors="replace"):
+        m = LINE.match(line)
+        if not m:
+            continue
+        ts = float(m["ts"])
+        first = ts if first is None else first
+        last = ts
+        cpu = int(m["cpu"])
+        if m["ev"] == "sched_wakeup":
+            w = WAKE.search(m["rest"])
+            if w and w["c"] in names:
+                cur = running.get(cpu)
+                waker = f"{m['task']}:{m['pid']}"
+                if cur:
+                    waker += f" prio {cur[2]}"
+                woke[int(w["p"])] = (ts, waker)
+            continue
+        s = SWITCH.search(m["rest"])
+        if not s:
+            continue
+        pp, np_ = int(s["pp"]), int(s["np"])
+        if cpu in running:
+            c = running[cpu]
+            cpu_runs.append((cpu, c[0], c[1], c[2], c[3], ts))
+        running[cpu] = (s["nc"], np_, int(s["npr"]), ts)
+        comm_of[pp], comm_of[np_] = s["pc"], s["nc"]
+        if s["pc"] in names:
+            out_since[pp] = (ts, s["ps"])
+        if s["nc"] in names and np_ in out_since:
+            t0, st = out_since.pop(np_)
+            wk = woke.pop(np_, None)
+            waker, lat = ("-", 0.0) if wk is None or wk[0] < t0 else (wk[1], ts - wk[0])
+            gaps[s["nc"]].append((ts - t0, t0, ts, st, waker, lat))
+    print(f"trace {path}: {first:.6f} .. {last:.6f} s ({(last - first):.3f} s)")
+    for name in names:
+        g = sorted(gaps.get(name, []), reverse=True)
+        print(f"\n== {name}: {len(g)} gaps; longest:")
+        for length, t0, t1, st, waker, lat in g[:8]:
+            print(f"  {length * 1e3:8.2f} ms  {t0:.6f}..{t1:.6f}  left {st:3s} woken by {waker}"
+                  f" (waited {lat * 1e3:.2f} ms for a CPU)")
+            busy = collections.Counter()
+            for cpu, c, pid, prio, a, b in cpu_runs:
+                ov = min(b, t1) - max(a, t0)
+                if ov > 0:
+                    busy[(cpu, f"{c}:{pid} prio {prio}")] += ov
+            for (cpu, who), dt in sorted(busy.items(), key=lambda kv: -kv[1])[:6]:
+                print(f"        cpu{cpu} {who:40s} {dt * 1e3:7.2f} ms")
+
+
+if __name__ == "__main__":
+    main()
