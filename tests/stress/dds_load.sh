@@ -20,6 +20,7 @@
 #     tracefs instance) running during each run and saves it when driftd reports a fault
 #     (trace-PROFILE-RUN.txt, from ~DDS_LOAD_TRACE_KB KiB per CPU before the fault; root);
 #   DDS_LOAD_UNTIL_FAULT=1 stops at the first run with a fault (with RUNS as the limit).
+#   DDS_LOAD_HOGS=N starts N busy loops instead of one per CPU (0: a check of the script).
 # Per run, threads-PROFILE-RUN.txt is `ps -L -o tid,cls,rtprio,comm` of driftd 3 s in.
 # Needs root (or RLIMIT_RTPRIO) for the FIFO priorities; without them everything runs
 # SCHED_OTHER and the result says nothing about the RT path (the script says so).
@@ -35,6 +36,7 @@ mkdir -p "$out"
 xml="$src/tests/dds/cyclonedds-loopback.xml"
 export CYCLONEDDS_URI="file://$xml"
 py=/usr/bin/python3
+nhogs="${DDS_LOAD_HOGS:-$(nproc)}"
 
 hogs=()
 peer=
@@ -88,7 +90,7 @@ trap 'cleanup; trace_stop' EXIT
 rt_note="SCHED_FIFO allowed"
 chrt -f 1 true 2>/dev/null || rt_note="SCHED_FIFO NOT allowed: everything runs SCHED_OTHER"
 echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $rt_note"
-echo "== $runs runs x $secs s per profile; hogs: $(nproc) busy loops; DDS threads priority" \
+echo "== $runs runs x $secs s per profile; hogs: $nhogs busy loops; DDS threads priority" \
   "${DDS_THREADS_PRIORITY:-default (rt.priority - 1)}; Cyclone's threads" \
   "${DDS_CYCLONE_PRIORITY:-default (threads.priority - 1, gc 1)}; write_from_rt ${DDS_WRITE_FROM_RT:-0}"
 echo "== commit $(git -C "$src" rev-parse --short HEAD 2>/dev/null || echo ?), $(date -u +%FT%TZ)"
@@ -103,7 +105,7 @@ for prof in $profiles; do
     overruns hal_write_errors ring_full_drops write_errors commands_withheld
   for r in $(seq 1 "$runs"); do
     hogs=()
-    for _ in $(seq 1 "$(nproc)"); do (while :; do :; done) & hogs+=($!); done
+    for _ in $(seq 1 "$nhogs"); do (while :; do :; done) & hogs+=($!); done
     chrt -f 70 "$build/hal/dds/drift-ddspeer" --config "$cfg" --duration $((secs + 30)) \
       > "$out/peer-$prof-$r.log" 2>&1 &
     peer=$!

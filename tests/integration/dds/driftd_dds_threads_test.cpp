@@ -115,7 +115,9 @@ class DriftdDdsThreads : public ::testing::Test {
   void TearDown() override {
     if (!HasFailure()) fs::remove_all(dir_);
   }
-  fs::path writeConfig(uint32_t domain) {
+  // state_timeout_ms: generous, so that a loaded machine stalling threads that run with normal
+  // scheduling (the unprivileged case) rarely latches hal_stale.
+  fs::path writeConfig(uint32_t domain, int state_timeout_ms = 300) {
     std::ostringstream y;
     y << "robot:\n  name: dds-threads\n  joints:\n";
     for (const char* n : {"hip", "knee", "ankle"}) {
@@ -129,7 +131,8 @@ class DriftdDdsThreads : public ::testing::Test {
       << "hal:\n  type: dds\n"
       << "  sim: {inertia: 0.02, damping: 0.05, initial_position: [0.1, 0.2, 0.3]}\n"
       << "  dds:\n    profile: drift_native\n    domain_id: " << domain
-      << "\n    cyclonedds_config: " << kXml << "\n    state_timeout_ms: 300\n"
+      << "\n    cyclonedds_config: " << kXml << "\n    state_timeout_ms: " << state_timeout_ms
+      << "\n"
       << "    activate_timeout_s: 30\n"
       << "policy:\n  source: trajectory\n  trajectory: {file: traj.csv, loop: true, "
          "approach_time_s: 0.5}\n"
@@ -204,7 +207,7 @@ TEST_F(DriftdDdsThreads, CycloneThreadsRunBelowTheHalThreads) {
 // runs as root) and RLIMIT_RTPRIO 0, as for a plain user. Cyclone would abort on a thread it
 // cannot create, so driftd must leave the fragment out, say so once and run.
 TEST_F(DriftdDdsThreads, WithoutPrivilegeCycloneThreadsKeepNormalScheduling) {
-  const fs::path cfg = writeConfig(214);
+  const fs::path cfg = writeConfig(214, 2000);
   const pid_t peer = spawnPeer(cfg);
   const std::vector<std::string> argv = driftdArgs(cfg);
   const fs::path log_path = dir_ / "driftd.log";
@@ -232,7 +235,10 @@ TEST_F(DriftdDdsThreads, WithoutPrivilegeCycloneThreadsKeepNormalScheduling) {
   const std::string log = slurp(log_path);
   ASSERT_NE(rc, 126) << "prctl(PR_CAPBSET_DROP, CAP_SYS_NICE) failed";
   ASSERT_NE(rc, 125) << "setrlimit(RLIMIT_RTPRIO, 0) failed";
-  EXPECT_EQ(rc, 0) << "driftd must run without the privilege:\n" << log;
+  // 0, or 3 when a fault latched during the run (every thread runs with normal scheduling on
+  // a shared machine); never a start-up error (1) or Cyclone's abort (128).
+  EXPECT_TRUE(rc == 0 || rc == 3) << "driftd must run without the privilege (exit " << rc << "):\n"
+                                  << log;
   ASSERT_GT(t.count("drift-dds-tx"), 0U) << describe(t) << "\n" << log;
   for (const char* cyclone : {"recv", "tev", "dq.builtins", "gc", "drift-exec"}) {
     const auto [lo, hi] = t.equal_range(cyclone);
