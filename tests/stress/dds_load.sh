@@ -89,7 +89,10 @@ trap 'cleanup; trace_stop' EXIT
 
 rt_note="SCHED_FIFO allowed"
 chrt -f 1 true 2>/dev/null || rt_note="SCHED_FIFO NOT allowed: everything runs SCHED_OTHER"
-echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $rt_note"
+# PREEMPT_DYNAMIC kernels say at boot which preemption model they run ("none": a FIFO thread
+# woken while another task runs in the kernel waits for that task's next preemption point).
+preempt=$(dmesg 2>/dev/null | grep -o "Dynamic Preempt: [a-z]*" | tail -1 || true)
+echo "== $(uname -srm), $(nproc) CPUs, load $(cut -d' ' -f1-3 /proc/loadavg); $rt_note${preempt:+; $preempt}"
 echo "== $runs runs x $secs s per profile; hogs: $nhogs busy loops; DDS threads priority" \
   "${DDS_THREADS_PRIORITY:-default (rt.priority - 1)}; Cyclone's threads" \
   "${DDS_CYCLONE_PRIORITY:-default (threads.priority - 1, gc 1)}; write_from_rt ${DDS_WRITE_FROM_RT:-0}"
@@ -133,6 +136,7 @@ for prof in $profiles; do
     wait "$snap" 2>/dev/null || true
     if [ "$traced" = 1 ]; then
       "$py" "$src/tests/stress/sched_gaps.py" "$out/trace-$prof-$r.txt" \
+        --tids "$out/threads-$prof-$r.txt" \
         > "$out/trace-$prof-$r-gaps.txt" 2>&1 || true
     fi
     kill "$peer" 2>/dev/null || true

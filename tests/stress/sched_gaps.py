@@ -1,7 +1,10 @@
 #!/usr/bin/python3
 """Longest off-CPU gaps of named threads in an ftrace sched_switch/sched_wakeup text trace.
 
-  sched_gaps.py TRACE [COMM ...]      (default: drift-dds-tx recvUC drift-exec)
+  sched_gaps.py TRACE [--tids PS_L_FILE] [COMM ...]   (default: drift-dds-tx recvUC drift-exec)
+
+--tids: only the threads listed in a `ps -L -o tid,...` output (one driftd; other processes'
+threads of the same name are left out of the gaps, though still shown as what ran).
 
 For each gap of a thread (switched out -> switched in again): its length, the state it left
 in (S = blocked or sleeping, D = uninterruptible, R/R+ = preempted while runnable), who woke
@@ -23,8 +26,14 @@ WAKE = re.compile(r"comm=(?P<c>.*?) pid=(?P<p>\d+) prio=(?P<pr>\d+)")
 
 
 def main():
-    path = sys.argv[1]
-    names = sys.argv[2:] or ["drift-dds-tx", "recvUC", "drift-exec"]
+    args = sys.argv[1:]
+    path = args.pop(0)
+    tids = None
+    if args[:1] == ["--tids"]:
+        args.pop(0)
+        tids = {int(l.split()[0]) for l in open(args.pop(0)) if l.split() and l.split()[0].isdigit()}
+    names = args or ["drift-dds-tx", "recvUC", "drift-exec"]
+    ours = (lambda pid: True) if tids is None else (lambda pid: pid in tids)
     running = {}          # cpu -> (comm, pid, prio, since)
     out_since = {}        # pid -> (ts, state)
     woke = {}             # pid -> (ts, waker comm:pid prio)
@@ -42,7 +51,7 @@ def main():
         cpu = int(m["cpu"])
         if m["ev"] == "sched_wakeup":
             w = WAKE.search(m["rest"])
-            if w and w["c"] in names:
+            if w and w["c"] in names and ours(int(w["p"])):
                 cur = running.get(cpu)
                 waker = f"{m['task']}:{m['pid']}"
                 if cur:
@@ -58,9 +67,9 @@ def main():
             cpu_runs.append((cpu, c[0], c[1], c[2], c[3], ts))
         running[cpu] = (s["nc"], np_, int(s["npr"]), ts)
         comm_of[pp], comm_of[np_] = s["pc"], s["nc"]
-        if s["pc"] in names:
+        if s["pc"] in names and ours(pp):
             out_since[pp] = (ts, s["ps"])
-        if s["nc"] in names and np_ in out_since:
+        if s["nc"] in names and ours(np_) and np_ in out_since:
             t0, st = out_since.pop(np_)
             wk = woke.pop(np_, None)
             waker, lat = ("-", 0.0) if wk is None or wk[0] < t0 else (wk[1], ts - wk[0])
