@@ -19,6 +19,8 @@
 #   DDS_LOAD_TRACE=1 keeps an ftrace flight recorder (sched_switch, sched_wakeup, in its own
 #     tracefs instance) running during each run and saves it when driftd reports a fault
 #     (trace-PROFILE-RUN.txt, from ~DDS_LOAD_TRACE_KB KiB per CPU before the fault; root);
+#   DDS_LOAD_TRACE=all saves and summarises every run's trace (trace-*-gaps.txt), keeping the
+#     raw trace only of runs with a fault;
 #   DDS_LOAD_UNTIL_FAULT=1 stops at the first run with a fault (with RUNS as the limit).
 #   DDS_LOAD_HOGS=N starts N busy loops instead of one per CPU (0: a check of the script).
 # Per run, threads-PROFILE-RUN.txt is `ps -L -o tid,cls,rtprio,comm` of driftd 3 s in.
@@ -66,17 +68,32 @@ make_config() {  # NAME SOURCE_YAML DOMAIN
 # ftrace flight recorder: its own instance, so nobody else's tracing is touched.
 trace_dir=/sys/kernel/tracing/instances/drift-dds-load-$$
 trace_start() {
-  [ "${DDS_LOAD_TRACE:-0}" = 1 ] || return 0
+  [ "${DDS_LOAD_TRACE:-0}" != 0 ] || return 0
   [ -d "$trace_dir" ] || mkdir "$trace_dir"
   echo 0 > "$trace_dir/tracing_on"
   echo "${DDS_LOAD_TRACE_KB:-16384}" > "$trace_dir/buffer_size_kb"
   echo > "$trace_dir/trace"
-  echo 1 > "$trace_dir/events/sched/sched_switch/enable"
-  echo 1 > "$trace_dir/events/sched/sched_wakeup/enable"
+  local sw="$trace_dir/events/sched/sched_switch" wk="$trace_dir/events/sched/sched_wakeup"
+  if [ "${DDS_LOAD_TRACE}" = all ]; then
+    # Every run is summarised: only the HAL's and the executor's threads (by name, any
+    # process), so that a whole run fits the buffer and the summary stays cheap.
+    local f="" w="" c
+    for c in drift-dds-tx recvUC drift-exec; do
+      f+="${f:+ || }prev_comm == \"$c\" || next_comm == \"$c\""
+      w+="${w:+ || }comm == \"$c\""
+    done
+    echo "$f" > "$sw/filter"
+    echo "$w" > "$wk/filter"
+  else
+    echo 0 > "$sw/filter"
+    echo 0 > "$wk/filter"
+  fi
+  echo 1 > "$sw/enable"
+  echo 1 > "$wk/enable"
   echo 1 > "$trace_dir/tracing_on"
 }
 trace_save() {  # FILE
-  [ "${DDS_LOAD_TRACE:-0}" = 1 ] || return 0
+  [ "${DDS_LOAD_TRACE:-0}" != 0 ] || return 0
   echo 0 > "$trace_dir/tracing_on"
   cp "$trace_dir/trace" "$1"
 }
@@ -117,7 +134,7 @@ for prof in $profiles; do
     # The status line (every telemetry.status_period_s) names a latched fault: the trace
     # watcher stops the recorder when it shows one.
     status=--no-status
-    [ "${DDS_LOAD_TRACE:-0}" = 1 ] && status=--status
+    [ "${DDS_LOAD_TRACE:-0}" != 0 ] && status=--status
     "$build/daemon/driftd" --config "$cfg" --duration "$secs" "$status" \
       --report-json "$out/report-$prof-$r.json" > "$out/driftd-$prof-$r.log" 2>&1 &
     dpid=$!
@@ -125,7 +142,7 @@ for prof in $profiles; do
     snap=$!
     traced=0
     while kill -0 "$dpid" 2>/dev/null; do
-      if [ "${DDS_LOAD_TRACE:-0}" = 1 ] && [ "$traced" = 0 ] &&
+      if [ "${DDS_LOAD_TRACE:-0}" != 0 ] && [ "$traced" = 0 ] &&
          grep -q "faults [1-9]" "$out/driftd-$prof-$r.log"; then
         trace_save "$out/trace-$prof-$r.txt"; traced=1
         echo "   (fault: trace saved to $out/trace-$prof-$r.txt)"
@@ -134,10 +151,14 @@ for prof in $profiles; do
     done
     wait "$dpid" || rc=$?
     wait "$snap" 2>/dev/null || true
-    if [ "$traced" = 1 ]; then
+    if [ "${DDS_LOAD_TRACE:-0}" = all ] && [ "$traced" = 0 ]; then
+      trace_save "$out/trace-$prof-$r.txt"; traced=2
+    fi
+    if [ "$traced" != 0 ]; then
       "$py" "$src/tests/stress/sched_gaps.py" "$out/trace-$prof-$r.txt" \
         --tids "$out/threads-$prof-$r.txt" \
         > "$out/trace-$prof-$r-gaps.txt" 2>&1 || true
+      [ "$traced" = 2 ] && rm -f "$out/trace-$prof-$r.txt"
     fi
     kill "$peer" 2>/dev/null || true
     wait "$peer" 2>/dev/null || true

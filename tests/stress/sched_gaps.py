@@ -41,6 +41,7 @@ def main():
     gaps = collections.defaultdict(list)   # comm -> [(len, start, end, state, waker, wake_lat)]
     cpu_runs = []         # (cpu, comm, pid, prio, start, end)
     first = last = None
+    cpu_first = {}        # cpu -> its oldest event (each CPU's ring buffer wraps on its own)
     for line in open(path, errors="replace"):
         m = LINE.match(line)
         if not m:
@@ -49,6 +50,7 @@ def main():
         first = ts if first is None else first
         last = ts
         cpu = int(m["cpu"])
+        cpu_first.setdefault(cpu, ts)
         if m["ev"] == "sched_wakeup":
             w = WAKE.search(m["rest"])
             if w and w["c"] in names and ours(int(w["p"])):
@@ -74,7 +76,25 @@ def main():
             wk = woke.pop(np_, None)
             waker, lat = ("-", 0.0) if wk is None or wk[0] < t0 else (wk[1], ts - wk[0])
             gaps[s["nc"]].append((ts - t0, t0, ts, st, waker, lat))
-    print(f"trace {path}: {first:.6f} .. {last:.6f} s ({(last - first):.3f} s)")
+    # Before every CPU's buffer has begun, a wake-up from another CPU may be missing.
+    start = max(cpu_first.values())
+    for name in list(gaps):
+        gaps[name] = [g for g in gaps[name] if g[1] >= start]
+    print(f"trace {path}: {first:.6f} .. {last:.6f} s; all CPUs from {start:.6f} "
+          f"({(last - start):.3f} s analysed)")
+    # Who woke each thread: for drift-dds-tx the executor (its command), for recvUC the peer's
+    # packet; a Cyclone thread (tev, recv, dq.*, gc, lease) waking one of them released a lock
+    # or condition it was blocked on.
+    print("\n== wakers (thread <- waker comm: wake-ups, of which after a gap > 2.5 ms, longest gap)")
+    for name in names:
+        by = collections.defaultdict(lambda: [0, 0, 0.0])
+        for length, t0, t1, st, waker, lat in gaps.get(name, []):
+            w = waker.split(":")[0]
+            by[w][0] += 1
+            by[w][1] += length > 2.5e-3
+            by[w][2] = max(by[w][2], length)
+        for w, (n, nl, mx) in sorted(by.items(), key=lambda kv: -kv[1][0]):
+            print(f"  {name} <- {w:16s} {n:7d} {nl:6d} {mx * 1e3:9.2f} ms")
     for name in names:
         g = sorted(gaps.get(name, []), reverse=True)
         print(f"\n== {name}: {len(g)} gaps; longest:")
