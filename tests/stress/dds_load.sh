@@ -92,6 +92,18 @@ trace_start() {
   echo 1 > "$wk/enable"
   echo 1 > "$trace_dir/tracing_on"
 }
+# From the thread list on, only this driftd's HAL and executor threads (other processes'
+# threads of the same names, a benchmark's busy DDS ping-pong, would fill the buffer).
+trace_this() {  # PS_L_FILE
+  local f="" w="" tid
+  for tid in $(awk '$4 == "drift-dds-tx" || $4 == "recvUC" || $4 == "drift-exec" {print $1}' "$1"); do
+    f+="${f:+ || }prev_pid == $tid || next_pid == $tid"
+    w+="${w:+ || }pid == $tid"
+  done
+  [ -n "$f" ] || return 0
+  echo "$f" > "$trace_dir/events/sched/sched_switch/filter"
+  echo "$w" > "$trace_dir/events/sched/sched_wakeup/filter"
+}
 trace_save() {  # FILE
   [ "${DDS_LOAD_TRACE:-0}" != 0 ] || return 0
   echo 0 > "$trace_dir/tracing_on"
@@ -138,7 +150,8 @@ for prof in $profiles; do
     "$build/daemon/driftd" --config "$cfg" --duration "$secs" "$status" \
       --report-json "$out/report-$prof-$r.json" > "$out/driftd-$prof-$r.log" 2>&1 &
     dpid=$!
-    (sleep 3; ps -L -o tid,cls,rtprio,comm -p "$dpid" > "$out/threads-$prof-$r.txt" 2>&1) &
+    (sleep 3; ps -L -o tid,cls,rtprio,comm -p "$dpid" > "$out/threads-$prof-$r.txt" 2>&1
+     if [ "${DDS_LOAD_TRACE:-0}" = all ]; then trace_this "$out/threads-$prof-$r.txt"; fi) &
     snap=$!
     traced=0
     while kill -0 "$dpid" 2>/dev/null; do
