@@ -8,10 +8,13 @@ threads of the same name are left out of the gaps, though still shown as what ra
 
 For each gap of a thread (switched out -> switched in again): its length, the state it left
 in (S = blocked or sleeping, D = uninterruptible, R/R+ = preempted while runnable), who woke
-it (the task running when sched_wakeup fired, with its priority) and how long the wake-up
+it (the task in whose context sched_wakeup fired: the releaser of a futex, the sender on a
+socket, or whatever a timer interrupt found running) and how long the wake-up
 waited for a CPU; and what ran on each CPU during the gap (comm:pid prio -> ms). ftrace
 priorities: 0..98 = SCHED_FIFO 99..1 (prio = 99 - rtprio), 100..139 = SCHED_OTHER.
-Used by tests/stress/dds_load.sh's DDS_LOAD_TRACE recorder (BENCHMARKS.md).
+Used by tests/stress/dds_load.sh's DDS_LOAD_TRACE recorder (BENCHMARKS.md). With
+DDS_LOAD_TRACE=all the trace holds only the switches of the named threads, so "what ran" then
+lists only the tasks they switched from and to.
 """
 import collections
 import re
@@ -54,10 +57,11 @@ def main():
         if m["ev"] == "sched_wakeup":
             w = WAKE.search(m["rest"])
             if w and w["c"] in names and ours(int(w["p"])):
-                cur = running.get(cpu)
+                # The task in whose context the wake-up ran: a futex or socket wake-up's
+                # sender, or whatever an interrupt (a timer) found running.
                 waker = f"{m['task']}:{m['pid']}"
-                if cur:
-                    waker += f" prio {cur[2]}"
+                if tids is not None and int(m["pid"]) in tids:
+                    waker += " (this driftd)"
                 woke[int(w["p"])] = (ts, waker)
             continue
         s = SWITCH.search(m["rest"])
@@ -74,7 +78,10 @@ def main():
         if s["nc"] in names and ours(np_) and np_ in out_since:
             t0, st = out_since.pop(np_)
             wk = woke.pop(np_, None)
-            waker, lat = ("-", 0.0) if wk is None or wk[0] < t0 else (wk[1], ts - wk[0])
+            if wk is not None and wk[0] >= t0:
+                waker, lat = wk[1], ts - wk[0]
+            else:  # no wake-up: it was preempted (R) or never slept
+                waker, lat = ("(preempted)" if st.startswith("R") else "-"), 0.0
             gaps[s["nc"]].append((ts - t0, t0, ts, st, waker, lat))
     # Before every CPU's buffer has begun, a wake-up from another CPU may be missing.
     start = max(cpu_first.values())
