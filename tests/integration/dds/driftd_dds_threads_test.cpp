@@ -159,10 +159,12 @@ class DriftdDdsThreads : public ::testing::Test {
   fs::path dir_;
 };
 
-// The HAL's send thread exists and the receive thread that delivered a state got its priority.
+// The executor runs (it starts after the HAL's activation), the HAL's send thread exists and
+// the receive thread that delivered a state got its priority.
 bool halRunning(const std::multimap<std::string, TaskSched>& t) {
   const auto rx = t.find("recvUC");
-  return t.count("drift-dds-tx") > 0 && rx != t.end() && rx->second.policy == SCHED_FIFO;
+  return t.count("drift-exec") > 0 && t.count("drift-dds-tx") > 0 && rx != t.end() &&
+         rx->second.policy == SCHED_FIFO;
 }
 
 TEST_F(DriftdDdsThreads, CycloneThreadsRunBelowTheHalThreads) {
@@ -227,7 +229,8 @@ TEST_F(DriftdDdsThreads, WithoutPrivilegeCycloneThreadsKeepNormalScheduling) {
     _exit(127);
   }
   const auto t = waitForThreads(d, [](const auto& th) {
-    return th.count("drift-dds-tx") > 0 && th.count("gc") > 0 && th.count("tev") > 0;
+    return th.count("drift-exec") > 0 && th.count("drift-dds-tx") > 0 && th.count("gc") > 0 &&
+           th.count("tev") > 0;
   });
   const int rc = waitChild(d, 60);
   kill(peer, SIGTERM);
