@@ -159,12 +159,15 @@ class DriftdDdsThreads : public ::testing::Test {
   fs::path dir_;
 };
 
-// The executor runs (it starts after the HAL's activation), the HAL's send thread exists and
-// the receive thread that delivered a state got its priority.
+// The executor runs and has set its own priority (it starts after the HAL's activation and
+// names itself first), and the HAL's send thread and the receive thread that delivered a
+// state have set theirs (each thread sets its own: there is a moment before).
 bool halRunning(const std::multimap<std::string, TaskSched>& t) {
-  const auto rx = t.find("recvUC");
-  return t.count("drift-exec") > 0 && t.count("drift-dds-tx") > 0 && rx != t.end() &&
-         rx->second.policy == SCHED_FIFO;
+  auto fifo = [&t](const char* comm) {
+    const auto it = t.find(comm);
+    return it != t.end() && it->second.policy == SCHED_FIFO;
+  };
+  return fifo("drift-exec") && fifo("drift-dds-tx") && fifo("recvUC");
 }
 
 TEST_F(DriftdDdsThreads, CycloneThreadsRunBelowTheHalThreads) {
