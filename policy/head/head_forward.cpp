@@ -104,7 +104,7 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   cache_valid = false;
 }
 
-void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
+void DrifOvHead::Impl::gatherFeatures(const HeadRequest& r) noexcept {
   // allocation-free: runs once per feature frame, not per request.
   const auto vl_dim = static_cast<std::size_t>(cfg.vl_dim);
   const std::size_t s = r.vl_tokens.size() / vl_dim;
@@ -120,34 +120,44 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
     }
     (want_image ? n_img : n_txt) = col - (want_image ? 0 : n_img);
   }
+  cache_seq = r.feature_seq;
+  cache_valid = true;
+}
+
+void DrifOvHead::Impl::featureCache(int i, int c) noexcept {
+  // allocation-free: runs once per feature frame, not per request.
   const Index n = n_img + n_txt;
-  if (n > 0) {
-    // In place: the packed tokens are not read again before the next feature frame.
-    auto norm = [&](int i, int c) noexcept {
-      layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_packed.leftCols(n), i, c);
-    };
-    pool->forEach(norm);
-    auto proj = [&](int i, int c) noexcept {
-      linearRows(w.vl_proj, vl_packed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
-                 scratch(i));
-    };
-    pool->forEach(proj);
-    auto kvs_packed = [&](int i, int c) noexcept {
-      const Index d = cfg.d_model, hd = cfg.headDim();
-      const Range heads = headRange(i, c);
-      if (heads.size() <= 0) return;
-      Mat& st = kv_stage[static_cast<std::size_t>(i)];
-      const Range krows{heads.begin * hd, heads.end * hd};
-      const Range vrows{d + krows.begin, d + krows.end};
-      for (int b = 0; b < cfg.n_blocks; ++b) {
-        const bool image = b % 2 == 0;
-        const Index c0 = image ? 0 : n_img;
-        const Index nb = image ? n_img : n_txt;
-        if (nb == 0) continue;
+  if (n <= 0) return;
+  // In place: the packed tokens are not read again before the next feature frame.
+  layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_packed.leftCols(n), i, c);
+  pool->barrier();
+  linearRows(w.vl_proj, vl_packed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
+             scratch(i));
+  pool->barrier();
+  if (packed_attention) {
+    const Index d = cfg.d_model, hd = cfg.headDim();
+    const Range heads = headRange(i, c);
+    if (heads.size() <= 0) return;
+    Mat& st = kv_stage[static_cast<std::size_t>(i)];
+    const Range krows{heads.begin * hd, heads.end * hd};
+    const Range vrows{d + krows.begin, d + krows.end};
+    // Even blocks multiply the image memory, odd blocks the text memory: the image blocks
+    // first, then the text blocks, so that each memory's tokens are packed once for all
+    // its blocks (not twice per block, once for K and once for V).
+    for (int pass = 0; pass < 2; ++pass) {
+      const bool image = pass == 0;
+      const Index c0 = image ? 0 : n_img;
+      const Index nb = image ? n_img : n_txt;
+      if (nb == 0 || cfg.n_blocks <= pass) continue;
+      const PackedMatrix& first = w.blocks[static_cast<std::size_t>(pass)].cross_kv.packed;
+      float* xp = scratch(i);
+      packTokens(first.bf16, mem.data() + c0 * mem.outerStride(), mem.outerStride(), d, nb, xp);
+      for (int b = pass; b < cfg.n_blocks; b += 2) {
         const LinearWeights& l = w.blocks[static_cast<std::size_t>(b)].cross_kv;
         for (const Range rows : {krows, vrows}) {
-          linearBlock(l, mem.middleCols(c0, nb), st.leftCols(nb), rows, Range{0, d}, true, false,
-                      Activation::kNone, scratch(i));
+          packedGemmOnPacked(l.packed, l.b.data(), xp, nb, st.data(), st.outerStride(),
+                             rows.begin / kPanelRows, (rows.end + kPanelRows - 1) / kPanelRows, 0,
+                             d, false);
         }
         const auto ub = static_cast<std::size_t>(b);
         for (Index h = heads.begin; h < heads.end; ++h) {
@@ -165,31 +175,22 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
           }
         }
       }
-    };
-    auto kvs = [&](int i, int c) noexcept {
-      for (int b = 0; b < cfg.n_blocks; ++b) {
-        const bool image = b % 2 == 0;  // block 0 attends image tokens, block 1 text, ...
-        const Index c0 = image ? 0 : n_img;
-        const Index nb = image ? n_img : n_txt;
-        if (nb == 0) continue;
-        linearRows(w.blocks[static_cast<std::size_t>(b)].cross_kv, mem.middleCols(c0, nb),
-                   kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c,
-                   scratch(i));
-      }
-    };
-    if (packed_attention) {
-      pool->forEach(kvs_packed);
-    } else {
-      pool->forEach(kvs);
     }
+    return;
   }
-  cache_seq = r.feature_seq;
-  cache_valid = true;
+  for (int b = 0; b < cfg.n_blocks; ++b) {
+    const bool image = b % 2 == 0;  // block 0 attends image tokens, block 1 text, ...
+    const Index c0 = image ? 0 : n_img;
+    const Index nb = image ? n_img : n_txt;
+    if (nb == 0) continue;
+    linearRows(w.blocks[static_cast<std::size_t>(b)].cross_kv, mem.middleCols(c0, nb),
+               kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c,
+               scratch(i));
+  }
 }
 
-void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
+void DrifOvHead::Impl::prepareTokens(const HeadRequest& r) noexcept {
   // allocation-free
-  const Index H = cfg.horizon;
   const auto ad = static_cast<std::size_t>(dims.action_dim);
   const auto L = static_cast<std::size_t>(r.prefix_len);
   stats.state.normalizePadded(r.state, {state_n.data(), static_cast<std::size_t>(state_n.size())});
@@ -206,18 +207,19 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
       prefix_in(ji, hi) = stats.action.normalizeOne(j, r.prefix[k]);
     }
   }
+}
 
+void DrifOvHead::Impl::encodeTokens(const HeadRequest& r, int i, int c) noexcept {
+  // allocation-free
+  const Index H = cfg.horizon;
   auto queries = x.rightCols(H);
   const bool cond = cfg.prefix_conditioning;
   // Stage 1: hidden layers of the state encoder and the prefix encoder.
-  auto stage1 = [&](int i, int c) noexcept {
-    linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c, scratch(i));
-    if (cond)
-      linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c, scratch(i));
-  };
-  pool->forEach(stage1);
+  linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c, scratch(i));
+  if (cond) linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c, scratch(i));
+  pool->barrier();
   // Stage 2: the state token and the action queries, each worker on its rows of d.
-  auto stage2 = [&](int i, int c) noexcept {
+  {
     linearRows(w.state2, state_h, x.col(0), Activation::kNone, false, i, c, scratch(i));
     // The rows this worker's prefix2/prefix_mask products wrote (same split for both).
     const Range rr = cond ? linearRowRange(w.prefix2, i, c) : splitRange(cfg.d_model, i, c, 16);
@@ -233,8 +235,7 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
     } else {
       rows = base_query.middleRows(rr.begin, rr.size());
     }
-  };
-  pool->forEach(stage2);
+  }
 }
 
 Range DrifOvHead::Impl::headRange(int index, int count) const noexcept {
@@ -380,22 +381,20 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
   }
 }
 
-void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexcept {
+void DrifOvHead::Impl::decode(int i, int c) noexcept {
+  // allocation-free. Every worker's residual copy holds the same final x.
+  const Index H = cfg.horizon;
+  layerNormCols(x_worker[static_cast<std::size_t>(i)].rightCols(H), w.final_norm, cfg.ln_eps,
+                xn.rightCols(H), i, c);
+  pool->barrier();
+  linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c, scratch(i));
+  pool->barrier();
+  linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c, scratch(i));
+}
+
+void DrifOvHead::Impl::writeOutput(const HeadRequest& r, std::span<float> out) noexcept {
   // allocation-free
   const Index H = cfg.horizon;
-  auto ln = [&](int i, int c) noexcept {
-    layerNormCols(x_worker[0].rightCols(H), w.final_norm, cfg.ln_eps, xn.rightCols(H), i, c);
-  };
-  pool->forEach(ln);
-  auto d1 = [&](int i, int c) noexcept {
-    linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c, scratch(i));
-  };
-  pool->forEach(d1);
-  auto d2 = [&](int i, int c) noexcept {
-    linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c, scratch(i));
-  };
-  pool->forEach(d2);
-
   const auto ad = static_cast<std::size_t>(dims.action_dim);
   const auto L = static_cast<std::size_t>(r.prefix_len);
   for (std::size_t h = 0; h < static_cast<std::size_t>(H); ++h) {
@@ -410,17 +409,28 @@ void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexce
 }
 
 void DrifOvHead::Impl::forward(const HeadRequest& r, std::span<float> out) noexcept {
-  // allocation-free
-  if (!cache_valid || r.feature_seq != cache_seq) {
-    updateFeatureCache(r);
+  // allocation-free. The serial steps (gathering the valid tokens, normalizing the state and
+  // prefix) run on the calling thread; everything else is one dispatch with barriers between
+  // dependent steps, so a call costs one wake-up of the caller instead of one per step.
+  const bool new_frame = !cache_valid || r.feature_seq != cache_seq;
+  if (new_frame) {
+    gatherFeatures(r);
     ++cache_misses;
   } else {
     ++cache_hits;
   }
-  buildTokens(r);
-  auto blocks = [&](int i, int c) noexcept { runBlocks(i, c); };
-  pool->forEach(blocks);
-  decode(r, out);
+  prepareTokens(r);
+  auto pass = [&](int i, int c) noexcept {
+    // featureCache's last step (the memory K/V) feeds only the blocks; the barrier inside
+    // encodeTokens orders it before them.
+    if (new_frame) featureCache(i, c);
+    encodeTokens(r, i, c);
+    pool->barrier();
+    runBlocks(i, c);
+    decode(i, c);
+  };
+  pool->forEach(pass);
+  writeOutput(r, out);
 }
 
 }  // namespace drift::policy

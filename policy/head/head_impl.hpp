@@ -92,13 +92,22 @@ struct DrifOvHead::Impl {
   void forward(const HeadRequest& r, std::span<float> out) noexcept;
 
  private:
-  void updateFeatureCache(const HeadRequest& r) noexcept;
-  void buildTokens(const HeadRequest& r) noexcept;
+  // Serial: packs the valid tokens (image first, then text) into vl_packed.
+  void gatherFeatures(const HeadRequest& r) noexcept;
+  // Worker `index`'s share of the memory projection and of every block's memory K/V.
+  void featureCache(int index, int count) noexcept;
+  // Serial: the normalized state, prefix and mask.
+  void prepareTokens(const HeadRequest& r) noexcept;
+  // Worker `index`'s rows of the state token and of the queries.
+  void encodeTokens(const HeadRequest& r, int index, int count) noexcept;
   void runBlocks(int index, int count) noexcept;
   // Worker `index`'s slice of an output projection's K-split done: after the barrier, add
   // every worker's partial (and the bias) to this worker's residual copy.
   void reducePartials(int index, int count, int parity, const Vec& bias) noexcept;
-  void decode(const HeadRequest& r, std::span<float> out) noexcept;
+  // Worker `index`'s share of the final LayerNorm and the decoder.
+  void decode(int index, int count) noexcept;
+  // Serial: un-normalized actions and the hard prefix copy.
+  void writeOutput(const HeadRequest& r, std::span<float> out) noexcept;
 };
 
 }  // namespace drift::policy
