@@ -86,7 +86,6 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   mask_in.setZero(A, H);
   prefix_h.setZero(d, H);
   x.setZero(d, T);
-  xn.setZero(d, T);
   qkv.setZero(3 * d, T);
   q.setZero(d, T);
   hid.setZero(cfg.ffn_dim, T);
@@ -283,8 +282,10 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
   const Range all_d{0, d};
   const Range frows = splitRange(cfg.ffn_dim, i, c, kPanelRows);
   int par = 0;
-  // y = this worker's partial of the projection `l` over its K-slice `ks` of `in`.
-  const auto project = [&](const LinearWeights& l, const Mat& in, Range ks) noexcept {
+  // y = this worker's partial of the projection `l` over its K-slice `ks` of `in`; after the
+  // barrier, x += all partials + bias and xn_i = next(x) (no LayerNorm when next is null).
+  const auto project = [&](const LinearWeights& l, const Mat& in, Range ks,
+                           const NormWeights* next) noexcept {
     Mat& p = partial[par][ui];
     if (ks.size() > 0) {
       linearBlock(l, in, p, all_d, ks, false, false, Activation::kNone, scr);
@@ -292,12 +293,17 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
       p.setZero();  // more workers than head groups: this one contributes nothing
     }
     pool->barrier();
-    reducePartials(i, c, par, l.b);
+    if (next != nullptr) {
+      residualLayerNorm(xi, partial[par].data(), c, l.b, *next, eps, xn_i);
+    } else {
+      reducePartials(i, c, par, l.b);
+    }
     par ^= 1;
   };
+  if (cfg.n_blocks > 0) layerNormCols(xi, w.blocks[0].norm1, eps, xn_i, 0, 1);
   for (int b = 0; b < cfg.n_blocks; ++b) {
     const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
-    layerNormCols(xi, bw.norm1, eps, xn_i, 0, 1);
+    // xn_i = norm1(x): the previous block's last projection (or the line above) computed it.
     if (bw.self_q.packed.rows > 0 && hrows.size() > 0) {
       // Q, K and V multiply the same tokens: pack them once for the three.
       packTokens(bw.self_q.packed.bf16, xn_i.data(), xn_i.outerStride(), d, xn_i.cols(), scr);
@@ -342,11 +348,10 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
       attentionHeadRange(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
                          sc, heads);
     }
-    project(bw.self_out, ctx, hrows);
-
     const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
+    project(bw.self_out, ctx, hrows, nb > 0 ? &bw.norm2 : nullptr);
+
     if (nb > 0) {
-      layerNormCols(xi, bw.norm2, eps, xn_i, 0, 1);
       linearBlock(bw.cross_q, xn_i, q, hrows, all_d, true, false, Activation::kNone, scr);
       if (packed_attention) {
         const auto ub = static_cast<std::size_t>(b);
@@ -368,26 +373,29 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
         attentionHeadRange(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads,
                            ctx, sc, heads);
       }
-      project(bw.cross_out, ctx, hrows);
+      project(bw.cross_out, ctx, hrows, &bw.norm3);
     } else {
       // No memory token of this kind: attention contributes zeros, so only the output
       // projection's bias remains (the reference does the same).
       xi.colwise() += bw.cross_out.b;
+      layerNormCols(xi, bw.norm3, eps, xn_i, 0, 1);
     }
 
-    layerNormCols(xi, bw.norm3, eps, xn_i, 0, 1);
     linearBlock(bw.ffn1, xn_i, hid, frows, all_d, true, false, Activation::kGeluTanh, scr);
-    project(bw.ffn2, hid, frows);
+    // The next block's norm1, after the last block the decoder's final_norm.
+    project(
+        bw.ffn2, hid, frows,
+        b + 1 < cfg.n_blocks ? &w.blocks[static_cast<std::size_t>(b) + 1].norm1 : &w.final_norm);
   }
+  if (cfg.n_blocks == 0) layerNormCols(xi, w.final_norm, eps, xn_i, 0, 1);
 }
 
 void DrifOvHead::Impl::decode(int i, int c) noexcept {
-  // allocation-free. Every worker's residual copy holds the same final x.
+  // allocation-free. runBlocks left final_norm(x) in every worker's own xn copy (all equal),
+  // so the first decoder layer needs no barrier.
   const Index H = cfg.horizon;
-  layerNormCols(x_worker[static_cast<std::size_t>(i)].rightCols(H), w.final_norm, cfg.ln_eps,
-                xn.rightCols(H), i, c);
-  pool->barrier();
-  linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c, scratch(i));
+  linearRows(w.dec1, xn_worker[static_cast<std::size_t>(i)].rightCols(H), dec_h, Activation::kRelu,
+             false, i, c, scratch(i));
   pool->barrier();
   linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c, scratch(i));
 }

@@ -61,12 +61,11 @@ struct DrifOvHead::Impl {
   Mat mask_in;    // [A, H]: m
   Mat prefix_h;   // [d, H]
   Mat x;          // [d, 1 + H]: state token, then H action queries
-  Mat xn;         // [d, 1 + H]
   // The blocks run as one dispatch with 3 barriers per block (runBlocks): every worker keeps
   // its own identical copy of the residual stream x and adds the K-split partial products of
   // all workers to it after each barrier.
   std::vector<Mat> x_worker;      // per worker [d, 1 + H]
-  std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm fused into the GEMMs
+  std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm of its x copy
   std::vector<Mat> partial[2];    // [parity][worker] [d, 1 + H]: this worker's K-slice of an
                                   // output projection, double-buffered (see runBlocks)
   Mat qkv;                        // [3d, 1 + H]: rows of each worker's heads written by it

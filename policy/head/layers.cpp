@@ -7,6 +7,10 @@
 namespace drift::policy {
 
 namespace {
+// Partials on the stack of residualLayerNorm()'s AVX-512 path: one per worker (the pool allows
+// 256); more fall back to the Eigen code.
+constexpr int kMaxParts = 64;
+
 // Column-wise softmax(scale * s) in place, as torch: exp(scale (s - max)) / sum.
 void softmaxCols(MatView s, float scale) noexcept {
   if (activeIsa() >= Isa::kAvx512) {
@@ -34,6 +38,25 @@ Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexc
 void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y, int index,
                    int count) noexcept {
   const Range r = splitRange(x.cols(), index, count, 1);
+  if (r.size() <= 0) return;
+  if (activeIsa() >= Isa::kAvx512) {
+    const kernels::ResidualNormArgs a{x.data() + r.begin * x.outerStride(),
+                                      nullptr,
+                                      x.outerStride(),
+                                      nullptr,
+                                      0,
+                                      0,
+                                      nullptr,
+                                      n.gamma.data(),
+                                      n.beta.data(),
+                                      eps,
+                                      y.data() + r.begin * y.outerStride(),
+                                      y.outerStride(),
+                                      x.rows(),
+                                      r.size()};
+    kernels::residualLayerNormAvx512(a);
+    return;
+  }
   const auto inv_dim = 1.0f / static_cast<float>(x.rows());
   for (Eigen::Index c = r.begin; c < r.end; ++c) {
     const auto col = x.col(c);
@@ -43,6 +66,30 @@ void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y
     const float inv = 1.0f / std::sqrt(var + eps);
     y.col(c).array() = ((col.array() - mean) * inv) * n.gamma.array() + n.beta.array();
   }
+}
+
+void residualLayerNorm(MatView x, const Mat* parts, int n_parts, const Vec& bias,
+                       const NormWeights& n, float eps, MatView y) noexcept {
+  if (activeIsa() >= Isa::kAvx512 && n_parts <= kMaxParts) {
+    // One pass per column for the update and the mean, in L1, instead of four Eigen passes
+    // over the whole [d, 1 + H] stream and three more for the LayerNorm.
+    const float* ptrs[kMaxParts];
+    for (int j = 0; j < n_parts; ++j)
+      ptrs[j] = parts[j].data();
+    const kernels::ResidualNormArgs a{
+        x.data(),    x.data(),       x.outerStride(), ptrs, n_parts,  parts[0].outerStride(),
+        bias.data(), n.gamma.data(), n.beta.data(),   eps,  y.data(), y.outerStride(),
+        x.rows(),    x.cols()};
+    kernels::residualLayerNormAvx512(a);
+    return;
+  }
+  // y is free until the LayerNorm writes it: it holds the sum of the parts.
+  y = parts[0];
+  for (int j = 1; j < n_parts; ++j)
+    y += parts[j];
+  x += y;
+  x.colwise() += bias;
+  layerNormCols(x, n, eps, y, 0, 1);
 }
 
 void applyActivation(MatView y, Activation act) noexcept {

@@ -50,6 +50,13 @@ Range splitRange(Eigen::Index n, int index, int count, Eigen::Index align) noexc
 void layerNormCols(const CMatView& x, const NormWeights& n, float eps, MatView y, int index,
                    int count) noexcept;
 
+// The residual update after a K-split projection, then the next LayerNorm, over all columns:
+// x += (parts[0] + ... + parts[n_parts - 1]) + bias, y = LayerNorm(x). Every caller that
+// passes the same operands gets bit-identical x and y (the workers' residual copies stay
+// equal). y must not alias x or a part. RT-safe.
+void residualLayerNorm(MatView x, const Mat* parts, int n_parts, const Vec& bias,
+                       const NormWeights& n, float eps, MatView y) noexcept;
+
 // The output rows that worker `index` of `count` computes in linearRows(l, ...); code that
 // post-processes a layer's output inside the same dispatch must use the same rows.
 Range linearRowRange(const LinearWeights& l, int index, int count) noexcept;

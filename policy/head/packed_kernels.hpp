@@ -98,4 +98,27 @@ void softmaxColsAvx512(float* s, std::ptrdiff_t rows, std::ptrdiff_t cols, std::
 // In place: y = 0.5 y (1 + tanh(sqrt(2/pi) (y + 0.044715 y^3))), torch's approximate="tanh".
 void geluTanhAvx512(float* y, std::ptrdiff_t rows, std::ptrdiff_t cols, std::ptrdiff_t ld) noexcept;
 
+// Residual update and LayerNorm of a column-major [rows, cols] stream (AVX-512F). With
+// n_parts > 0: x_out = (x + (parts[0] + ... + parts[n_parts - 1])) + bias (bias may be null),
+// then y = LayerNorm(x_out); with n_parts == 0: y = LayerNorm(x) (x_out unused). LayerNorm
+// as torch: mean, two-pass variance over the rows, (v - mean) / sqrt(var + eps) gamma + beta.
+// x_out may be x; y must not alias x or x_out unless n_parts == 0 (then y may be x).
+struct ResidualNormArgs {
+  const float* x;
+  float* x_out;
+  std::ptrdiff_t ldx;         // of x and x_out
+  const float* const* parts;  // n_parts pointers, leading dimension ldp
+  int n_parts;
+  std::ptrdiff_t ldp;
+  const float* bias;   // [rows] or null
+  const float* gamma;  // [rows]
+  const float* beta;   // [rows]
+  float eps;
+  float* y;
+  std::ptrdiff_t ldy;
+  std::ptrdiff_t rows;
+  std::ptrdiff_t cols;
+};
+void residualLayerNormAvx512(const ResidualNormArgs& a) noexcept;
+
 }  // namespace drift::policy::kernels

@@ -84,4 +84,49 @@ __attribute__((target("avx512f"))) void geluTanhAvx512(float* y, Index rows, Ind
   }
 }
 
+__attribute__((target("avx512f"))) void residualLayerNormAvx512(
+    const ResidualNormArgs& a) noexcept {
+  const Index rows = a.rows;
+  const float inv_rows = 1.0f / static_cast<float>(rows);
+  for (Index c = 0; c < a.cols; ++c) {
+    const float* xin = a.x + c * a.ldx;
+    float* xout = a.n_parts > 0 ? a.x_out + c * a.ldx : nullptr;
+    // Pass 1: the residual update (stored) and the column's sum.
+    __m512 sum = _mm512_setzero_ps();
+    for (Index r = 0; r < rows; r += 16) {
+      const __mmask16 k = tailMask(rows - r);
+      __m512 v = _mm512_maskz_loadu_ps(k, xin + r);
+      if (xout != nullptr) {
+        // (x + (p_0 + p_1 + ...)) + bias: the order of the Eigen code this replaces.
+        __m512 t = _mm512_maskz_loadu_ps(k, a.parts[0] + c * a.ldp + r);
+        for (int j = 1; j < a.n_parts; ++j)
+          t = _mm512_add_ps(t, _mm512_maskz_loadu_ps(k, a.parts[j] + c * a.ldp + r));
+        v = _mm512_add_ps(v, t);
+        if (a.bias != nullptr) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(k, a.bias + r));
+        _mm512_mask_storeu_ps(xout + r, k, v);
+      }
+      sum = _mm512_add_ps(sum, v);
+    }
+    const float* col = xout != nullptr ? xout : xin;
+    const __m512 mean = _mm512_set1_ps(_mm512_reduce_add_ps(sum) * inv_rows);
+    // Pass 2: two-pass variance, as torch, so that a large mean does not cancel precision.
+    __m512 sq = _mm512_setzero_ps();
+    for (Index r = 0; r < rows; r += 16) {
+      const __mmask16 k = tailMask(rows - r);
+      const __m512 dv = _mm512_maskz_sub_ps(k, _mm512_maskz_loadu_ps(k, col + r), mean);
+      sq = _mm512_fmadd_ps(dv, dv, sq);
+    }
+    const float var = _mm512_reduce_add_ps(sq) * inv_rows;
+    const __m512 inv = _mm512_set1_ps(1.0f / __builtin_sqrtf(var + a.eps));
+    float* y = a.y + c * a.ldy;
+    for (Index r = 0; r < rows; r += 16) {
+      const __mmask16 k = tailMask(rows - r);
+      const __m512 dv = _mm512_mul_ps(_mm512_sub_ps(_mm512_maskz_loadu_ps(k, col + r), mean), inv);
+      const __m512 o = _mm512_fmadd_ps(dv, _mm512_maskz_loadu_ps(k, a.gamma + r),
+                                       _mm512_maskz_loadu_ps(k, a.beta + r));
+      _mm512_mask_storeu_ps(y + r, k, o);
+    }
+  }
+}
+
 }  // namespace drift::policy::kernels

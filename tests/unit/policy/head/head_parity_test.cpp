@@ -160,10 +160,15 @@ TEST(HeadParityBf16, F32FileLoadedAsBf16DiffersFromF32) {
   ASSERT_EQ(f32.predict(c.request(1), a), HeadStatus::kOk);
   ASSERT_EQ(bf16.predict(c.request(1), b), HeadStatus::kOk);
   EXPECT_FALSE(drift::test::allCloseScaled(a, c.expected, kTolerance));
-  EXPECT_LT(maxAbsErr(b, c.expected), maxAbsErr(a, c.expected));
   if (bf16.dims().bf16_dot) {
+    // VDPBF16PS rounds the activations too, which moves the outputs by as much as the weight
+    // rounding does (both ~1 % of the scale here): which of the two heads lands closer to the
+    // reference is then decided by where individual roundings fall, not by the load. The
+    // bf16 storage is the rounding here; the parity tests above bound its error.
     EXPECT_LT(bf16.dims().weight_bytes, f32.dims().weight_bytes * 6 / 10);  // half, + biases
   } else {
+    // FP32 kernels on the rounded weights: the bf16 head reproduces the rounded reference.
+    EXPECT_LT(maxAbsErr(b, c.expected), maxAbsErr(a, c.expected));
     EXPECT_EQ(bf16.dims().weight_bytes, f32.dims().weight_bytes);  // rounded, stored FP32
   }
 }
