@@ -10,6 +10,7 @@ add_library(drift_policy_head STATIC
   packed_gemm_avx2.cpp
   packed_gemm_avx512.cpp
   packed_gemm_avx512bf16.cpp
+  pack_tokens_avx512.cpp
   vector_math_avx512.cpp
   normalizer.cpp
   thread_pool.cpp

@@ -88,6 +88,10 @@ namespace {
 
 // scratch[tile][k][14] = x(k, t), padding tokens zero.
 void packTokensF32(const float* x, Index ldx, Index K, Index n, float* scratch) noexcept {
+  if (activeIsa() >= Isa::kAvx512) {
+    kernels::packTokensAvx512(x, ldx, K, n, scratch);
+    return;
+  }
   const Index tiles = (n + kTileTokens - 1) / kTileTokens;
   for (Index tile = 0; tile < tiles; ++tile) {
     float* dst = scratch + tile * K * kTileTokens;

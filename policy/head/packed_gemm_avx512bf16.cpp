@@ -94,35 +94,4 @@ __attribute__((target("avx512f,avx512bf16"))) void panelsAvx512Bf16(
   }
 }
 
-__attribute__((target("avx512f,avx512bf16"))) void packTokensAvx512Bf16(
-    const float* x, Index ldx, Index k, Index n, std::uint32_t* dst) noexcept {
-  const Index k2 = (k + 1) / 2;
-  const Index tiles = (n + kTileTokens - 1) / kTileTokens;
-  for (Index tile = 0; tile < tiles; ++tile) {
-    std::uint32_t* d = dst + tile * k2 * kTileTokens;
-    const Index t0 = tile * kTileTokens;
-    const Index nt = minIndex(kTileTokens, n - t0);
-    for (Index t = 0; t < kTileTokens; ++t) {
-      if (t >= nt) {
-        for (Index j = 0; j < k2; ++j)
-          d[j * kTileTokens + t] = 0;
-        continue;
-      }
-      const float* src = x + (t0 + t) * ldx;
-      for (Index j0 = 0; j0 < k2; j0 += 16) {
-        // 32 k -> 16 pairs; masked loads read nothing past k and zero the pad.
-        const Index kb = 2 * j0;
-        const __mmask16 mlo = rowMask(k - kb), mhi = rowMask(k - kb - 16);
-        const __m512 lo = _mm512_maskz_loadu_ps(mlo, src + kb);
-        const __m512 hi = _mm512_maskz_loadu_ps(mhi, src + kb + 16);
-        alignas(64) std::uint32_t pairs[16];
-        _mm512_store_si512(pairs, reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(hi, lo)));
-        const Index nj = minIndex(16, k2 - j0);
-        for (Index j = 0; j < nj; ++j)
-          d[(j0 + j) * kTileTokens + t] = pairs[j];
-      }
-    }
-  }
-}
-
 }  // namespace drift::policy::kernels

@@ -85,6 +85,10 @@ struct PanelArgsBf16 {
 void panelsAvx512(const PanelArgs& a) noexcept;
 void panelsAvx2(const PanelArgs& a) noexcept;
 void panelsAvx512Bf16(const PanelArgsBf16& a) noexcept;
+// dst[tile][k][14] = x(k, t), zero for padding tokens; x column-major with leading dimension
+// ldx (pack_tokens_avx512.cpp, AVX-512F).
+void packTokensAvx512(const float* x, std::ptrdiff_t ldx, std::ptrdiff_t k, std::ptrdiff_t n,
+                      float* dst) noexcept;
 // dst[tile][k2][14] = bf16 pairs (x(2 k2, t), x(2 k2 + 1, t)) rounded to nearest even (inputs
 // that are FP32 denormals become zero, as VCVTNE2PS2BF16 does), a zero high half past an odd
 // k, zero pairs for padding tokens; x column-major with leading dimension ldx. AVX512_BF16.
