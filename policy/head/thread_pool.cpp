@@ -102,8 +102,13 @@ void ThreadPool::barrier() noexcept {  // allocation-free
     // Reset before the release below: a worker that sees the new phase and arrives at the
     // next barrier must find the count at zero.
     barrier_arrived_.store(0, std::memory_order_relaxed);
-    barrier_phase_.fetch_add(1, std::memory_order_release);
-    barrier_phase_.notify_all();
+    // seq_cst, paired with a sleeper's increment and re-check below: either this load sees
+    // the sleeper, or the sleeper's re-check sees the new phase. Skipping the notify when
+    // nobody sleeps matters: libstdc++ hashes every 64-byte-aligned atomic to one waiter
+    // bucket, so the caller sleeping on done_ made each notify a futex syscall (5-20 us on
+    // this kind of VM) on the barrier's critical path.
+    barrier_phase_.fetch_add(1, std::memory_order_seq_cst);
+    if (barrier_sleepers_.load(std::memory_order_seq_cst) > 0) barrier_phase_.notify_all();
     return;
   }
   std::uint32_t p = barrier_phase_.load(std::memory_order_acquire);
@@ -111,10 +116,15 @@ void ThreadPool::barrier() noexcept {  // allocation-free
     cpuRelax();
     p = barrier_phase_.load(std::memory_order_acquire);
   }
+  if (p != phase) return;
+  barrier_sleepers_.fetch_add(1, std::memory_order_seq_cst);
+  p = barrier_phase_.load(std::memory_order_seq_cst);
   while (p == phase) {
     barrier_phase_.wait(phase, std::memory_order_acquire);
     p = barrier_phase_.load(std::memory_order_acquire);
   }
+  // relaxed: only a count; the phase above carried the synchronisation.
+  barrier_sleepers_.fetch_sub(1, std::memory_order_relaxed);
 }
 
 void ThreadPool::run(Task task, void* ctx) noexcept {  // allocation-free

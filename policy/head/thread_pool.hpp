@@ -75,6 +75,9 @@ class ThreadPool {
   // the count; waiters acquire it.
   alignas(64) std::atomic<int> barrier_arrived_{0};
   alignas(64) std::atomic<std::uint32_t> barrier_phase_{0};
+  // Workers asleep in barrier() (seq_cst with the phase bump, see barrier()); the last
+  // arrival notifies only when it is non-zero.
+  alignas(64) std::atomic<int> barrier_sleepers_{0};
   // Set once by the destructor (release) and read after a generation change (acquire).
   std::atomic<bool> stop_{false};
 };

@@ -91,6 +91,15 @@ __attribute__((target("avx512f"))) void residualLayerNormAvx512(
   for (Index c = 0; c < a.cols; ++c) {
     const float* xin = a.x + c * a.ldx;
     float* xout = a.n_parts > 0 ? a.x_out + c * a.ldx : nullptr;
+    if (c + 1 < a.cols) {
+      // The other workers' partials come from their caches, one line at a time unless asked
+      // for ahead: request the next column's lines of every part before this column's adds.
+      for (int j = 0; j < a.n_parts; ++j) {
+        const char* next = reinterpret_cast<const char*>(a.parts[j] + (c + 1) * a.ldp);
+        for (Index b = 0; b < rows * static_cast<Index>(sizeof(float)); b += 64)
+          _mm_prefetch(next + b, _MM_HINT_T0);
+      }
+    }
     // Pass 1: the residual update (stored) and the column's sum.
     __m512 sum = _mm512_setzero_ps();
     for (Index r = 0; r < rows; r += 16) {
