@@ -50,59 +50,129 @@ __attribute__((target("avx512f"), always_inline)) inline void transpose16(__m512
   }
 }
 
-}  // namespace
-
-__attribute__((target("avx512f"))) void packTokensAvx512(const float* x, Index ldx, Index k,
-                                                         Index n, float* dst) noexcept {
-  const Index tiles = (n + kTileTokens - 1) / kTileTokens;
-  const auto store = static_cast<__mmask16>((1u << kTileTokens) - 1u);
+// dst[tile][k][width] = x(k, width tile + t), zero past n: each tile's columns in groups of
+// 16 (width 14: one group of 14; width 32: two groups), 16 k at a time.
+__attribute__((target("avx512f"))) void packF32(const float* x, Index ldx, Index k, Index n,
+                                                Index width, float* dst) noexcept {
+  const Index tiles = (n + width - 1) / width;
   for (Index tile = 0; tile < tiles; ++tile) {
-    float* d = dst + tile * k * kTileTokens;
-    const Index t0 = tile * kTileTokens;
-    const Index nt = minIndex(kTileTokens, n - t0);
-    for (Index k0 = 0; k0 < k; k0 += 16) {
-      const __mmask16 km = laneMask(k - k0);
-      __m512i r[16];
-      for (Index t = 0; t < 16; ++t) {
-        r[t] = t < nt ? _mm512_castps_si512(_mm512_maskz_loadu_ps(km, x + (t0 + t) * ldx + k0))
-                      : _mm512_setzero_si512();
+    float* d = dst + tile * k * width;
+    for (Index g = 0; g < width; g += 16) {
+      const Index t0 = tile * width + g;
+      const Index nt = minIndex(minIndex(16, width - g), n - t0);
+      const __mmask16 store = laneMask(minIndex(16, width - g));
+      for (Index k0 = 0; k0 < k; k0 += 16) {
+        const __mmask16 km = laneMask(k - k0);
+        __m512i r[16];
+        for (Index t = 0; t < 16; ++t) {
+          r[t] = t < nt ? _mm512_castps_si512(_mm512_maskz_loadu_ps(km, x + (t0 + t) * ldx + k0))
+                        : _mm512_setzero_si512();
+        }
+        transpose16(r);
+        const Index nk = minIndex(16, k - k0);
+        for (Index j = 0; j < nk; ++j)
+          _mm512_mask_storeu_epi32(d + (k0 + j) * width + g, store, r[j]);
       }
-      transpose16(r);
-      const Index nk = minIndex(16, k - k0);
-      for (Index j = 0; j < nk; ++j)
-        _mm512_mask_storeu_epi32(d + (k0 + j) * kTileTokens, store, r[j]);
     }
   }
 }
 
+// The same as bf16 pairs of consecutive k: dst[tile][k2][width].
+__attribute__((target("avx512f,avx512bf16"))) void packBf16(const float* x, Index ldx, Index k,
+                                                            Index n, Index width,
+                                                            std::uint32_t* dst) noexcept {
+  const Index k2 = (k + 1) / 2;
+  const Index tiles = (n + width - 1) / width;
+  for (Index tile = 0; tile < tiles; ++tile) {
+    std::uint32_t* d = dst + tile * k2 * width;
+    for (Index g = 0; g < width; g += 16) {
+      const Index t0 = tile * width + g;
+      const Index nt = minIndex(minIndex(16, width - g), n - t0);
+      const __mmask16 store = laneMask(minIndex(16, width - g));
+      for (Index j0 = 0; j0 < k2; j0 += 16) {
+        // 32 k -> 16 pairs per column; masked loads read nothing past k and zero the pad.
+        const Index kb = 2 * j0;
+        const __mmask16 mlo = laneMask(k - kb), mhi = laneMask(k - kb - 16);
+        __m512i r[16];
+        for (Index t = 0; t < 16; ++t) {
+          if (t >= nt) {
+            r[t] = _mm512_setzero_si512();
+            continue;
+          }
+          const float* src = x + (t0 + t) * ldx + kb;
+          const __m512 lo = _mm512_maskz_loadu_ps(mlo, src);
+          const __m512 hi = _mm512_maskz_loadu_ps(mhi, src + 16);
+          r[t] = reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(hi, lo));
+        }
+        transpose16(r);
+        const Index nj = minIndex(16, k2 - j0);
+        for (Index j = 0; j < nj; ++j)
+          _mm512_mask_storeu_epi32(d + (j0 + j) * width + g, store, r[j]);
+      }
+    }
+  }
+}
+
+// 16 floats rounded to bf16 (nearest even), as the low 16 bits of 16 lanes.
+__attribute__((target("avx512f,avx512bf16"), always_inline)) inline __m512i bf16Bits(
+    __m512 v) noexcept {
+  return _mm512_cvtepu16_epi32(reinterpret_cast<__m256i>(_mm512_cvtneps_pbh(v)));
+}
+
+}  // namespace
+
+__attribute__((target("avx512f"))) void packTokensAvx512(const float* x, Index ldx, Index k,
+                                                         Index n, float* dst) noexcept {
+  packF32(x, ldx, k, n, kTileTokens, dst);
+}
+
 __attribute__((target("avx512f,avx512bf16"))) void packTokensAvx512Bf16(
     const float* x, Index ldx, Index k, Index n, std::uint32_t* dst) noexcept {
+  packBf16(x, ldx, k, n, kTileTokens, dst);
+}
+
+__attribute__((target("avx512f"))) void packRowPanelsAvx512(const float* a, Index rs, Index rows,
+                                                            Index k, float* dst) noexcept {
+  packF32(a, rs, k, rows, kPanelRows, dst);
+}
+
+__attribute__((target("avx512f,avx512bf16"))) void packRowPanelsAvx512Bf16(
+    const float* a, Index rs, Index rows, Index k, std::uint32_t* dst) noexcept {
+  packBf16(a, rs, k, rows, kPanelRows, dst);
+}
+
+__attribute__((target("avx512f"))) void packColumnPanelsAvx512(const float* a, Index cs, Index rows,
+                                                               Index k, float* dst) noexcept {
+  const Index panels = (rows + kPanelRows - 1) / kPanelRows;
+  for (Index p = 0; p < panels; ++p) {
+    const Index r0 = p * kPanelRows;
+    const __mmask16 m0 = laneMask(rows - r0), m1 = laneMask(rows - r0 - 16);
+    float* d = dst + p * k * kPanelRows;
+    for (Index kk = 0; kk < k; ++kk) {
+      const float* src = a + r0 + kk * cs;
+      _mm512_storeu_ps(d + kk * kPanelRows, _mm512_maskz_loadu_ps(m0, src));
+      _mm512_storeu_ps(d + kk * kPanelRows + 16, _mm512_maskz_loadu_ps(m1, src + 16));
+    }
+  }
+}
+
+__attribute__((target("avx512f,avx512bf16"))) void packColumnPanelsAvx512Bf16(
+    const float* a, Index cs, Index rows, Index k, std::uint32_t* dst) noexcept {
+  const Index panels = (rows + kPanelRows - 1) / kPanelRows;
   const Index k2 = (k + 1) / 2;
-  const Index tiles = (n + kTileTokens - 1) / kTileTokens;
-  const auto store = static_cast<__mmask16>((1u << kTileTokens) - 1u);
-  for (Index tile = 0; tile < tiles; ++tile) {
-    std::uint32_t* d = dst + tile * k2 * kTileTokens;
-    const Index t0 = tile * kTileTokens;
-    const Index nt = minIndex(kTileTokens, n - t0);
-    for (Index j0 = 0; j0 < k2; j0 += 16) {
-      // 32 k -> 16 pairs per token; masked loads read nothing past k and zero the pad.
-      const Index kb = 2 * j0;
-      const __mmask16 mlo = laneMask(k - kb), mhi = laneMask(k - kb - 16);
-      __m512i r[16];
-      for (Index t = 0; t < 16; ++t) {
-        if (t >= nt) {
-          r[t] = _mm512_setzero_si512();
-          continue;
-        }
-        const float* src = x + (t0 + t) * ldx + kb;
-        const __m512 lo = _mm512_maskz_loadu_ps(mlo, src);
-        const __m512 hi = _mm512_maskz_loadu_ps(mhi, src + 16);
-        r[t] = reinterpret_cast<__m512i>(_mm512_cvtne2ps_pbh(hi, lo));
+  for (Index p = 0; p < panels; ++p) {
+    const Index r0 = p * kPanelRows;
+    std::uint32_t* d = dst + p * k2 * kPanelRows;
+    for (Index h = 0; h < 2; ++h) {
+      const __mmask16 m = laneMask(rows - r0 - 16 * h);
+      for (Index j = 0; j < k2; ++j) {
+        const float* lo = a + r0 + 16 * h + 2 * j * cs;
+        const __m512i l = bf16Bits(_mm512_maskz_loadu_ps(m, lo));
+        const __m512i u =
+            2 * j + 1 < k ? bf16Bits(_mm512_maskz_loadu_ps(m, lo + cs)) : _mm512_setzero_si512();
+        _mm512_storeu_si512(d + j * kPanelRows + 16 * h,
+                            _mm512_or_si512(l, _mm512_slli_epi32(u, 16)));
       }
-      transpose16(r);
-      const Index nj = minIndex(16, k2 - j0);
-      for (Index j = 0; j < nj; ++j)
-        _mm512_mask_storeu_epi32(d + (j0 + j) * kTileTokens, store, r[j]);
     }
   }
 }

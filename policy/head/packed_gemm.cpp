@@ -173,6 +173,14 @@ void packedGemmBf16(const std::uint32_t* wp, Index panel_stride, Index rows, con
 }
 
 void packPanels(const float* a, Index rs, Index cs, Index rows, Index k, float* dst) noexcept {
+  if (activeIsa() >= Isa::kAvx512 && (cs == 1 || rs == 1)) {
+    if (cs == 1) {
+      kernels::packRowPanelsAvx512(a, rs, rows, k, dst);
+    } else {
+      kernels::packColumnPanelsAvx512(a, cs, rows, k, dst);
+    }
+    return;
+  }
   const Index panels = (rows + kPanelRows - 1) / kPanelRows;
   for (Index p = 0; p < panels; ++p) {
     float* d = dst + p * k * kPanelRows;
@@ -191,6 +199,14 @@ void packPanels(const float* a, Index rs, Index cs, Index rows, Index k, float* 
 
 void packPanelsBf16(const float* a, Index rs, Index cs, Index rows, Index k,
                     std::uint32_t* dst) noexcept {
+  if (bf16DotEnabled() && (cs == 1 || rs == 1)) {
+    if (cs == 1) {
+      kernels::packRowPanelsAvx512Bf16(a, rs, rows, k, dst);
+    } else {
+      kernels::packColumnPanelsAvx512Bf16(a, cs, rows, k, dst);
+    }
+    return;
+  }
   const Index panels = (rows + kPanelRows - 1) / kPanelRows;
   const Index k2 = (k + 1) / 2;
   for (Index p = 0; p < panels; ++p) {

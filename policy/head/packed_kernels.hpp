@@ -89,6 +89,18 @@ void panelsAvx512Bf16(const PanelArgsBf16& a) noexcept;
 // ldx (pack_tokens_avx512.cpp, AVX-512F).
 void packTokensAvx512(const float* x, std::ptrdiff_t ldx, std::ptrdiff_t k, std::ptrdiff_t n,
                       float* dst) noexcept;
+// packPanels() for the two layouts attention packs (pack_tokens_avx512.cpp): rows strided by
+// rs with contiguous k (Row), or contiguous rows with k strided by cs (Column); dst
+// [panel][k][32], zero rows past `rows`. The Bf16 variants write [panel][k2][32] pairs as
+// packPanelsBf16() (AVX512_BF16; FP32 denormals become zero, as VCVTNE2PS2BF16 does).
+void packRowPanelsAvx512(const float* a, std::ptrdiff_t rs, std::ptrdiff_t rows, std::ptrdiff_t k,
+                         float* dst) noexcept;
+void packRowPanelsAvx512Bf16(const float* a, std::ptrdiff_t rs, std::ptrdiff_t rows,
+                             std::ptrdiff_t k, std::uint32_t* dst) noexcept;
+void packColumnPanelsAvx512(const float* a, std::ptrdiff_t cs, std::ptrdiff_t rows,
+                            std::ptrdiff_t k, float* dst) noexcept;
+void packColumnPanelsAvx512Bf16(const float* a, std::ptrdiff_t cs, std::ptrdiff_t rows,
+                                std::ptrdiff_t k, std::uint32_t* dst) noexcept;
 // dst[tile][k2][14] = bf16 pairs (x(2 k2, t), x(2 k2 + 1, t)) rounded to nearest even (inputs
 // that are FP32 denormals become zero, as VCVTNE2PS2BF16 does), a zero high half past an odd
 // k, zero pairs for padding tokens; x column-major with leading dimension ldx. AVX512_BF16.

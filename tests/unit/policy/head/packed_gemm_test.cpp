@@ -157,6 +157,59 @@ TEST(PackedGemmBf16, CallerPackedPanelsMatchExactProductOfTheRoundedOperands) {
   }
 }
 
+// packPanels() and packPanelsBf16() in both layouts attention uses (rows strided with
+// contiguous k: K^T; contiguous rows with k strided: V), with a partial last panel and an odd
+// k, element by element against their definition: packing only moves and rounds, so exact.
+TEST(PackPanels, BothLayoutsMatchTheDefinitionExactly) {
+  std::mt19937 rng(9);
+  std::normal_distribution<float> nd(0.0f, 1.0f);
+  for (const Index rows : {Index{1}, Index{17}, Index{41}, Index{64}}) {
+    for (const Index k : {Index{1}, Index{16}, Index{33}, Index{64}}) {
+      for (const bool row_major : {true, false}) {
+        // A(r, kk) = a[r * rs + kk * cs], with a leading dimension larger than needed.
+        const Index ld = (row_major ? k : rows) + 3;
+        const Index rs = row_major ? ld : 1, cs = row_major ? 1 : ld;
+        std::vector<float> a(static_cast<std::size_t>(ld * (row_major ? rows : k)));
+        for (float& v : a)
+          v = nd(rng);
+        const auto at = [&](Index r, Index kk) {
+          return a[static_cast<std::size_t>(r * rs + kk * cs)];
+        };
+        const Index panels = (rows + kPanelRows - 1) / kPanelRows, k2 = (k + 1) / 2;
+        std::vector<float> f(static_cast<std::size_t>(panels * kPanelRows * k), -1.0f);
+        packPanels(a.data(), rs, cs, rows, k, f.data());
+        for (Index p = 0; p < panels; ++p) {
+          for (Index kk = 0; kk < k; ++kk) {
+            for (Index r = 0; r < kPanelRows; ++r) {
+              const Index row = p * kPanelRows + r;
+              ASSERT_EQ(f[static_cast<std::size_t>((p * k + kk) * kPanelRows + r)],
+                        row < rows ? at(row, kk) : 0.0f)
+                  << rows << "x" << k << (row_major ? " rows" : " cols") << " p" << p << " k" << kk
+                  << " r" << r;
+            }
+          }
+        }
+        if (!bf16DotEnabled()) continue;  // pairs feed only the VDPBF16PS kernel
+        std::vector<std::uint32_t> b(static_cast<std::size_t>(panels * kPanelRows * k2), ~0u);
+        packPanelsBf16(a.data(), rs, cs, rows, k, b.data());
+        for (Index p = 0; p < panels; ++p) {
+          for (Index j = 0; j < k2; ++j) {
+            for (Index r = 0; r < kPanelRows; ++r) {
+              const Index row = p * kPanelRows + r;
+              const std::uint32_t lo = row < rows ? toBf16Bits(at(row, 2 * j)) : 0u;
+              const std::uint32_t hi =
+                  row < rows && 2 * j + 1 < k ? toBf16Bits(at(row, 2 * j + 1)) : 0u;
+              ASSERT_EQ(b[static_cast<std::size_t>((p * k2 + j) * kPanelRows + r)], lo | (hi << 16))
+                  << rows << "x" << k << (row_major ? " rows" : " cols") << " bf16 p" << p << " j"
+                  << j << " r" << r;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
 // tanh-GELU on every path (AVX-512 code on avx512*, Eigen elsewhere) against double
 // precision: both evaluate exp or tanh to a few ulp, and the argument u = c (a + 0.044715
 // a^3) to ~2 ulp, which moves exp(-2u) by ~|2u| 2^-23 relative; 2^-20 max(1, |a|) covers
