@@ -22,7 +22,7 @@ constexpr Index minIndex(Index a, Index b) noexcept {
 // (+ bias). Tokens >= nt and rows outside the row masks are not stored.
 __attribute__((target("avx512f,avx512bf16"))) void microKernelBf16(
     const std::uint32_t* wp, const std::uint32_t* xp, Index kc2, float* y, Index ldy, int nt,
-    __mmask16 m0, __mmask16 m1, const float* bias, bool load_y) noexcept {
+    __mmask16 m0, __mmask16 m1, const float* bias, bool load_y, Prefetch pf) noexcept {
   __m512 a0[kTileTokens], a1[kTileTokens];
 #pragma GCC unroll 14
   for (int t = 0; t < kTileTokens; ++t) {
@@ -33,6 +33,7 @@ __attribute__((target("avx512f,avx512bf16"))) void microKernelBf16(
     const auto w0 = reinterpret_cast<__m512bh>(_mm512_load_si512(wp + k * kPanelRows));
     const auto w1 = reinterpret_cast<__m512bh>(_mm512_load_si512(wp + k * kPanelRows + 16));
     const std::uint32_t* xk = xp + k * kTileTokens;
+    pf.at(k);
 #pragma GCC unroll 14
     for (int t = 0; t < kTileTokens; ++t) {
       const auto xb = reinterpret_cast<__m512bh>(_mm512_set1_epi32(static_cast<int>(xk[t])));
@@ -76,12 +77,18 @@ __attribute__((target("avx512f,avx512bf16"))) void panelsAvx512Bf16(
     for (Index k0 = 0; k0 < K2; k0 += kBlockK) {
       const Index kc = minIndex(kBlockK, K2 - k0);
       const bool first = k0 == 0;
+      const std::uint32_t* next = k0 + kc < K2          ? wp + (k0 + kc) * kPanelRows
+                                  : p + 1 < a.panel_end ? wp + a.panel_stride
+                                                        : nullptr;
+      const Index next_kc = k0 + kc < K2 ? minIndex(kBlockK, K2 - k0 - kc) : minIndex(kBlockK, K2);
+      const auto next_bytes = static_cast<Index>(next_kc * kPanelRows * sizeof(std::uint32_t));
       for (Index tile = 0; tile < tiles; ++tile) {
         const Index t0 = tile * kTileTokens;
         microKernelBf16(wp + k0 * kPanelRows, a.xp + tile * K2 * kTileTokens + k0 * kTileTokens, kc,
                         a.y + t0 * a.ldy + r0, a.ldy,
                         static_cast<int>(minIndex(kTileTokens, a.n - t0)), m0, m1,
-                        first && a.bias != nullptr ? a.bias + r0 : nullptr, a.accumulate || !first);
+                        first && a.bias != nullptr ? a.bias + r0 : nullptr, a.accumulate || !first,
+                        nextBlockShare(next, next_bytes, tile, tiles, kc));
       }
     }
   }
