@@ -86,7 +86,6 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   mask_in.setZero(A, H);
   prefix_h.setZero(d, H);
   x.setZero(d, T);
-  xn.setZero(d, T);
   qkv.setZero(3 * d, T);
   q.setZero(d, T);
   hid.setZero(cfg.ffn_dim, T);
@@ -104,7 +103,7 @@ void DrifOvHead::Impl::prepare(int max_vl_tokens) {
   cache_valid = false;
 }
 
-void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
+void DrifOvHead::Impl::gatherFeatures(const HeadRequest& r) noexcept {
   // allocation-free: runs once per feature frame, not per request.
   const auto vl_dim = static_cast<std::size_t>(cfg.vl_dim);
   const std::size_t s = r.vl_tokens.size() / vl_dim;
@@ -120,34 +119,44 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
     }
     (want_image ? n_img : n_txt) = col - (want_image ? 0 : n_img);
   }
+  cache_seq = r.feature_seq;
+  cache_valid = true;
+}
+
+void DrifOvHead::Impl::featureCache(int i, int c) noexcept {
+  // allocation-free: runs once per feature frame, not per request.
   const Index n = n_img + n_txt;
-  if (n > 0) {
-    // In place: the packed tokens are not read again before the next feature frame.
-    auto norm = [&](int i, int c) noexcept {
-      layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_packed.leftCols(n), i, c);
-    };
-    pool->forEach(norm);
-    auto proj = [&](int i, int c) noexcept {
-      linearRows(w.vl_proj, vl_packed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
-                 scratch(i));
-    };
-    pool->forEach(proj);
-    auto kvs_packed = [&](int i, int c) noexcept {
-      const Index d = cfg.d_model, hd = cfg.headDim();
-      const Range heads = headRange(i, c);
-      if (heads.size() <= 0) return;
-      Mat& st = kv_stage[static_cast<std::size_t>(i)];
-      const Range krows{heads.begin * hd, heads.end * hd};
-      const Range vrows{d + krows.begin, d + krows.end};
-      for (int b = 0; b < cfg.n_blocks; ++b) {
-        const bool image = b % 2 == 0;
-        const Index c0 = image ? 0 : n_img;
-        const Index nb = image ? n_img : n_txt;
-        if (nb == 0) continue;
+  if (n <= 0) return;
+  // In place: the packed tokens are not read again before the next feature frame.
+  layerNormCols(vl_packed.leftCols(n), w.vl_norm, cfg.ln_eps, vl_packed.leftCols(n), i, c);
+  pool->barrier();
+  linearRows(w.vl_proj, vl_packed.leftCols(n), mem.leftCols(n), Activation::kNone, false, i, c,
+             scratch(i));
+  pool->barrier();
+  if (packed_attention) {
+    const Index d = cfg.d_model, hd = cfg.headDim();
+    const Range heads = headRange(i, c);
+    if (heads.size() <= 0) return;
+    Mat& st = kv_stage[static_cast<std::size_t>(i)];
+    const Range krows{heads.begin * hd, heads.end * hd};
+    const Range vrows{d + krows.begin, d + krows.end};
+    // Even blocks multiply the image memory, odd blocks the text memory: the image blocks
+    // first, then the text blocks, so that each memory's tokens are packed once for all
+    // its blocks (not twice per block, once for K and once for V).
+    for (int pass = 0; pass < 2; ++pass) {
+      const bool image = pass == 0;
+      const Index c0 = image ? 0 : n_img;
+      const Index nb = image ? n_img : n_txt;
+      if (nb == 0 || cfg.n_blocks <= pass) continue;
+      const PackedMatrix& first = w.blocks[static_cast<std::size_t>(pass)].cross_kv.packed;
+      float* xp = scratch(i);
+      packTokens(first.bf16, mem.data() + c0 * mem.outerStride(), mem.outerStride(), d, nb, xp);
+      for (int b = pass; b < cfg.n_blocks; b += 2) {
         const LinearWeights& l = w.blocks[static_cast<std::size_t>(b)].cross_kv;
         for (const Range rows : {krows, vrows}) {
-          linearBlock(l, mem.middleCols(c0, nb), st.leftCols(nb), rows, Range{0, d}, true, false,
-                      Activation::kNone, scratch(i));
+          packedGemmOnPacked(l.packed, l.b.data(), xp, nb, st.data(), st.outerStride(),
+                             rows.begin / kPanelRows, (rows.end + kPanelRows - 1) / kPanelRows, 0,
+                             d, false);
         }
         const auto ub = static_cast<std::size_t>(b);
         for (Index h = heads.begin; h < heads.end; ++h) {
@@ -165,31 +174,22 @@ void DrifOvHead::Impl::updateFeatureCache(const HeadRequest& r) noexcept {
           }
         }
       }
-    };
-    auto kvs = [&](int i, int c) noexcept {
-      for (int b = 0; b < cfg.n_blocks; ++b) {
-        const bool image = b % 2 == 0;  // block 0 attends image tokens, block 1 text, ...
-        const Index c0 = image ? 0 : n_img;
-        const Index nb = image ? n_img : n_txt;
-        if (nb == 0) continue;
-        linearRows(w.blocks[static_cast<std::size_t>(b)].cross_kv, mem.middleCols(c0, nb),
-                   kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c,
-                   scratch(i));
-      }
-    };
-    if (packed_attention) {
-      pool->forEach(kvs_packed);
-    } else {
-      pool->forEach(kvs);
     }
+    return;
   }
-  cache_seq = r.feature_seq;
-  cache_valid = true;
+  for (int b = 0; b < cfg.n_blocks; ++b) {
+    const bool image = b % 2 == 0;  // block 0 attends image tokens, block 1 text, ...
+    const Index c0 = image ? 0 : n_img;
+    const Index nb = image ? n_img : n_txt;
+    if (nb == 0) continue;
+    linearRows(w.blocks[static_cast<std::size_t>(b)].cross_kv, mem.middleCols(c0, nb),
+               kv[static_cast<std::size_t>(b)].leftCols(nb), Activation::kNone, false, i, c,
+               scratch(i));
+  }
 }
 
-void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
+void DrifOvHead::Impl::prepareTokens(const HeadRequest& r) noexcept {
   // allocation-free
-  const Index H = cfg.horizon;
   const auto ad = static_cast<std::size_t>(dims.action_dim);
   const auto L = static_cast<std::size_t>(r.prefix_len);
   stats.state.normalizePadded(r.state, {state_n.data(), static_cast<std::size_t>(state_n.size())});
@@ -206,18 +206,19 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
       prefix_in(ji, hi) = stats.action.normalizeOne(j, r.prefix[k]);
     }
   }
+}
 
+void DrifOvHead::Impl::encodeTokens(const HeadRequest& r, int i, int c) noexcept {
+  // allocation-free
+  const Index H = cfg.horizon;
   auto queries = x.rightCols(H);
   const bool cond = cfg.prefix_conditioning;
   // Stage 1: hidden layers of the state encoder and the prefix encoder.
-  auto stage1 = [&](int i, int c) noexcept {
-    linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c, scratch(i));
-    if (cond)
-      linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c, scratch(i));
-  };
-  pool->forEach(stage1);
+  linearRows(w.state1, state_n, state_h, Activation::kRelu, false, i, c, scratch(i));
+  if (cond) linearRows(w.prefix1, prefix_in, prefix_h, Activation::kSilu, false, i, c, scratch(i));
+  pool->barrier();
   // Stage 2: the state token and the action queries, each worker on its rows of d.
-  auto stage2 = [&](int i, int c) noexcept {
+  {
     linearRows(w.state2, state_h, x.col(0), Activation::kNone, false, i, c, scratch(i));
     // The rows this worker's prefix2/prefix_mask products wrote (same split for both).
     const Range rr = cond ? linearRowRange(w.prefix2, i, c) : splitRange(cfg.d_model, i, c, 16);
@@ -233,8 +234,7 @@ void DrifOvHead::Impl::buildTokens(const HeadRequest& r) noexcept {
     } else {
       rows = base_query.middleRows(rr.begin, rr.size());
     }
-  };
-  pool->forEach(stage2);
+  }
 }
 
 Range DrifOvHead::Impl::headRange(int index, int count) const noexcept {
@@ -282,8 +282,10 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
   const Range all_d{0, d};
   const Range frows = splitRange(cfg.ffn_dim, i, c, kPanelRows);
   int par = 0;
-  // y = this worker's partial of the projection `l` over its K-slice `ks` of `in`.
-  const auto project = [&](const LinearWeights& l, const Mat& in, Range ks) noexcept {
+  // y = this worker's partial of the projection `l` over its K-slice `ks` of `in`; after the
+  // barrier, x += all partials + bias and xn_i = next(x) (no LayerNorm when next is null).
+  const auto project = [&](const LinearWeights& l, const Mat& in, Range ks,
+                           const NormWeights* next) noexcept {
     Mat& p = partial[par][ui];
     if (ks.size() > 0) {
       linearBlock(l, in, p, all_d, ks, false, false, Activation::kNone, scr);
@@ -291,12 +293,17 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
       p.setZero();  // more workers than head groups: this one contributes nothing
     }
     pool->barrier();
-    reducePartials(i, c, par, l.b);
+    if (next != nullptr) {
+      residualLayerNorm(xi, partial[par].data(), c, l.b, *next, eps, xn_i);
+    } else {
+      reducePartials(i, c, par, l.b);
+    }
     par ^= 1;
   };
+  if (cfg.n_blocks > 0) layerNormCols(xi, w.blocks[0].norm1, eps, xn_i, 0, 1);
   for (int b = 0; b < cfg.n_blocks; ++b) {
     const BlockWeights& bw = w.blocks[static_cast<std::size_t>(b)];
-    layerNormCols(xi, bw.norm1, eps, xn_i, 0, 1);
+    // xn_i = norm1(x): the previous block's last projection (or the line above) computed it.
     if (bw.self_q.packed.rows > 0 && hrows.size() > 0) {
       // Q, K and V multiply the same tokens: pack them once for the three.
       packTokens(bw.self_q.packed.bf16, xn_i.data(), xn_i.outerStride(), d, xn_i.cols(), scr);
@@ -341,11 +348,10 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
       attentionHeadRange(qkv.topRows(d), qkv.middleRows(d, d), qkv.bottomRows(d), cfg.n_heads, ctx,
                          sc, heads);
     }
-    project(bw.self_out, ctx, hrows);
-
     const Index nb = b % 2 == 0 ? n_img : n_txt;  // kv[b] holds this block's memory columns
+    project(bw.self_out, ctx, hrows, nb > 0 ? &bw.norm2 : nullptr);
+
     if (nb > 0) {
-      layerNormCols(xi, bw.norm2, eps, xn_i, 0, 1);
       linearBlock(bw.cross_q, xn_i, q, hrows, all_d, true, false, Activation::kNone, scr);
       if (packed_attention) {
         const auto ub = static_cast<std::size_t>(b);
@@ -367,35 +373,36 @@ void DrifOvHead::Impl::runBlocks(int i, int c) noexcept {
         attentionHeadRange(q, kvb.topLeftCorner(d, nb), kvb.bottomLeftCorner(d, nb), cfg.n_heads,
                            ctx, sc, heads);
       }
-      project(bw.cross_out, ctx, hrows);
+      project(bw.cross_out, ctx, hrows, &bw.norm3);
     } else {
       // No memory token of this kind: attention contributes zeros, so only the output
       // projection's bias remains (the reference does the same).
       xi.colwise() += bw.cross_out.b;
+      layerNormCols(xi, bw.norm3, eps, xn_i, 0, 1);
     }
 
-    layerNormCols(xi, bw.norm3, eps, xn_i, 0, 1);
     linearBlock(bw.ffn1, xn_i, hid, frows, all_d, true, false, Activation::kGeluTanh, scr);
-    project(bw.ffn2, hid, frows);
+    // The next block's norm1, after the last block the decoder's final_norm.
+    project(
+        bw.ffn2, hid, frows,
+        b + 1 < cfg.n_blocks ? &w.blocks[static_cast<std::size_t>(b) + 1].norm1 : &w.final_norm);
   }
+  if (cfg.n_blocks == 0) layerNormCols(xi, w.final_norm, eps, xn_i, 0, 1);
 }
 
-void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexcept {
+void DrifOvHead::Impl::decode(int i, int c) noexcept {
+  // allocation-free. runBlocks left final_norm(x) in every worker's own xn copy (all equal),
+  // so the first decoder layer needs no barrier.
+  const Index H = cfg.horizon;
+  linearRows(w.dec1, xn_worker[static_cast<std::size_t>(i)].rightCols(H), dec_h, Activation::kRelu,
+             false, i, c, scratch(i));
+  pool->barrier();
+  linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c, scratch(i));
+}
+
+void DrifOvHead::Impl::writeOutput(const HeadRequest& r, std::span<float> out) noexcept {
   // allocation-free
   const Index H = cfg.horizon;
-  auto ln = [&](int i, int c) noexcept {
-    layerNormCols(x_worker[0].rightCols(H), w.final_norm, cfg.ln_eps, xn.rightCols(H), i, c);
-  };
-  pool->forEach(ln);
-  auto d1 = [&](int i, int c) noexcept {
-    linearRows(w.dec1, xn.rightCols(H), dec_h, Activation::kRelu, false, i, c, scratch(i));
-  };
-  pool->forEach(d1);
-  auto d2 = [&](int i, int c) noexcept {
-    linearRows(w.dec2, dec_h, out_n, Activation::kNone, false, i, c, scratch(i));
-  };
-  pool->forEach(d2);
-
   const auto ad = static_cast<std::size_t>(dims.action_dim);
   const auto L = static_cast<std::size_t>(r.prefix_len);
   for (std::size_t h = 0; h < static_cast<std::size_t>(H); ++h) {
@@ -410,17 +417,28 @@ void DrifOvHead::Impl::decode(const HeadRequest& r, std::span<float> out) noexce
 }
 
 void DrifOvHead::Impl::forward(const HeadRequest& r, std::span<float> out) noexcept {
-  // allocation-free
-  if (!cache_valid || r.feature_seq != cache_seq) {
-    updateFeatureCache(r);
+  // allocation-free. The serial steps (gathering the valid tokens, normalizing the state and
+  // prefix) run on the calling thread; everything else is one dispatch with barriers between
+  // dependent steps, so a call costs one wake-up of the caller instead of one per step.
+  const bool new_frame = !cache_valid || r.feature_seq != cache_seq;
+  if (new_frame) {
+    gatherFeatures(r);
     ++cache_misses;
   } else {
     ++cache_hits;
   }
-  buildTokens(r);
-  auto blocks = [&](int i, int c) noexcept { runBlocks(i, c); };
-  pool->forEach(blocks);
-  decode(r, out);
+  prepareTokens(r);
+  auto pass = [&](int i, int c) noexcept {
+    // featureCache's last step (the memory K/V) feeds only the blocks; the barrier inside
+    // encodeTokens orders it before them.
+    if (new_frame) featureCache(i, c);
+    encodeTokens(r, i, c);
+    pool->barrier();
+    runBlocks(i, c);
+    decode(i, c);
+  };
+  pool->forEach(pass);
+  writeOutput(r, out);
 }
 
 }  // namespace drift::policy

@@ -61,12 +61,11 @@ struct DrifOvHead::Impl {
   Mat mask_in;    // [A, H]: m
   Mat prefix_h;   // [d, H]
   Mat x;          // [d, 1 + H]: state token, then H action queries
-  Mat xn;         // [d, 1 + H]
   // The blocks run as one dispatch with 3 barriers per block (runBlocks): every worker keeps
   // its own identical copy of the residual stream x and adds the K-split partial products of
   // all workers to it after each barrier.
   std::vector<Mat> x_worker;      // per worker [d, 1 + H]
-  std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm fused into the GEMMs
+  std::vector<Mat> xn_worker;     // per worker [d, 1 + H]: LayerNorm of its x copy
   std::vector<Mat> partial[2];    // [parity][worker] [d, 1 + H]: this worker's K-slice of an
                                   // output projection, double-buffered (see runBlocks)
   Mat qkv;                        // [3d, 1 + H]: rows of each worker's heads written by it
@@ -92,13 +91,22 @@ struct DrifOvHead::Impl {
   void forward(const HeadRequest& r, std::span<float> out) noexcept;
 
  private:
-  void updateFeatureCache(const HeadRequest& r) noexcept;
-  void buildTokens(const HeadRequest& r) noexcept;
+  // Serial: packs the valid tokens (image first, then text) into vl_packed.
+  void gatherFeatures(const HeadRequest& r) noexcept;
+  // Worker `index`'s share of the memory projection and of every block's memory K/V.
+  void featureCache(int index, int count) noexcept;
+  // Serial: the normalized state, prefix and mask.
+  void prepareTokens(const HeadRequest& r) noexcept;
+  // Worker `index`'s rows of the state token and of the queries.
+  void encodeTokens(const HeadRequest& r, int index, int count) noexcept;
   void runBlocks(int index, int count) noexcept;
   // Worker `index`'s slice of an output projection's K-split done: after the barrier, add
   // every worker's partial (and the bias) to this worker's residual copy.
   void reducePartials(int index, int count, int parity, const Vec& bias) noexcept;
-  void decode(const HeadRequest& r, std::span<float> out) noexcept;
+  // Worker `index`'s share of the final LayerNorm and the decoder.
+  void decode(int index, int count) noexcept;
+  // Serial: un-normalized actions and the hard prefix copy.
+  void writeOutput(const HeadRequest& r, std::span<float> out) noexcept;
 };
 
 }  // namespace drift::policy

@@ -85,6 +85,22 @@ struct PanelArgsBf16 {
 void panelsAvx512(const PanelArgs& a) noexcept;
 void panelsAvx2(const PanelArgs& a) noexcept;
 void panelsAvx512Bf16(const PanelArgsBf16& a) noexcept;
+// dst[tile][k][14] = x(k, t), zero for padding tokens; x column-major with leading dimension
+// ldx (pack_tokens_avx512.cpp, AVX-512F).
+void packTokensAvx512(const float* x, std::ptrdiff_t ldx, std::ptrdiff_t k, std::ptrdiff_t n,
+                      float* dst) noexcept;
+// packPanels() for the two layouts attention packs (pack_tokens_avx512.cpp): rows strided by
+// rs with contiguous k (Row), or contiguous rows with k strided by cs (Column); dst
+// [panel][k][32], zero rows past `rows`. The Bf16 variants write [panel][k2][32] pairs as
+// packPanelsBf16() (AVX512_BF16; FP32 denormals become zero, as VCVTNE2PS2BF16 does).
+void packRowPanelsAvx512(const float* a, std::ptrdiff_t rs, std::ptrdiff_t rows, std::ptrdiff_t k,
+                         float* dst) noexcept;
+void packRowPanelsAvx512Bf16(const float* a, std::ptrdiff_t rs, std::ptrdiff_t rows,
+                             std::ptrdiff_t k, std::uint32_t* dst) noexcept;
+void packColumnPanelsAvx512(const float* a, std::ptrdiff_t cs, std::ptrdiff_t rows,
+                            std::ptrdiff_t k, float* dst) noexcept;
+void packColumnPanelsAvx512Bf16(const float* a, std::ptrdiff_t cs, std::ptrdiff_t rows,
+                                std::ptrdiff_t k, std::uint32_t* dst) noexcept;
 // dst[tile][k2][14] = bf16 pairs (x(2 k2, t), x(2 k2 + 1, t)) rounded to nearest even (inputs
 // that are FP32 denormals become zero, as VCVTNE2PS2BF16 does), a zero high half past an odd
 // k, zero pairs for padding tokens; x column-major with leading dimension ldx. AVX512_BF16.
@@ -97,5 +113,28 @@ void softmaxColsAvx512(float* s, std::ptrdiff_t rows, std::ptrdiff_t cols, std::
                        float scale) noexcept;
 // In place: y = 0.5 y (1 + tanh(sqrt(2/pi) (y + 0.044715 y^3))), torch's approximate="tanh".
 void geluTanhAvx512(float* y, std::ptrdiff_t rows, std::ptrdiff_t cols, std::ptrdiff_t ld) noexcept;
+
+// Residual update and LayerNorm of a column-major [rows, cols] stream (AVX-512F). With
+// n_parts > 0: x_out = (x + (parts[0] + ... + parts[n_parts - 1])) + bias (bias may be null),
+// then y = LayerNorm(x_out); with n_parts == 0: y = LayerNorm(x) (x_out unused). LayerNorm
+// as torch: mean, two-pass variance over the rows, (v - mean) / sqrt(var + eps) gamma + beta.
+// x_out may be x; y must not alias x or x_out unless n_parts == 0 (then y may be x).
+struct ResidualNormArgs {
+  const float* x;
+  float* x_out;
+  std::ptrdiff_t ldx;         // of x and x_out
+  const float* const* parts;  // n_parts pointers, leading dimension ldp
+  int n_parts;
+  std::ptrdiff_t ldp;
+  const float* bias;   // [rows] or null
+  const float* gamma;  // [rows]
+  const float* beta;   // [rows]
+  float eps;
+  float* y;
+  std::ptrdiff_t ldy;
+  std::ptrdiff_t rows;
+  std::ptrdiff_t cols;
+};
+void residualLayerNormAvx512(const ResidualNormArgs& a) noexcept;
 
 }  // namespace drift::policy::kernels
