@@ -11,6 +11,7 @@
 #include <system_error>
 
 #include "base/clock.hpp"
+#include "base/futex.hpp"
 #include "hal/dds/dds_hal_counters.hpp"
 
 namespace drift::hal {
@@ -220,9 +221,9 @@ void DdsHal::stopThreads() {
   }
   // release: pairs with the send loop's acquire load; it exits at its next check.
   running_.store(false, std::memory_order_release);
-  // release: wakes the send thread out of its futex wait.
-  tx_wake_.fetch_add(1, std::memory_order_release);
-  tx_wake_.notify_one();
+  // seq_cst: see tx_wake_; then an unconditional wake-up out of its futex wait.
+  tx_wake_.fetch_add(1, std::memory_order_seq_cst);
+  base::futexWake(tx_wake_, 1);
   if (tx_thread_.joinable()) tx_thread_.join();
   logger_running_.store(false, std::memory_order_relaxed);  // relaxed: join() orders the rest
   if (logger_.joinable()) logger_.join();
@@ -328,9 +329,10 @@ HalStatus DdsHal::write(const Command& cmd) noexcept {
     return HalStatus::kError;
   }
   ctr_->commands_pushed.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
-  // release: pairs with the send thread's acquire load; then a non-blocking futex wake.
-  tx_wake_.fetch_add(1, std::memory_order_release);
-  tx_wake_.notify_one();
+  // seq_cst: see tx_wake_ (a store-load pair with the send thread's tx_waiting_); a
+  // non-blocking FUTEX_WAKE only while the send thread sleeps.
+  tx_wake_.fetch_add(1, std::memory_order_seq_cst);
+  if (tx_waiting_.load(std::memory_order_seq_cst)) base::futexWake(tx_wake_, 1);
   return HalStatus::kOk;
 }
 
@@ -364,7 +366,10 @@ void DdsHal::sendLoop() {
       any = true;
     }
     if (!any) {
-      tx_wake_.wait(seen, std::memory_order_acquire);  // acquire: as the load above
+      // seq_cst: see tx_wake_. Sleeps at once (no spinning, no sched_yield: base/futex.hpp).
+      tx_waiting_.store(true, std::memory_order_seq_cst);
+      if (tx_wake_.load(std::memory_order_seq_cst) == seen) base::futexWait(tx_wake_, seen);
+      tx_waiting_.store(false, std::memory_order_relaxed);  // relaxed: only skips a wake-up
       continue;
     }
     const void* sample =

@@ -11,8 +11,8 @@
 // The listener runs on the Cyclone thread that received the sample (no extra hop); the send
 // thread and that receive thread get hal.dds.threads' priority and CPUs. Log lines go through
 // an event ring to a logger thread (per-sample messages at the 1st, 2nd, 4th, 8th ... time).
-// write() pushes into the lock-free ring and wakes the send thread with an atomic notify (a
-// non-blocking FUTEX_WAKE, skipped by libstdc++ when the send thread is not waiting); a full
+// write() pushes into the lock-free ring and wakes the send thread with a bare futex (a
+// non-blocking FUTEX_WAKE, skipped when the send thread is not asleep; base/futex.hpp); a full
 // ring drops the command and counts it. read() copies the newest validated state from the
 // seqlock board; with no new state it reports kNoData, and kStale once the newest accepted
 // state is older than state_timeout (measured on the daemon's CLOCK_MONOTONIC at reception,
@@ -110,6 +110,10 @@ class DdsHal final : public RobotHal {
   const DdsHalConfig& config() const { return cfg_; }
   // Native profile: command round-trip samples in ns (valid after deactivate()).
   const std::vector<int64_t>& roundTripSamples() const { return rtt_; }
+  // Native profile, owner thread (benchmarks): blocks until more than `seen` round trips have
+  // been received (counters().round_trips) or `timeout_ns` passed; false on the timeout. A
+  // futex wait, so a ping-pong benchmark takes no CPU from the robot side while it waits.
+  bool waitForRoundTrip(uint64_t seen, int64_t timeout_ns) const;
 
  private:
   struct TxEntry {
@@ -130,6 +134,7 @@ class DdsHal final : public RobotHal {
   static void onCommandTopicMatched(dds_entity_t reader,
                                     const dds_subscription_matched_status_t status, void* arg);
   void takeStates();
+  void wakeRoundTripWaiters();
   void handleState(const void* sample, const dds_sample_info_t& info, int64_t now);
   // Receive thread: false = the sample is refused (counted, logged, fault latched).
   bool checkFeedback(RobotState& s, int64_t now);
@@ -182,9 +187,20 @@ class DdsHal final : public RobotHal {
   std::atomic<bool> recovery_done_{false};
   // release/acquire: the owner's stop request; pairs with the DDS threads' loads.
   std::atomic<bool> running_{false};
-  // Bumped by the RT thread after every push (release: the pushed slot is visible to the send
-  // thread's acquire load); the send thread futex-waits on it.
+  // Round-trip wake-up for waitForRoundTrip(): the receive path bumps echo_word_ after each
+  // round trip (native profile) and issues FUTEX_WAKE only while echo_waiters_ is non-zero
+  // (driftd never waits: one atomic increment and one load). seq_cst on both sides (waiter:
+  // waiters++ then load the word; receiver: word++ then load waiters) so that neither misses
+  // the other's store.
+  mutable std::atomic<uint32_t> echo_word_{0};
+  mutable std::atomic<uint32_t> echo_waiters_{0};
+  // Bumped by the RT thread after every push; the send thread futex-waits on it (base/futex.hpp)
+  // with tx_waiting_ set, and write() issues the FUTEX_WAKE only while tx_waiting_ is set.
+  // seq_cst on both sides (RT: bump the word, then load the flag; send thread: set the flag,
+  // then load the word) so that neither misses the other; the bump also publishes the pushed
+  // ring slot to the send thread's acquire load.
   std::atomic<uint32_t> tx_wake_{0};
+  std::atomic<bool> tx_waiting_{false};
 
   // Receive-thread state (listener callbacks of one reader are serialised by Cyclone).
   dds_instance_handle_t last_writer_ = 0;

@@ -9,8 +9,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 
 #include "base/clock.hpp"
+#include "base/futex.hpp"
 #include "hal/dds/dds_hal.hpp"
 #include "hal/dds/dds_hal_counters.hpp"
 
@@ -81,6 +83,32 @@ void DdsHal::onDataAvailable(dds_entity_t, void* arg) {
     self->applySchedToThisThread(self->rx_sched_);
   }
   self->takeStates();
+}
+
+void DdsHal::wakeRoundTripWaiters() {
+  // seq_cst: see echo_word_ (a store-load pair with waitForRoundTrip()).
+  echo_word_.fetch_add(1, std::memory_order_seq_cst);
+  if (echo_waiters_.load(std::memory_order_seq_cst) != 0) base::futexWake(echo_word_, INT32_MAX);
+}
+
+bool DdsHal::waitForRoundTrip(uint64_t seen, int64_t timeout_ns) const {
+  const int64_t deadline = base::monotonicNs() + timeout_ns;
+  echo_waiters_.fetch_add(1, std::memory_order_seq_cst);  // seq_cst: see echo_word_
+  bool done = false;
+  for (;;) {
+    const uint32_t word = echo_word_.load(std::memory_order_seq_cst);  // seq_cst: see echo_word_
+    // relaxed: a statistic, incremented before the word; the word's seq_cst orders the two.
+    if (ctr_->round_trips.load(std::memory_order_relaxed) > seen) {
+      done = true;
+      break;
+    }
+    const int64_t left = deadline - base::monotonicNs();
+    if (left <= 0) break;
+    const timespec ts = base::toTimespec(left);
+    base::futexWait(echo_word_, word, &ts);
+  }
+  echo_waiters_.fetch_sub(1, std::memory_order_seq_cst);  // seq_cst: see echo_word_
+  return done;
 }
 
 void DdsHal::onCommandTopicMatched(dds_entity_t, const dds_subscription_matched_status_t status,
@@ -197,6 +225,7 @@ void DdsHal::handleState(const void* sample, const dds_sample_info_t& info, int6
     c.last_rtt_ns.store(rtt, std::memory_order_relaxed);    // relaxed: statistic
     c.round_trips.fetch_add(1, std::memory_order_relaxed);  // relaxed: statistic
     if (rtt_.size() < rtt_.capacity()) rtt_.push_back(rtt);
+    wakeRoundTripWaiters();
   }
   // After a plausibility fault only plausible samples still reach the board: read() reports
   // kFault whatever they say, and a reset (recoveryStatus) then holds where the robot is.

@@ -1,8 +1,11 @@
 // Command round trip through the DDS HAL on loopback: DdsHal::write() (RT side: ring push) ->
-// send thread dds_write -> drift-ddspeer --echo (take, one SimRobot tick, publish state) ->
-// receive thread take + validate -> latest-value board. The time is measured from the
-// command's source stamp (taken in write()) to the reception of the state that echoes it.
-// Ping-pong like `ddsperf ping`: the next command is written once the echo has arrived.
+// send thread dds_write -> drift-ddspeer --echo (its listener: take, one SimRobot tick, publish
+// state) -> the HAL's receive listener on Cyclone's receive thread: take, validate -> board.
+// The time is measured from the command's source stamp (taken in write()) to the take of the
+// state that echoes it (the same two points as ddsperf ping's stamp and its pong's take).
+// Ping-pong like `ddsperf ping`: the next command is written once the echo has arrived; until
+// then this thread sleeps in a futex (DdsHal::waitForRoundTrip) and leaves the CPU to the robot
+// side, as ddsperf's ping thread sleeps in recvmsg.
 //
 //   drift_dds_rtt_bench --config tests/bench/dds/bench-native.yaml [--samples N] [--warmup N]
 //                       [--json FILE] [--write-from-rt]
@@ -10,12 +13,10 @@
 // Needs `drift-ddspeer --config <same file> --echo` running (run_dds_bench.sh starts both).
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "config/config.hpp"
@@ -115,16 +116,10 @@ int main(int argc, char** argv) {
       ++lost;
       continue;
     }
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(1);
-    bool answered = true;
-    while (hal.counters().round_trips == before) {
-      if (std::chrono::steady_clock::now() > end) {
-        ++lost;
-        answered = false;
-        break;
-      }
-      std::this_thread::yield();
-    }
+    // Blocks (futex) like ddsperf ping's listener does, instead of polling a CPU that the
+    // robot side and the receive thread need.
+    const bool answered = hal.waitForRoundTrip(before, 1'000'000'000);
+    if (!answered) ++lost;
     consecutive_lost = answered ? 0 : consecutive_lost + 1;
     if (consecutive_lost >= 10) {
       // A peer that answers nobody (or another commander it locked onto) is not a round trip.

@@ -207,5 +207,40 @@ TEST(DdsHal, FirstCommandFartherThanTheBoundIsWithheld) {
   ASSERT_TRUE(hal->deactivate().ok());
 }
 
+// The benchmarks' round-trip wait: an echoing robot (native profile) wakes it once per command,
+// exactly; with the robot's state paused it gives up at its timeout.
+TEST(DdsHal, WaitForRoundTripWakesOnTheEchoAndTimesOut) {
+  test::useLoopbackEnv();
+  Spec s;
+  s.domain = 23;
+  const auto cfg = test::makeConfig(s);
+  PeerOptions opt;
+  opt.echo = true;
+  PeerRunner peer(cfg, opt);
+  auto hal = test::makeHal(cfg);
+  ASSERT_TRUE(hal->configure().ok());
+  ASSERT_TRUE(hal->activate().ok());
+  RobotState st{};
+  ASSERT_EQ(hal->read(st), HalStatus::kOk);
+  Command cmd{};
+  cmd.joints = st.joints;
+  cmd.mode = CommandMode::kPosition;
+  for (uint32_t i = 0; i < cmd.joints; ++i)
+    cmd.position[i] = st.position[i];
+  // The peer's idle states (before the first command) echo no command: no round trip yet.
+  EXPECT_EQ(hal->counters().round_trips, 0U);
+  for (uint64_t k = 0; k < 5; ++k) {
+    ASSERT_EQ(hal->write(cmd), HalStatus::kOk);
+    ASSERT_TRUE(hal->waitForRoundTrip(k, 20'000'000'000)) << "command " << k;
+    EXPECT_EQ(hal->counters().round_trips, k + 1);
+  }
+  peer.peer().setPublishing(false);
+  ASSERT_EQ(hal->write(cmd), HalStatus::kOk);
+  EXPECT_FALSE(hal->waitForRoundTrip(5, 200'000'000));
+  EXPECT_EQ(hal->counters().round_trips, 5U);
+  EXPECT_EQ(peer.peer().counters().commands, 6U);
+  ASSERT_TRUE(hal->deactivate().ok());
+}
+
 }  // namespace
 }  // namespace drift::hal
