@@ -1,4 +1,4 @@
-# drift::base — the bottom layer: Result, clocks, the SPSC ring, the word seqlock, shm mapping,
+# drift::base — the bottom layer: Result, clocks, the SPSC ring, the word seqlock, a futex, shm mapping,
 # process liveness, FNV-1a/alignment, the cache-line size and the fixed capacities. It depends on
 # nothing of drift-rt (only libc, librt and threads), so every folder may use it.
 add_library(drift_base shm_mapping.cpp process.cpp)
