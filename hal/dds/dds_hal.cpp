@@ -332,7 +332,9 @@ HalStatus DdsHal::write(const Command& cmd) noexcept {
   // seq_cst: see tx_wake_ (a store-load pair with the send thread's tx_waiting_); a
   // non-blocking FUTEX_WAKE only while the send thread sleeps.
   tx_wake_.fetch_add(1, std::memory_order_seq_cst);
-  if (tx_waiting_.load(std::memory_order_seq_cst)) base::futexWake(tx_wake_, 1);
+  if (tx_waiting_.load(std::memory_order_seq_cst)) {
+    base::futexWake(tx_wake_, 1);
+  }
   return HalStatus::kOk;
 }
 
@@ -368,7 +370,9 @@ void DdsHal::sendLoop() {
     if (!any) {
       // seq_cst: see tx_wake_. Sleeps at once (no spinning, no sched_yield: base/futex.hpp).
       tx_waiting_.store(true, std::memory_order_seq_cst);
-      if (tx_wake_.load(std::memory_order_seq_cst) == seen) base::futexWait(tx_wake_, seen);
+      if (tx_wake_.load(std::memory_order_seq_cst) == seen) {
+        base::futexWait(tx_wake_, seen);
+      }
       tx_waiting_.store(false, std::memory_order_relaxed);  // relaxed: only skips a wake-up
       continue;
     }

@@ -88,7 +88,9 @@ void DdsHal::onDataAvailable(dds_entity_t, void* arg) {
 void DdsHal::wakeRoundTripWaiters() {
   // seq_cst: see echo_word_ (a store-load pair with waitForRoundTrip()).
   echo_word_.fetch_add(1, std::memory_order_seq_cst);
-  if (echo_waiters_.load(std::memory_order_seq_cst) != 0) base::futexWake(echo_word_, INT32_MAX);
+  if (echo_waiters_.load(std::memory_order_seq_cst) != 0) {
+    base::futexWake(echo_word_, INT32_MAX);
+  }
 }
 
 bool DdsHal::waitForRoundTrip(uint64_t seen, int64_t timeout_ns) const {
@@ -103,7 +105,9 @@ bool DdsHal::waitForRoundTrip(uint64_t seen, int64_t timeout_ns) const {
       break;
     }
     const int64_t left = deadline - base::monotonicNs();
-    if (left <= 0) break;
+    if (left <= 0) {
+      break;
+    }
     const timespec ts = base::toTimespec(left);
     base::futexWait(echo_word_, word, &ts);
   }

@@ -119,7 +119,9 @@ int main(int argc, char** argv) {
     // Blocks (futex) like ddsperf ping's listener does, instead of polling a CPU that the
     // robot side and the receive thread need.
     const bool answered = hal.waitForRoundTrip(before, 1'000'000'000);
-    if (!answered) ++lost;
+    if (!answered) {
+      ++lost;
+    }
     consecutive_lost = answered ? 0 : consecutive_lost + 1;
     if (consecutive_lost >= 10) {
       // A peer that answers nobody (or another commander it locked onto) is not a round trip.
