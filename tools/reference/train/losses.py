@@ -65,29 +65,44 @@ def conditional_variance(w, actions):
     return torch.einsum("ij,ijd->id", w, diff2)
 
 
-def precision_scales(var, eps=1e-6):
+def precision_scales(var, eps=1e-6, active=None):
     """Normalized precision scales: s = 1 / (var + eps), divided by its mean over the action
     coordinates (last axis), so that s^cond and s^ref are compared by shape, not by the
-    overall scale of the variances."""
+    overall scale of the variances. active (bool, last axis): the coordinates that mean is
+    taken over (None: all); the others keep their unnormalized-by-them value."""
     s = 1.0 / (var + eps)
-    return s / s.mean(dim=-1, keepdim=True)
+    if active is None:
+        return s / s.mean(dim=-1, keepdim=True)
+    a = active.to(s.dtype)
+    return s / ((s * a).sum(dim=-1, keepdim=True) / a.sum(dim=-1, keepdim=True).clamp_min(1.0))
 
 
 def geometry_excess(features, actions, exclude_self=True, ref_var=None, temperature=1.0,
-                    eps=1e-6, m_max=None):
+                    eps=1e-6, m_max=None, min_ref_var=None):
     """m_{i,d} = ReLU(s^cond_{i,d} / (s^ref_d + eps) - 1) (eq. geometry_excess), detached.
 
     features [B, F]; actions [B, D] (flattened expert chunks, normalized units);
     ref_var [D]: reference variance (None: the minibatch variance, as in the seed report;
-    pass RunningVariance.value for the dataset-level estimate); m_max optionally caps m."""
+    pass RunningVariance.value for the dataset-level estimate); m_max optionally caps m.
+
+    min_ref_var (None: off, every coordinate takes part): coordinates whose reference
+    variance is at most this are left out of the geometry — m = 0 there (the plain squared
+    error) and they do not enter the means that normalize the precision scales. A coordinate
+    the demonstrations hold constant (a joint the expert never moves, padding) has
+    1 / (0 + eps) = 1e6 precision: left in, it dominates those means, every other
+    coordinate's normalized precision collapses towards 0 and m degenerates into the raw
+    variance ratio."""
     with torch.no_grad():
         w = neighbor_weights(features, exclude_self, temperature, eps)
         v_cond = conditional_variance(w, actions)
         if ref_var is None:
             ref_var = actions.var(dim=0, unbiased=False)
-        s_cond = precision_scales(v_cond, eps)
-        s_ref = precision_scales(ref_var.unsqueeze(0), eps)
+        active = None if min_ref_var is None else ref_var > min_ref_var
+        s_cond = precision_scales(v_cond, eps, active)
+        s_ref = precision_scales(ref_var.unsqueeze(0), eps, active)
         m = torch.relu(s_cond / (s_ref + eps) - 1.0)
+        if active is not None:
+            m = m * active.to(m.dtype)
         if m_max is not None:
             m = m.clamp_max(m_max)
     return m.detach()

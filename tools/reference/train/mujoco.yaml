@@ -2,7 +2,7 @@
 # query excluded from its own neighbour set and a running reference variance, overlap-aware
 # training, residual dropout 0.1 (the seed's). Trained on demonstrations recorded through
 # driftd (docs/training.md "MuJoCo"). Sizes chosen so that 9 runs (3 objectives x 3 seeds)
-# finish in parallel on two shared cores within half an hour.
+# finish on two shared cores within about half an hour (tools/research/train_heads.sh).
 seed: 0
 threads: 1
 robot_config: config/mujoco-pick.yaml   # the velocity / acceleration limits of the checks
@@ -37,16 +37,17 @@ model:
 
 train:
   objective: idp
-  steps: 800
+  steps: 6000              # an upper bound: train_heads.sh runs stop at MAX_WALL_S
+  lr_wall_schedule: true    # with max_wall_s the cosine ends at the deadline (train.py lr_at)
   batch: 32
-  lr: 1.5e-3
+  lr: 3.0e-3
   warmup_steps: 100
   lr_min_frac: 0.02
   ema: 0.999
   weight_decay: 0.0
   grad_clip: 1.0
   log_every: 50
-  checkpoint_every: 200
+  checkpoint_every: 500
   t_star: 0.9
   lambda_prox: 81.0
   geometry:
@@ -57,6 +58,11 @@ train:
     temperature: 1.0
     eps: 1.0e-6
     m_max: null
+    # Coordinates whose reference variance is at most this (normalized units) are left out of
+    # the geometry (losses.geometry_excess): wrist_2 stays within 1 mrad in the demonstrations
+    # (its chunk coordinates have variance <= 0.0096 after min_max; every other joint's >= 0.06),
+    # and left in, its precision swamped the means the precision scales are divided by.
+    min_ref_var: 0.01
   overlap:
     enabled: true
     p_zero: 0.2

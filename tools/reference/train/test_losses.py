@@ -103,6 +103,44 @@ class GeometryTest(unittest.TestCase):
         m2 = L.geometry_excess(self.F, self.A, ref_var=ref)
         self.assertTrue(torch.allclose(m, m2, atol=1e-5))
 
+    def test_constant_coordinate_left_out(self):
+        # A third coordinate that every sample holds at 0.25 (a joint the expert never moves)
+        # and a fourth held at 0 (padding): with min_ref_var they get m = 0 and the first two
+        # coordinates get exactly the hand values of the two-coordinate problem.
+        A4 = torch.cat([self.A, torch.full((3, 1), 0.25), torch.zeros(3, 1)], dim=1)
+        w = [[0.0, SIG(-2), SIG(2)], [0.5, 0.0, 0.5], [SIG(2), SIG(-2), 0.0]]
+        m = L.geometry_excess(self.F, A4, exclude_self=True, min_ref_var=1e-8)
+        for i, row in enumerate(self.hand_m(w)):
+            for d, v in enumerate(row):
+                self.assertAlmostEqual(float(m[i, d]), v, places=4, msg=f"m[{i},{d}]")
+            self.assertEqual(float(m[i, 2]), 0.0)
+            self.assertEqual(float(m[i, 3]), 0.0)
+        # Left in, the constant coordinates' precision 1/eps dominates the normalizing means:
+        # the informative coordinates' normalized precisions collapse to ~1e-5 and m becomes
+        # the raw variance ratio, damped by the eps of the ratio. Sample 0, coordinate 1, by
+        # hand: v_cond = (4 s(-2) + s(2), s(-2), 0, 0), v_ref = (2/3, 2/9, 0, 0).
+        eps = 1e-6
+        vc = [4 * SIG(-2) + SIG(2), SIG(-2), 0.0, 0.0]
+        vr = [2.0 / 3.0, 2.0 / 9.0, 0.0, 0.0]
+        sc = [1 / (v + eps) for v in vc]
+        sr = [1 / (v + eps) for v in vr]
+        want = (sc[1] / (sum(sc) / 4)) / (sr[1] / (sum(sr) / 4) + eps) - 1.0
+        m_all = L.geometry_excess(self.F, A4, exclude_self=True)
+        self.assertAlmostEqual(float(m_all[0, 1]), want, places=3)
+        self.assertGreater(float(m_all[0, 1]), 2.0 * float(m[0, 1]))
+        # A running reference variance with a zero coordinate is treated the same way.
+        ref = torch.tensor([2.0 / 3.0, 2.0 / 9.0, 0.0, 0.0])
+        m_ref = L.geometry_excess(self.F, A4, exclude_self=True, ref_var=ref, min_ref_var=1e-8)
+        self.assertTrue(torch.allclose(m, m_ref, atol=1e-5))
+
+    def test_precision_scales_active_mean(self):
+        # s = 1 / var = (1, 0.5, 1e6); over the active coordinates (the first two) the mean
+        # is 0.75, so the normalized scales are (4/3, 2/3, 1e6 / 0.75).
+        var = torch.tensor([[1.0, 2.0, 0.0]])
+        s = L.precision_scales(var, eps=1e-6, active=torch.tensor([True, True, False]))
+        self.assertAlmostEqual(float(s[0, 0]), (1 / (1 + 1e-6)) / 0.75, places=5)
+        self.assertAlmostEqual(float(s[0, 1]), (1 / (2 + 1e-6)) / 0.75, places=5)
+
     def test_running_variance(self):
         rv = L.RunningVariance(momentum=0.5)
         rv.update(torch.tensor([[0.0], [2.0]]))  # mean 1, E[x^2] 2 -> var 1

@@ -35,6 +35,17 @@ class LrScheduleTest(unittest.TestCase):
                                0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * x)))
 
 
+    def test_wall_fraction_drives_the_cosine_when_further_along(self):
+        s = self.sched(lr_min_frac=0.02)
+        # Step 35 is a quarter of the cosine; a wall fraction of 0.5 is further: halfway.
+        self.assertAlmostEqual(T.Trainer.lr_at(s, 35, 0.5), 0.02 + 0.98 * 0.5)
+        # A smaller wall fraction leaves the step schedule; past the budget: the floor.
+        self.assertAlmostEqual(T.Trainer.lr_at(s, 35, 0.1), T.Trainer.lr_at(s, 35))
+        self.assertAlmostEqual(T.Trainer.lr_at(s, 35, 1.7), 0.02)
+        # The warm-up is by steps only.
+        self.assertAlmostEqual(T.Trainer.lr_at(s, 4, 0.9), 0.5)
+
+
 class EmaTest(unittest.TestCase):
     def test_update_with_decay_warmup(self):
         model = torch.nn.Linear(1, 1, bias=False)

@@ -121,6 +121,17 @@ class Trainer:
                                      weight_decay=tc.get("weight_decay", 0.0))
         self.running_var = L.RunningVariance(tc["geometry"].get("running_momentum", 0.99))
         self.H = cfg["model"]["horizon"]
+        self.wall_start, self.wall_seconds = 0.0, None
+
+    def set_wall_budget(self, start, seconds):
+        """train.lr_wall_schedule: the cosine runs over `seconds` of wall time from `start`
+        (time.time()) as well as over train.steps (Trainer.lr_at)."""
+        self.wall_start, self.wall_seconds = start, seconds
+
+    def wall_frac(self):
+        if self.wall_seconds is None:
+            return 0.0
+        return (time.time() - self.wall_start) / max(1e-9, self.wall_seconds)
 
     @property
     def export_model(self):
@@ -137,13 +148,16 @@ class Trainer:
             torch._foreach_mul_(pe, d)
             torch._foreach_add_(pe, list(self.model.parameters()), alpha=1.0 - d)
 
-    def lr_at(self, step):
-        """Linear warm-up, then cosine decay to `lr_min_frac` (default 10 %) of the peak."""
+    def lr_at(self, step, wall_frac=0.0):
+        """Linear warm-up, then cosine decay to `lr_min_frac` (default 10 %) of the peak.
+        wall_frac: the share of the wall-clock budget spent (train.lr_wall_schedule); the
+        cosine follows whichever of steps and wall time is further along, so a run that its
+        deadline (train.max_wall_s) stops ends at the floor instead of at a high rate."""
         tc = self.tc
         warm = tc.get("warmup_steps", 50)
         if step < warm:
             return tc["lr"] * (step + 1) / warm
-        x = (step - warm) / max(1, tc["steps"] - warm)
+        x = min(1.0, max((step - warm) / max(1, tc["steps"] - warm), wall_frac))
         lo = float(tc.get("lr_min_frac", 0.1))
         return tc["lr"] * (lo + (1.0 - lo) * 0.5 * (1 + math.cos(math.pi * x)))
 
@@ -226,7 +240,8 @@ class Trainer:
                 ref = self.running_var.update(flat) if g["reference"] == "running" else None
                 geo = L.geometry_excess(feats, flat, g["exclude_self"], ref,
                                         g.get("temperature", 1.0), g.get("eps", 1e-6),
-                                        g.get("m_max")).view_as(a_star) * valid
+                                        g.get("m_max"), g.get("min_ref_var")
+                                        ).view_as(a_star) * valid
             else:
                 geo = torch.zeros_like(a_star)
             t_star = tc["t_star"]
@@ -241,7 +256,7 @@ class Trainer:
             logs.update({"E_y": float(e_y), "E_z": float(e_z),
                          "m_mean": float((geo * omega).sum() / omega.sum())})
         for gparam in self.opt.param_groups:
-            gparam["lr"] = self.lr_at(it)
+            gparam["lr"] = self.lr_at(it, self.wall_frac())
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         gn = torch.nn.utils.clip_grad_norm_(self.model.parameters(), tc.get("grad_clip", 1.0))
@@ -444,6 +459,10 @@ def main():
     # stops after the current step and the head is exported as at the end (the log and
     # train_config.json say at which step: train.stopped_at_step).
     max_wall = cfg["train"].get("max_wall_s")
+    if max_wall and cfg["train"].get("lr_wall_schedule", False):
+        # The schedule then depends on the machine's speed: not reproducible bit for bit,
+        # meant for a run sized by its deadline (train.steps an upper bound).
+        tr.set_wall_budget(time.time(), float(max_wall) - (time.time() - t0))
     for it in range(steps):
         if max_wall and time.time() - t0 > float(max_wall) and it > 0:
             print(f"train: max_wall_s {max_wall} reached: stopped after {it} of {steps} steps",
