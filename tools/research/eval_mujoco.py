@@ -94,8 +94,10 @@ def episode_config(base, cell, head_dir, mj_seed, rec_dir, worker_priority=0):
     mj["seed"] = mj_seed
     mj.pop("cameras", None)  # nothing to render: the features come from the scene
     b = c["policy"]["builtin"]
-    b["model"]["weights"] = os.path.join(head_dir, "head.safetensors")
-    b["model"]["stats"] = os.path.join(head_dir, "stats.json")
+    # Absolute: driftd resolves a relative path against the config file's folder, and the
+    # episode's file lies next to the base config, not where --heads was given.
+    b["model"]["weights"] = os.path.abspath(os.path.join(head_dir, "head.safetensors"))
+    b["model"]["stats"] = os.path.abspath(os.path.join(head_dir, "stats.json"))
     b["strategy"] = strategy
     if trig is not None:
         b["trigger"] = dict(trig)

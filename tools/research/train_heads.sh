@@ -5,7 +5,7 @@
 # ships the seed-0 heads into models/ (docs/training.md "MuJoCo").
 #
 #   bash tools/research/train_heads.sh
-#   OUT=data/mujoco_heads2 MAX_WALL_S=720 MAX_WALL_S_MSE=360 bash tools/research/train_heads.sh
+#   OUT=data/mujoco_heads2 MAX_WALL_S=800 MAX_WALL_S_MSE=400 bash tools/research/train_heads.sh
 #
 # Environment: DATA (default data/mujoco_demos/demos.hdf5), OUT (default
 # data/mujoco_heads), SEEDS (default "0 1 2"), OBJECTIVES (default "idp mse self"),
