@@ -6,6 +6,10 @@ the trainer's held-out demos and samples (empty prefix, joint units):
   joint positions and the 5-value cube vector of docs/mujoco_features.md): the mean of the k
   nearest training samples' chunks. No learning, so what it reaches is a bound on how
   predictable the expert's chunk is from what the head sees;
+- with --mlp STEPS: a two-layer MLP (256 GELU units each, 142 k parameters, about the head's
+  138 k) trained with AdamW (lr 2e-3, batch 32, plain MSE on the whole chunk) on the
+  normalized state and either the raw cube vector (`raw`) or the head's 4 image tokens
+  flattened (`tokens`): what a network of the head's size reaches on the same inputs;
 - for each head folder: the mean max |chunk - expert| over rows and arm joints, the first row's,
   the error by row, and how far the chunk moves (|row 39 - row 0|, mean over samples, per arm
   joint) against the expert's.
@@ -42,6 +46,31 @@ def knn_chunks(data, val, idx, k):
     return np.concatenate(out)
 
 
+def mlp_chunks(data, val, idx, steps, inputs):
+    """Held-out chunks (normalized) of the --mlp baseline after `steps` steps."""
+    J, H = val.J, val.H
+    if inputs == "raw":
+        x_of = lambda d, i: torch.cat([d.state[i], torch.from_numpy(d.obs[i.numpy()]).float()], 1)  # noqa: E731,E501
+    else:
+        x_of = lambda d, i: torch.cat([d.state[i], d.vl[i][:, :4].flatten(1)], 1)  # noqa: E731
+    torch.manual_seed(0)
+    n_in = x_of(data, torch.arange(1)).shape[1]
+    net = torch.nn.Sequential(torch.nn.Linear(n_in, 256), torch.nn.GELU(),
+                              torch.nn.Linear(256, 256), torch.nn.GELU(),
+                              torch.nn.Linear(256, H * J))
+    opt = torch.optim.AdamW(net.parameters(), lr=2e-3)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(steps):
+        i = torch.randint(0, data.n, (32,), generator=g)
+        y = net(x_of(data, i)).view(-1, H, J)
+        loss = ((y - data.actions[data.rows[i]][:, :, :J]) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        return net(x_of(val, idx)).view(-1, H, J).numpy()
+
+
 def report(name, pred, ref):
     err = np.abs(pred - ref)[:, :, :-1]
     rows = [0, 10, 20, 30, 39]
@@ -60,6 +89,8 @@ def main():
     ap.add_argument("--heads", nargs="*", default=[], help="head folders (head.safetensors)")
     ap.add_argument("-n", type=int, default=512, help="held-out samples (the trainer's 512)")
     ap.add_argument("-k", type=int, default=8)
+    ap.add_argument("--mlp", type=int, default=0, help="train the MLP baseline this many steps")
+    ap.add_argument("--mlp-inputs", default="raw,tokens")
     a = ap.parse_args()
     torch.set_num_threads(1)
     cfg = T.load_config(a.config)
@@ -71,6 +102,10 @@ def main():
     idx = torch.randint(0, val.n, (a.n,), generator=torch.Generator().manual_seed(12345))
     ref = un(val.actions[val.rows[idx]].numpy())
     report(f"{a.k}-NN on (state, cube vector)", un(knn_chunks(data, val, idx.numpy(), a.k)), ref)
+    if a.mlp > 0:
+        for inputs in a.mlp_inputs.split(","):
+            report(f"MLP on (state, {inputs}), {a.mlp} steps",
+                   un(mlp_chunks(data, val, idx, a.mlp, inputs)), ref)
     for d in a.heads:
         model = lh.load_head(os.path.join(d, "head.safetensors"))
         model.eval()
