@@ -28,6 +28,7 @@
 
 #include "comms/dds/cyclone_threads.hpp"
 #include "tests/integration/dds/process_support.hpp"
+#include "tests/support/proc_threads.hpp"
 
 namespace {
 
@@ -41,32 +42,8 @@ const std::string kXml = DRIFT_DDS_LOOPBACK_XML;
 constexpr int kRtPriority = 30;
 constexpr int kCapSysNice = 23;  // linux/capability.h
 
-struct TaskSched {
-  int policy = -1;
-  int priority = -1;
-};
-
-// comm -> scheduling of every thread of `pid` with that name (policy and rt_priority are the
-// 41st and 40th fields of stat; the comm in parentheses may hold spaces).
-std::multimap<std::string, TaskSched> threadsOf(pid_t pid) {
-  std::multimap<std::string, TaskSched> out;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator("/proc/" + std::to_string(pid) + "/task", ec)) {
-    std::string comm, stat;
-    std::getline(std::ifstream(e.path() / "comm"), comm);
-    std::getline(std::ifstream(e.path() / "stat"), stat);
-    if (comm.empty() || stat.rfind(')') == std::string::npos) continue;  // thread just exited
-    std::istringstream rest(stat.substr(stat.rfind(')') + 2));
-    std::string field;
-    TaskSched s;
-    for (int i = 3; rest >> field; ++i) {
-      if (i == 40) s.priority = std::stoi(field);
-      if (i == 41) s.policy = std::stoi(field);
-    }
-    out.emplace(comm, s);
-  }
-  return out;
-}
+using drift::test::TaskSched;
+using drift::test::threadsOf;
 
 bool running(pid_t pid) {
   siginfo_t si{};

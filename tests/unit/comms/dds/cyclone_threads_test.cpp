@@ -15,6 +15,7 @@
 #include <string>
 
 #include "comms/dds/participant.hpp"
+#include "tests/support/proc_threads.hpp"
 
 namespace drift::comms::dds {
 namespace {
@@ -43,30 +44,10 @@ TEST(DdsCycloneThreads, ProbeRefusesAnImpossiblePriority) {
   EXPECT_NE(why.find("SCHED_FIFO 100 refused"), std::string::npos) << why;
 }
 
-struct TaskSched {
-  int policy = -1;
-  int priority = -1;
-};
-
-// comm -> scheduling of this process's threads, from /proc (policy and rt_priority are the
-// 41st and 40th fields of stat; the comm in parentheses may hold spaces).
-std::map<std::string, TaskSched> ownThreads() {
-  std::map<std::string, TaskSched> out;
-  for (const auto& e : fs::directory_iterator("/proc/self/task")) {
-    std::string comm;
-    std::getline(std::ifstream(e.path() / "comm"), comm);
-    std::string stat;
-    std::getline(std::ifstream(e.path() / "stat"), stat);
-    std::istringstream rest(stat.substr(stat.rfind(')') + 2));
-    std::string field;
-    TaskSched s;
-    for (int i = 3; rest >> field; ++i) {
-      if (i == 40) s.priority = std::stoi(field);
-      if (i == 41) s.policy = std::stoi(field);
-    }
-    out[comm] = s;
-  }
-  return out;
+// The scheduling of one of this process's threads by name (the first of that name).
+drift::test::TaskSched own(const std::multimap<std::string, drift::test::TaskSched>& t,
+                           const std::string& name) {
+  return t.find(name)->second;
 }
 
 // The fragment applies to the threads the user's XML leaves alone; a thread the user's XML
@@ -93,20 +74,20 @@ TEST(DdsCycloneThreads, DomainThreadsFollowFragmentUnlessTheUserSetThem) {
     auto p = Participant::create(ParticipantConfig{211, xml.string()},
                                  {{"recv", 7}, {"tev", 7}, {"dq.builtins", 6}, {"gc", 1}});
     ASSERT_TRUE(p.ok()) << p.error();
-    const auto threads = ownThreads();
+    const auto threads = drift::test::threadsOf(getpid());
     ASSERT_TRUE(threads.count("recv") && threads.count("tev") && threads.count("gc") &&
                 threads.count("dq.builtins"))
         << "Cyclone 0.10 names its threads recv, tev, gc, dq.builtins";
-    EXPECT_EQ(threads.at("recv").policy, SCHED_FIFO);
-    EXPECT_EQ(threads.at("recv").priority, 7);
-    EXPECT_EQ(threads.at("dq.builtins").policy, SCHED_FIFO);
-    EXPECT_EQ(threads.at("dq.builtins").priority, 6);
-    EXPECT_EQ(threads.at("gc").policy, SCHED_FIFO);
-    EXPECT_EQ(threads.at("gc").priority, 1);
-    EXPECT_EQ(threads.at("tev").policy, SCHED_OTHER) << "the user's XML set tev to timeshare";
+    EXPECT_EQ(own(threads, "recv").policy, SCHED_FIFO);
+    EXPECT_EQ(own(threads, "recv").priority, 7);
+    EXPECT_EQ(own(threads, "dq.builtins").policy, SCHED_FIFO);
+    EXPECT_EQ(own(threads, "dq.builtins").priority, 6);
+    EXPECT_EQ(own(threads, "gc").policy, SCHED_FIFO);
+    EXPECT_EQ(own(threads, "gc").priority, 1);
+    EXPECT_EQ(own(threads, "tev").policy, SCHED_OTHER) << "the user's XML set tev to timeshare";
     // The thread not listed at all (lease) inherits the creating thread's normal scheduling.
     if (threads.count("lease") > 0) {
-      EXPECT_EQ(threads.at("lease").policy, SCHED_OTHER);
+      EXPECT_EQ(own(threads, "lease").policy, SCHED_OTHER);
     }
   }
   fs::remove(xml);
