@@ -193,21 +193,11 @@ TEST_F(DriftdDdsThreads, WithoutPrivilegeCycloneThreadsKeepNormalScheduling) {
   const pid_t peer = spawnPeer(cfg);
   const std::vector<std::string> argv = driftdArgs(cfg);
   const fs::path log_path = dir_ / "driftd.log";
-  const pid_t d = fork();
-  if (d == 0) {
-    const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    dup2(fd, 1);
-    dup2(fd, 2);
-    if (geteuid() == 0 && prctl(PR_CAPBSET_DROP, kCapSysNice, 0, 0, 0) != 0) _exit(126);
+  const pid_t d = spawn(argv, log_path, [] {
+    if (geteuid() == 0 && prctl(PR_CAPBSET_DROP, kCapSysNice, 0, 0, 0) != 0) return 126;
     const rlimit none{0, 0};
-    if (setrlimit(RLIMIT_RTPRIO, &none) != 0) _exit(125);
-    std::vector<char*> a;
-    for (const auto& s : argv)
-      a.push_back(const_cast<char*>(s.c_str()));
-    a.push_back(nullptr);
-    execv(a[0], a.data());
-    _exit(127);
-  }
+    return setrlimit(RLIMIT_RTPRIO, &none) != 0 ? 125 : 0;
+  });
   const auto t = waitForThreads(d, [](const auto& th) {
     return th.count("drift-exec") > 0 && th.count("drift-dds-tx") > 0 && th.count("gc") > 0 &&
            th.count("tev") > 0;

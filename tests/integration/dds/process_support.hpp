@@ -29,13 +29,19 @@ inline std::string slurp(const std::filesystem::path& p) {
   return ss.str();
 }
 
-// Spawns argv with stdout and stderr redirected to `log`.
-inline pid_t spawn(const std::vector<std::string>& argv, const std::filesystem::path& log) {
+// Spawns argv with stdout and stderr redirected to `log`. `before_exec`, when given, runs in the
+// child just before exec (e.g. to drop a privilege); a non-zero return ends the child with that
+// exit status instead.
+inline pid_t spawn(const std::vector<std::string>& argv, const std::filesystem::path& log,
+                   int (*before_exec)() = nullptr) {
   const pid_t pid = fork();
   if (pid == 0) {
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     dup2(fd, 1);
     dup2(fd, 2);
+    if (before_exec != nullptr) {
+      if (const int rc = before_exec(); rc != 0) _exit(rc);
+    }
     std::vector<char*> a;
     for (const auto& s : argv)
       a.push_back(const_cast<char*>(s.c_str()));
