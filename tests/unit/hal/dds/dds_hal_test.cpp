@@ -175,6 +175,16 @@ TEST(DdsHal, PeerRestartIsAcceptedAsNewWriter) {
   ASSERT_TRUE(hal->deactivate().ok());
 }
 
+// A position command that holds the robot where `st` says it is.
+Command holdAt(const RobotState& st) {
+  Command cmd{};
+  cmd.joints = st.joints;
+  cmd.mode = CommandMode::kPosition;
+  for (uint32_t i = 0; i < cmd.joints; ++i)
+    cmd.position[i] = st.position[i];
+  return cmd;
+}
+
 // The first position command after activation must start at the measured pose: one that would
 // step farther than feedback.command_bound (0.1 rad) is withheld and reported as kError; once
 // a command within the bound went out, the HAL leaves the motion to the executor.
@@ -189,11 +199,7 @@ TEST(DdsHal, FirstCommandFartherThanTheBoundIsWithheld) {
   ASSERT_TRUE(hal->activate().ok());
   RobotState st{};
   ASSERT_EQ(hal->read(st), HalStatus::kOk);
-  Command cmd{};
-  cmd.joints = st.joints;
-  cmd.mode = CommandMode::kPosition;
-  for (uint32_t i = 0; i < cmd.joints; ++i)
-    cmd.position[i] = st.position[i];
+  Command cmd = holdAt(st);
   cmd.position[1] = st.position[1] + 0.5;
   EXPECT_EQ(hal->write(cmd), HalStatus::kError);
   EXPECT_EQ(hal->counters().commands_withheld, 1U);
@@ -222,11 +228,7 @@ TEST(DdsHal, WaitForRoundTripWakesOnTheEchoAndTimesOut) {
   ASSERT_TRUE(hal->activate().ok());
   RobotState st{};
   ASSERT_EQ(hal->read(st), HalStatus::kOk);
-  Command cmd{};
-  cmd.joints = st.joints;
-  cmd.mode = CommandMode::kPosition;
-  for (uint32_t i = 0; i < cmd.joints; ++i)
-    cmd.position[i] = st.position[i];
+  Command cmd = holdAt(st);
   // The peer's idle states (before the first command) echo no command: no round trip yet.
   EXPECT_EQ(hal->counters().round_trips, 0U);
   for (uint64_t k = 0; k < 5; ++k) {
