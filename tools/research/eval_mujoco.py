@@ -121,6 +121,7 @@ def run_episode(job):
     (cell, e, head_dir, head_seed, mj_seed, base, base_dir, a) = job
     cid, objective, strategy, delay, trig = cell
     tmp = tempfile.mkdtemp(prefix="mjeval-", dir=a.tmp)
+    path = None
     try:
         rec = os.path.join(tmp, "rec")
         os.makedirs(rec)
@@ -137,7 +138,6 @@ def run_episode(job):
                             f"/mjeval-{os.getpid()}-{e}-{abs(hash(cid)) % 10**6}"],
                            capture_output=True, text=True, timeout=a.timeout)
         wall = time.monotonic() - t0
-        os.unlink(path)
         row = {"cell": cid, "objective": objective, "strategy": strategy, "delay": delay,
                "n": trig["period_steps"] if trig is not None else "",
                "episode": e, "head_seed": head_seed, "mujoco_seed": mj_seed, "exit": p.returncode,
@@ -162,6 +162,9 @@ def run_episode(job):
             row["metrics_s"] = round(time.monotonic() - t1, 3)
         return row
     finally:
+        # Also after a timeout or a crash: the episode's file lies in the repository's config/.
+        if path is not None and os.path.exists(path):
+            os.unlink(path)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
